@@ -57,6 +57,7 @@ go_expert_data:
   board_size: 9
   komi: 7.5
   opening_moves: [2, 4]  # [lo, hi]: k ~ U{lo..hi} random legal moves off the first line
+  opening_in_tables: false  # the random opening moves are not expert moves: left out of train/test
   test_fraction: 0.2   # share of *games* held out (positions of one game never straddle the split)
   workers: 0           # GNU Go processes (0 = every CPU)
 
@@ -66,8 +67,8 @@ go_sl:
   sl:                  # pglab.go.train_sl.SLConfig (AlphaGo: 13 layers x 192 filters on 19x19)
     filters: 64
     layers: 6          # including the 1x1 output convolution
-    first_kernel: 5
-    epochs: 5          # ~23 s per epoch on 17 k positions (9x9, 500 games) on one thread
+    first_kernel: 3    # 5x5: -1.6 points at the same epochs (underfits), 14% more time
+    epochs: 6          # ~18 s per epoch on 16 k positions (9x9, 500 games) on one thread
     batch_size: 256
     lr: 0.003          # peak of the one-cycle schedule (AdamW)
     weight_decay: 0.0001
@@ -83,6 +84,7 @@ go_sl:
     games: 20          # per policy against GNU Go, colors alternating; Wilson 95% CIs
     level: 1           # GNU Go level of the opponent
     timing_states: 200 # random mid-game positions timed at batch 1
+    compiled_rollout: true  # p_pi on the compiled board (pglab.go.fast_rollout) for games and timings
 
 report:
   title: "pglab: policy optimization, measured"

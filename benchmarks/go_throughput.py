@@ -1,12 +1,15 @@
 """Go throughput on 9x9 (SPEC section 11), printed side by side:
 
   * raw pyspiel uniform-random playouts/s (anchor: ≈ 4,000 games/s from Python),
-  * rollout-policy p_pi playouts/s, one game at a time and batched over games
-    (anchor: AlphaGo ≈ 1,000 simulations/s per CPU thread on 19x19, C++),
+  * rollout-policy p_pi playouts/s: compiled (``fast_rollout.FastRollout``,
+    numba, one game at a time) beside the numpy path one game at a time and
+    batched over games (anchor: AlphaGo ≈ 1,000 simulations/s per CPU thread
+    on 19x19, C++; issue goal >= 1,000 playouts/s per core on 9x9),
   * p_pi and SL policy p_sigma time per move, batch 1 and batched
     (anchor: 2 µs vs 3 ms),
   * the batched TorchRL self-play env's moves/s (FINDINGS: the single-state
-    OpenSpielWrapper ≈ 1,100 moves/s),
+    OpenSpielWrapper ≈ 1,100 moves/s), and p_sigma self-play moves/s with
+    batched inference (64 games, one forward pass per move of all games),
   * GNU Go level-1 self-play games/s on one core (FINDINGS: ≈ 0.7 s/game).
 
 Usage: python benchmarks/go_throughput.py [--sl CKPT] [--rollout CKPT] [--seconds S]
@@ -25,6 +28,7 @@ import torch
 from pglab.go.agents import RolloutAgent, SLAgent
 from pglab.go.board import board_from_state, make_game, to_play
 from pglab.go.checkpoint import load_model
+from pglab.go.fast_rollout import FastRollout
 from pglab.go.features import encode_batch, num_planes
 from pglab.go.gtp_client import GtpClient, gnugo_available
 from pglab.go.measure import sample_states, us_per_move
@@ -46,7 +50,8 @@ def timed(fn, seconds: float) -> tuple[int, float, float]:
 
 
 def per_move(agent, states) -> tuple[float, float]:
-    """(wall µs, CPU µs) per select_action at batch 1."""
+    """(wall µs, CPU µs) per select_action at batch 1 (after a warm-up move)."""
+    agent.select_action(states[0].clone())
     cpu = time.process_time()
     wall = us_per_move(agent, states)
     return wall, (time.process_time() - cpu) / (len(states) + 1) * 1e6
@@ -84,6 +89,48 @@ def main() -> None:
         games, dt, cpu = timed(rollout_playouts, args.seconds)
         rows.append((f"p_pi playouts/s (batch {batch})", games / dt, games / cpu))
 
+    fast = FastRollout.from_policy(rollout, n, komi)
+    fast.playout(game.new_initial_state(), 0)  # compile (or load the cache)
+    seeds = iter(range(10**9))
+
+    def fast_playouts() -> int:
+        fast.playout(game.new_initial_state(), next(seeds))
+        return 1
+    before = fast.moves_played
+    games, dt, cpu = timed(fast_playouts, args.seconds)
+    rows.append(("p_pi compiled playouts/s (batch 1)", games / dt, games / cpu))
+    rows.append(("p_pi compiled µs/move inside playouts", dt / (fast.moves_played - before) * 1e6,
+                 cpu / (fast.moves_played - before) * 1e6))
+
+    def fast_many() -> int:
+        fast.playout_many([game.new_initial_state() for _ in range(64)], next(seeds))
+        return 64
+    games, dt, cpu = timed(fast_many, args.seconds)
+    rows.append(("p_pi compiled playouts/s (playout_many 64)", games / dt, games / cpu))
+
+    def sl_selfplay(b=64) -> int:
+        states = [game.new_initial_state() for _ in range(b)]
+        moves = 0
+        while True:
+            live = [s for s in states if not s.is_terminal()]
+            if not live:
+                return moves
+            boards = np.stack([board_from_state(s, n) for s in live])
+            colors = np.array([to_play(s) for s in live])
+            hist = np.array([(s.history()[::-1] + [-1] * 8)[:8] for s in live])
+            legal = np.stack([np.asarray(s.legal_actions_mask(), bool) for s in live])
+            with torch.inference_mode():
+                z = sl(torch.from_numpy(encode_batch(boards, colors, hist, legal)).float()).numpy()
+            z = np.where(legal, z, -np.inf)
+            z = np.exp(z - z.max(1, keepdims=True))
+            cdf = np.cumsum(z, 1)
+            actions = (cdf < rng.random(len(live))[:, None] * cdf[:, -1:]).sum(1)
+            for s, a in zip(live, actions):
+                s.apply_action(int(min(a, n * n)))
+            moves += len(live)
+    moves, dt, cpu = timed(sl_selfplay, args.seconds)
+    rows.append(("p_sigma self-play moves/s (64 games, batched inference)", moves / dt, moves / cpu))
+
     from pglab.go.env import GoSelfPlayEnv  # TorchRL import is slow: only here
 
     env = GoSelfPlayEnv(num_envs=64, board_size=n, komi=komi)
@@ -96,7 +143,8 @@ def main() -> None:
     rows.append(("TorchRL batched env moves/s (64 games, random)", moves / dt, moves / cpu))
 
     states = sample_states(100, n, komi, seed=1)
-    rows.append(("p_pi µs/move (batch 1, agent)", *per_move(RolloutAgent(rollout), states)))
+    rows.append(("p_pi µs/move (batch 1, agent, compiled)", *per_move(RolloutAgent(rollout), states)))
+    rows.append(("p_pi µs/move (batch 1, agent, numpy)", *per_move(RolloutAgent(rollout, fast=False), states)))
     rows.append(("p_sigma µs/move (batch 1, agent)", *per_move(SLAgent(sl), states)))
     boards = np.stack([board_from_state(s, n) for s in states])
     colors = np.array([to_play(s) for s in states])
@@ -128,10 +176,23 @@ def main() -> None:
     for name, wall, cpu in rows:
         print(f"{name:<{width}}  {wall:12.1f}  {cpu:12.1f}")
     by = {name: wall for name, wall, _ in rows}
-    print(f"{'ratio p_sigma / p_pi time per move (batch 1)':<{width}}  "
-          f"{by['p_sigma µs/move (batch 1, agent)'] / by['p_pi µs/move (batch 1, agent)']:12.1f}   (AlphaGo: 1500)")
-    print(f"{'ratio raw random / p_pi playouts (batch 64)':<{width}}  "
-          f"{by['raw pyspiel random playouts/s'] / by['p_pi playouts/s (batch 64)']:12.1f}")
+    fast_rate = by["p_pi compiled playouts/s (batch 1)"]
+    ratios = [
+        ("ratio p_sigma / p_pi time per move (batch 1 agents)",
+         by["p_sigma µs/move (batch 1, agent)"] / by["p_pi µs/move (batch 1, agent, compiled)"], "AlphaGo: 1500"),
+        ("ratio p_sigma (batch 1) / p_pi inside compiled playouts",
+         by["p_sigma µs/move (batch 1, agent)"] / by["p_pi compiled µs/move inside playouts"], "AlphaGo: 1500"),
+        ("ratio compiled / numpy p_pi playouts (batch 1)", fast_rate / by["p_pi playouts/s (batch 1)"], ""),
+        ("ratio compiled / numpy p_pi playouts (numpy batch 64)", fast_rate / by["p_pi playouts/s (batch 64)"], ""),
+        ("ratio compiled p_pi / raw pyspiel random playouts", fast_rate / by["raw pyspiel random playouts/s"], ""),
+        ("ratio numpy / compiled p_pi agent time per move",
+         by["p_pi µs/move (batch 1, agent, numpy)"] / by["p_pi µs/move (batch 1, agent, compiled)"], ""),
+    ]
+    for name, value, anchor in ratios:
+        print(f"{name:<{width}}  {value:12.1f}   {anchor}")
+    print(f"issue goal: compiled p_pi >= 1,000 playouts/s per core on 9x9: "
+          f"{'met' if fast_rate >= 1000 else 'NOT met'} ({fast_rate:,.0f} wall, "
+          f"{dict((r[0], r[2]) for r in rows)['p_pi compiled playouts/s (batch 1)']:,.0f} per CPU-second)")
 
 
 if __name__ == "__main__":

@@ -44,7 +44,8 @@ def body(ctx: StageContext) -> None:
             bar.update(done - bar.n)
 
         summary = generate_games(p["n_games"], p["level"], p["board_size"], p["komi"], ctx.seed, workers, out_dir,
-                                 tuple(p["opening_moves"]), p["test_fraction"], progress)
+                                 tuple(p["opening_moves"]), p["test_fraction"], progress,
+                                 opening_in_tables=p.get("opening_in_tables", True))
     headline = {
         "games": summary["n_games"],
         "usable_games": summary["n_usable_games"],

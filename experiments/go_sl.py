@@ -40,7 +40,8 @@ PAPER = {"sl_test_accuracy": 0.557, "sl_test_accuracy_all_features": 0.570, "pri
          "rollout_test_accuracy": 0.242, "sl_us_per_move": 3000.0, "rollout_us_per_move": 2.0,
          "source": "Silver et al. 2016 (KGS 19x19; 50 GPUs for p_sigma)"}
 """AlphaGo's phase-1 anchors: p_sigma 55.7% (57.0% all features; prior art 44.4%) in 3 ms, p_pi 24.2% in 2 µs."""
-TIMING = ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time")
+TIMING = ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time", "rollout_us_per_move_numpy",
+          "rollout_playouts_per_second", "rollout_us_per_move_playout", "sl_over_rollout_playout_time")
 
 
 def epoch_metrics(rec: dict) -> dict:
@@ -100,7 +101,7 @@ def body(ctx: StageContext) -> None:
     ev = p["evaluation"]
     print(f"{STAGE}: timing and {2 * ev['games']} games against GNU Go level {ev['level']}", file=sys.stderr)
     m, records = phase1_metrics(sl_net, rollout, test, n_games=ev["games"], level=ev["level"], seed=ctx.seed,
-                                timing_states=ev["timing_states"])
+                                timing_states=ev["timing_states"], compiled=ev.get("compiled_rollout", True))
     games_dir = ctx.root.joinpath(*OUT, "games_vs_gnugo")
     for name, recs in records.items():
         for i, rec in enumerate(recs):
@@ -134,7 +135,7 @@ def body(ctx: StageContext) -> None:
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in m.items()})
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
     write_stage_metrics(ctx.root, STAGE, headline, results,
-                        ctx.run_info(**{k: m[k] for k in TIMING}, sl_train_seconds=sl_hist[-1]["seconds"],
+                        ctx.run_info(**{k: m[k] for k in TIMING if k in m}, sl_train_seconds=sl_hist[-1]["seconds"],
                                      rollout_train_seconds=ro_hist[-1]["seconds"],
                                      sl_stopped_by_max_seconds=len(sl_hist) < sl_cfg.epochs))
 

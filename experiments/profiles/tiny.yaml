@@ -33,4 +33,5 @@ go_sl:
   evaluation:
     games: 4
     timing_states: 20
+    compiled_rollout: false  # a fresh clone would spend ~20 s compiling the numba board
 report: {}

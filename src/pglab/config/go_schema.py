@@ -30,9 +30,11 @@ EXPERT_DATA = Dict(
         "board_size": Int(min=MIN_BOARD, max=MAX_BOARD),
         "komi": Float(min=-50.0, max=50.0),
         "opening_moves": Custom(_check_opening),
+        "opening_in_tables": Bool(),  # tabulate the random opening moves as if they were expert moves
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
         "workers": Int(min=0),  # 0 = every CPU this process may use
-    }
+    },
+    optional=frozenset({"opening_in_tables"}),  # absent: true (the tables of earlier runs)
 )
 
 
@@ -95,7 +97,9 @@ EVALUATION = Dict(
         "games": Int(min=0),  # per policy vs GNU Go, colors alternating; 0 skips the games
         "level": Int(min=0, max=10),
         "timing_states": Int(min=1),
-    }
+        "compiled_rollout": Bool(),  # p_pi agent and playout timings on the numba board (first use compiles)
+    },
+    optional=frozenset({"compiled_rollout"}),  # absent: true
 )
 
 

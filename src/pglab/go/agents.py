@@ -70,7 +70,11 @@ def _choose(logits: np.ndarray, legal: np.ndarray, greedy: bool, temperature: fl
     z = (z - z.max()) / temperature
     prob = np.exp(z)
     prob /= prob.sum()
-    return int(rng.choice(len(prob), p=prob))
+    # what rng.choice(len(prob), p=prob) does (same draw, same action) without its
+    # argument checks, which cost more than a compiled p_pi move
+    cdf = np.cumsum(prob)
+    cdf /= cdf[-1]
+    return int(np.searchsorted(cdf, rng.random(), side="right"))
 
 
 class SLAgent:
@@ -105,22 +109,43 @@ class SLAgent:
 
 
 class RolloutAgent:
-    """Plays the fast rollout policy p_pi: a sample (default) or its argmax."""
+    """Plays the fast rollout policy p_pi: a sample (default) or its argmax.
+
+    With ``fast=True`` (default) the logits and the sensible-legal mask come
+    from the compiled board (``fast_rollout.FastRollout.logits``, equal to
+    ``RolloutPolicy.logits`` and ``legal_mask``); a tactical p_pi or
+    ``sensible=False`` uses the numpy path.
+    """
 
     def __init__(self, policy, seed=0, greedy: bool = False, temperature: float = 1.0,
-                 sensible: bool = True, name: str = "rollout"):
+                 sensible: bool = True, name: str = "rollout", fast: bool = True):
         if temperature <= 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.policy = policy
         self.rng = _rng(seed)
         self.greedy, self.temperature, self.sensible = greedy, temperature, sensible
         self.name = name
+        self.fast = bool(fast) and sensible and not getattr(policy, "tactical", False)
+        self._fast: dict = {}
+
+    def _compiled(self, state: pyspiel.State):
+        from .board import game_komi
+        from .fast_rollout import FastRollout
+
+        game = state.get_game()
+        key = (game_board_size(game), game_komi(game))
+        if key not in self._fast:
+            self._fast[key] = FastRollout.from_policy(self.policy, *key)
+        return self._fast[key]
 
     def select_action(self, state: pyspiel.State) -> int:
-        board = board_from_state(state, game_board_size(state.get_game()))
-        legal = legal_mask(state, self.sensible, board)
+        if self.fast:
+            logits, legal = self._compiled(state).logits(state)
+        else:
+            board = board_from_state(state, game_board_size(state.get_game()))
+            legal = legal_mask(state, self.sensible, board)
+            logits = self.policy.logits(board, to_play(state), state.history()[-1:-3:-1])
         legal[-1] = True
-        logits = self.policy.logits(board, to_play(state), state.history()[-1:-3:-1])
         return _choose(logits, legal, self.greedy, self.temperature, self.rng)
 
 

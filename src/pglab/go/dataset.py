@@ -59,8 +59,14 @@ class PositionTable:
 
 
 def positions_from_records(records: Iterable[GameRecord], game_ids: Iterable[int] | None = None,
-                           history: int = HISTORY) -> PositionTable:
-    """Replay the games in OpenSpiel and tabulate every position before each move."""
+                           history: int = HISTORY, skip_opening: bool = False) -> PositionTable:
+    """Replay the games in OpenSpiel and tabulate every position before each move.
+
+    With ``skip_opening`` the first ``info['opening_moves']`` moves of each game
+    (the uniformly random moves that diversify the GNU Go self-play games) are
+    played but not tabulated: they are not expert moves, and as targets they
+    are noise no policy can predict (≈ 7% of the positions on 9x9).
+    """
     records = list(records)
     if not records:
         raise ValueError("no games to tabulate")
@@ -74,12 +80,17 @@ def positions_from_records(records: Iterable[GameRecord], game_ids: Iterable[int
             raise ValueError(f"game {gid} is {rec.board_size}x{rec.board_size}, expected {n}x{n}")
         state = game.new_initial_state()
         past: list[int] = []
+        skip = int(rec.info.get("opening_moves", 0) or 0) if skip_opening else 0
         for i, action in enumerate(rec.moves):
             if state.is_terminal():
                 break
             legal = np.asarray(state.legal_actions_mask(), dtype=bool)
             if not legal[action]:
                 raise ValueError(f"game {gid}: move {i} ({action}) is illegal")
+            if i < skip:
+                state.apply_action(int(action))
+                past.append(int(action))
+                continue
             rows["boards"].append(board_from_state(state, n))
             rows["to_play"].append(to_play(state))
             rows["moves"].append(action)

@@ -116,15 +116,22 @@ def winrate_vs_gnugo(make: Callable[[int], Agent], n_games: int, level: int = 1,
 
 
 def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: PositionTable, n_games: int = 20,
-                   level: int = 1, seed: int = 0, timing_states: int = 100) -> tuple[dict, dict]:
+                   level: int = 1, seed: int = 0, timing_states: int = 100,
+                   compiled: bool = True) -> tuple[dict, dict]:
     """Every phase-1 number of the issue, named for metrics files, plus the game records.
 
     Returns (metrics, records): metrics has sl_test_accuracy,
     rollout_test_accuracy, uniform_test_accuracy (mean 1 / #legal),
-    sl_us_per_move, rollout_us_per_move, sl_over_rollout_time, and for each
+    sl_us_per_move, rollout_us_per_move (compiled p_pi agent on pyspiel states, batch 1),
+    rollout_us_per_move_numpy (the numpy RolloutPolicy path), sl_over_rollout_time;
+    for a non-tactical p_pi also rollout_playouts_per_second and
+    rollout_us_per_move_playout (compiled playouts from the empty board, all
+    moves inside compiled code, as AlphaGo's 2 µs) and
+    sl_over_rollout_playout_time; and for each
     policy ``<p>_winrate_vs_gnugo`` with ``_ci_low`` / ``_ci_high`` (Wilson
     95%); records maps 'sl' / 'rollout' to the GameRecords (n_games = 0 skips
-    the games). p_sigma plays its argmax, p_pi samples (seeded by game index).
+    the games). p_sigma plays its argmax, p_pi samples (seeded by game index);
+    ``compiled=False`` keeps p_pi on the numpy path (same moves, no numba compile).
     """
     from .agents import RolloutAgent, SLAgent
 
@@ -135,14 +142,31 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
         "rollout_test_accuracy": rollout_accuracy(rollout, test),
         "uniform_test_accuracy": float(np.mean(1.0 / test.legal.sum(1))),
         "sl_us_per_move": us_per_move(SLAgent(sl_net), states),
-        "rollout_us_per_move": us_per_move(RolloutAgent(rollout), states),
+        "rollout_us_per_move": us_per_move(RolloutAgent(rollout, fast=compiled), states),
+        "rollout_us_per_move_numpy": us_per_move(RolloutAgent(rollout, fast=False), states),
     }
     metrics["sl_over_rollout_time"] = metrics["sl_us_per_move"] / metrics["rollout_us_per_move"]
+    if compiled and not rollout.tactical:
+        from .fast_rollout import FastRollout, playouts_per_second
+
+        rate, us = playouts_per_second(FastRollout.from_policy(rollout, n, komi), n, komi,
+                                       n=max(20, timing_states), seed=seed)
+        metrics["rollout_playouts_per_second"] = rate
+        metrics["rollout_us_per_move_playout"] = us
+        metrics["sl_over_rollout_playout_time"] = metrics["sl_us_per_move"] / us
     records = {}
     if n_games:
-        for name, make in (("sl", lambda i: SLAgent(sl_net, seed=i)),
-                           ("rollout", lambda i: RolloutAgent(rollout, seed=i))):
-            r = winrate_vs_gnugo(make, n_games, level, n, komi, seed)
+        from concurrent.futures import ThreadPoolExecutor
+
+        makers = (("sl", lambda i: SLAgent(sl_net, seed=i)),
+                  ("rollout", lambda i: RolloutAgent(rollout, seed=i, fast=compiled)))
+        # The two matches are independent (own GNU Go process, own seeds), so they run
+        # side by side: GNU Go thinks in its own process while the GIL is free.
+        with ThreadPoolExecutor(len(makers)) as pool:
+            futures = [(name, pool.submit(winrate_vs_gnugo, make, n_games, level, n, komi, seed))
+                       for name, make in makers]
+        for name, fut in futures:
+            r = fut.result()
             records[name] = r.pop("records")
             metrics[f"{name}_winrate_vs_gnugo"] = r["winrate"]
             metrics[f"{name}_winrate_ci_low"] = r["ci_low"]

@@ -169,13 +169,15 @@ def play_expert_games(n_games: int, level: int = 1, board_size: int = 9, komi: f
 
 def generate_games(n_games: int, level: int, board_size: int, komi: float, seed: int, workers: int,
                    out_dir: str | Path, opening_moves: tuple[int, int] = (2, 4),
-                   test_fraction: float = 0.2, progress: Callable[[int, int], None] | None = None) -> dict:
+                   test_fraction: float = 0.2, progress: Callable[[int, int], None] | None = None,
+                   opening_in_tables: bool = True) -> dict:
     """Play expert games and write ``out_dir``/sgf/game_XXXXX.sgf, train.npz and test.npz.
 
     Each SGF is written (atomically) as its game ends; a rerun after a kill
     reads the SGFs of the same board size and komi back and plays only the
     missing games (each game depends on (seed, index) only, so the result is
-    the same as an uninterrupted run). Games without a usable result
+    the same as an uninterrupted run). ``opening_in_tables=False`` leaves the
+    random opening moves out of the tables (``positions_from_records``). Games without a usable result
     (OpenSpiel rejected a move) are kept as SGF but left out of the tables.
     Returns a summary: counts, seconds, games/s (of the games played now),
     Black's win rate, mean length, and the paths written.
@@ -198,7 +200,7 @@ def generate_games(n_games: int, level: int, board_size: int, komi: float, seed:
     seconds = time.perf_counter() - start
     played = n_games - len([i for i in done if i < n_games])
     usable = [i for i, r in enumerate(records) if r.result]
-    table = positions_from_records([records[i] for i in usable], usable)
+    table = positions_from_records([records[i] for i in usable], usable, skip_opening=not opening_in_tables)
     train, test = split_by_game(table, test_fraction, seed)
     save_table(out / "train.npz", train)
     save_table(out / "test.npz", test)

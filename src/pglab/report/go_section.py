@@ -91,12 +91,16 @@ def go_phase1_section(t: Tracked) -> Section | None:
 
     sl_us, ro_us = run.get("sl_us_per_move"), run.get("rollout_us_per_move")
     ratio = run.get("sl_over_rollout_time")
+    play_us, rate = run.get("rollout_us_per_move_playout"), run.get("rollout_playouts_per_second")
+    numpy_us = run.get("rollout_us_per_move_numpy")
     us = lambda v: "–" if v is None else (f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs")  # noqa: E731
     rows = [
         ["SL policy p_σ", f"{sl_acc:.1%}", f"{paper['sl_test_accuracy']:.1%} (all features "
          f"{paper['sl_test_accuracy_all_features']:.1%}; prior art {paper['prior_art_accuracy']:.1%})",
          us(sl_us), "3 ms (GPU)", _wilson(head, "sl") if games else "not played"],
-        ["rollout policy p_π", f"{ro_acc:.1%}", f"{paper['rollout_test_accuracy']:.1%}", us(ro_us), "2 µs",
+        ["rollout policy p_π", f"{ro_acc:.1%}", f"{paper['rollout_test_accuracy']:.1%}",
+         us(ro_us) + (f"; {play_us:.1f} µs inside compiled playouts ({rate:,.0f} playouts/s)" if play_us else "")
+         + (f"; numpy path {us(numpy_us)}" if numpy_us else ""), "2 µs",
          _wilson(head, "rollout") if games else "not played"],
         ["uniform random", f"{uniform:.1%}", "–", "–", "–", "–"],
     ]
@@ -125,9 +129,14 @@ def go_phase1_section(t: Tracked) -> Section | None:
                              if sl_acc < paper["prior_art_accuracy"] else "")
                           + f" ({head['sl_epochs_run']} epochs on one CPU thread, a small net, "
                             f"{res['positions_train']:,} training positions)")
-    if ro_us is not None and ro_us > 10 * paper["rollout_us_per_move"]:
-        shortfalls.append(f"p_π takes {us(ro_us)} per move from Python/numpy, not AlphaGo's 2 µs in C++, so the "
-                          f"speed gap to p_σ is {ratio:.1f}×, not 1500×")
+    fast_us = play_us if play_us is not None else ro_us
+    if fast_us is not None and fast_us > 10 * paper["rollout_us_per_move"]:
+        shortfalls.append(f"p_π takes {us(fast_us)} per move, not AlphaGo's 2 µs in C++, so the "
+                          f"speed gap to p_σ is {sl_us / fast_us:.1f}×, not 1500×")
+    elif play_us is not None and ratio:
+        shortfalls.append(f"p_π's move inside a compiled playout takes {play_us:.1f} µs (AlphaGo 2 µs), but one "
+                          f"move chosen from a pyspiel state costs {us(ro_us)} (the state's history is replayed), "
+                          f"so p_σ / p_π is {sl_us / play_us:.0f}× inside playouts and {ratio:.1f}× per agent move")
     if games:
         shortfalls.append(f"without search p_σ wins {_wilson(head, 'sl')} and p_π {_wilson(head, 'rollout')} of "
                           f"{games} games against GNU Go level {head['gnugo_level']}")
