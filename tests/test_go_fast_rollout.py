@@ -148,3 +148,15 @@ def test_from_checkpoint_and_bad_inputs(tmp_path):
     board.play(40)
     with pytest.raises(ValueError, match="illegal"):
         board.play(40)
+
+
+def test_rollout_agent_fast_path_plays_the_numpy_moves():
+    """Same logits and mask, same random stream: the compiled agent picks the numpy agent's moves."""
+    from pglab.go.agents import RolloutAgent
+
+    policy = random_policy(6)
+    states = sample_states(40, 9, 7.5, seed=8)
+    fast, slow = RolloutAgent(policy, seed=3), RolloutAgent(policy, seed=3, fast=False)
+    assert fast.fast and not slow.fast
+    assert [fast.select_action(s) for s in states] == [slow.select_action(s) for s in states]
+    assert not RolloutAgent(RolloutPolicy(tactical=True)).fast

@@ -114,3 +114,21 @@ def test_split_is_by_game(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"junk")
     with pytest.raises(ValueError, match="corrupt position table .*bad.npz"):
         load_table(tmp_path / "bad.npz")
+
+
+def test_skip_opening_leaves_the_random_moves_out():
+    rng = np.random.default_rng(0)
+    state, moves = make_game(5, 0.5).new_initial_state(), []
+    for _ in range(8):
+        a = int(rng.choice([x for x in state.legal_actions() if x != 25]))
+        state.apply_action(a)
+        moves.append(a)
+    rec = GameRecord(5, 0.5, moves, "B+1.5", info={"opening_moves": 3})
+    full = positions_from_records([rec])
+    expert = positions_from_records([rec], skip_opening=True)
+    assert len(full) == 8 and len(expert) == 5
+    # the same positions as the full table's rows 3.., with the opening in the history
+    assert np.array_equal(expert.boards, full.boards[3:])
+    assert np.array_equal(expert.moves, full.moves[3:])
+    assert np.array_equal(expert.history, full.history[3:])
+    assert np.array_equal(expert.legal, full.legal[3:])

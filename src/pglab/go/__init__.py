@@ -16,6 +16,8 @@ Modules (one job each):
     checkpoint    state_dict checkpoints (I/O, ``torch.load(weights_only=True)``)
     train_sl      supervised training of p_sigma with 8-fold symmetry augmentation
     rollout       the fast rollout policy p_pi (linear softmax over 3x3 patterns)
+    fast_board    an incremental Go board in numba with pyspiel's rules (strings, ko, superko, score)
+    fast_rollout  p_pi playouts on the compiled board (``FastRollout``: µs per move, for MCTS)
     agents        random / rollout / SL agents: ``select_action(state) -> action``
     env           a batched TorchRL self-play environment over pyspiel states
     measure       accuracies, microseconds per move, win rates with CIs

@@ -12,7 +12,9 @@ from (seed, game index) alone, so the games do not depend on ``workers``.
 from __future__ import annotations
 
 import multiprocessing as mp
+import sys
 import time
+from contextlib import contextmanager
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from collections.abc import Callable
@@ -86,6 +88,30 @@ def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int
     return record
 
 
+@contextmanager
+def _without_main_module():
+    """Spawned workers skip re-running the parent's ``__main__`` (a stage driver).
+
+    A spawned child imports the parent's main script before it unpickles its
+    job; for ``experiments/go_expert_data.py`` that is MLflow and the stage
+    runner, ≈ 7 CPU-seconds per worker (a minute of wall time on a loaded
+    machine) for nothing: the worker needs only this module. The workers are
+    started by the first ``submit``, so hiding the script's path for that call
+    is enough.
+    """
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    spec = getattr(main, "__spec__", None)
+    if main is None or path is None or spec is not None:
+        yield
+        return
+    del main.__file__
+    try:
+        yield
+    finally:
+        main.__file__ = path
+
+
 def _init_worker(level: int, board_size: int, komi: float) -> None:
     _WORKER["client"] = GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=60.0)
     _WORKER["level"] = level
@@ -149,7 +175,8 @@ def play_expert_games(n_games: int, level: int = 1, board_size: int = 9, komi: f
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=_init_worker,
                              initargs=(level, board_size, komi)) as pool:
-        pending = {pool.submit(_play_indexed, job) for job in jobs}
+        with _without_main_module():
+            pending = {pool.submit(_play_indexed, job) for job in jobs}
         try:
             while pending:
                 finished_now, pending = wait(pending, timeout=stall_seconds, return_when=FIRST_COMPLETED)
