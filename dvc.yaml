@@ -140,6 +140,80 @@ stages:
           x: epoch
           y: test_accuracy
 
+  go_rl:
+    cmd: python experiments/go_rl.py
+    deps:
+      - experiments/go_rl.py
+      - src/pglab/go
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+      - data/go/sl/sl_policy.pt
+    params:
+      - profile
+      - seed
+      - go_rl
+      - go_expert_data.board_size
+      - go_expert_data.komi
+      - experiments/profiles/tiny.yaml:
+          - go_rl
+          - go_expert_data
+      - experiments/profiles/paper.yaml:
+          - go_rl
+    outs:
+      # rl_policy.pt (p_rho, loaded by go_eval), train_state.pt (resume after a kill)
+      - data/go/rl:
+          persist: true
+    metrics:
+      - metrics/go_rl.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/go_rl/winrate.csv:
+          cache: false
+          persist: true
+          x: iteration
+          y: winrate
+      - plots/go_rl/training.csv:
+          cache: false
+          persist: true
+          x: iteration
+          y: train_winrate
+
+  go_value:
+    cmd: python experiments/go_value.py
+    deps:
+      - experiments/go_value.py
+      - src/pglab/go
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+      - data/go/sl/sl_policy.pt
+      - data/go/rl/rl_policy.pt
+    params:
+      - profile
+      - seed
+      - go_value
+      - go_expert_data.komi
+      - experiments/profiles/tiny.yaml:
+          - go_value
+          - go_expert_data
+      - experiments/profiles/paper.yaml:
+          - go_value
+    outs:
+      # value_net.pt (v_theta on one position per game, loaded by go_eval), value_net_all_positions.pt,
+      # datasets.npz (the generated positions, reused after a kill during training)
+      - data/go/value:
+          persist: true
+    metrics:
+      - metrics/go_value.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/go_value/mse.csv:
+          cache: false
+          persist: true
+          x: epoch
+          y: test_mse
+
   report:
     cmd: python experiments/report.py
     deps:
@@ -156,6 +230,11 @@ stages:
       - metrics/go_expert_data.json
       - metrics/go_sl.json
       - plots/go_sl/accuracy.csv
+      - metrics/go_rl.json
+      - plots/go_rl/winrate.csv
+      - plots/go_rl/training.csv
+      - metrics/go_value.json
+      - plots/go_value/mse.csv
     params:
       - profile
       - report

@@ -84,5 +84,36 @@ go_sl:
     level: 1           # GNU Go level of the opponent
     timing_states: 200 # random mid-game positions timed at batch 1
 
+go_rl:
+  # AlphaGo phase 2 (Silver et al. 2016): p_rho starts at p_sigma and plays n games per iteration
+  # against an opponent drawn uniformly from a pool of its earlier snapshots; REINFORCE with z = +-1.
+  iterations: 32       # AlphaGo: 10,000 iterations of 128 games; ~3.5 s per iteration here (1 thread)
+  games: 32            # n games per iteration, p_rho Black in half of them
+  lr: 0.0003
+  optimizer: adam      # adam | sgd (AlphaGo: SGD, lr 0.001)
+  snapshot_every: 4    # k: rho joins the pool every k iterations (AlphaGo: 500)
+  eval_every: 8        # win rate vs p_sigma on fresh games (Wilson 95% CIs) every this many iterations
+  eval_games: 64
+  final_eval_games: 200  # the headline rl_vs_sl_winrate
+
+go_value:
+  # AlphaGo phase 3: v_theta on one position per self-play game (U ~ unif{1..u_max}: p_sigma before U,
+  # a random move at U, p_rho after; z for the player to move at U+1) vs all positions of fewer games.
+  games: 1500          # = positions of the one-per-game set (minus games that end before U)
+  u_max: 50            # 9x9 games last ~55 moves here (AlphaGo: 450 on 19x19)
+  batch: 64            # games played at once (batched inference)
+  test_fraction: 0.25  # split by game
+  net:                 # pglab.go.networks.ValueNet (AlphaGo: 13 layers x 192 filters + 256 fc)
+    filters: 32
+    layers: 4
+    first_kernel: 5
+    hidden: 64
+  train:               # pglab.go.train_value.ValueConfig, the same for both datasets
+    epochs: 20
+    batch_size: 128
+    lr: 0.001
+    weight_decay: 0.0001
+    symmetries: true
+
 report:
   title: "pglab: policy optimization, measured"

@@ -26,4 +26,15 @@ go_sl:
   evaluation:
     games: 100
     timing_states: 500
+go_rl:
+  iterations: 1000     # ~1 h on one core
+  games: 64
+  snapshot_every: 50
+  eval_every: 50
+  eval_games: 200
+  final_eval_games: 1000
+go_value:
+  games: 20000
+  train:
+    epochs: 30
 report: {}

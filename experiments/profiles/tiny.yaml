@@ -33,4 +33,22 @@ go_sl:
   evaluation:
     games: 4
     timing_states: 20
+go_rl:
+  iterations: 4
+  games: 6
+  snapshot_every: 2
+  eval_every: 4
+  eval_games: 6
+  final_eval_games: 12
+go_value:
+  games: 100           # > 2 * 7 * 7 moves: the all-positions set has >= 2 games
+  u_max: 20
+  batch: 100
+  net:
+    filters: 8
+    layers: 3
+    hidden: 16
+  train:
+    epochs: 3
+    batch_size: 16
 report: {}
