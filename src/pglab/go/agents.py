@@ -124,15 +124,36 @@ class RolloutAgent:
         return _choose(logits, legal, self.greedy, self.temperature, self.rng)
 
 
-AGENT_KINDS = ("random", "rollout", "sl")
+AGENT_KINDS = ("random", "rollout", "sl", "mcts")
 
 
-def make_agent(kind: str, checkpoint: str | None = None, seed=0, greedy: bool | None = None) -> Agent:
-    """An agent by name: 'random', 'rollout' or 'sl' (the last two need a checkpoint)."""
+def make_agent(kind: str, checkpoint: str | None = None, seed=0, greedy: bool | None = None,
+               value_checkpoint: str | None = None, rollout_checkpoint: str | None = None,
+               lam: float = 0.5, simulations: int = 200, c_puct: float = 5.0, batch_size: int = 8) -> Agent:
+    """An agent by name: 'random', 'rollout', 'sl' or 'mcts' (all but 'random' need a checkpoint).
+
+    'mcts' is PUCT search (``pglab.go.mcts``) with p_sigma priors from ``checkpoint``, leaf value
+    (1 - lam) v_theta + lam z from ``value_checkpoint`` (needed if lam < 1) and p_pi rollouts from
+    ``rollout_checkpoint`` (needed if lam > 0).
+    """
     from .checkpoint import load_model
 
     if kind == "random":
         return RandomAgent(seed)
+    if kind == "mcts":
+        from .mcts import MCTSAgent, MCTSConfig, build_mcts
+
+        if checkpoint is None:
+            raise ValueError("agent 'mcts' needs a policy checkpoint for its priors")
+        if lam < 1 and value_checkpoint is None:
+            raise ValueError(f"agent 'mcts' with lambda {lam:g} < 1 needs a value checkpoint")
+        if lam > 0 and rollout_checkpoint is None:
+            raise ValueError(f"agent 'mcts' with lambda {lam:g} > 0 needs a rollout checkpoint")
+        mcts = build_mcts(load_model(checkpoint, "policy"),
+                          load_model(value_checkpoint, "value") if lam < 1 else None,
+                          load_model(rollout_checkpoint, "rollout") if lam > 0 else None, lam,
+                          MCTSConfig(simulations=simulations, c_puct=c_puct, batch_size=batch_size), seed)
+        return MCTSAgent(mcts, name=f"mcts_lambda_{lam:g}")
     if kind not in AGENT_KINDS:
         raise ValueError(f"unknown agent {kind!r}: expected one of {', '.join(AGENT_KINDS)}")
     if checkpoint is None:

@@ -153,6 +153,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--komi", type=float, default=7.5, help="initial komi (default: 7.5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the agent's sampling (default: 0)")
     parser.add_argument("--sample", action="store_true", help="sample moves instead of playing the policy's argmax")
+    mcts = parser.add_argument_group("mcts agent (PUCT search with the --checkpoint policy as priors)")
+    mcts.add_argument("--value-checkpoint", help="value network v_theta (needed if --lam < 1)")
+    mcts.add_argument("--rollout-checkpoint", help="rollout policy p_pi (needed if --lam > 0)")
+    mcts.add_argument("--lam", type=float, default=0.5, help="leaf value (1 - lam) v + lam z (default: 0.5)")
+    mcts.add_argument("--simulations", type=int, default=200, help="simulations per move (default: 200)")
+    mcts.add_argument("--c-puct", type=float, default=5.0, help="PUCT exploration constant (default: 5)")
+    mcts.add_argument("--batch-size", type=int, default=8, help="leaves per network call (default: 8)")
     return parser
 
 
@@ -170,7 +177,11 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)  # batch-1 inference: extra threads only add latency
     try:
         greedy = None if args.agent == "random" else not args.sample
-        agent = make_agent(args.agent, args.checkpoint, seed=args.seed, greedy=greedy)
+        extra = {}
+        if args.agent == "mcts":
+            extra = dict(value_checkpoint=args.value_checkpoint, rollout_checkpoint=args.rollout_checkpoint,
+                         lam=args.lam, simulations=args.simulations, c_puct=args.c_puct, batch_size=args.batch_size)
+        agent = make_agent(args.agent, args.checkpoint, seed=args.seed, greedy=greedy, **extra)
         engine = GtpEngine(agent, args.board_size, args.komi)
     except ValueError as err:
         print(f"pglab go gtp: error: {err}", file=sys.stderr)

@@ -1,0 +1,48 @@
+"""The ``mcts`` agent kind: make_agent and ``pglab go gtp --agent mcts`` (GTP genmove through the search)."""
+import io
+
+import pytest
+import torch
+
+from pglab.go.agents import make_agent
+from pglab.go.checkpoint import save_checkpoint
+from pglab.go.gtp_engine import GtpEngine, main
+from pglab.go.mcts import MCTSAgent
+from pglab.go.networks import PolicyNet, ValueNet
+from pglab.go.rollout import RolloutPolicy
+
+
+@pytest.fixture()
+def checkpoints(tmp_path):
+    torch.manual_seed(0)
+    return {"policy": save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2)),
+            "value": save_checkpoint(tmp_path / "v.pt", ValueNet(board_size=5, filters=4, layers=2, hidden=8)),
+            "rollout": save_checkpoint(tmp_path / "ro.pt", RolloutPolicy())}
+
+
+def test_make_agent_builds_the_search_with_the_right_parts(checkpoints):
+    agent = make_agent("mcts", str(checkpoints["policy"]), value_checkpoint=str(checkpoints["value"]),
+                       rollout_checkpoint=str(checkpoints["rollout"]), lam=0.5, simulations=12, batch_size=4)
+    assert isinstance(agent, MCTSAgent) and agent.name == "mcts_lambda_0.5"
+    assert agent.mcts.config.simulations == 12 and agent.mcts.evaluator.lam == 0.5
+    with pytest.raises(ValueError, match="value checkpoint"):
+        make_agent("mcts", str(checkpoints["policy"]), lam=0.0)
+    with pytest.raises(ValueError, match="rollout checkpoint"):
+        make_agent("mcts", str(checkpoints["policy"]), value_checkpoint=str(checkpoints["value"]), lam=1.0)
+
+
+def test_gtp_engine_plays_mcts_moves(checkpoints):
+    agent = make_agent("mcts", str(checkpoints["policy"]), value_checkpoint=str(checkpoints["value"]), lam=0.0,
+                       simulations=8, batch_size=4)
+    engine = GtpEngine(agent, board_size=5, komi=0.5)
+    out = io.StringIO()
+    engine.serve(io.StringIO("play b C3\ngenmove w\ngenmove b\nquit\n"), out)
+    answers = out.getvalue().split("\n\n")
+    assert answers[0] == "=" and answers[1].startswith("= ") and answers[2].startswith("= ")
+    assert answers[1] != "= C3" and agent.mcts.simulations_run >= 16
+
+
+def test_main_rejects_an_mcts_agent_without_its_value_net(checkpoints, capsys):
+    assert main(["--agent", "mcts", "--checkpoint", str(checkpoints["policy"]), "--lam", "0.5",
+                 "--rollout-checkpoint", str(checkpoints["rollout"]), "--board-size", "5"]) == 2
+    assert "value checkpoint" in capsys.readouterr().err
