@@ -140,6 +140,39 @@ stages:
           x: epoch
           y: test_accuracy
 
+  go_eval:
+    cmd: python experiments/go_eval.py
+    deps:
+      - experiments/go_eval.py
+      - src/pglab/go
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+      - data/go/sl
+      - data/go/rl/rl_policy.pt
+      - data/go/value/value_net.pt
+    params:
+      - profile
+      - seed
+      - go_eval
+      - experiments/profiles/tiny.yaml:
+          - go_eval
+      - experiments/profiles/paper.yaml:
+          - go_eval
+    outs:
+      # sgf/ (one file per tournament game, written as it ends: a killed run resumes from them)
+      - data/go/eval:
+          persist: true
+    metrics:
+      - metrics/go_eval.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/go_eval/elo.csv:
+          cache: false
+          persist: true
+          x: entrant
+          y: elo
+
   report:
     cmd: python experiments/report.py
     deps:
@@ -156,6 +189,8 @@ stages:
       - metrics/go_expert_data.json
       - metrics/go_sl.json
       - plots/go_sl/accuracy.csv
+      - metrics/go_eval.json
+      - plots/go_eval/elo.csv
     params:
       - profile
       - report

@@ -84,5 +84,41 @@ go_sl:
     level: 1           # GNU Go level of the opponent
     timing_states: 200 # random mid-game positions timed at batch 1
 
+go_eval:
+  # AlphaGo's search (Silver et al. 2016): PUCT MCTS with p_sigma priors and leaf value
+  # (1 - lambda) v_theta + lambda z (z: a p_pi rollout), in a round-robin tournament with the policies
+  # and GNU Go; Elo by a Bradley-Terry fit with bootstrap CIs. ~4 min on 2 cores.
+  board_size: 9
+  komi: 7.5
+  checkpoints:         # written by go_sl, go_rl and go_value
+    sl: data/go/sl/sl_policy.pt
+    rollout: data/go/sl/rollout_policy.pt
+    rl: data/go/rl/rl_policy.pt
+    value: data/go/value/value_net.pt
+  policies: [random, rollout, sl, rl]   # without search; p_sigma / p_rho sample their moves
+  lambdas: [0.0, 0.5, 1.0]              # one MCTS entrant per mixing constant
+  mcts:                # pglab.go.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
+    simulations: 16    # per move: the numpy rollouts make lambda > 0 ~6x slower than lambda = 0 (4 min budget)
+    c_puct: 5.0
+    batch_size: 16     # leaves per network call and rollout batch, with virtual loss
+    virtual_loss: 1.0
+    max_seconds: 0.0   # no wall-clock cap: games depend on params and seed only
+    reuse_tree: true
+  gnugo_levels: [1]    # the lowest level is the Elo anchor
+  games_per_pair: 2    # colours alternate
+  skip_pairs:          # pairs that do not play: the weakest policies' games against MCTS are the longest
+    - [random, mcts_lambda_0]
+    - [random, mcts_lambda_0.5]
+    - [random, mcts_lambda_1]
+    - [rollout, mcts_lambda_0.5]
+    - [rollout, mcts_lambda_1]
+  policy_sampling: true
+  rollout_impl: numpy  # numpy (rollout.playout_batch) or fast (fast_rollout.FastRollout, once merged)
+  elo:
+    anchor_rating: 0.0 # GNU Go at the lowest level
+    bootstrap: 1000
+    ridge: 0.001
+  workers: 0           # game processes (0 = every CPU)
+
 report:
   title: "pglab: policy optimization, measured"

@@ -67,6 +67,14 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
         assert iv["lo"] <= iv["value"] <= iv["hi"]
 
 
+def test_go_eval_writes_mcts_elo_with_cis(repo):
+    m = json.loads((repo["path"] / "metrics" / "go_eval.json").read_text())
+    for lam in yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["go_eval"]["lambdas"]:
+        iv = m["headline"][f"mcts_lambda_{lam:g}_elo"]
+        assert iv["lo"] <= iv["value"] <= iv["hi"]
+    assert m["run"]["profile"] == "tiny"
+
+
 def test_second_repro_does_nothing(repo):
     out = run([str(BIN / "dvc"), "repro"], repo["path"], repo["env"])
     assert "Running stage" not in out.stdout

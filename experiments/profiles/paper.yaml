@@ -26,4 +26,9 @@ go_sl:
   evaluation:
     games: 100
     timing_states: 500
+go_eval:
+  mcts:
+    simulations: 200
+  games_per_pair: 10
+  gnugo_levels: [1, 5]
 report: {}

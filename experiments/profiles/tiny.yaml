@@ -33,4 +33,16 @@ go_sl:
   evaluation:
     games: 4
     timing_states: 20
+go_eval:
+  board_size: 7
+  komi: 5.5
+  policies: [random, sl]
+  lambdas: [0.0, 1.0]
+  mcts:
+    simulations: 4
+    batch_size: 4
+  games_per_pair: 1
+  skip_pairs: []
+  elo:
+    bootstrap: 100
 report: {}

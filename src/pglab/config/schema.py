@@ -6,6 +6,7 @@ import inspect
 from typing import Any
 
 from pglab.config.gait_schema import GAIT
+from pglab.config.go_eval_schema import GO_EVAL
 from pglab.config.go_schema import GO_EXPERT_DATA, GO_SL
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
 from pglab.estimators.registry import ESTIMATORS
@@ -88,6 +89,7 @@ PARAMS = Dict(
         "gait": GAIT,
         "go_expert_data": GO_EXPERT_DATA,
         "go_sl": GO_SL,
+        "go_eval": GO_EVAL,
         "report": REPORT,
     }
 )

@@ -1,0 +1,121 @@
+"""Stage ``go_eval`` end to end on a tiny 7x7 budget with small untrained networks: metrics, SGF games,
+resume after a lost game file, and bad params failing first with the key named."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from pglab.config import ParamsError, load_params
+from pglab.go.checkpoint import save_checkpoint
+from pglab.go.gtp_client import gnugo_available
+from pglab.go.networks import PolicyNet, ValueNet
+from pglab.go.rollout import RolloutPolicy
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
+
+EVAL = {
+    "board_size": 7, "komi": 5.5,
+    "checkpoints": {"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
+    "policies": ["random", "sl", "rl"], "lambdas": [0.0, 1.0],
+    "mcts": {"simulations": 4, "c_puct": 5.0, "batch_size": 4, "virtual_loss": 1.0, "max_seconds": 0.0,
+             "reuse_tree": True},
+    "gnugo_levels": [1], "games_per_pair": 1, "skip_pairs": [["random", "mcts_lambda_1"]],
+    "policy_sampling": True, "rollout_impl": "numpy",
+    "elo": {"anchor_rating": 100.0, "bootstrap": 50, "ridge": 0.001}, "workers": 2,
+}
+NAMES = ["random", "sl", "rl", "mcts_lambda_0", "mcts_lambda_1", "gnugo_l1"]
+
+
+def write_params(directory: Path, section=None) -> Path:
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["profile"] = "default"
+    params["go_eval"] = section or EVAL
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "params.yaml"
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    return path
+
+
+def run_driver(directory: Path) -> int:
+    spec = importlib.util.spec_from_file_location("go_eval_driver", ROOT / "experiments" / "go_eval.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
+        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
+                                argv=["--params", str(directory / "params.yaml")])
+
+
+def metrics(d: Path) -> dict:
+    return json.loads((d / "metrics" / "go_eval.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    d = tmp_path_factory.mktemp("go_eval")
+    torch.manual_seed(0)
+    save_checkpoint(d / "ck" / "sl.pt", PolicyNet(board_size=7, filters=8, layers=3))
+    save_checkpoint(d / "ck" / "rl.pt", PolicyNet(board_size=7, filters=8, layers=3))
+    save_checkpoint(d / "ck" / "value.pt", ValueNet(board_size=7, filters=8, layers=3, hidden=16))
+    save_checkpoint(d / "ck" / "rollout.pt", RolloutPolicy())
+    write_params(d)
+    assert run_driver(d) == 0
+    return d
+
+
+def test_stage_writes_elo_with_cis_games_and_sgf(stage):
+    m = metrics(stage)
+    head = m["headline"]
+    n_games = len(NAMES) * (len(NAMES) - 1) // 2 - 1  # round robin, one pair skipped
+    assert head["games"] == n_games and len(m["results"]["games"]) == n_games
+    assert set(head["elo"]) == set(NAMES)
+    assert head["elo"]["gnugo_l1"] == {"value": 100.0, "lo": 100.0, "hi": 100.0}  # the anchor
+    for lam in ("0", "1"):
+        iv = head[f"mcts_lambda_{lam}_elo"]
+        assert iv["lo"] <= iv["value"] <= iv["hi"]
+    wr = head["best_agent_winrate_vs_gnugo_level1"]
+    assert wr["games"] == 1 and 0.0 <= wr["lo"] <= wr["value"] <= wr["hi"] <= 1.0
+    assert head["best_agent"] in NAMES and head["best_agent"] != "gnugo_l1"
+    sgfs = sorted((stage / "data" / "go" / "eval" / "sgf").glob("game_*.sgf"))
+    assert len(sgfs) == n_games
+    assert all(g["result"] for g in m["results"]["games"])
+    assert m["run"]["simulations_per_second"]["mcts_lambda_0"] > 0
+    assert len(m["results"]["sample_game"]["final_board"]) == 7
+    rows = (stage / "plots" / "go_eval" / "elo.csv").read_text().splitlines()
+    assert rows[0].startswith("entrant,") and len(rows) == len(NAMES) + 1
+
+
+def test_stage_resumes_from_its_sgf_files(stage):
+    before = metrics(stage)
+    next((stage / "data" / "go" / "eval" / "sgf").glob("game_0003_*.sgf")).unlink()
+    assert run_driver(stage) == 0
+    after = metrics(stage)
+    assert after["run"]["games_played_now"] == 1
+    assert after["headline"] == before["headline"] and after["results"] == before["results"]
+
+
+def test_bad_params_name_the_key(tmp_path):
+    bad = json.loads(json.dumps(EVAL))
+    bad["skip_pairs"] = [["random", "mcts_lambda_0.5"]]
+    with pytest.raises(ParamsError, match=r"go_eval.skip_pairs\[0\]\[1\]: must be one of"):
+        load_params(write_params(tmp_path / "a", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["mcts"]["simulations"] = 0
+    with pytest.raises(ParamsError, match=r"go_eval.mcts.simulations: must be an integer >= 1"):
+        load_params(write_params(tmp_path / "b", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["lambdas"] = [0.5, 1.5]
+    with pytest.raises(ParamsError, match=r"go_eval.lambdas\[1\]"):
+        load_params(write_params(tmp_path / "c", bad))
+
+
+def test_missing_checkpoint_stops_before_any_game(tmp_path):
+    write_params(tmp_path)
+    with pytest.raises(SystemExit, match="go_eval.checkpoints.sl"):
+        run_driver(tmp_path)
+    assert not (tmp_path / "data" / "go" / "eval").exists()
