@@ -174,3 +174,7 @@ SECTIONS.append(gait_section)
 from pglab.report.go_section import go_phase1_section  # noqa: E402  (lecture order: §9.5.2 after §9.5.1)
 
 SECTIONS.append(go_phase1_section)
+
+from pglab.report.go_eval_section import go_eval_section  # noqa: E402  (after phase 1 and 2)
+
+SECTIONS.append(go_eval_section)

@@ -1,0 +1,83 @@
+"""MCTS simulations/s with and without batched network evaluation, and a 200-simulation game vs GNU Go.
+
+    python benchmarks/go_mcts_throughput.py [--sims 200] [--states 3] [--game] [--value PATH] ...
+
+Side by side on the same positions (random mid-game 9x9 states), one torch
+thread: for each λ in {0, 0.5, 1}, simulations/s at batch size 1
+(sequential search) and at the batched sizes, and the ratio. With ``--game``
+it also plays one game of MCTS (``--game-lambda``, ``--sims``) against GNU Go
+level 1 and prints its wall time (the issue's goal: < 60 s on one core).
+Numbers from a shared machine are noisy: run it when the machine is idle.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sl", default="data/go/sl/sl_policy.pt")
+    ap.add_argument("--rollout", default="data/go/sl/rollout_policy.pt")
+    ap.add_argument("--value", default="data/go/value/value_net.pt",
+                    help="value net checkpoint (a random ValueNet if missing: the speed is the same)")
+    ap.add_argument("--sims", type=int, default=200)
+    ap.add_argument("--states", type=int, default=3)
+    ap.add_argument("--batches", type=int, nargs="+", default=[1, 8, 16])
+    ap.add_argument("--lambdas", type=float, nargs="+", default=[0.0, 0.5, 1.0])
+    ap.add_argument("--game", action="store_true", help="also time one game against GNU Go level 1")
+    ap.add_argument("--game-lambda", type=float, default=0.0)
+    ap.add_argument("--game-batch", type=int, default=16)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+
+    from pathlib import Path
+
+    from pglab.go.checkpoint import load_model
+    from pglab.go.gtp_client import GtpClient
+    from pglab.go.match import AgentPlayer, GtpPlayer, play_game
+    from pglab.go.measure import sample_states
+    from pglab.go.mcts import MCTSAgent, MCTSConfig, build_mcts
+    from pglab.go.networks import ValueNet
+
+    sl, ro = load_model(args.sl, "policy"), load_model(args.rollout, "rollout")
+    if Path(args.value).is_file():
+        vn = load_model(args.value, "value")
+    else:
+        print(f"(no {args.value}: a random ValueNet of the default size stands in; speed only)")
+        vn = ValueNet(sl.board_size, sl.config["in_planes"]).eval()
+    states = sample_states(args.states, sl.board_size, 7.5, seed=1, max_moves=30)
+    print(f"{args.sims} simulations from {len(states)} positions, torch threads = 1")
+    print(f"{'lambda':>6} " + " ".join(f"{'batch ' + str(b):>10}" for b in args.batches) + "   best/batch-1")
+    for lam in args.lambdas:
+        rates = []
+        for b in args.batches:
+            m = build_mcts(sl, vn, ro, lam, MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False), seed=0)
+            m.search(states[0].clone())  # warm-up
+            m.simulations_run = 0
+            t = time.perf_counter()
+            for s in states:
+                m.search(s)
+            rates.append(m.simulations_run / (time.perf_counter() - t))
+        print(f"{lam:>6g} " + " ".join(f"{r:>8.0f}/s" for r in rates) + f"   {max(rates) / rates[0]:.1f}x")
+
+    if args.game:
+        m = build_mcts(sl, vn, ro, args.game_lambda, MCTSConfig(simulations=args.sims, batch_size=args.game_batch),
+                       seed=0)
+        agent = MCTSAgent(m, name=f"mcts_lambda_{args.game_lambda:g}")
+        client = GtpClient.gnugo(level=1, board_size=sl.board_size, komi=7.5)
+        try:
+            t = time.perf_counter()
+            rec = play_game(AgentPlayer(agent), GtpPlayer(client), sl.board_size, 7.5, scorer=client)
+            dt = time.perf_counter() - t
+        finally:
+            client.close()
+        print(f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}) as Black vs "
+              f"GNU Go level 1: {dt:.1f} s, {len(rec.moves)} moves, {rec.result}; "
+              f"{m.simulations_run / dt:.0f} simulations/s over the game")
+
+
+if __name__ == "__main__":
+    main()

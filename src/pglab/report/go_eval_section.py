@@ -1,0 +1,151 @@
+"""Report section for stage ``go_eval``: AlphaGo's search and its tournament on a small board (SPEC section 8).
+
+Reads metrics/go_eval.json and plots/go_eval/elo.csv only: the Elo table of
+every entrant with bootstrap CIs beside AlphaGo's Extended Data Table 7, the
+λ ablation (our MCTS at λ = 0, 0.5, 1 beside AlphaGo's vp / rvp / rp), the
+best agent's win rate against GNU Go, simulations/s, and the final position
+of a sample game against GNU Go from the stored move record.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import matplotlib.pyplot as plt
+
+from pglab.report import figures
+
+if TYPE_CHECKING:
+    from pglab.report.sections import Section, Tracked
+
+LABELS = {"random": "uniform random (no search)", "rollout": "rollout policy p_π (no search)",
+          "sl": "SL policy p_σ (no search)", "rl": "RL policy p_ρ (no search)"}
+
+
+def label(name: str) -> str:
+    if name.startswith("mcts_lambda_"):
+        return f"MCTS, p_σ priors, λ = {name.removeprefix('mcts_lambda_')}"
+    if name.startswith("gnugo_l"):
+        return f"GNU Go level {name.removeprefix('gnugo_l')}"
+    return LABELS.get(name, name)
+
+
+def _num(x: float, digits: int) -> str:
+    s = f"{x:.{digits}f}"
+    return s.lstrip("-") if float(s) == 0 else s  # no "-0"
+
+
+def _iv(iv: dict, digits: int = 0) -> str:
+    return f"{_num(iv['value'], digits)} [{_num(iv['lo'], digits)}, {_num(iv['hi'], digits)}]"
+
+
+def _lam(key: str) -> float:
+    return float(key.removeprefix("mcts_lambda_").removesuffix("_elo"))
+
+
+def _lambda_figure(elo_rows, paper: dict, ours_to_paper: dict) -> str:
+    mcts = elo_rows[elo_rows["kind"] == "mcts"].sort_values("lam")
+    fig, axes = plt.subplots(1, 2, figsize=(6.8, 2.7), squeeze=False)
+    ax = axes[0][0]
+    lam = mcts["lam"].astype(float)
+    ax.errorbar(lam, mcts["elo"], yerr=[mcts["elo"] - mcts["lo"], mcts["hi"] - mcts["elo"]], fmt="o-",
+                color="#1f77b4", capsize=3)
+    ax.set_xlabel("mixing constant λ (0 = value net only, 1 = rollouts only)")
+    ax.set_ylabel("Elo (GNU Go anchor), 95% CI")
+    ax.set_title("pglab, 9×9", fontsize=8)
+    ax = axes[0][1]
+    pts = sorted((float(n.removeprefix("mcts_lambda_")), paper["elo"][v]) for n, v in ours_to_paper.items())
+    if pts:
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "s-", color="grey")
+        for x, y in pts:
+            name = {0.0: "vp", 0.5: "rvp", 1.0: "rp"}.get(x, "")
+            ax.annotate(name, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xlabel("mixing constant λ")
+    ax.set_ylabel("Elo")
+    ax.set_title("AlphaGo, 19×19 (Extended Data Table 7)", fontsize=8)
+    for a in axes[0]:
+        a.set_xticks([0.0, 0.5, 1.0])
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def go_eval_section(t: Tracked) -> Section | None:
+    from pglab.report.sections import Figure, Section, Table
+
+    if not t.has("go_eval") or "elo" not in t.series.get("go_eval", {}):
+        return None
+    m = t.metrics["go_eval"]
+    head, res, run = m["headline"], m["results"], m.get("run", {})
+    paper, ours_to_paper = head["paper"], head["ours_to_paper"]
+    elo, n, sims = head["elo"], head["board_size"], head["simulations"]
+    anchor = head["anchor"]
+    rows_csv = t.series["go_eval"]["elo"]
+    sps = run.get("simulations_per_second", {})
+
+    rows = []
+    for name in head["ranking"]:
+        ref = ours_to_paper.get(name)
+        rows.append([label(name), _iv(elo[name]), f"α{ref}: {paper['elo'][ref]}" if ref else "–",
+                     f"{sps[name]:.0f}" if name in sps else "–"])
+    table = Table(
+        f"Elo of every entrant (Bradley-Terry fit to {head['games']} games, {head['games_per_pair']} per pair with "
+        f"colours alternating, {n}×{n}, komi {head['komi']:g}; {label(anchor['entrant'])} anchored at "
+        f"{anchor['rating']:g}; 95% percentile bootstrap over games) beside AlphaGo's variants (Extended Data "
+        "Table 7: r = rollouts, v = value network, p = policy-network priors; ordering "
+        + " > ".join(f"{k} {paper['elo'][k]}" for k in paper["order"]) + "). Our MCTS uses "
+        f"{sims} simulations per move against AlphaGo's 5 s per move on many CPUs and GPUs, so only the "
+        "ordering is comparable. Simulations/s are as played in the tournament (batched leaf evaluation, one "
+        "torch thread, a machine shared with other jobs).",
+        ["entrant", "Elo [95% CI]", "AlphaGo anchor", "simulations/s"], rows)
+
+    lam_names = [k for k in head if k.startswith("mcts_lambda_") and k.endswith("_elo")]
+    claims = "; ".join(f"λ = {_lam(k):g}: {_iv(head[k])}" for k in sorted(lam_names, key=_lam))
+    best_lam = max(lam_names, key=lambda k: head[k]["value"]) if lam_names else None
+    figs = []
+    if lam_names:
+        verdict = ""
+        if best_lam:
+            b = head[best_lam]
+            others = [head[k] for k in lam_names if k != best_lam]
+            separated = all(b["lo"] > o["hi"] for o in others)
+            verdict = (f" The best mix here is λ = {_lam(best_lam):g}"
+                       + (" and its CI clears the others'." if separated else
+                          ", but the intervals overlap: this tournament cannot rank the mixes."))
+        figs.append(Figure(_lambda_figure(rows_csv, paper, ours_to_paper), (
+            f"λ ablation: leaf value (1 − λ) v_θ + λ z with p_σ priors and {sims} simulations per move. Ours "
+            f"(Elo, 95% bootstrap CI): {claims}. AlphaGo: λ = 0.5 (rvp {paper['elo']['rvp']}) beat rollouts only "
+            f"(rp {paper['elo']['rp']}) and the value net only (vp {paper['elo']['vp']})." + verdict)))
+    if res.get("sample_game"):
+        g = res["sample_game"]
+        figs.append(Figure(figures.go_boards([(g["final_board"], (
+            f"{label(g['agent'])} ({g['agent_color']}) vs {label(g['opponent'])}: {g['result']}, "
+            f"{len(g['moves'])} moves"))]), (
+            f"Final position of the first game of the best agent ({label(g['agent'])}) against "
+            f"{label(g['opponent'])}, replayed from its move record (SGF: data/go/eval/sgf/{g['sgf']}).")))
+
+    wr_rows = []
+    for k, v in head.items():
+        if k.startswith("best_agent_winrate_vs_gnugo_level"):
+            level = k.removeprefix("best_agent_winrate_vs_gnugo_level")
+            wr_rows.append([label(head["best_agent"]), f"GNU Go level {level}", v["games"],
+                            f"{v['value']:.0%} [{v['lo']:.0%}, {v['hi']:.0%}]"])
+    tables = [table]
+    if wr_rows:
+        tables.append(Table(
+            f"The best agent's win rate against GNU Go (Wilson 95%; a draw counts ½). AlphaGo's RL policy alone "
+            f"beat Pachi in {paper['rl_vs_pachi_winrate']:.0%} of games; MCTS-AlphaGo won 494 of 495 against "
+            "other programs.", ["agent", "opponent", "games", "win rate [95% CI]"], wr_rows))
+    gs = run.get("mcts_game_seconds_vs_gnugo", {})
+    timing = "; ".join(f"{label(k)}: {v:.0f} s" for k, v in sorted(gs.items()))
+    intro = (
+        "AlphaGo's search (Silver et al. 2016): PUCT selection a = argmax Q(s,a) + c_puct P(s,a) √N(s) / (1 + "
+        f"N(s,a)) with c_puct = {paper['c_puct']:g} and priors P from the SL policy p_σ, leaves valued by "
+        "(1 − λ) v_θ(s_L) + λ z_L (z from a p_π rollout), values backed up with the sign of the player to move; "
+        "the move played is the most visited. Leaves are evaluated in batches with a virtual loss. "
+        f"The tournament puts the MCTS mixes beside the policies without search and GNU Go. Honest caveats: "
+        f"{sims} simulations per move is a tiny search (the numpy rollouts cost most of it), {head['games_per_pair']} "
+        "games per pair give Elo intervals hundreds of points wide, and the ratings are only defined relative "
+        "to the anchor." + (f" Mean wall time of an MCTS game against GNU Go: {timing}." if timing else "")
+    )
+    return Section(id="alphago-search", title="AlphaGo phase 3: MCTS and the tournament", lecture="§9.5.2",
+                   intro=intro, figures=figs, tables=tables)
