@@ -50,18 +50,21 @@ def main() -> None:
         vn = ValueNet(sl.board_size, sl.config["in_planes"]).eval()
     states = sample_states(args.states, sl.board_size, 7.5, seed=1, max_moves=30)
     print(f"{args.sims} simulations from {len(states)} positions, torch threads = 1")
-    print(f"{'lambda':>6} " + " ".join(f"{'batch ' + str(b):>10}" for b in args.batches) + "   best/batch-1")
+    print("simulations per wall second and per CPU second of this process (= one idle core)")
+    print(f"{'lambda':>6}      " + " ".join(f"{'batch ' + str(b):>10}" for b in args.batches) + "   best/batch-1")
     for lam in args.lambdas:
         rates = []
         for b in args.batches:
             m = build_mcts(sl, vn, ro, lam, MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False), seed=0)
             m.search(states[0].clone())  # warm-up
             m.simulations_run = 0
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             for s in states:
                 m.search(s)
-            rates.append(m.simulations_run / (time.perf_counter() - t))
-        print(f"{lam:>6g} " + " ".join(f"{r:>8.0f}/s" for r in rates) + f"   {max(rates) / rates[0]:.1f}x")
+            rates.append((m.simulations_run / (time.perf_counter() - t), m.simulations_run / (time.process_time() - c)))
+        wall, cpu = [r[0] for r in rates], [r[1] for r in rates]
+        print(f"{lam:>6g} wall " + " ".join(f"{r:>8.0f}/s" for r in wall) + f"   {max(wall) / wall[0]:.1f}x")
+        print(f"{'':>6} cpu  " + " ".join(f"{r:>8.0f}/s" for r in cpu) + f"   {max(cpu) / cpu[0]:.1f}x")
 
     if args.game:
         m = build_mcts(sl, vn, ro, args.game_lambda, MCTSConfig(simulations=args.sims, batch_size=args.game_batch),
@@ -69,14 +72,14 @@ def main() -> None:
         agent = MCTSAgent(m, name=f"mcts_lambda_{args.game_lambda:g}")
         client = GtpClient.gnugo(level=1, board_size=sl.board_size, komi=7.5)
         try:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             rec = play_game(AgentPlayer(agent), GtpPlayer(client), sl.board_size, 7.5, scorer=client)
-            dt = time.perf_counter() - t
+            dt, dc = time.perf_counter() - t, time.process_time() - c
         finally:
             client.close()
         print(f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}) as Black vs "
-              f"GNU Go level 1: {dt:.1f} s, {len(rec.moves)} moves, {rec.result}; "
-              f"{m.simulations_run / dt:.0f} simulations/s over the game")
+              f"GNU Go level 1: {dt:.1f} s wall ({dc:.1f} s CPU of the MCTS process), {len(rec.moves)} moves, "
+              f"{rec.result}; {m.simulations_run / dt:.0f} simulations/s over the game")
 
 
 if __name__ == "__main__":

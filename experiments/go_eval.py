@@ -152,17 +152,20 @@ def body(ctx: StageContext) -> None:
     }
 
     # Wall-clock numbers (they differ between executions): simulations / s as played, seconds per game.
-    sims, secs, vs_gnugo = {}, {}, {}
+    sims, secs, cpu, vs_gnugo = {}, {}, {}, {}
     for j in jobs:
         info = records[j.index].info
         for side, name in (("black", j.black), ("white", j.white)):
             if setup.entrants[name]["kind"] == "mcts":
                 sims[name] = sims.get(name, 0) + int(info.get(f"{side}_sims", 0))
                 secs[name] = secs.get(name, 0.0) + float(info.get(f"{side}_seconds", 0.0))
+                cpu[name] = cpu.get(name, 0.0) + float(info.get(f"{side}_cpu_seconds", 0.0))
                 if any(setup.entrants[o]["kind"] == "gnugo" for o in (j.black, j.white)):
                     vs_gnugo.setdefault(name, []).append(float(info.get("seconds", 0.0)))
     run_extra = {
         "simulations_per_second": {n: sims[n] / secs[n] for n in sims if secs[n] > 0},
+        # per CPU second of the searching process: what one idle core would do (the machine may be shared)
+        "simulations_per_cpu_second": {n: sims[n] / cpu[n] for n in sims if cpu[n] > 0},
         "mcts_batch_size": p["mcts"]["batch_size"],
         "mcts_game_seconds_vs_gnugo": {n: float(np.mean(v)) for n, v in vs_gnugo.items()},
         "mean_game_seconds": float(np.mean([records[j.index].info.get("seconds", 0.0) for j in jobs])),

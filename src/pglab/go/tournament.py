@@ -191,17 +191,18 @@ class _Timed:
     """A Player wrapper that adds up the seconds spent choosing moves (and MCTS simulations)."""
 
     def __init__(self, player):
-        self.player, self.name, self.seconds = player, player.name, 0.0
+        self.player, self.name, self.seconds, self.cpu_seconds = player, player.name, 0.0, 0.0
 
     def new_game(self, board_size, komi):
         self.player.new_game(board_size, komi)
 
     def genmove(self, color):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()  # CPU time: this process only (not GNU Go's)
         try:
             return self.player.genmove(color)
         finally:
             self.seconds += time.perf_counter() - t
+            self.cpu_seconds += time.process_time() - c
 
     def play(self, color, action):
         self.player.play(color, action)
@@ -228,6 +229,7 @@ def play_job(job: Job) -> tuple[int, GameRecord]:
     record.info.update(index=job.index, seed=job.seed, spec=setup.fingerprint(job),
                        seconds=round(time.perf_counter() - start, 3),
                        black_seconds=round(black.seconds, 3), white_seconds=round(white.seconds, 3),
+                       black_cpu_seconds=round(black.cpu_seconds, 3), white_cpu_seconds=round(white.cpu_seconds, 3),
                        black_sims=black.simulations, white_sims=white.simulations,
                        black_moves=(len(record.moves) + 1) // 2, white_moves=len(record.moves) // 2)
     return job.index, record

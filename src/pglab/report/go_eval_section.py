@@ -81,12 +81,14 @@ def go_eval_section(t: Tracked) -> Section | None:
     anchor = head["anchor"]
     rows_csv = t.series["go_eval"]["elo"]
     sps = run.get("simulations_per_second", {})
+    spc = run.get("simulations_per_cpu_second", {})
 
     rows = []
     for name in head["ranking"]:
         ref = ours_to_paper.get(name)
         rows.append([label(name), _iv(elo[name]), f"α{ref}: {paper['elo'][ref]}" if ref else "–",
-                     f"{sps[name]:.0f}" if name in sps else "–"])
+                     (f"{sps[name]:.0f}" + (f" ({spc[name]:.0f} per CPU-s)" if name in spc else ""))
+                     if name in sps else "–"])
     table = Table(
         f"Elo of every entrant (Bradley-Terry fit to {head['games']} games, {head['games_per_pair']} per pair with "
         f"colours alternating, {n}×{n}, komi {head['komi']:g}; {label(anchor['entrant'])} anchored at "
@@ -95,7 +97,8 @@ def go_eval_section(t: Tracked) -> Section | None:
         + " > ".join(f"{k} {paper['elo'][k]}" for k in paper["order"]) + "). Our MCTS uses "
         f"{sims} simulations per move against AlphaGo's 5 s per move on many CPUs and GPUs, so only the "
         "ordering is comparable. Simulations/s are as played in the tournament (batched leaf evaluation, one "
-        "torch thread, a machine shared with other jobs).",
+        "torch thread) per wall second and, in brackets, per CPU second of the searching process, which is what "
+        "one idle core gives when the machine is shared with other jobs.",
         ["entrant", "Elo [95% CI]", "AlphaGo anchor", "simulations/s"], rows)
 
     lam_names = [k for k in head if k.startswith("mcts_lambda_") and k.endswith("_elo")]
