@@ -119,3 +119,36 @@ def test_missing_checkpoint_stops_before_any_game(tmp_path):
     with pytest.raises(SystemExit, match="go_eval.checkpoints.sl"):
         run_driver(tmp_path)
     assert not (tmp_path / "data" / "go" / "eval").exists()
+
+
+def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
+    # rollout_impl 'fast' takes pglab.go.fast_rollout.FastRollout (branch gofast): a stand-in module here.
+    import sys
+    import types
+
+    import numpy as np
+
+    from pglab.go.tournament import Setup, run_games, schedule
+
+    calls = []
+
+    class FakeFastRollout:
+        @classmethod
+        def from_checkpoint(cls, path, komi):
+            calls.append(("load", Path(path).name, komi))
+            return cls()
+
+        def playout_many(self, states, seed):
+            calls.append(("playout", len(states)))
+            return np.ones(len(states))  # Black wins every playout
+
+    monkeypatch.setitem(sys.modules, "pglab.go.fast_rollout", types.SimpleNamespace(FastRollout=FakeFastRollout))
+    torch.manual_seed(0)
+    ck = {"sl": save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2)),
+          "rollout": save_checkpoint(tmp_path / "ro.pt", RolloutPolicy())}
+    setup = Setup(entrants={"mcts_lambda_1": {"kind": "mcts", "lam": 1.0, "prior": "sl"}, "random": {"kind": "random"}},
+                  checkpoints={k: str(v) for k, v in ck.items()}, board_size=5, komi=0.5,
+                  mcts={"simulations": 4, "batch_size": 4}, rollout_impl="fast")
+    records = run_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0), workers=1)
+    assert records[0].result
+    assert calls[0] == ("load", "ro.pt", 0.5) and any(c[0] == "playout" for c in calls)
