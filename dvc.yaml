@@ -213,6 +213,38 @@ stages:
           persist: true
           x: epoch
           y: test_mse
+  go_eval:
+    cmd: python experiments/go_eval.py
+    deps:
+      - experiments/go_eval.py
+      - src/pglab/go
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+      - data/go/sl
+      - data/go/rl/rl_policy.pt
+      - data/go/value/value_net.pt
+    params:
+      - profile
+      - seed
+      - go_eval
+      - experiments/profiles/tiny.yaml:
+          - go_eval
+      - experiments/profiles/paper.yaml:
+          - go_eval
+    outs:
+      # sgf/ (one file per tournament game, written as it ends: a killed run resumes from them)
+      - data/go/eval:
+          persist: true
+    metrics:
+      - metrics/go_eval.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/go_eval/elo.csv:
+          cache: false
+          persist: true
+          x: entrant
+          y: elo
 
   report:
     cmd: python experiments/report.py
@@ -235,6 +267,8 @@ stages:
       - plots/go_rl/training.csv
       - metrics/go_value.json
       - plots/go_value/mse.csv
+      - metrics/go_eval.json
+      - plots/go_eval/elo.csv
     params:
       - profile
       - report

@@ -37,4 +37,9 @@ go_value:
   games: 20000
   train:
     epochs: 30
+go_eval:
+  mcts:
+    simulations: 200
+  games_per_pair: 10
+  gnugo_levels: [1, 5]
 report: {}

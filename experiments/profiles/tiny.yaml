@@ -52,4 +52,16 @@ go_value:
   train:
     epochs: 3
     batch_size: 16
+go_eval:
+  board_size: 7
+  komi: 5.5
+  policies: [random, sl]
+  lambdas: [0.0, 1.0]
+  mcts:
+    simulations: 4
+    batch_size: 4
+  games_per_pair: 1
+  skip_pairs: []
+  elo:
+    bootstrap: 100
 report: {}

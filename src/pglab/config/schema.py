@@ -7,6 +7,7 @@ from typing import Any
 
 from pglab.config.gait_schema import GAIT
 from pglab.config.go_rl_schema import GO_RL, GO_VALUE
+from pglab.config.go_eval_schema import GO_EVAL
 from pglab.config.go_schema import GO_EXPERT_DATA, GO_SL
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
 from pglab.estimators.registry import ESTIMATORS
@@ -91,6 +92,7 @@ PARAMS = Dict(
         "go_sl": GO_SL,
         "go_rl": GO_RL,
         "go_value": GO_VALUE,
+        "go_eval": GO_EVAL,
         "report": REPORT,
     }
 )
