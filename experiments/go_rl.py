@@ -137,6 +137,7 @@ def body(ctx: StageContext) -> None:
     headline = {
         "rl_vs_sl_winrate": final["winrate"], "rl_vs_sl_ci_low": final["ci_low"], "rl_vs_sl_ci_high": final["ci_high"],
         "rl_vs_sl_games": final["games"],
+        "entropy_rho": final["entropy_rho"], "entropy_sigma": final["entropy_sigma"],
         "initial_vs_sl_winrate": trainer.evals[0]["winrate"] if trainer.evals and trainer.evals[0]["iteration"] == 0
         else None,
         "iterations": trainer.iteration, "games_per_iteration": cfg.games,

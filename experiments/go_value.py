@@ -35,7 +35,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pglab.go.checkpoint import load_model, save_checkpoint
+from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.networks import ValueNet
 from pglab.go.train_value import ValueConfig, fit_value
 from pglab.go.value_data import ValueSet, all_positions, one_per_game
@@ -69,11 +69,21 @@ def clustered_mse(net: torch.nn.Module, s: ValueSet) -> dict:
     return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "positions": len(err), "games": g}
 
 
+def weights_sha256(path) -> str:
+    """A digest of a checkpoint's config and weights (not of the file's bytes, which torch.save does not fix)."""
+    payload = load_checkpoint(path)
+    h = hashlib.sha256(repr(sorted(payload["config"].items())).encode())
+    for name, tensor in sorted(payload["state_dict"].items()):
+        h.update(name.encode())
+        h.update(tensor.contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
 def dataset_key(ctx: StageContext, sl_path, rl_path) -> str:
     h = hashlib.sha256()
     h.update(ctx.tracker.tags["pglab.params_hash"].encode())
     for path in (sl_path, rl_path):
-        h.update(path.read_bytes())
+        h.update(weights_sha256(path).encode())
     return h.hexdigest()
 
 

@@ -61,6 +61,8 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
     for stage in stages:
         assert f"Running stage '{stage}'" in repo["first"].stdout
     assert repo["seconds"] < 300, f"tiny profile took {repo['seconds']:.0f} s (budget 300 s)"
+    for stage, key in (("go_rl", "rl_vs_sl_winrate"), ("go_value", "value_mse_test_one_per_game")):
+        assert key in json.loads((repo["path"] / "metrics" / f"{stage}.json").read_text())["headline"], stage
     m = json.loads((repo["path"] / "metrics" / "gradient_study.json").read_text())
     for env in ("short_corridor", "aliased_gridworld"):
         iv = m["headline"]["baseline_variance_ratio"][env]
@@ -94,6 +96,7 @@ def test_mlflow_holds_tagged_runs(repo):
 def test_reports_exist_and_the_pdf_has_pages(repo):
     html = (repo["path"] / "reports" / "index.html").read_text()
     assert "Baseline vs none" in html and "<svg" in html and "http" not in html.split("<body>")[0]
+    assert "AlphaGo phases 2–3" in html
     pdf = (repo["path"] / "reports" / "report.pdf").read_bytes()
     assert pdf.startswith(b"%PDF")
     if shutil.which("pdftoppm"):

@@ -132,6 +132,16 @@ def winrate(a: nn.Module, b: nn.Module, games: int, board_size: int, komi: float
     return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins}
 
 
+def mean_entropy(net: nn.Module, planes: torch.Tensor, mask: torch.Tensor, batch: int = 1024) -> float:
+    """Mean entropy (nats) of softmax(logits) over the sensible moves, over the given positions."""
+    total = 0.0
+    with torch.inference_mode():
+        for i in range(0, len(planes), batch):
+            logp = torch.log_softmax(net(planes[i:i + batch].float()).masked_fill(~mask[i:i + batch], float("-inf")), 1)
+            total += float(-(logp.exp() * logp.nan_to_num(0.0, 0.0, 0.0)).sum())
+    return total / max(1, len(planes))
+
+
 class ReinforceTrainer:
     """p_rho trained by self-play REINFORCE against the pool; ``step()`` runs one iteration."""
 
@@ -190,9 +200,18 @@ class ReinforceTrainer:
         return rec
 
     def final_evaluation(self, games: int) -> dict:
-        """The headline win rate of the final p_rho vs p_sigma on ``games`` fresh games."""
-        return winrate(self.rho, self.sigma, games, self.board_size, self.komi,
-                       _seed(self.cfg.seed, self.iteration, PURPOSE_FINAL), self.cfg.bins)
+        """The headline win rate of the final p_rho vs p_sigma on ``games`` fresh games, and both
+        policies' mean entropy on the positions of those games (a win rate bought by collapsing to
+        near-deterministic play would show as a much lower entropy of p_rho)."""
+        td, color, winner = play_match(self.rho, self.sigma, games, self.board_size, self.komi,
+                                       _seed(self.cfg.seed, self.iteration, PURPOSE_FINAL), self.cfg.bins)
+        wins = score(color, winner)
+        lo, hi = wilson_interval(wins, games)
+        live = live_steps(td)
+        planes, mask = td["planes"][live], td["mask"][live]
+        return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins,
+                "entropy_rho": mean_entropy(self.rho, planes, mask),
+                "entropy_sigma": mean_entropy(self.sigma, planes, mask)}
 
     def due_for_evaluation(self) -> bool:
         """At iteration 0 (p_rho = p_sigma), every ``eval_every`` iterations and at the end."""

@@ -174,3 +174,7 @@ SECTIONS.append(gait_section)
 from pglab.report.go_section import go_phase1_section  # noqa: E402  (lecture order: §9.5.2 after §9.5.1)
 
 SECTIONS.append(go_phase1_section)
+
+from pglab.report.go_rl_section import go_rl_section  # noqa: E402  (§9.5.2 phases 2-3 after phase 1)
+
+SECTIONS.append(go_rl_section)

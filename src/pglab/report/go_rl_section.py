@@ -1,0 +1,150 @@
+"""Report section for stages ``go_rl`` and ``go_value``: AlphaGo phases 2-3 on a small board (SPEC section 8).
+
+Reads metrics/go_rl.json, metrics/go_value.json, plots/go_rl/winrate.csv and
+plots/go_value/mse.csv only; draws the win rate of p_rho vs p_sigma over the
+REINFORCE iterations (Wilson 95% bands) and the value nets' train/test MSE per
+epoch for the one-position-per-game and the all-positions datasets, and
+tabulates the final numbers beside AlphaGo's anchors.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import matplotlib.pyplot as plt
+from matplotlib.ticker import MaxNLocator
+
+from pglab.report import figures
+
+if TYPE_CHECKING:
+    from pglab.report.sections import Section, Tracked
+
+DATASET_LABELS = {"one_per_game": "one position per game (AlphaGo's scheme)",
+                  "all_positions": "all positions of fewer games"}
+
+
+def _winrate_figure(curve, paper: dict) -> str:
+    fig, ax = plt.subplots(figsize=(4.6, 2.8))
+    g = curve.sort_values("iteration")
+    ax.fill_between(g["iteration"], g["ci_low"], g["ci_high"], color="#1f77b4", alpha=0.2, lw=0)
+    ax.plot(g["iteration"], g["winrate"], marker="o", ms=3, color="#1f77b4", label="p_ρ vs p_σ (ours)")
+    ax.axhline(0.5, color="black", lw=0.6, ls="-.")
+    ax.axhline(paper["rl_vs_sl_winrate"], color="grey", lw=0.8, ls="--")
+    ax.annotate(f"AlphaGo {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations",
+                (g["iteration"].min(), paper["rl_vs_sl_winrate"]), textcoords="offset points", xytext=(0, 3), fontsize=7)
+    ax.set_ylim(0.0, 1.0)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("REINFORCE iteration")
+    ax.set_ylabel("win rate vs p_σ")
+    ax.legend(frameon=False, fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def _mse_figure(curves, paper: dict) -> str:
+    fig, axes = plt.subplots(1, 2, figsize=(6.8, 2.8), squeeze=False, sharey=True)
+    for ax, name, c in zip(axes[0], ("one_per_game", "all_positions"), ("#2ca02c", "#d62728")):
+        g = curves[curves["dataset"] == name].sort_values("epoch")
+        ax.plot(g["epoch"], g["test_mse"], marker="o", ms=3, color=c, label="test (held-out games)")
+        ax.plot(g["epoch"], g["train_mse"], marker="o", ms=3, color=c, ls=":", label="train")
+        a = paper[name]
+        ax.axhline(a["test_mse"], color="grey", lw=0.8, ls="--")
+        ax.axhline(a["train_mse"], color="grey", lw=0.8, ls=":")
+        ax.annotate(f"AlphaGo {a['train_mse']} / {a['test_mse']}", (g["epoch"].min(), a["test_mse"]),
+                    textcoords="offset points", xytext=(0, 3), fontsize=7)
+        ax.set_title(DATASET_LABELS[name], fontsize=8)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlabel("epoch")
+    axes[0][0].set_ylabel("MSE of v_θ(s) vs z")
+    axes[0][0].legend(frameon=False, fontsize=7)
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def _wilson(w: float, lo: float, hi: float) -> str:
+    return f"{w:.1%} [{lo:.1%}, {hi:.1%}]"
+
+
+def _mse(iv: dict) -> str:
+    if iv.get("lo") is None:   # one game in the split: no clustered interval
+        return f"{iv['value']:.3f} [no CI: 1 game]"
+    return f"{iv['value']:.3f} [{iv['lo']:.3f}, {iv['hi']:.3f}]"
+
+
+def go_rl_section(t: Tracked) -> Section | None:
+    from pglab.report.sections import Figure, Section, Table
+
+    if not t.has("go_rl") or "winrate" not in t.series.get("go_rl", {}):
+        return None
+    rl = t.metrics["go_rl"]
+    head, paper = rl["headline"], rl["headline"]["paper"]
+    n = head["board_size"]
+    final = _wilson(head["rl_vs_sl_winrate"], head["rl_vs_sl_ci_low"], head["rl_vs_sl_ci_high"])
+    figs = [Figure(_winrate_figure(t.series["go_rl"]["winrate"], paper), (
+        f"Win rate of p_ρ against p_σ on fresh sampled games during REINFORCE ({head['games_per_iteration']} "
+        f"games per iteration against a pool opponent, a snapshot every {head['snapshot_every']} iterations), "
+        f"Wilson 95% bands, {n}×{n}. After {head['iterations']} iterations ({head['training_games']:,} training "
+        f"games) p_ρ wins {final} of {head['rl_vs_sl_games']} games against p_σ"
+        + (f" (at iteration 0, p_ρ = p_σ: {head['initial_vs_sl_winrate']:.1%})"
+           if head.get("initial_vs_sl_winrate") is not None else "")
+        + f"; AlphaGo's p_ρ won {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations of "
+          f"{paper['games_per_iteration']} games."))]
+    rows = [["p_ρ vs p_σ win rate", final, f"{paper['rl_vs_sl_winrate']:.0%}",
+             f"{head['iterations']} × {head['games_per_iteration']} games",
+             f"{paper['iterations']:,} × {paper['games_per_iteration']} games"]]
+    tables = []
+    intro_value = ""
+    if t.has("go_value") and "mse" in t.series.get("go_value", {}):
+        v = t.metrics["go_value"]
+        vh, vres = v["headline"], v["results"]["datasets"]
+        vp = vh["paper"]
+        one, allp = vres["one_per_game"], vres["all_positions"]
+        figs.append(Figure(_mse_figure(t.series["go_value"]["mse"], vp), (
+            f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} positions "
+            f"either one per game ({one['games']:,} games) or all positions of {allp['games']} games, split by game. "
+            f"Final train/test MSE: one per game {_mse(one['mse_train'])} / {_mse(one['mse_test'])} (gap "
+            f"{one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / {_mse(allp['mse_test'])} (gap "
+            f"{allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: {vp['one_per_game']['train_mse']} / "
+            f"{vp['one_per_game']['test_mse']} vs {vp['all_positions']['train_mse']} / "
+            f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions.")))
+        for name in ("one_per_game", "all_positions"):
+            d = vres[name]
+            rows.append([f"v_θ MSE train / test, {DATASET_LABELS[name]}", f"{_mse(d['mse_train'])} / "
+                         f"{_mse(d['mse_test'])}",
+                         f"{vp[name]['train_mse']} / {vp[name]['test_mse']}", f"{d['positions']:,} positions",
+                         f"{vp['positions']:,} positions"])
+        dropped = one["games_dropped"]
+        intro_value = (
+            " The value network v_θ regresses the outcome z (for the player to move) on positions of self-play "
+            "games, Δθ ∝ (z − v_θ(s)) ∇v_θ(s). AlphaGo found that all positions of a game are so correlated that "
+            "the network memorises games (test MSE 0.37 vs 0.19 train) and took one position per game: s_{U+1} "
+            "after p_σ for U − 1 moves and one uniform random move, with p_ρ playing on to the end. We ran both on "
+            f"the same number of positions: the gap test − train is {one['gap']:+.3f} for one per game against "
+            f"{allp['gap']:+.3f} for all positions"
+            + (f" ({dropped} of {one['games_played']} one-per-game games ended before move U and gave no position)"
+               if dropped else "")
+            + ". With thousands of positions instead of AlphaGo's 30 million, both test MSEs stay near 1 (the "
+              "outcome is barely predictable); the gap, not the level, is the result.")
+    tables.append(Table(
+        "Our phase-2/3 numbers beside AlphaGo's (Silver et al. 2016; 19×19, 50 GPUs). Win rates: both players "
+        "sample from their policies, colors split evenly, Wilson 95% intervals (a draw counts ½). MSE intervals: "
+        "±1.96 standard errors clustered by game.",
+        ["quantity", "ours", "AlphaGo", "our budget", "AlphaGo budget"], rows))
+    intro = (
+        "AlphaGo's second phase improves p_σ by policy-gradient self-play: p_ρ starts at σ, plays mini-batches of "
+        "games against an opponent drawn uniformly from a pool of its own earlier snapshots, and follows REINFORCE "
+        "with the terminal reward, Δρ ∝ z_t ∇_ρ log p_ρ(a_t|s_t) over its own moves (z = ±1), here TorchRL's "
+        "ReinforceLoss with a zero critic. The pool keeps p_ρ from overfitting to its current self. "
+        f"On {n}×{n} with {head['training_games']:,} training games on one CPU thread, p_ρ wins {final} against p_σ "
+        f"(AlphaGo: {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations'] * paper['games_per_iteration']:,} "
+        "games)."
+        + (f" On the positions of those games p_ρ's mean policy entropy is {head['entropy_rho']:.2f} nats against "
+           f"p_σ's {head['entropy_sigma']:.2f}: the gain "
+           + ("is not a collapse to near-deterministic play." if head["entropy_rho"] >= 0.8 * head["entropy_sigma"]
+              else "comes with a much sharper policy, partly a collapse towards deterministic play against a "
+                   "sampling opponent.")
+           if head.get("entropy_rho") is not None else "")
+        + intro_value
+    )
+    return Section(id="alphago-phase2-3", title="AlphaGo phases 2–3: RL policy p_ρ and value network v_θ",
+                   lecture="§9.5.2", intro=intro, figures=figs, tables=tables)

@@ -1,0 +1,265 @@
+"""AlphaGo phases 2-3 (go_rl, go_value): pool sampler, REINFORCE gradient, value-data scheme, resume, tiny stages."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from pglab.config import ParamsError, load_params
+from pglab.config.load import deep_merge
+from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.features import num_planes
+from pglab.go.networks import PolicyNet, ValueNet
+from pglab.go.pool import OpponentPool
+from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
+from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
+from pglab.go.value_data import all_positions, one_per_game, play_scheme_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+N, KOMI = 7, 5.5
+
+
+def tiny_net(seed=0, board_size=N):
+    torch.manual_seed(seed)
+    return PolicyNet(board_size=board_size, in_planes=num_planes(4), filters=8, layers=3).eval()
+
+
+# ------------------------------------------------------------------ the pool
+def test_pool_samples_uniformly_and_keeps_copies():
+    pool, net = OpponentPool(), tiny_net()
+    for it in (0, 5, 10):
+        pool.add(net, it)
+        with torch.no_grad():
+            net.point_bias += 1.0          # a later change must not reach the stored snapshot
+    assert [float(s["point_bias"][0]) for s in pool.snapshots] == [0.0, 1.0, 2.0]
+    rng = np.random.default_rng(0)
+    n = 6000
+    counts = np.bincount([pool.sample(rng) for _ in range(n)], minlength=3)
+    se = np.sqrt(n * (1 / 3) * (2 / 3))
+    assert np.all(np.abs(counts - n / 3) < 4 * se), counts
+    restored = OpponentPool()
+    restored.load_state_dict(pool.state_dict())
+    assert restored.iterations == [0, 5, 10]
+    assert float(restored.load_into(2, tiny_net(1)).point_bias[0]) == 2.0
+    with pytest.raises(ValueError, match="empty"):
+        OpponentPool().sample(rng)
+
+
+def test_trainer_adds_a_snapshot_every_k_iterations():
+    tr = ReinforceTrainer(tiny_net(), RLConfig(iterations=4, games=2, snapshot_every=2, eval_games=2), N, KOMI)
+    sizes = [tr.step()["pool_size"] for _ in range(4)]
+    assert sizes == [1, 2, 2, 3] and tr.pool.iterations == [0, 2, 4]
+
+
+# --------------------------------------------------- self-play and REINFORCE
+def test_selfplay_games_finish_and_z_is_for_the_player_to_move():
+    a, b = tiny_net(0), tiny_net(1)
+    td, color, winner = play_match(a, b, 6, N, KOMI, seed=3)
+    live = live_steps(td)
+    _, length = game_results(td)
+    assert torch.equal(live.sum(1), length) and bool((length > 0).all())
+    assert set(winner.tolist()) <= {-1, 1}
+    z = outcome_for_mover(td, winner)
+    idx = torch.arange(6)
+    last = length - 1
+    # the last mover's z is the sign of the env's terminal reward (its z)
+    assert torch.equal(z[idx, last], torch.sign(td["next", "reward"][idx, last, 0]))
+    # a is the actor 0 exactly when its color is to move
+    own = (td["to_play"][..., 0].to(torch.int64) == color[:, None]) & live
+    assert torch.equal(own, (td["actor"] == 0) & live)
+    assert score(color, winner) == float((winner == color).sum())
+
+
+def test_reinforce_loss_gradient_is_z_times_grad_log_p():
+    net = tiny_net()
+    td, color, winner = play_match(net, tiny_net(1), 4, N, KOMI, seed=1)
+    own = live_steps(td) & (td["actor"] == 0)
+    z = outcome_for_mover(td, winner)[own]
+    planes, mask, action = td["planes"][own], td["mask"][own], td["action"][own]
+    from tensordict import TensorDict
+
+    batch = TensorDict({"planes": planes, "mask": mask, "action": action, "advantage": z[:, None],
+                        "value_target": z[:, None]}, batch_size=[len(z)])
+    net.zero_grad()
+    reinforce_loss(net)(batch)["loss_actor"].backward()
+    got = net.point_bias.grad.clone()
+    net.zero_grad()
+    logp = torch.log_softmax(net(planes.float()).masked_fill(~mask, float("-inf")), 1)
+    (-(z * logp[torch.arange(len(z)), action]).mean()).backward()
+    torch.testing.assert_close(got, net.point_bias.grad)
+
+
+# ---------------------------------------------------------------- value data
+def test_value_scheme_plays_sigma_then_random_then_rho():
+    rho, sigma = tiny_net(0), tiny_net(1)
+    td, u, _ = play_scheme_batch(rho, sigma, 8, N, KOMI, u_max=10, seed=0)
+    live = live_steps(td)
+    for i in range(8):
+        ply = td["ply"][i, :, 0]
+        actors = td["actor"][i][live[i]]
+        plies = ply[live[i]]
+        assert torch.equal(plies, torch.arange(len(plies)))       # one move per step from the empty board
+        expected = torch.where(plies < u[i] - 1, 1, torch.where(plies == u[i] - 1, RANDOM, 0))
+        assert torch.equal(actors, expected)
+
+
+def test_value_data_takes_exactly_one_position_per_game():
+    rho, sigma = tiny_net(0), tiny_net(1)
+    s = one_per_game(rho, sigma, 20, N, KOMI, u_max=12, seed=0, batch=8)
+    assert len(s) + s.dropped == 20
+    assert len(np.unique(s.game)) == len(s)                      # never two positions of one game
+    assert np.all((s.ply >= 1) & (s.ply <= 12)) and set(np.unique(s.z)) <= {-1.0, 1.0}
+    # the position is s_{U+1}: U stones or fewer (captures) on the board, planes 0/1 = own/opponent stones
+    stones = s.planes[:, 0].sum((1, 2)) + s.planes[:, 1].sum((1, 2))
+    assert np.all(stones <= s.ply) and np.all(stones >= 1)
+    n = 2 * N * N + 2                                             # more than one game can hold
+    contrast = all_positions(rho, sigma, n, N, KOMI, u_max=12, seed=1, batch=4)
+    assert len(contrast) == n
+    games, counts = np.unique(contrast.game, return_counts=True)
+    assert 2 <= len(games) < n / 10                               # few games, all their positions
+    for g in games[:-1]:                                          # every game but the cut last one is whole
+        assert np.array_equal(np.sort(contrast.ply[contrast.game == g]), np.arange(counts[games == g][0]))
+    train, test = contrast.split_by_game(0.25, seed=0)
+    assert set(train.game).isdisjoint(test.game) and len(train) + len(test) == n
+
+
+# ------------------------------------------------------------------- stages
+def write_params(directory: Path) -> Path:
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params = deep_merge(raw, yaml.safe_load((ROOT / "experiments" / "profiles" / "tiny.yaml").read_text()))
+    params["profile"] = "default"
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "params.yaml"
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    assert params["go_expert_data"]["board_size"] == N
+    # p_sigma of the tiny profile's size (untrained: these tests check the machinery, not the play)
+    torch.manual_seed(0)
+    sl = PolicyNet(board_size=N, in_planes=num_planes(4), filters=params["go_sl"]["sl"]["filters"],
+                   layers=params["go_sl"]["sl"]["layers"])
+    save_checkpoint(directory / "data" / "go" / "sl" / "sl_policy.pt", sl, meta={"stage": "test"})
+    return path
+
+
+def run_driver(name: str, directory: Path) -> int:
+    spec = importlib.util.spec_from_file_location(f"{name}_driver", ROOT / "experiments" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
+        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
+                                argv=["--params", str(directory / "params.yaml")])
+
+
+def metrics(d: Path, stage: str) -> dict:
+    return json.loads((d / "metrics" / f"{stage}.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def stages(tmp_path_factory):
+    d = tmp_path_factory.mktemp("go_rl")
+    write_params(d)
+    assert run_driver("go_rl", d) == 0
+    assert run_driver("go_value", d) == 0
+    return d
+
+
+def test_rl_stage_writes_a_loadable_policy_and_winrates_with_cis(stages):
+    m = metrics(stages, "go_rl")
+    head = m["headline"]
+    assert head["rl_vs_sl_ci_low"] <= head["rl_vs_sl_winrate"] <= head["rl_vs_sl_ci_high"]
+    assert head["initial_vs_sl_winrate"] is not None and head["paper"]["rl_vs_sl_winrate"] == 0.80
+    p = load_params(stages / "params.yaml")["go_rl"]
+    assert head["iterations"] == p["iterations"] and head["pool_size"] == 1 + p["iterations"] // p["snapshot_every"]
+    evals = m["results"]["evaluations"]
+    assert [e["iteration"] for e in evals] == sorted({0, *range(p["eval_every"], p["iterations"] + 1,
+                                                                p["eval_every"]), p["iterations"]})
+    rho = load_model(stages / "data" / "go" / "rl" / "rl_policy.pt", "policy")
+    sigma = load_model(stages / "data" / "go" / "sl" / "sl_policy.pt", "policy")
+    assert rho.config == sigma.config
+    assert any(not torch.equal(a, b) for a, b in zip(rho.state_dict().values(), sigma.state_dict().values()))
+    assert m["run"]["selfplay_games_per_second"] > 0
+    rows = (stages / "plots" / "go_rl" / "winrate.csv").read_text().splitlines()
+    assert rows[0].startswith("iteration,winrate,ci_low,ci_high") and len(rows) == 1 + len(evals)
+
+
+def test_value_stage_writes_both_datasets_and_the_value_net(stages):
+    head = metrics(stages, "go_value")["headline"]
+    for name in ("one_per_game", "all_positions"):
+        for split in ("train", "test"):
+            v = head[f"value_mse_{split}_{name}"]
+            lo, hi = head["value_mse_ci"][name][split]
+            assert 0.0 <= v <= 4.0
+            if name == "one_per_game" or lo is not None:   # a clustered CI needs >= 2 games (JSON null otherwise)
+                assert lo <= v <= hi
+    assert head["games_all_positions"] < head["games_one_per_game"]
+    ck = load_checkpoint(stages / "data" / "go" / "value" / "value_net.pt", "value")
+    assert ck["meta"]["perspective"] == "player to move" and ck["meta"]["dataset"] == "one_per_game"
+    assert isinstance(load_model(stages / "data" / "go" / "value" / "value_net.pt"), ValueNet)
+    rows = (stages / "plots" / "go_value" / "mse.csv").read_text().splitlines()
+    epochs = load_params(stages / "params.yaml")["go_value"]["train"]["epochs"]
+    assert rows[0].startswith("dataset,epoch,train_mse,test_mse") and len(rows) == 1 + 2 * epochs
+
+
+def test_value_stage_logs_a_child_run_per_dataset(stages):
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{stages / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("go_value")
+    runs = client.search_runs([exp.experiment_id], filter_string="tags.`pglab.role` = 'child'")
+    assert {r.info.run_name for r in runs} == {"one_per_game", "all_positions"}
+    for r in runs:
+        assert {"go/value_mse_train", "go/value_mse_test"} <= set(r.data.metrics)
+    rl = client.get_experiment_by_name("go_rl")
+    parent = client.search_runs([rl.experiment_id])[0]
+    assert len(client.get_metric_history(parent.info.run_id, "go/loss")) == load_params(
+        stages / "params.yaml")["go_rl"]["iterations"]
+
+
+def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkeypatch):
+    write_params(tmp_path)
+    calls = {"n": 0}
+    real_step = ReinforceTrainer.step
+
+    def killed_after_two(self):
+        if calls["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+        calls["n"] += 1
+        return real_step(self)
+
+    monkeypatch.setattr(ReinforceTrainer, "step", killed_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        run_driver("go_rl", tmp_path)
+    assert (tmp_path / "data" / "go" / "rl" / "train_state.pt").is_file()
+    assert not (tmp_path / "metrics" / "go_rl.json").exists()
+    monkeypatch.setattr(ReinforceTrainer, "step", real_step)
+    assert run_driver("go_rl", tmp_path) == 0
+    resumed, clean = metrics(tmp_path, "go_rl"), metrics(stages, "go_rl")
+    assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 2
+    assert resumed["headline"] == clean["headline"] and resumed["results"] == clean["results"]
+
+
+def test_bad_rl_param_fails_naming_the_key(tmp_path, capsys):
+    path = write_params(tmp_path)
+    params = yaml.safe_load(path.read_text())
+    params["go_rl"]["games"] = 7
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    with pytest.raises(ParamsError, match="go_rl.games"):
+        load_params(path)
+    assert run_driver("go_rl", tmp_path) == 2
+    assert "go_rl.games" in capsys.readouterr().err
+    assert not (tmp_path / "metrics").exists()
+
+
+def test_report_section_renders_from_tracked_outputs(stages):
+    from pglab.report.build import load_tracked
+    from pglab.report.go_rl_section import go_rl_section
+
+    section = go_rl_section(load_tracked(stages, ["go_rl", "go_value"]))
+    assert section is not None and len(section.figures) == 2 and len(section.tables[0].rows) == 3
+    assert "80%" in section.figures[0].caption and "0.226" in section.figures[1].caption
+    head = metrics(stages, "go_rl")["headline"]
+    assert f"{head['rl_vs_sl_winrate']:.1%}" in section.intro
