@@ -56,13 +56,11 @@ def main() -> None:
     w, c = clock(one_at_a_time)
     base = sequential / c
     print(f"{'match.play_game, 2 SLAgents (batch 1)':42s} {sequential / w:14.2f} {sequential / c:14.2f} {1.0:10.2f}")
-    for b in (1, 8, 32, args.games):
-        games = max(b, sequential if b == 1 else b)
-        reps = max(1, games // b)
-        w, c = clock(lambda: [play_match(net, net, b if b % 2 == 0 else 2, n, komi, seed=r) for r in range(reps)])
-        played = reps * (b if b % 2 == 0 else 2)
-        print(f"{'selfplay env.rollout, B = ' + str(b if b % 2 == 0 else 2):42s} {played / w:14.2f} "
-              f"{played / c:14.2f} {played / c / base:10.2f}")
+    for b in sorted({2, 8, 32, args.games + args.games % 2}):
+        reps = max(1, sequential // b)
+        w, c = clock(lambda: [play_match(net, net, b, n, komi, seed=r) for r in range(reps)])
+        print(f"{'selfplay env.rollout, B = ' + str(b):42s} {reps * b / w:14.2f} {reps * b / c:14.2f} "
+              f"{reps * b / c / base:10.2f}")
     tr = ReinforceTrainer(net, RLConfig(iterations=2, games=32), n, komi)
     w, c = clock(tr.step)
     print(f"{'REINFORCE iteration, 32 games + loss step':42s} {32 / w:14.2f} {32 / c:14.2f} {32 / c / base:10.2f}")

@@ -178,7 +178,8 @@ def body(ctx: StageContext) -> None:
 
     one, allp = summary["one_per_game"], summary["all_positions"]
     headline = {
-        "value_mse_train_one_per_game": one["mse_train"]["value"], "value_mse_test_one_per_game": one["mse_test"]["value"],
+        "value_mse_train_one_per_game": one["mse_train"]["value"],
+        "value_mse_test_one_per_game": one["mse_test"]["value"],
         "value_mse_train_all_positions": allp["mse_train"]["value"],
         "value_mse_test_all_positions": allp["mse_test"]["value"],
         "value_mse_ci": {name: {"train": [summary[name]["mse_train"]["lo"], summary[name]["mse_train"]["hi"]],
@@ -186,7 +187,8 @@ def body(ctx: StageContext) -> None:
                          for name in DATASETS},
         "gap_one_per_game": one["gap"], "gap_all_positions": allp["gap"],
         "positions": one["positions"], "games_one_per_game": one["games"], "games_all_positions": allp["games"],
-        "board_size": board_size, "komi": komi, "perspective": PERSPECTIVE, "checkpoint": "/".join(OUT) + "/value_net.pt",
+        "board_size": board_size, "komi": komi, "perspective": PERSPECTIVE,
+        "checkpoint": "/".join(OUT) + "/value_net.pt",
         "paper": PAPER,
         "ci": "95% intervals: MSE +- 1.96 standard errors clustered by game",
     }

@@ -46,13 +46,21 @@ class RLConfig:
     """REINFORCE settings (AlphaGo: n = 128 games, 10,000 iterations, SGD lr 0.001, snapshot every 500)."""
 
     iterations: int = 10
-    games: int = 32              # n, games per iteration (even: half with p_rho as Black)
+    """REINFORCE iterations (AlphaGo: 10,000)"""
+    games: int = 32
+    """n, games per iteration, even: p_rho is Black in half of them (AlphaGo: 128)"""
     lr: float = 1e-4
+    """step size of the optimizer"""
     optimizer: str = "adam"
-    snapshot_every: int = 2      # k: add rho to the pool every k iterations
-    eval_every: int = 2          # win rate of p_rho vs p_sigma every this many iterations (and at 0 and the end)
-    eval_games: int = 64         # fresh games per evaluation (even)
+    """'adam' or 'sgd' (AlphaGo: SGD, 0.001)"""
+    snapshot_every: int = 2
+    """k: rho joins the opponent pool every k iterations (AlphaGo: 500)"""
+    eval_every: int = 2
+    """win rate vs p_sigma every this many iterations (and at 0 and at the end)"""
+    eval_games: int = 64
+    """fresh games per evaluation, even"""
     bins: int = 4
+    """``bins`` of the feature planes (p_sigma's)"""
     seed: int = 0
 
     def __post_init__(self):
@@ -192,7 +200,7 @@ class ReinforceTrainer:
         return rec
 
     def evaluate(self) -> dict:
-        """Win rate of p_rho vs p_sigma now on ``eval_games`` fresh games (seeded by the iteration); kept in ``evals``."""
+        """Win rate of p_rho vs p_sigma on ``eval_games`` fresh games (seeded by the iteration), kept in ``evals``."""
         rec = {"iteration": self.iteration,
                **winrate(self.rho, self.sigma, self.cfg.eval_games, self.board_size, self.komi,
                          _seed(self.cfg.seed, self.iteration, PURPOSE_EVAL), self.cfg.bins)}

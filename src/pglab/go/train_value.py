@@ -26,10 +26,13 @@ class ValueConfig:
     """The training schedule (the net's size is ``networks.ValueNet``'s)."""
 
     epochs: int = 8
+    """passes over the training positions (no early stopping: the curves show the overfitting)"""
     batch_size: int = 128
     lr: float = 1e-3
+    """AdamW step size"""
     weight_decay: float = 1e-4
     symmetries: bool = True
+    """a random one of the 8 board symmetries per position and batch"""
     seed: int = 0
 
     def __post_init__(self):

@@ -31,7 +31,8 @@ def _winrate_figure(curve, paper: dict) -> str:
     ax.axhline(0.5, color="black", lw=0.6, ls="-.")
     ax.axhline(paper["rl_vs_sl_winrate"], color="grey", lw=0.8, ls="--")
     ax.annotate(f"AlphaGo {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations",
-                (g["iteration"].min(), paper["rl_vs_sl_winrate"]), textcoords="offset points", xytext=(0, 3), fontsize=7)
+                (g["iteration"].min(), paper["rl_vs_sl_winrate"]), textcoords="offset points", xytext=(0, 3),
+                fontsize=7)
     ax.set_ylim(0.0, 1.0)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("REINFORCE iteration")
