@@ -46,13 +46,21 @@ class RLConfig:
     """REINFORCE settings (AlphaGo: n = 128 games, 10,000 iterations, SGD lr 0.001, snapshot every 500)."""
 
     iterations: int = 10
-    games: int = 32              # n, games per iteration (even: half with p_rho as Black)
+    """REINFORCE iterations (AlphaGo: 10,000)"""
+    games: int = 32
+    """n, games per iteration, even: p_rho is Black in half of them (AlphaGo: 128)"""
     lr: float = 1e-4
+    """step size of the optimizer"""
     optimizer: str = "adam"
-    snapshot_every: int = 2      # k: add rho to the pool every k iterations
-    eval_every: int = 2          # win rate of p_rho vs p_sigma every this many iterations (and at 0 and the end)
-    eval_games: int = 64         # fresh games per evaluation (even)
+    """'adam' or 'sgd' (AlphaGo: SGD, 0.001)"""
+    snapshot_every: int = 2
+    """k: rho joins the opponent pool every k iterations (AlphaGo: 500)"""
+    eval_every: int = 2
+    """win rate vs p_sigma every this many iterations (and at 0 and at the end)"""
+    eval_games: int = 64
+    """fresh games per evaluation, even"""
     bins: int = 4
+    """``bins`` of the feature planes (p_sigma's)"""
     seed: int = 0
 
     def __post_init__(self):
@@ -132,6 +140,16 @@ def winrate(a: nn.Module, b: nn.Module, games: int, board_size: int, komi: float
     return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins}
 
 
+def mean_entropy(net: nn.Module, planes: torch.Tensor, mask: torch.Tensor, batch: int = 1024) -> float:
+    """Mean entropy (nats) of softmax(logits) over the sensible moves, over the given positions."""
+    total = 0.0
+    with torch.inference_mode():
+        for i in range(0, len(planes), batch):
+            logp = torch.log_softmax(net(planes[i:i + batch].float()).masked_fill(~mask[i:i + batch], float("-inf")), 1)
+            total += float(-(logp.exp() * logp.nan_to_num(0.0, 0.0, 0.0)).sum())
+    return total / max(1, len(planes))
+
+
 class ReinforceTrainer:
     """p_rho trained by self-play REINFORCE against the pool; ``step()`` runs one iteration."""
 
@@ -182,7 +200,7 @@ class ReinforceTrainer:
         return rec
 
     def evaluate(self) -> dict:
-        """Win rate of p_rho vs p_sigma now on ``eval_games`` fresh games (seeded by the iteration); kept in ``evals``."""
+        """Win rate of p_rho vs p_sigma on ``eval_games`` fresh games (seeded by the iteration), kept in ``evals``."""
         rec = {"iteration": self.iteration,
                **winrate(self.rho, self.sigma, self.cfg.eval_games, self.board_size, self.komi,
                          _seed(self.cfg.seed, self.iteration, PURPOSE_EVAL), self.cfg.bins)}
@@ -190,9 +208,18 @@ class ReinforceTrainer:
         return rec
 
     def final_evaluation(self, games: int) -> dict:
-        """The headline win rate of the final p_rho vs p_sigma on ``games`` fresh games."""
-        return winrate(self.rho, self.sigma, games, self.board_size, self.komi,
-                       _seed(self.cfg.seed, self.iteration, PURPOSE_FINAL), self.cfg.bins)
+        """The headline win rate of the final p_rho vs p_sigma on ``games`` fresh games, and both
+        policies' mean entropy on the positions of those games (a win rate bought by collapsing to
+        near-deterministic play would show as a much lower entropy of p_rho)."""
+        td, color, winner = play_match(self.rho, self.sigma, games, self.board_size, self.komi,
+                                       _seed(self.cfg.seed, self.iteration, PURPOSE_FINAL), self.cfg.bins)
+        wins = score(color, winner)
+        lo, hi = wilson_interval(wins, games)
+        live = live_steps(td)
+        planes, mask = td["planes"][live], td["mask"][live]
+        return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins,
+                "entropy_rho": mean_entropy(self.rho, planes, mask),
+                "entropy_sigma": mean_entropy(self.sigma, planes, mask)}
 
     def due_for_evaluation(self) -> bool:
         """At iteration 0 (p_rho = p_sigma), every ``eval_every`` iterations and at the end."""

@@ -175,6 +175,10 @@ from pglab.report.go_section import go_phase1_section  # noqa: E402  (lecture or
 
 SECTIONS.append(go_phase1_section)
 
-from pglab.report.go_eval_section import go_eval_section  # noqa: E402  (after phase 1 and 2)
+from pglab.report.go_rl_section import go_rl_section  # noqa: E402  (§9.5.2 phases 2-3 after phase 1)
+
+SECTIONS.append(go_rl_section)
+
+from pglab.report.go_eval_section import go_eval_section  # noqa: E402  (after phases 1 and 2)
 
 SECTIONS.append(go_eval_section)
