@@ -22,7 +22,14 @@ from collections.abc import Callable
 import torch
 
 from pglab.estimators import finite_difference as fd
-from pglab.estimators.sampling import MASK_KEY, chunk_sizes, collect_episodes, seeded
+from pglab.estimators.sampling import (
+    MASK_KEY,
+    check_estimate_args,
+    chunk_sizes,
+    collect_episodes,
+    per_repetition,
+    seeded,
+)
 from pglab.estimators.score_function import Estimates
 from pglab.mdp.tabular import TabularMDP
 from pglab.policies.loglinear import loglinear_actor
@@ -66,12 +73,9 @@ def rollout_J(mdp: TabularMDP, thetas: torch.Tensor, episodes: int, seed: int) -
 def _finite_difference(
     mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, method: str
 ) -> Estimates:
-    if episodes < 1 or repetitions < 1:
-        raise ValueError(f"episodes and repetitions must be >= 1, got {episodes}, {repetitions}")
-    if theta.shape != (mdp.n_features,):
-        raise ValueError(f"theta must have shape [{mdp.n_features}] for {mdp.name}, got {tuple(theta.shape)}")
+    check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    theta = theta.detach().to(torch.float64)
+    theta_rows = per_repetition(theta.detach().to(torch.float64), repetitions)  # repetition k perturbs row k
     rows, call = _plan(method, mdp.n_features)
     M = max(1, episodes // rows)
 
@@ -85,7 +89,7 @@ def _finite_difference(
         return torch.zeros(thetas.shape[0], dtype=thetas.dtype)
 
     for k in range(repetitions):
-        call(record, theta, generator(k))
+        call(record, theta_rows[k], generator(k))
     values, steps = rollout_J(mdp, torch.cat(recorded), M, seed)
     per_call = [r.shape[0] for r in recorded]
     replay = iter(zip(recorded, torch.split(values, per_call)))
@@ -96,7 +100,7 @@ def _finite_difference(
             raise RuntimeError("FD replay drew different perturbations than the recording")
         return values_k
 
-    g = torch.stack([call(replayed, theta, generator(k)).gradient for k in range(repetitions)])
+    g = torch.stack([call(replayed, theta_rows[k], generator(k)).gradient for k in range(repetitions)])
     env_steps = torch.stack([s.sum() for s in torch.split(steps, per_call)]).to(torch.int64)
     return Estimates(g=g, episodes=per_call[0] * M, env_steps=env_steps, seconds=time.perf_counter() - start)
 

@@ -78,25 +78,42 @@ def chunk_sizes(repetitions: int, per_repetition_floats: int, max_floats: int = 
 
 
 def check_estimate_args(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int) -> None:
-    """What every estimator of a tabular MDP checks before sampling."""
+    """What every estimator of a tabular MDP checks before sampling.
+
+    theta is either [d] (one theta shared by all K repetitions) or [K, d] (row k
+    is the theta of repetition k, e.g. K learners at their own iterates).
+    """
     if episodes < 1 or repetitions < 1:
         raise ValueError(f"episodes and repetitions must be >= 1, got {episodes}, {repetitions}")
-    if theta.shape != (mdp.n_features,):
-        raise ValueError(f"theta must have shape [{mdp.n_features}] for {mdp.name}, got {tuple(theta.shape)}")
+    d = mdp.n_features
+    if theta.shape != (d,) and theta.shape != (repetitions, d):
+        raise ValueError(
+            f"theta must have shape [{d}] or [repetitions={repetitions}, {d}] for {mdp.name}, got {tuple(theta.shape)}"
+        )
+
+
+def per_repetition(theta: torch.Tensor, repetitions: int) -> torch.Tensor:
+    """theta as [K, d]: a shared [d] theta is repeated, a [K, d] one is returned as it is."""
+    return theta.expand(repetitions, -1) if theta.ndim == 1 else theta
 
 
 def episode_chunks(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int, seed: int):
     """Yield (actor, td) per chunk of repetitions: td [k, episodes, T] of complete episodes under theta.
 
-    The actor carries k copies of theta (one per repetition) so that one backward
-    pass yields k gradients; chunks keep the observations under a memory cap.
+    The actor carries one theta per repetition (theta [K, d], or k copies of a
+    shared [d] theta) so that one backward pass yields k gradients; chunks keep
+    the observations under a memory cap.  The sampling depends on the theta
+    values only, so identical rows reproduce the shared-theta estimates exactly.
     """
     from pglab.policies.loglinear import loglinear_actor
 
+    thetas = per_repetition(theta.detach().to(torch.float32), repetitions)
     per_rep = episodes * mdp.horizon * mdp.n_actions * mdp.n_features
+    start = 0
     for i, k in enumerate(chunk_sizes(repetitions, per_rep)):
         chunk_seed = seed * 7919 + i
         with seeded(chunk_seed):
-            actor = loglinear_actor(theta.detach().to(torch.float32).expand(k, -1))
+            actor = loglinear_actor(thetas[start : start + k])
             td = collect_episodes(mdp, actor, (k, episodes), chunk_seed)
+        start += k
         yield actor, td

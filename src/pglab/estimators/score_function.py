@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import torch
 from torchrl.objectives import ReinforceLoss, ValueEstimators
 
-from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks
+from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks, per_repetition
 from pglab.mdp.exact import optimal_state_baseline
 from pglab.mdp.tabular import TabularMDP
 from pglab.policies.loglinear import (
@@ -76,6 +76,15 @@ def _cross_fitted_weights(x: torch.Tensor, G: torch.Tensor, mask: torch.Tensor) 
     return w_fit[:, 1 - fold]  # episode in fold f uses the other fold's w
 
 
+def _optimal_baselines(mdp: TabularMDP, theta: torch.Tensor, repetitions: int) -> torch.Tensor:
+    """b*(s) of the shared theta [S], or of each repetition's theta [K, S] (solved once per distinct row)."""
+    theta = theta.detach().to(torch.float64)
+    if theta.ndim == 1:
+        return optimal_state_baseline(mdp, theta)
+    rows, inverse = torch.unique(per_repetition(theta, repetitions), dim=0, return_inverse=True)
+    return torch.stack([optimal_state_baseline(mdp, row) for row in rows])[inverse]
+
+
 def reinforce_loss(actor, critic, gamma: float) -> ReinforceLoss:
     """TorchRL's ReinforceLoss summed over the complete-episode mask, with Monte-Carlo returns.
 
@@ -104,11 +113,14 @@ def _reinforce(
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
     p = mdp.n_features + 1  # x(s) = [mean_a phi(s, a), 1]
-    gs, steps = [], []
+    if baseline == "optimal":
+        b_star = _optimal_baselines(mdp, theta, repetitions)  # [S] or [K, S]
+    gs, steps, start_k = [], [], 0
     for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed):
         k = td.shape[0]
         if baseline == "optimal":
-            critic = tabular_value_operator(optimal_state_baseline(mdp, theta.detach().to(torch.float64)))
+            critic = tabular_value_operator(b_star if b_star.ndim == 1 else b_star[start_k : start_k + k])
+            start_k += k
         else:
             critic = linear_value_operator(torch.zeros(k, episodes, p))
         loss = reinforce_loss(actor, critic, mdp.gamma)

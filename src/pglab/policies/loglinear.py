@@ -96,14 +96,21 @@ def value_weights(critic: ValueOperator) -> nn.Parameter:
 
 
 class TabularStateValue(nn.Module):
-    """state index -> b[s]: a fixed table (the exact optimal baseline reads the true state)."""
+    """state index -> b[s]: a fixed table (the exact optimal baseline reads the true state).
+
+    b is [S] (shared) or [*G, S] (one table per group, e.g. per repetition's theta).
+    """
 
     def __init__(self, b: torch.Tensor):
         super().__init__()
         self.register_buffer("b", b.detach().clone())
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return self.b.to(torch.float32)[state].unsqueeze(-1)
+        b = self.b.to(torch.float32)
+        if b.ndim == 1:
+            return b[state].unsqueeze(-1)
+        table = _broadcast(b, state.ndim)  # [*G, 1, ..., S]
+        return torch.take_along_dim(table, state.unsqueeze(-1), dim=-1)
 
 
 def tabular_value_operator(b: torch.Tensor) -> ValueOperator:
