@@ -46,6 +46,16 @@ stages:
           persist: true
           x: budget
           y: seconds_per_estimate
+      - plots/gradient_study/optimal_ratios.csv:
+          cache: false
+          persist: true
+          x: budget
+          y: value
+      - plots/gradient_study/fd_vs_sf.csv:
+          cache: false
+          persist: true
+          x: d
+          y: value
 
   gait:
     cmd: python experiments/gait.py
@@ -149,6 +159,8 @@ stages:
       - plots/gradient_study/quality.csv
       - plots/gradient_study/ratios.csv
       - plots/gradient_study/cost.csv
+      - plots/gradient_study/optimal_ratios.csv
+      - plots/gradient_study/fd_vs_sf.csv
       - metrics/gait.json
       - plots/gait/curves.csv
       - plots/gait/params.csv

@@ -8,17 +8,39 @@ seed: 0
 gradient_study:
   # Each env: `mdp` (default: the label) and its builder's arguments, plus the
   # theta at which the gradient is measured (a list, or {seed, scale} for
-  # theta ~ scale * N(0, I)).  The horizon is part of the task: the exact
-  # solver uses the same T as the sampler.
+  # theta ~ scale * N(0, I)), and optionally its own `estimators` / `budgets`.
+  # The horizon is part of the task: the exact solver uses the same T as the
+  # sampler.  Estimators that do not apply to an env are skipped (actor-critic
+  # and FD on the LQR, the gamma^t-dropping variant where gamma = 1).
   envs:
     short_corridor:
-      horizon: 100
+      horizon: 50
       theta: [0.0, 0.5]       # Pr[right] = 0.38, left of the optimum 0.586
     aliased_gridworld:
       horizon: 20
       theta: {seed: 1, scale: 0.5}
-  estimators: [reinforce, reinforce_baseline]
-  budgets: [2, 4, 16, 64, 256]  # episodes per estimate
+    garnet_d8:                # the garnet every estimator runs on (gamma = 0.9)
+      mdp: garnet
+      n_features: 8
+      theta: {seed: 2, scale: 0.5}
+    # FD vs score function as d grows: the same garnet family at d = 2 ... 64, one budget
+    garnet_d2: {mdp: garnet, n_features: 2, theta: {seed: 2, scale: 0.5}, estimators: &sweep [reinforce, reinforce_baseline, fd_central, fd_lstsq_joint], budgets: &sweep_budget [64]}
+    garnet_d4: {mdp: garnet, n_features: 4, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
+    garnet_d16: {mdp: garnet, n_features: 16, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
+    garnet_d32: {mdp: garnet, n_features: 32, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
+    garnet_d64: {mdp: garnet, n_features: 64, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
+    lqr:                      # linear Gaussian policy u ~ N(-K x, sigma^2 I), theta = vec K (SPEC §6a)
+      n: 3
+      m: 2
+      sigma: 0.5
+      gamma: 0.95
+      horizon: 20
+      seed: 0
+      theta: {seed: 3, scale: 0.1}
+  estimators: [reinforce, reinforce_baseline, reinforce_optimal_baseline, reinforce_no_discount_weight,
+               ac_q, ac_advantage, ac_td, ac_compatible, ac_generic,
+               fd_forward, fd_central, fd_lstsq, fd_lstsq_joint, fd_kohl_stone]
+  budgets: [4, 16, 64]          # episodes per estimate
   repetitions: 200              # K independent estimates per budget
   bootstrap: 1000               # bootstrap resamples for every CI
 

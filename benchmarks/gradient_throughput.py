@@ -1,11 +1,20 @@
 """Episodes per second of the TorchRL estimator path vs a hand-written pure-torch loop (SPEC §11).
 
-Both compute the same thing on the same MDP: K REINFORCE estimates of grad J
-from N complete episodes each (K*N episodes of T steps in one batch).  The
-TorchRL path is pglab's: Collector over the batched TabularEnv, a
-ProbabilisticActor, TD(1) returns and ReinforceLoss's gradient.  The
-pure-torch path samples with tensor ops and computes sum_t G_t psi_t by hand.
-Goal: ratio >= 0.5.  Run: python benchmarks/gradient_throughput.py [--envs short_corridor ...]
+Every estimator family is timed against the pure-torch loop that samples the same
+K*N episodes of T steps in one batch:
+
+* score function (reinforce, reinforce_baseline) and actor-critic (ac_td,
+  ac_compatible) vs pure-torch REINFORCE (sampling + sum_t G_t psi_t by hand);
+  the actor-critic path also fits its critics, work the reference does not do;
+* finite differences (fd_central) vs pure-torch rollouts of the same number of
+  episodes (J only);
+* the LQR with the Gaussian policy (reinforce, reinforce_baseline) vs a
+  pure-torch Gaussian REINFORCE loop.
+
+The TorchRL path is pglab's: Collector over the batched env (absorbing terminal
+states: no partial resets mid-batch), a ProbabilisticActor, TD(1) returns and
+ReinforceLoss's gradient.  Goal: ratio >= 0.5.
+Run: python benchmarks/gradient_throughput.py [--envs short_corridor ...] [--episodes 64 256]
 """
 
 from __future__ import annotations
@@ -15,7 +24,7 @@ import time
 
 import torch
 
-from pglab.estimators import estimate
+from pglab.estimators import estimate, get
 from pglab.mdp import library
 
 
@@ -48,6 +57,45 @@ def pure_torch_reinforce(mdp, theta: torch.Tensor, episodes: int, repetitions: i
     return grad.reshape(repetitions, episodes, -1).mean(1)
 
 
+def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> torch.Tensor:
+    """Mean discounted return of ``episodes`` episodes per row of thetas [R, d] (what FD needs)."""
+    g = torch.Generator().manual_seed(seed)
+    R, T = thetas.shape[0], mdp.horizon
+    B = R * episodes
+    phi, cdf, r = mdp.phi.float(), mdp.P.cumsum(-1).float(), mdp.r.float()
+    th = thetas.float().repeat_interleave(episodes, 0)  # [B, d]
+    s = torch.searchsorted(mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)).squeeze(-1)
+    alive = torch.ones(B)
+    ret = torch.zeros(B)
+    for t in range(T):
+        pi = torch.softmax(torch.einsum("bad,bd->ba", phi[s], th), -1)
+        a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_actions - 1)
+        s2 = torch.searchsorted(cdf[s, a], torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_states - 1)
+        ret += alive * r[s, a, s2] * mdp.gamma**t
+        alive = alive * (~mdp.terminal[s2]).float()
+        s = s2
+    return ret.reshape(R, episodes).mean(1)
+
+
+def pure_torch_gaussian_reinforce(lqr, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
+    """K REINFORCE estimates for u ~ N(-K x, sigma^2 I) on the LQR with plain tensor ops."""
+    g = torch.Generator().manual_seed(seed)
+    B, T = repetitions * episodes, lqr.horizon
+    A, Bm, Q, Rm = (M.float() for M in (lqr.A, lqr.B, lqr.Q, lqr.R))
+    K = lqr.gain(theta.float())
+    x = torch.randn(B, lqr.n, generator=g) @ torch.linalg.cholesky(lqr.Sigma0).float().T
+    scores, rewards = [], []
+    for t in range(T):
+        mu = -x @ K.T
+        u = mu + lqr.sigma * torch.randn(B, lqr.m, generator=g)
+        scores.append((-(u - mu)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
+        rewards.append(-((x @ Q) * x).sum(-1) - ((u @ Rm) * u).sum(-1))
+        x = x @ A.T + u @ Bm.T
+    disc = lqr.gamma ** torch.arange(T, dtype=torch.float32)
+    G = (torch.stack(rewards, 1) * disc).flip(1).cumsum(1).flip(1)
+    return (G[..., None] * torch.stack(scores, 1)).sum(1).reshape(repetitions, episodes, -1).mean(1)
+
+
 def measure(fn, repeats: int) -> float:
     fn()  # warm-up
     best = float("inf")
@@ -58,31 +106,52 @@ def measure(fn, repeats: int) -> float:
     return best
 
 
+FAMILIES = {
+    "reinforce": "score_function", "reinforce_baseline": "score_function",
+    "ac_td": "actor_critic", "ac_compatible": "actor_critic", "fd_central": "finite_difference",
+}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--envs", nargs="+", default=["short_corridor", "aliased_gridworld", "garnet"])
-    parser.add_argument("--episodes", type=int, nargs="+", default=[16, 64, 256], help="episodes per estimate N")
+    parser.add_argument("--envs", nargs="+", default=["short_corridor", "aliased_gridworld", "garnet", "lqr"])
+    parser.add_argument("--episodes", type=int, nargs="+", default=[64, 256], help="episodes per estimate N")
     parser.add_argument("--repetitions", type=int, default=200, help="estimates K in one batch")
     parser.add_argument("--repeats", type=int, default=3, help="timed repeats (best of)")
-    parser.add_argument("--estimators", nargs="+", default=["reinforce", "reinforce_baseline"])
+    parser.add_argument("--estimators", nargs="+", default=list(FAMILIES))
     args = parser.parse_args()
     torch.set_num_threads(1)
-    horizons = {"short_corridor": 50, "aliased_gridworld": 20, "garnet": 30}
+    horizons = {"short_corridor": 50, "aliased_gridworld": 20, "garnet": 30, "lqr": 20}
     print(f"K={args.repetitions} estimates of N episodes in one batch, 1 thread, best of {args.repeats}")
     print(f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'ratio':>6s}")
-    ratios = []
+    ratios: dict[str, list[float]] = {}
     for name in args.envs:
         mdp = library.make(name, horizon=horizons.get(name, 30))
-        theta = 0.3 * torch.randn(mdp.n_features, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+        scale = 0.1 if name == "lqr" else 0.3
+        theta = scale * torch.randn(mdp.n_features, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+        names = [e for e in args.estimators if get(e).applies(mdp)]
         for N in args.episodes:
             n = N * args.repetitions
-            t_pure = measure(lambda: pure_torch_reinforce(mdp, theta, N, args.repetitions, 0), args.repeats)
-            for est in args.estimators:
+            if name == "lqr":
+                t_pure = measure(lambda: pure_torch_gaussian_reinforce(mdp, theta, N, args.repetitions, 0), args.repeats)
+            else:
+                t_pure = measure(lambda: pure_torch_reinforce(mdp, theta, N, args.repetitions, 0), args.repeats)
+            for est in names:
+                family = "lqr_gaussian" if name == "lqr" else FAMILIES.get(est, get(est).family)
+                t_ref = t_pure
+                if family == "finite_difference":  # the same number of episodes, returns only
+                    rows = 2 * mdp.n_features
+                    thetas = theta.expand(rows * args.repetitions, -1)
+                    t_ref = measure(lambda: pure_torch_rollouts(mdp, thetas, max(1, N // rows), 0), args.repeats)
                 t_rl = measure(lambda: estimate(mdp, theta, est, N, args.repetitions, seed=0), args.repeats)
-                ratios.append(t_pure / t_rl)
-                print(f"{name:18s} {N:4d} {est:20s} {n / t_rl:13.0f} {n / t_pure:16.0f} {t_pure / t_rl:6.2f}", flush=True)
-    geo = float(torch.tensor(ratios).log().mean().exp())
-    print(f"geometric mean ratio {geo:.2f} (goal >= 0.5); min {min(ratios):.2f}, max {max(ratios):.2f}")
+                ratios.setdefault(family, []).append(t_ref / t_rl)
+                print(f"{name:18s} {N:4d} {est:20s} {n / t_rl:13.0f} {n / t_ref:16.0f} {t_ref / t_rl:6.2f}", flush=True)
+    every = [r for rs in ratios.values() for r in rs]
+    for family, rs in ratios.items():
+        geo = float(torch.tensor(rs).log().mean().exp())
+        print(f"{family:18s} geometric mean ratio {geo:.2f} (min {min(rs):.2f}, max {max(rs):.2f})")
+    geo = float(torch.tensor(every).log().mean().exp())
+    print(f"all families       geometric mean ratio {geo:.2f} (goal >= 0.5); min {min(every):.2f}, max {max(every):.2f}")
 
 
 if __name__ == "__main__":

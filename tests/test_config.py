@@ -36,7 +36,12 @@ def test_tiny_profile_overrides_merge_into_the_defaults(params_dir):
     edit(params_dir / "params.yaml", lambda d: d.update(profile="tiny"))
     tiny = load_params(params_dir / "params.yaml")
     assert tiny["gradient_study"]["repetitions"] < default["gradient_study"]["repetitions"]
-    assert tiny["gradient_study"]["envs"] == default["gradient_study"]["envs"]  # not overridden: kept
+    t_envs, d_envs = tiny["gradient_study"]["envs"], default["gradient_study"]["envs"]
+    assert t_envs.keys() == d_envs.keys()
+    assert t_envs["short_corridor"] == d_envs["short_corridor"]  # not overridden: kept
+    # overridden keys of one env merge into it; the others are kept
+    assert t_envs["garnet_d64"]["budgets"] != d_envs["garnet_d64"]["budgets"]
+    assert t_envs["garnet_d64"]["n_features"] == d_envs["garnet_d64"]["n_features"] == 64
 
 
 @pytest.mark.parametrize(

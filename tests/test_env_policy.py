@@ -51,14 +51,23 @@ def test_monte_carlo_return_lies_in_its_own_99pct_ci_of_exact_J():
 
 
 def test_each_env_contributes_exactly_one_complete_episode():
-    """Trap 1 (cut episodes): the mask keeps each env's first episode, which always ends in the batch."""
+    """Trap 1 (cut episodes): the mask keeps each env's one episode, which always ends in the batch.
+
+    The sampler's env holds a finished episode in its terminal state until T (absorbing), so
+    the Collector never resets mid-batch: done only at T, absorbed steps masked, zero reward.
+    """
     mdp = short_corridor(horizon=40)
     _, td = _mc_return(mdp, torch.tensor([0.0, 0.0], dtype=torch.float64), 500, seed=3)
     mask = td["first_episode"].squeeze(-1)
     done = td["next", "done"].squeeze(-1)
-    # exactly one done inside each env's masked steps, and it is the last masked step
-    assert torch.equal((done & mask).sum(-1), torch.ones_like(done[..., 0], dtype=torch.int64))
-    last = mask.sum(-1) - 1
-    assert bool(done.gather(-1, last[..., None]).all())
-    # after the first episode the env was reset and went on: those steps are masked out
+    T = mdp.horizon
+    assert bool(done[..., -1].all()) and not bool(done[..., :-1].any())  # no reset inside the batch
+    # the masked steps are a prefix, and the episode ends at its last one (goal reached or horizon)
+    n = mask.sum(-1)
+    assert torch.equal(mask, torch.arange(T) < n[..., None])
+    last = (n - 1)[..., None]
+    ended = mdp.terminal[td["next", "state"].gather(-1, last)] | (n[..., None] == T)
+    assert bool(ended.all())
+    # the absorbed steps earn nothing, and some episodes really ended early
+    assert bool((td["next", "reward"].squeeze(-1)[~mask] == 0).all())
     assert bool((~mask).any())

@@ -77,9 +77,9 @@ def test_mlflow_holds_tagged_runs(repo):
     client = MlflowClient(tracking_uri=f"sqlite:///{repo['path'] / 'mlflow.db'}")
     exp = client.get_experiment_by_name("gradient_study")
     runs = client.search_runs([exp.experiment_id], max_results=1000)
-    params = yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["gradient_study"]
     children = [r for r in runs if r.data.tags.get("pglab.role") == "child"]
-    assert len(children) == 2 * 2 * len(params["budgets"])  # envs x estimators x budgets
+    m = json.loads((repo["path"] / "metrics" / "gradient_study.json").read_text())
+    assert len(children) == m["run"]["cells"] == len(m["results"]["cells"]) > 0  # one child per (env, estimator, budget)
     commit = run(["git", "rev-parse", "HEAD"], repo["path"], repo["env"]).stdout.strip()
     for r in runs:
         assert r.info.status == "FINISHED"

@@ -1,8 +1,17 @@
 # The tiny profile: the real pipeline on small budgets (tests; whole `dvc repro` <= 5 min).
 gradient_study:
-  budgets: [2, 8, 32]
+  # few cells: every section of the report still has its numbers (<= 25 s)
+  estimators: [reinforce, reinforce_baseline, reinforce_optimal_baseline, reinforce_no_discount_weight,
+               ac_td, ac_compatible, ac_generic, fd_central]
+  budgets: [4, 16]
   repetitions: 50
   bootstrap: 200
+  envs:
+    garnet_d2: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
+    garnet_d4: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
+    garnet_d16: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
+    garnet_d32: {estimators: [reinforce_baseline, fd_central], budgets: [64]}
+    garnet_d64: {estimators: [reinforce_baseline, fd_central], budgets: [128]}
 gait:
   seeds: 2
   evaluations: 60

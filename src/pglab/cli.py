@@ -28,6 +28,8 @@ def _env_kwargs(pairs: list[str]) -> dict:
 
 
 def _mdp_and_theta(args):
+    import dataclasses
+
     import torch
 
     from pglab.mdp import library
@@ -37,7 +39,7 @@ def _mdp_and_theta(args):
     except (KeyError, TypeError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
     if args.horizon is not None:
-        mdp = mdp.with_horizon(args.horizon)
+        mdp = mdp.with_horizon(args.horizon) if hasattr(mdp, "with_horizon") else dataclasses.replace(mdp, horizon=args.horizon)
     if args.theta is None:
         theta = torch.zeros(mdp.n_features, dtype=torch.float64)
     else:
@@ -76,7 +78,9 @@ def cmd_estimate(args) -> int:
         est = estimate(mdp, theta, args.estimator, episodes=args.episodes, repetitions=args.repetitions, seed=args.seed)
     except KeyError as e:
         raise SystemExit(f"error: {e.args[0]}") from None
-    g = exact.grad_pgt(mdp, theta)
+    except ValueError as e:  # e.g. an actor-critic estimator on the LQR
+        raise SystemExit(f"error: {e}") from None
+    g = exact.grad_pgt(mdp, theta) if hasattr(mdp, "phi") else mdp.grad(theta)
     mean = est.g.mean(0)
     out = {
         "env": mdp.name,

@@ -7,7 +7,9 @@
     rel_MSE  = MSE / ||g||^2
     cosine   = mean_k cos(g_k, g)
 
-Each with a 95% percentile bootstrap CI over the K estimates, and a test of
+Each with a 95% percentile bootstrap CI over the K estimates (ratios of two
+estimators' statistics: a jackknife interval on the log ratio, see
+:func:`ratio_interval`), and a test of
 H0: E[g_k] = g (Hotelling's T^2 on the subspace the estimates span).  The
 squared bias's bootstrap distribution is centred on the plug-in ||mean - g||^2,
 i.e. tr S / K above the debiased estimate, so it is shifted back onto the
@@ -83,20 +85,73 @@ def gradient_quality(
     return {"bias": Interval(root(b2), root(lo), root(hi)), **out}
 
 
+def _tr_cov(G: np.ndarray) -> np.ndarray:
+    """tr Cov of [..., K, d] estimates (unbiased), vectorised over leading dims."""
+    return ((G - G.mean(-2, keepdims=True)) ** 2).sum((-1, -2)) / (G.shape[-2] - 1)
+
+
+def _leave_one_out(X: np.ndarray) -> np.ndarray:
+    """[K, K - 1, ...]: row i is X without its i-th element."""
+    K = X.shape[0]
+    idx = np.arange(K)
+    return X[np.stack([np.delete(idx, i) for i in range(K)])]
+
+
+def ratio_interval(
+    A: np.ndarray, B: np.ndarray, stat, n_boot: int = 1000, rng: np.random.Generator | None = None,
+    level: float = 0.95, method: str = "jackknife_log",
+) -> Interval:
+    """stat(A) / stat(B) of two independent samples (along axis 0), with a 95% CI.
+
+    ``stat`` reduces the sample axis of [..., K, *rest] -> [...] (e.g. :func:`_tr_cov`
+    for [K, d] estimates, ``lambda x: x.mean(-1)`` for [K] values).
+
+    method="jackknife_log" (default): log ratio +- z sqrt(v_A + v_B), with v the
+    jackknife variance of log stat of each sample.  The percentile bootstrap of a
+    variance ratio under-covers on heavy-tailed returns; in a simulation at K = 200
+    (lognormal / t4 data, 300 trials, see tests/test_ratio_interval.py) this interval
+    covered 95%, the percentile bootstrap 93-94% and a BCa bootstrap 88%.
+    method="percentile": the percentile bootstrap (``n_boot`` resamples from ``rng``).
+    """
+    A, B = np.asarray(A, np.float64), np.asarray(B, np.float64)
+    point = float(stat(A) / stat(B))
+    if method == "percentile":
+        rng = rng if rng is not None else np.random.default_rng(0)
+        boot = stat(A[bootstrap_indices(len(A), n_boot, rng)]) / stat(B[bootstrap_indices(len(B), n_boot, rng)])
+        a = (1 - level) / 2
+        return Interval(point, float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a)))
+    if method != "jackknife_log":
+        raise ValueError(f"method must be jackknife_log or percentile, got {method!r}")
+
+    def jackknife_var(X: np.ndarray) -> float:
+        loo = np.log(stat(_leave_one_out(X)))
+        n = len(X)
+        return float((n - 1) / n * ((loo - loo.mean()) ** 2).sum())
+
+    if not point > 0:
+        return Interval(point, float("nan"), float("nan"))
+    half = stats.norm.ppf((1 + level) / 2) * np.sqrt(jackknife_var(A) + jackknife_var(B))
+    return Interval(point, float(point * np.exp(-half)), float(point * np.exp(half)))
+
+
 def variance_ratio(
     G_a: np.ndarray, G_b: np.ndarray, n_boot: int = 1000, rng: np.random.Generator | None = None, level: float = 0.95
 ) -> Interval:
-    """tr Cov(G_a) / tr Cov(G_b) of two independent sets of estimates, bootstrap CI."""
+    """tr Cov(G_a) / tr Cov(G_b) of two independent sets of estimates [K, d], jackknife CI on the log ratio."""
+    return ratio_interval(G_a, G_b, _tr_cov, n_boot, rng, level)
+
+
+def mean_cosine(
+    W: np.ndarray, target: np.ndarray, n_boot: int = 1000, rng: np.random.Generator | None = None, level: float = 0.95
+) -> Interval:
+    """Mean over K of cos(w_k, target) with a percentile bootstrap CI (e.g. critic w vs F^-1 grad J)."""
     rng = rng if rng is not None else np.random.default_rng(0)
-
-    def tr_cov(G: np.ndarray) -> np.ndarray:
-        return ((G - G.mean(-2, keepdims=True)) ** 2).sum((-1, -2)) / (G.shape[-2] - 1)
-
-    G_a, G_b = np.asarray(G_a, np.float64), np.asarray(G_b, np.float64)
-    ratio = float(tr_cov(G_a) / tr_cov(G_b))
-    boot = tr_cov(G_a[bootstrap_indices(len(G_a), n_boot, rng)]) / tr_cov(G_b[bootstrap_indices(len(G_b), n_boot, rng)])
+    W, target = np.asarray(W, np.float64), np.asarray(target, np.float64)
+    norms = np.linalg.norm(W, axis=-1) * np.linalg.norm(target)
+    cos = np.where(norms > 0, (W @ target) / np.where(norms > 0, norms, 1.0), 0.0)
+    boot = cos[bootstrap_indices(len(cos), n_boot, rng)].mean(-1)
     a = (1 - level) / 2
-    return Interval(ratio, float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a)))
+    return Interval(float(cos.mean()), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a)))
 
 
 @dataclass(frozen=True)
@@ -117,12 +172,17 @@ class UnbiasednessTest:
     outside: float
 
 
-def hotelling_test(G: np.ndarray, g: np.ndarray, rtol: float = 1e-9) -> UnbiasednessTest:
+def hotelling_test(G: np.ndarray, g: np.ndarray, rtol: float = 1e-5) -> UnbiasednessTest:
     """Hotelling's one-sample T^2 test of the mean of G [K, d] against g.
 
     Score-function estimates often live in a subspace (e.g. the short corridor's
     grad log pi is always along (1, -1)), so S is singular; the test runs on the
-    eigenvectors of S with eigenvalue above rtol * largest.
+    eigenvectors of S with eigenvalue above rtol * largest.  rtol = 1e-5: the
+    estimates are sampled in float32, and along directions whose variance is
+    below that (std < 0.3% of the largest) float32 rounding of the summed
+    scores is as large as the sampling noise -- on a near-deterministic d = 64
+    garnet such directions alone rejected REINFORCE (T^2 ~ 1e4) while every
+    coordinate's z-score was |z| < 2.1.  The offset along them is in ``outside``.
     """
     G = np.asarray(G, np.float64)
     g = np.asarray(g, np.float64)

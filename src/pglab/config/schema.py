@@ -21,6 +21,11 @@ THETA = OneOf(
 )
 
 
+ESTIMATOR_NAMES = List(Str(choices=lambda: sorted(ESTIMATORS)), min_len=1, unique=True)
+BUDGETS = List(Int(min=1), min_len=1, unique=True)
+ENV_OVERRIDES = {"estimators": ESTIMATOR_NAMES, "budgets": BUDGETS}
+
+
 def _check_env(value: Any, path: str) -> dict:
     """An env entry: ``mdp`` (default: the entry's label), builder kwargs, and ``theta``."""
     if not isinstance(value, dict):
@@ -37,14 +42,19 @@ def _check_env(value: Any, path: str) -> dict:
         if key == "theta":
             out["theta"] = THETA.check(v, f"{path}.theta")
             continue
+        if key in ENV_OVERRIDES:  # this env's own estimators / budgets instead of the section's
+            out[key] = ENV_OVERRIDES[key].check(v, f"{path}.{key}")
+            continue
         if key not in signature.parameters:
-            known = ", ".join(["mdp", "theta", *signature.parameters])
+            known = ", ".join(["mdp", "theta", *ENV_OVERRIDES, *signature.parameters])
             raise ParamsError(f"{path}.{key}: unknown key for {name}; known keys: {known}, got {v!r}")
         default = signature.parameters[key].default
         if key == "horizon":
             out[key] = Int(min=1).check(v, f"{path}.{key}")
         elif key == "gamma":
             out[key] = Float(min=0.0, max=1.0, min_exclusive=True).check(v, f"{path}.{key}")
+        elif key == "sigma":
+            out[key] = Float(min=0.0, min_exclusive=True).check(v, f"{path}.{key}")
         elif isinstance(default, int):
             out[key] = Int(min=0 if key == "seed" else 1).check(v, f"{path}.{key}")
         else:
@@ -55,7 +65,7 @@ def _check_env(value: Any, path: str) -> dict:
         raise ParamsError(f"{path}.horizon: missing (required): sampling needs a finite horizon")
     # Building the MDP is cheap: errors that only its builder can see (garnet's
     # branching > n_states, ...) and theta's length are caught here, before any work.
-    kwargs = {k: v for k, v in out.items() if k not in ("mdp", "theta")}
+    kwargs = {k: v for k, v in out.items() if k not in ("mdp", "theta", *ENV_OVERRIDES)}
     try:
         mdp = MDPS[name](**kwargs)
     except ValueError as e:
@@ -71,8 +81,8 @@ ENV = Custom(_check_env)
 GRADIENT_STUDY = Dict(
     {
         "envs": Map(ENV, min_len=1),
-        "estimators": List(Str(choices=lambda: sorted(ESTIMATORS)), min_len=1, unique=True),
-        "budgets": List(Int(min=1), min_len=1, unique=True),
+        "estimators": ESTIMATOR_NAMES,
+        "budgets": BUDGETS,
         "repetitions": Int(min=10),
         "bootstrap": Int(min=100),
     }

@@ -2,6 +2,8 @@
 
 x_{t+1} = A x_t + B u_t, reward -(x^T Q x + u^T R u), x_0 ~ N(0, Sigma_0); the
 horizon T is part of the task (``terminated`` at T), as for the tabular env.
+``state_features`` = [x_i x_j (i <= j), 1] are the features of a quadratic
+state-value baseline (the LQR value is quadratic in x).
 """
 
 from __future__ import annotations
@@ -28,8 +30,10 @@ class LQREnv(EnvBase):
         self._dtype = dtype
         self._generator = torch.Generator()
         B = self.batch_size
+        self._iu = torch.triu_indices(lqr.n, lqr.n)
         self.observation_spec = Composite(
             observation=Unbounded(shape=(*B, lqr.n), dtype=dtype),
+            state_features=Unbounded(shape=(*B, self.n_state_features), dtype=dtype),
             step_count=Unbounded(shape=(*B, 1), dtype=torch.int64),
             shape=B,
         )
@@ -37,6 +41,14 @@ class LQREnv(EnvBase):
         self.reward_spec = Unbounded(shape=(*B, 1), dtype=dtype)
         self.done_spec = done_spec(B)
         self._set_seed(seed)
+
+    @property
+    def n_state_features(self) -> int:
+        return self.lqr.n * (self.lqr.n + 1) // 2 + 1
+
+    def _features(self, x: torch.Tensor) -> torch.Tensor:
+        quad = (x[..., :, None] * x[..., None, :])[..., self._iu[0], self._iu[1]]
+        return torch.cat([quad, torch.ones_like(x[..., :1])], -1)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B = self.batch_size
@@ -48,7 +60,7 @@ class LQREnv(EnvBase):
             x = torch.where(keep[..., None], tensordict["observation"], x)
             t = torch.where(keep[..., None], tensordict["step_count"], t)
         false = torch.zeros(*B, 1, dtype=torch.bool)
-        return TensorDict({"observation": x, "step_count": t, "done": false, "terminated": false.clone(),
+        return TensorDict({"observation": x, "state_features": self._features(x), "step_count": t, "done": false, "terminated": false.clone(),
                            "truncated": false.clone()}, batch_size=B)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -57,7 +69,7 @@ class LQREnv(EnvBase):
         x2 = x @ self._A.T + u @ self._B.T
         t2 = t + 1
         end = t2 >= self.lqr.horizon
-        return TensorDict({"observation": x2, "step_count": t2, "reward": reward.unsqueeze(-1), "done": end,
+        return TensorDict({"observation": x2, "state_features": self._features(x2), "step_count": t2, "reward": reward.unsqueeze(-1), "done": end,
                            "terminated": end.clone(), "truncated": torch.zeros_like(end)}, batch_size=self.batch_size)
 
     def _set_seed(self, seed: int | None) -> None:

@@ -13,6 +13,13 @@ The horizon T of the MDP is part of the task (J sums T steps), so reaching it
 sets ``terminated`` as well as ``truncated``: value estimators must not
 bootstrap past T, otherwise truncation would masquerade as bias against the
 exact solver, which uses the same T.
+
+``absorbing=True`` (what the estimators use): reaching a terminal state does
+not signal ``done``; the env stays there with reward 0 until the horizon, and
+``absorbed`` marks those steps.  Every env of the batch is then done exactly at
+T, so a Collector never makes a partial reset mid-batch (the costly part of its
+loop, measured in benchmarks/gradient_throughput.py); the sampler masks the
+absorbed steps instead.  The episodes and their returns are the same.
 """
 
 from __future__ import annotations
@@ -39,6 +46,8 @@ class TabularEnv(EnvBase):
         batch_size: shape of the env batch, e.g. (K, N) for K repetitions of N episodes.
         dtype: dtype of observations and rewards.
         seed: seed of the env's own generator (dynamics and start states).
+        absorbing: hold finished episodes in their terminal state until the horizon
+            instead of signalling done (needs a finite horizon).
     """
 
     def __init__(
@@ -47,9 +56,13 @@ class TabularEnv(EnvBase):
         batch_size: tuple[int, ...] | torch.Size = (),
         dtype: torch.dtype = torch.float32,
         seed: int | None = None,
+        absorbing: bool = False,
     ):
         super().__init__(batch_size=torch.Size(batch_size))
+        if absorbing and mdp.horizon is None:
+            raise ValueError(f"{mdp.name}: absorbing=True needs a finite horizon")
         self.mdp = mdp
+        self.absorbing = absorbing
         self._phi = mdp.phi.to(dtype)
         self._x = state_feature_table(mdp.phi).to(dtype)
         self._cdf = mdp.P.cumsum(-1).to(torch.float64)
@@ -67,6 +80,7 @@ class TabularEnv(EnvBase):
             state_features=Unbounded(shape=(*B, d + 1), dtype=dtype),
             state=Categorical(S, shape=B, dtype=torch.int64),
             step_count=Unbounded(shape=(*B, 1), dtype=torch.int64),
+            absorbed=Categorical(2, shape=(*B, 1), dtype=torch.bool),
             shape=B,
         )
         self.action_spec = Categorical(A, shape=B, dtype=torch.int64)
@@ -79,7 +93,10 @@ class TabularEnv(EnvBase):
         return torch.searchsorted(cdf, u).squeeze(-1).clamp_max(cdf.shape[-1] - 1)
 
     def _observe(self, s: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
-        return {"observation": self._phi[s], "state_features": self._x[s], "state": s, "step_count": t}
+        return {
+            "observation": self._phi[s], "state_features": self._x[s], "state": s, "step_count": t,
+            "absorbed": self._terminal[s].unsqueeze(-1) if self.absorbing else torch.zeros_like(t, dtype=torch.bool),
+        }
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B = self.batch_size
@@ -101,7 +118,14 @@ class TabularEnv(EnvBase):
         s2 = self._sample(self._cdf[s, a])
         r = self._r[s, a, s2].unsqueeze(-1)
         t2 = t + 1
-        at_goal = self._terminal[s2].unsqueeze(-1)
+        if self.absorbing:
+            # A finished episode stays in its terminal state and earns nothing until T.
+            done_before = self._terminal[s]
+            s2 = torch.where(done_before, s, s2)
+            r = r.masked_fill(done_before.unsqueeze(-1), 0.0)
+            at_goal = torch.zeros_like(t2, dtype=torch.bool)
+        else:
+            at_goal = self._terminal[s2].unsqueeze(-1)
         at_horizon = (t2 >= self._horizon) if self._horizon is not None else torch.zeros_like(at_goal)
         out = self._observe(s2, t2)
         out.update(

@@ -82,8 +82,20 @@ def _next_step(x: torch.Tensor, alive_next: torch.Tensor) -> torch.Tensor:
     return nxt * alive_next[..., None]
 
 
-def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> torch.Tensor:
-    """U_t [k, N, T] from the batch, with cross-fitted critics."""
+def _full_fit(X: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """Weighted least squares on all N episodes of each repetition: w [k, p]."""
+    A = torch.einsum("kntp,kntq->kpq", X * weight[..., None], X)
+    b = torch.einsum("kntp,knt->kp", X * weight[..., None], target)
+    return _fold_solve(A, b)
+
+
+def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """U_t [k, N, T] from the batch, with cross-fitted critics, and the compatible critic's w [k, d].
+
+    The compatible w is fitted on all N episodes (not cross-fitted): it solves
+    F_hat w = g_hat with F_hat = (1/N) sum gamma^t psi psi^T, the sample version of
+    F w = grad J, so it estimates the natural gradient F^{-1} grad J (Theorem 9.2).
+    """
     f64 = torch.float64
     m = td[MASK_KEY].squeeze(-1).to(f64)
     phi_all = td["observation"].to(f64)  # [k, N, T, A, d]
@@ -93,13 +105,15 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> torch.Tensor:
     psi = phi - (pi[..., None] * phi_all).sum(-2)
     r = td["next", "reward"].squeeze(-1).to(f64)
     gamma_t = mdp.gamma ** td["step_count"].squeeze(-1).to(f64)
-    # The episode goes on after step t iff it was alive at t and did not terminate there.
-    alive_next = m * (~td["next", "terminated"].squeeze(-1)).to(f64)
+    # The episode goes on after step t iff step t + 1 is still in it (the mask is
+    # monotone in t: it drops the steps after the end and the absorbed ones).
+    alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
     if critic in ("compatible", "generic"):
         G = td["value_target"].squeeze(-1).to(f64)  # Monte-Carlo return-to-go (TD(lambda = 1))
         X = psi if critic == "compatible" else phi
         W = _cross_fit(X, X, G, m * gamma_t)
-        return torch.einsum("kntp,knp->knt", X, W)
+        w_all = _full_fit(X, G, m * gamma_t) if critic == "compatible" else None
+        return torch.einsum("kntp,knp->knt", X, W), w_all
     if critic in ("q", "advantage"):
         ones = torch.ones_like(phi[..., :1])
         X = torch.cat([phi, ones], -1)
@@ -107,16 +121,16 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> torch.Tensor:
         W = _cross_fit(X, X - mdp.gamma * Xn, r, m)
         Q = torch.einsum("kntp,knp->knt", X, W)
         if critic == "q":
-            return Q
+            return Q, None
         Q_all = torch.einsum("kntad,knd->knta", phi_all, W[..., :-1]) + W[..., -1][:, :, None, None]
-        return Q - (pi * Q_all).sum(-1)
+        return Q - (pi * Q_all).sum(-1), None
     if critic == "td":
         x = td["state_features"].to(f64)
         xn = td["next", "state_features"].to(f64) * alive_next[..., None]
         V = _cross_fit(x, x - mdp.gamma * xn, r, m)
         v = torch.einsum("kntp,knp->knt", x, V)
         v_next = torch.einsum("kntp,knp->knt", xn, V)
-        return r + mdp.gamma * v_next - v
+        return r + mdp.gamma * v_next - v, None
     raise ValueError(f"critic must be one of {', '.join(CRITICS)}, got {critic!r}")
 
 
@@ -125,15 +139,19 @@ def _actor_critic(
 ) -> Estimates:
     if critic not in CRITICS:
         raise ValueError(f"critic must be one of {', '.join(CRITICS)}, got {critic!r}")
+    if not isinstance(mdp, TabularMDP):
+        raise ValueError(f"{getattr(mdp, 'name', mdp)}: the actor-critic estimators need a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    gs, steps = [], []
+    gs, steps, ws = [], [], []
     for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed):
         k = td.shape[0]
         loss = reinforce_loss(actor, linear_value_operator(torch.zeros(k, episodes, mdp.n_features + 1)), mdp.gamma)
         with torch.no_grad():
             loss.value_estimator(td)  # G_t, used by the Monte-Carlo-fitted critics
-            U = _signal(td, mdp, critic)
+            U, w = _signal(td, mdp, critic)
+        if w is not None:
+            ws.append(w)
         gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
         td["advantage"] = (U.unsqueeze(-1) * gamma_t).to(td["value_target"].dtype)
         theta_k = actor_theta(actor)
@@ -141,7 +159,13 @@ def _actor_critic(
         loss(td)["loss_actor"].backward()
         gs.append(-theta_k.grad.detach().to(torch.float64) / episodes)
         steps.append(td[MASK_KEY].sum((1, 2, 3)))
-    return Estimates(g=torch.cat(gs), episodes=episodes, env_steps=torch.cat(steps), seconds=time.perf_counter() - start)
+    return Estimates(
+        g=torch.cat(gs),
+        episodes=episodes,
+        env_steps=torch.cat(steps),
+        seconds=time.perf_counter() - start,
+        critic_weights=torch.cat(ws) if ws else None,
+    )
 
 
 def _make(critic: str, doc: str) -> Callable[..., Estimates]:

@@ -1,4 +1,4 @@
-"""Finite-difference estimators on tabular MDPs (lecture §9.2.1): J by TorchRL rollouts.
+"""Finite-difference estimators on tabular MDPs and the LQR (lecture §9.2.1): J by TorchRL rollouts.
 
 The estimators of :mod:`pglab.estimators.finite_difference` need a batched
 objective J(thetas [n, d]) -> [n]; here each row's J is the mean discounted
@@ -22,6 +22,7 @@ from collections.abc import Callable
 import torch
 
 from pglab.estimators import finite_difference as fd
+from pglab.estimators import tasks
 from pglab.estimators.sampling import (
     MASK_KEY,
     check_estimate_args,
@@ -31,8 +32,7 @@ from pglab.estimators.sampling import (
     seeded,
 )
 from pglab.estimators.score_function import Estimates
-from pglab.mdp.tabular import TabularMDP
-from pglab.policies.loglinear import loglinear_actor
+from pglab.estimators.tasks import Task
 
 DELTA = 0.2
 """Perturbation size delta (and Kohl-Stone's epsilon), in theta units."""
@@ -52,15 +52,15 @@ def _plan(method: str, d: int) -> tuple[int, Callable]:
     return plans[method]
 
 
-def rollout_J(mdp: TabularMDP, thetas: torch.Tensor, episodes: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+def rollout_J(mdp: Task, thetas: torch.Tensor, episodes: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean discounted return of ``episodes`` complete episodes per row of thetas [R, d], and env steps per row."""
-    per_row = episodes * mdp.horizon * mdp.n_actions * mdp.n_features
+    per_row = episodes * tasks.floats_per_episode(mdp)
     values, steps, start = [], [], 0
     for i, n in enumerate(chunk_sizes(thetas.shape[0], per_row)):
         rows = thetas[start : start + n]
         start += n
         with seeded(seed * 7919 + i):
-            actor = loglinear_actor(rows.to(torch.float32))
+            actor = tasks.make_actor(mdp, rows.to(torch.float32))
             td = collect_episodes(mdp, actor, (n, episodes), seed * 7919 + i)
         m = td[MASK_KEY].squeeze(-1).to(torch.float64)
         disc = mdp.gamma ** td["step_count"].squeeze(-1).to(torch.float64)
@@ -71,7 +71,7 @@ def rollout_J(mdp: TabularMDP, thetas: torch.Tensor, episodes: int, seed: int) -
 
 
 def _finite_difference(
-    mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, method: str
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, method: str
 ) -> Estimates:
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
@@ -106,7 +106,7 @@ def _finite_difference(
 
 
 def _make(method: str) -> Callable[..., Estimates]:
-    def estimator(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
+    def estimator(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
         return _finite_difference(mdp, theta, episodes, repetitions, seed, method)
 
     estimator.__name__ = method

@@ -7,7 +7,11 @@ episodes.  Here every env of the batch starts from a fresh reset
 (``frames_per_batch = envs x T``), so its *first* episode is always complete;
 whatever the env does after that first episode ends is masked out
 (``first_episode``).  Each env therefore contributes exactly one complete
-episode.
+episode.  The estimators' envs hold a finished episode in its terminal state
+until T (``absorbing``, see :class:`~pglab.envs.tabular.TabularEnv`): the mask
+also drops those absorbed steps, and the Collector never resets mid-batch.
+
+The task is a tabular MDP or an LQR (:mod:`pglab.estimators.tasks`).
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 
-from pglab.envs.tabular import TabularEnv
-from pglab.mdp.tabular import TabularMDP
+from pglab.estimators import tasks
+from pglab.estimators.tasks import Task
 
 MASK_KEY = "first_episode"
 
@@ -38,7 +42,7 @@ def seeded(seed: int):
         yield
 
 
-def collect_episodes(mdp: TabularMDP, actor, batch_shape: tuple[int, ...], seed: int) -> TensorDictBase:
+def collect_episodes(mdp: Task, actor, batch_shape: tuple[int, ...], seed: int) -> TensorDictBase:
     """One complete episode per env of a [*batch_shape] batch, as a [*batch_shape, T] tensordict.
 
     The returned tensordict carries the ``first_episode`` mask [..., T, 1].
@@ -47,7 +51,7 @@ def collect_episodes(mdp: TabularMDP, actor, batch_shape: tuple[int, ...], seed:
     """
     if mdp.horizon is None:
         raise ValueError(f"{mdp.name}: sampling needs a finite horizon (use mdp.with_horizon(T))")
-    env = TabularEnv(mdp, batch_shape, seed=seed)
+    env = tasks.make_env(mdp, batch_shape, seed)
     frames = env.batch_size.numel() * mdp.horizon
     collector = Collector(
         env,
@@ -66,7 +70,7 @@ def collect_episodes(mdp: TabularMDP, actor, batch_shape: tuple[int, ...], seed:
         td = next(iter(collector))
     finally:
         collector.shutdown()
-    td.set(MASK_KEY, first_episode_mask(td["next", "done"]))
+    td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
     return td
 
 
@@ -77,7 +81,7 @@ def chunk_sizes(repetitions: int, per_repetition_floats: int, max_floats: int = 
     return [size] * full + ([rest] if rest else [])
 
 
-def check_estimate_args(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int) -> None:
+def check_estimate_args(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int) -> None:
     """What every estimator of a tabular MDP checks before sampling.
 
     theta is either [d] (one theta shared by all K repetitions) or [K, d] (row k
@@ -97,7 +101,7 @@ def per_repetition(theta: torch.Tensor, repetitions: int) -> torch.Tensor:
     return theta.expand(repetitions, -1) if theta.ndim == 1 else theta
 
 
-def episode_chunks(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int, seed: int):
+def episode_chunks(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int):
     """Yield (actor, td) per chunk of repetitions: td [k, episodes, T] of complete episodes under theta.
 
     The actor carries one theta per repetition (theta [K, d], or k copies of a
@@ -105,15 +109,13 @@ def episode_chunks(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetiti
     the observations under a memory cap.  The sampling depends on the theta
     values only, so identical rows reproduce the shared-theta estimates exactly.
     """
-    from pglab.policies.loglinear import loglinear_actor
-
     thetas = per_repetition(theta.detach().to(torch.float32), repetitions)
-    per_rep = episodes * mdp.horizon * mdp.n_actions * mdp.n_features
+    per_rep = episodes * tasks.floats_per_episode(mdp)
     start = 0
     for i, k in enumerate(chunk_sizes(repetitions, per_rep)):
         chunk_seed = seed * 7919 + i
         with seeded(chunk_seed):
-            actor = loglinear_actor(thetas[start : start + k])
+            actor = tasks.make_actor(mdp, thetas[start : start + k])
             td = collect_episodes(mdp, actor, (k, episodes), chunk_seed)
         start += k
         yield actor, td

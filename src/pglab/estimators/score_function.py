@@ -20,6 +20,10 @@ x(s_t) (the least-squares fixed point of Delta w = alpha Gamma_t grad V(s_t; w),
 §9.4).  It is *cross-fitted*: episodes are split into two folds and each fold
 uses the w fitted on the other, so b never depends on the episode it is
 applied to and ĝ stays unbiased.  With N = 1 there is no other fold and b = 0.
+
+The same code runs on tabular MDPs (log-linear policy) and on the LQR (linear
+Gaussian policy, grad_K log pi = -(u - mu) x^T / sigma^2, §9.3; baseline
+features [x_i x_j, 1]): see :mod:`pglab.estimators.tasks`.
 """
 
 from __future__ import annotations
@@ -30,11 +34,12 @@ from dataclasses import dataclass
 import torch
 from torchrl.objectives import ReinforceLoss, ValueEstimators
 
+from pglab.estimators import tasks
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks, per_repetition
 from pglab.mdp.exact import optimal_state_baseline
 from pglab.mdp.tabular import TabularMDP
+from pglab.estimators.tasks import Task
 from pglab.policies.loglinear import (
-    actor_theta,
     linear_value_operator,
     tabular_value_operator,
     value_weights,
@@ -50,12 +55,15 @@ class Estimates:
         episodes: episodes used by each estimate.
         env_steps: [K] env steps used by each estimate.
         seconds: wall time of all K estimates.
+        critic_weights: [K, d] the compatible critic's least-squares w (an estimate of
+            the natural gradient F^{-1} grad J, Theorem 9.2); None for other estimators.
     """
 
     g: torch.Tensor
     episodes: int
     env_steps: torch.Tensor
     seconds: float
+    critic_weights: torch.Tensor | None = None
 
 
 def _cross_fitted_weights(x: torch.Tensor, G: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -99,7 +107,7 @@ def reinforce_loss(actor, critic, gamma: float) -> ReinforceLoss:
 
 
 def _reinforce(
-    mdp: TabularMDP,
+    mdp: Task,
     theta: torch.Tensor,
     episodes: int,
     repetitions: int,
@@ -110,9 +118,11 @@ def _reinforce(
     """The REINFORCE family; ``baseline`` is "none", "learned" (cross-fitted V(s; w)) or "optimal"."""
     if baseline not in ("none", "learned", "optimal"):
         raise ValueError(f"baseline must be none, learned or optimal, got {baseline!r}")
+    if baseline == "optimal" and tasks.kind(mdp) != "tabular":
+        raise ValueError(f"{mdp.name}: the exact optimal baseline needs a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    p = mdp.n_features + 1  # x(s) = [mean_a phi(s, a), 1]
+    p = tasks.n_state_features(mdp)  # tabular x(s) = [mean_a phi(s, a), 1]; LQR [x_i x_j, 1]
     if baseline == "optimal":
         b_star = _optimal_baselines(mdp, theta, repetitions)  # [S] or [K, S]
     gs, steps, start_k = [], [], 0
@@ -131,13 +141,15 @@ def _reinforce(
             W = _cross_fitted_weights(x, td["value_target"].to(torch.float64), td[MASK_KEY])
             value_weights(critic).data.copy_(W)
             with torch.no_grad():
-                loss.value_estimator(td)  # advantage = G_t - V(s_t; w)
+                # advantage = G_t - V(s_t; w): G_t (value_target) does not depend on the critic
+                # for lambda = 1, so the critic is evaluated rather than the estimator re-run.
+                td["advantage"] = td["value_target"] - critic(td.select("state_features"))["state_value"]
         if discount_weight and mdp.gamma != 1.0:
             td["advantage"] = td["advantage"] * mdp.gamma ** td["step_count"].to(td["advantage"].dtype)
-        theta_k = actor_theta(actor)
+        theta_k = tasks.actor_parameter(mdp, actor)
         theta_k.grad = None
         loss(td)["loss_actor"].backward()
-        gs.append(-theta_k.grad.detach().to(torch.float64) / episodes)
+        gs.append(-tasks.grad_rows(theta_k) / episodes)
         steps.append(td[MASK_KEY].sum((1, 2, 3)))
     return Estimates(
         g=torch.cat(gs),
@@ -147,20 +159,20 @@ def _reinforce(
     )
 
 
-def reinforce(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
+def reinforce(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
     """REINFORCE, no baseline (§9.4): g_hat = (1/N) sum sum_t gamma^t G_t grad log pi(a_t|s_t)."""
     return _reinforce(mdp, theta, episodes, repetitions, seed, baseline="none")
 
 
 def reinforce_baseline(
-    mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
 ) -> Estimates:
     """REINFORCE with a learned baseline (§9.4): Gamma_t = G_t - V(s_t; w), cross-fitted w."""
     return _reinforce(mdp, theta, episodes, repetitions, seed, baseline="learned")
 
 
 def reinforce_optimal_baseline(
-    mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
 ) -> Estimates:
     """REINFORCE with the exact per-step variance-minimising state baseline b*(s) (a reference point).
 
@@ -171,7 +183,7 @@ def reinforce_optimal_baseline(
 
 
 def reinforce_no_discount_weight(
-    mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
 ) -> Estimates:
     """REINFORCE without the gamma^t factor: sum_t G_t grad log pi (what most code does).
 

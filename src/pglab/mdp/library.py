@@ -1,4 +1,4 @@
-"""The lecture's MDPs, and random ones: ``short_corridor``, ``aliased_gridworld``, ``garnet``.
+"""The lecture's MDPs, and random ones: ``short_corridor``, ``aliased_gridworld``, ``garnet``; and ``lqr``.
 
 Each builder returns a :class:`TabularMDP` in float64; :func:`make` builds one
 by name from keyword arguments (what params.yaml and the CLI use).
@@ -6,10 +6,12 @@ by name from keyword arguments (what params.yaml and the CLI use).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import torch
 
+from pglab.mdp.lqr import LQR, random_lqr
 from pglab.mdp.tabular import TabularMDP
 
 F64 = torch.float64
@@ -124,14 +126,26 @@ def garnet(
     return TabularMDP(P, r, rho0, terminal, phi, gamma=gamma, horizon=horizon, name=f"garnet_d{n_features}")
 
 
-MDPS: dict[str, Callable[..., TabularMDP]] = {
+def lqr(
+    n: int = 3, m: int = 2, sigma: float = 0.5, gamma: float = 0.95, horizon: int = 20, seed: int = 0
+) -> LQR:
+    """A seeded LQR task with a linear Gaussian policy u ~ N(-K x, sigma^2 I) (SPEC §6a; theta = vec K).
+
+    Not tabular: its exact J and gradient come from :mod:`pglab.mdp.lqr`, and only
+    the estimators that apply to Gaussian policies run on it.
+    """
+    return dataclasses.replace(random_lqr(n=n, m=m, seed=seed, sigma=sigma, gamma=gamma, horizon=horizon), name="lqr")
+
+
+MDPS: dict[str, Callable[..., TabularMDP | LQR]] = {
     "short_corridor": short_corridor,
     "aliased_gridworld": aliased_gridworld,
     "garnet": garnet,
+    "lqr": lqr,
 }
 
 
-def make(name: str, **kwargs) -> TabularMDP:
+def make(name: str, **kwargs) -> TabularMDP | LQR:
     """Build a registered MDP by name; an unknown name lists the known ones."""
     if name not in MDPS:
         raise KeyError(f"unknown MDP {name!r}; known: {', '.join(sorted(MDPS))}")

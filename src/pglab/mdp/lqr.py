@@ -35,6 +35,7 @@ class LQR:
     sigma: float = 0.0
     gamma: float = 1.0
     horizon: int = 50
+    name: str = "lqr"
 
     def __post_init__(self) -> None:
         n, m = self.B.shape
@@ -52,6 +53,19 @@ class LQR:
     @property
     def m(self) -> int:
         return self.B.shape[1]
+
+    @property
+    def n_features(self) -> int:
+        """d = m n: theta = vec K (row-major), as the estimators see it."""
+        return self.m * self.n
+
+    def gain(self, theta: torch.Tensor) -> torch.Tensor:
+        """K [*G, m, n] from theta [*G, m n]."""
+        return theta.reshape(*theta.shape[:-1], self.m, self.n)
+
+    def grad(self, theta: torch.Tensor) -> torch.Tensor:
+        """The exact grad J at theta = vec K, as a [m n] vector."""
+        return grad_J(self, self.gain(theta.to(torch.float64))).reshape(-1)
 
 
 def J(lqr: LQR, K: torch.Tensor) -> torch.Tensor:

@@ -37,7 +37,18 @@ class LogLinear(nn.Module):
 
 
 class FastCategorical(torch.distributions.Categorical):
-    """Categorical with inverse-CDF sampling: one uniform per draw (~4x faster than multinomial here)."""
+    """Categorical with inverse-CDF sampling: one uniform per draw (~4x faster than multinomial here).
+
+    Without autograd (the Collector's sampling) it is built from softmax(logits)
+    once, skipping the logsumexp normalisation and argument validation; with
+    autograd (the loss's log_prob) it keeps the exact logits path.
+    """
+
+    def __init__(self, logits=None, probs=None, validate_args=None):
+        if logits is not None and probs is None and not torch.is_grad_enabled():
+            super().__init__(probs=torch.softmax(logits, -1), validate_args=False)
+        else:
+            super().__init__(logits=logits, probs=probs, validate_args=validate_args)
 
     def sample(self, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
         cdf = self.probs.cumsum(-1)

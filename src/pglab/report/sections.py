@@ -103,12 +103,14 @@ def baseline_vs_none(t: Tracked) -> Section | None:
     q = t.series["gradient_study"]["quality"]
     ratios = t.series["gradient_study"]["ratios"]
     q = q[q["estimator"].isin(["reinforce", "reinforce_baseline"])]
+    q = q[q.groupby("env")["budget"].transform("nunique") > 1]  # curves only (the d-sweep garnets have one budget)
+    ratios = ratios[ratios["env"].isin(q["env"].unique())]
     if q.empty or ratios.empty:
         return None
-    head = m["headline"]["baseline_variance_ratio"]
+    head = {env: iv for env, iv in m["headline"]["baseline_variance_ratio"].items() if env in set(q["env"])}
     N = m["headline"]["budget"]
     K = m["headline"]["repetitions"]
-    claims = "; ".join(f"on {env} by {ci(iv)}×" for env, iv in head.items())
+    claims = "; ".join(f"on {env} by {ci(iv)}× (N = {iv.get('budget', N)})" for env, iv in head.items())
     verdict = []
     for env, iv in head.items():
         if iv["lo"] > 1:
@@ -145,9 +147,10 @@ def baseline_vs_none(t: Tracked) -> Section | None:
             "estimates per budget; 95% bootstrap CIs."
         ),
         figures=[
-            Figure(fig_var, f"Variance tr Cov(ĝ) vs episodes per estimate (log-log, 95% CI bands). At N = {N} the "
+            Figure(fig_var, f"Variance tr Cov(ĝ) vs episodes per estimate (log-log, 95% CI bands). At the largest budget the "
                    f"baseline cut the variance {claims}."),
-            Figure(fig_ratio, "Variance ratio reinforce / reinforce_baseline per budget with 95% bootstrap CIs; "
+            Figure(fig_ratio, "Variance ratio reinforce / reinforce_baseline per budget with 95% CIs (jackknife on "
+                   "the log ratio: the percentile bootstrap under-covers on heavy-tailed returns); "
                    "above the dashed line the baseline helps. " + "; ".join(verdict) + "."),
             Figure(fig_cos, "Mean cosine between ĝ and the exact ∇J (1 = perfect direction): the gradient's "
                    "direction is only reliable once the budget is large enough."),
@@ -169,6 +172,9 @@ SECTIONS: list[Callable[[Tracked], Section | None]] = [ground_truth, baseline_vs
 
 from pglab.report.gait_section import gait_section  # noqa: E402  (lecture order: §9.5.1 after §9.4)
 
+from pglab.report.gradient_section import SECTIONS as GRADIENT_SECTIONS  # noqa: E402  (§9.2–9.4)
+
+SECTIONS.extend(GRADIENT_SECTIONS)
 SECTIONS.append(gait_section)
 
 from pglab.report.go_section import go_phase1_section  # noqa: E402  (lecture order: §9.5.2 after §9.5.1)

@@ -13,15 +13,26 @@ from typing import Any
 import numpy as np
 import torch
 
-from pglab.analysis.gradient_quality import Interval, gradient_quality, hotelling_test, variance_ratio
+from pglab.analysis.gradient_quality import (
+    Interval,
+    gradient_quality,
+    hotelling_test,
+    mean_cosine,
+    ratio_interval,
+    variance_ratio,
+)
 from pglab.estimators.registry import estimate, get
+from pglab.estimators.tasks import Task, kind
 from pglab.mdp import exact, library
-from pglab.mdp.tabular import TabularMDP
 
 
-def build_env(spec: dict[str, Any]) -> tuple[TabularMDP, torch.Tensor]:
-    """The MDP and the theta of a validated env entry of params (``mdp``, kwargs, ``theta``)."""
-    kwargs = {k: v for k, v in spec.items() if k not in ("mdp", "theta")}
+ENV_STUDY_KEYS = ("mdp", "theta", "estimators", "budgets")
+"""Keys of an env entry that are not arguments of its builder."""
+
+
+def build_env(spec: dict[str, Any]) -> tuple[Task, torch.Tensor]:
+    """The task (tabular MDP or LQR) and the theta of a validated env entry of params."""
+    kwargs = {k: v for k, v in spec.items() if k not in ENV_STUDY_KEYS}
     mdp = library.make(spec["mdp"], **kwargs)
     theta = spec["theta"]
     if isinstance(theta, dict):
@@ -32,6 +43,25 @@ def build_env(spec: dict[str, Any]) -> tuple[TabularMDP, torch.Tensor]:
         if theta.shape != (mdp.n_features,):
             raise ValueError(f"{spec['mdp']}: theta must have {mdp.n_features} entries, got {theta.numel()}")
     return mdp, theta
+
+
+def exact_gradient(task: Task, theta: torch.Tensor) -> torch.Tensor:
+    """grad J(theta): Theorem 9.1 on a tabular MDP, autograd of the exact moment recursion on the LQR."""
+    return exact.grad_pgt(task, theta) if kind(task) == "tabular" else task.grad(theta)
+
+
+def plan(section: dict[str, Any]) -> list[tuple[str, dict[str, Any], str, int]]:
+    """The (env, spec, estimator, budget) cells: each env's own estimators/budgets or the section's,
+    keeping only the estimators that apply to the env (e.g. no actor-critic on the LQR, no
+    gamma^t-dropping variant where gamma = 1)."""
+    jobs = []
+    for env, spec in section["envs"].items():
+        task, _ = build_env(spec)
+        names = [e for e in spec.get("estimators", section["estimators"]) if get(e).applies(task)]
+        for est in names:
+            for b in sorted(spec.get("budgets", section["budgets"])):
+                jobs.append((env, spec, est, b))
+    return jobs
 
 
 def cell_seed(seed: int, *parts: Any) -> int:
@@ -54,6 +84,8 @@ class Cell:
     rank: int
     env_steps: float  # mean per estimate
     seconds: float  # wall time per estimate
+    episodes: int = 0  # episodes actually used per estimate (FD rounds the budget up to its rows)
+    natural_gradient_cosine: Interval | None = None  # ac_compatible: cos(w, F^-1 grad J), mean over K
 
     def row(self) -> dict[str, Any]:
         """A flat record for CSV series and MLflow (no wall time: see :meth:`cost_row`)."""
@@ -62,6 +94,9 @@ class Cell:
             out[name], out[f"{name}_lo"], out[f"{name}_hi"] = iv.value, iv.lo, iv.hi
         out.update(grad_norm=float(np.linalg.norm(self.grad)), p_value=self.p_value, t2=self.t2, rank=self.rank)
         out["env_steps"] = self.env_steps
+        out["episodes"] = self.episodes
+        # MSE x env steps: the cost-adjusted error (what "FD vs score function" compares)
+        out["mse_x_steps"] = self.quality["mse"].value * self.env_steps
         return out
 
     def cost_row(self) -> dict[str, Any]:
@@ -81,12 +116,16 @@ def run_cell(
     """Draw K = ``repetitions`` estimates with ``budget`` episodes each and measure them."""
     get(estimator)  # unknown names fail before any sampling
     mdp, theta = build_env(spec)
-    grad = exact.grad_pgt(mdp, theta).numpy()
+    grad = exact_gradient(mdp, theta).numpy()
     s = cell_seed(seed, env_label, estimator, budget)
     est = estimate(mdp, theta, estimator, episodes=budget, repetitions=repetitions, seed=s)
     G = est.g.numpy()
-    quality = gradient_quality(G, grad, n_boot=bootstrap, rng=np.random.default_rng(s))
+    rng = np.random.default_rng(s)
+    quality = gradient_quality(G, grad, n_boot=bootstrap, rng=rng)
     test = hotelling_test(G, grad)
+    ng = None
+    if est.critic_weights is not None:
+        ng = mean_cosine(est.critic_weights.numpy(), exact.natural_gradient(mdp, theta).numpy(), bootstrap, rng)
     return Cell(
         env=env_label,
         estimator=estimator,
@@ -99,19 +138,86 @@ def run_cell(
         rank=test.rank,
         env_steps=float(est.env_steps.double().mean()),
         seconds=est.seconds / repetitions,
+        episodes=est.episodes,
+        natural_gradient_cosine=ng,
     )
 
 
-def baseline_variance_ratios(cells: list[Cell], bootstrap: int, seed: int) -> dict[str, dict[str, dict[str, float]]]:
-    """tr Cov(reinforce) / tr Cov(reinforce_baseline) per env and budget, with bootstrap CIs."""
-    by_key = {(c.env, c.estimator, c.budget): c for c in cells}
+def _by_key(cells: list[Cell]) -> dict[tuple[str, str, int], Cell]:
+    return {(c.env, c.estimator, c.budget): c for c in cells}
+
+
+def variance_ratios(
+    cells: list[Cell], numerator: str, denominator: str, bootstrap: int, seed: int
+) -> dict[str, dict[str, dict[str, float]]]:
+    """tr Cov(numerator) / tr Cov(denominator) per env and budget, with jackknife CIs on the log ratio."""
+    by_key = _by_key(cells)
     out: dict[str, dict[str, dict[str, float]]] = {}
     for (env, est, budget), c in by_key.items():  # the cells' order: envs as in params
-        other = by_key.get((env, "reinforce_baseline", budget))
-        if est != "reinforce" or other is None:
+        other = by_key.get((env, denominator, budget))
+        if est != numerator or other is None:
             continue
-        rng = np.random.default_rng(cell_seed(seed, env, "ratio", budget))
+        rng = np.random.default_rng(cell_seed(seed, env, "ratio", numerator, denominator, budget))
         out.setdefault(env, {})[str(budget)] = variance_ratio(c.G, other.G, n_boot=bootstrap, rng=rng).as_dict()
+    return out
+
+
+def baseline_variance_ratios(cells: list[Cell], bootstrap: int, seed: int) -> dict[str, dict[str, dict[str, float]]]:
+    """tr Cov(reinforce) / tr Cov(reinforce_baseline) per env and budget, with jackknife CIs on the log ratio."""
+    return variance_ratios(cells, "reinforce", "reinforce_baseline", bootstrap, seed)
+
+
+def top_budget_cells(cells: list[Cell], estimator: str) -> dict[str, Cell]:
+    """Per env, the estimator's cell at that env's largest budget."""
+    out: dict[str, Cell] = {}
+    for c in cells:
+        if c.estimator == estimator and (c.env not in out or c.budget > out[c.env].budget):
+            out[c.env] = c
+    return out
+
+
+def rel_bias(cell: Cell) -> dict[str, float]:
+    """bias / ||grad J|| with its CI (the bias CI scaled by the same exact norm)."""
+    norm = float(np.linalg.norm(cell.grad))
+    iv = cell.quality["bias"]
+    return {"value": iv.value / norm, "lo": iv.lo / norm, "hi": iv.hi / norm, "budget": cell.budget}
+
+
+def fd_over_sf_mse_per_step(
+    cells: list[Cell], fd_estimators: list[str], sf: str, bootstrap: int, seed: int
+) -> dict[str, dict[str, dict[str, float]]]:
+    """(MSE x env steps) of each FD estimator over that of ``sf``, at each env's largest common budget.
+
+    Both are cost-adjusted errors: an estimator twice as noisy per episode but half
+    as expensive scores the same.  CI: jackknife interval on the log ratio of the two
+    independent MSEs (the step counts per estimate are nearly constant).
+    """
+    by_key = _by_key(cells)
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for env in dict.fromkeys(c.env for c in cells):
+        for fd in fd_estimators:
+            budgets = sorted(b for (e, n, b) in by_key if e == env and n == fd and (env, sf, b) in by_key)
+            if not budgets:
+                continue
+            a, b = by_key[(env, fd, budgets[-1])], by_key[(env, sf, budgets[-1])]
+            rng = np.random.default_rng(cell_seed(seed, env, "fd_over_sf", fd, budgets[-1]))
+            sq_a = ((a.G - a.grad) ** 2).sum(-1) * a.env_steps
+            sq_b = ((b.G - b.grad) ** 2).sum(-1) * b.env_steps
+            iv = ratio_interval(sq_a, sq_b, lambda x: x.mean(-1), bootstrap, rng)
+            out.setdefault(env, {})[fd] = {**iv.as_dict(), "budget": budgets[-1], "d": int(a.G.shape[1])}
+    return out
+
+
+def unbiasedness(cells: list[Cell]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Hotelling's T^2 of H0: E[g_hat] = grad J per env and estimator at its largest budget."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for c in cells:
+        prev = out.get(c.env, {}).get(c.estimator)
+        if prev is None or c.budget > prev["budget"]:
+            out.setdefault(c.env, {})[c.estimator] = {
+                "budget": c.budget, "t2": c.t2, "p_value": c.p_value, "rank": c.rank,
+                "claimed_unbiased": get(c.estimator).unbiased,
+            }
     return out
 
 
@@ -134,6 +240,15 @@ def short_corridor_exact() -> dict[str, float]:
 
 
 def pgt_vs_autograd(spec: dict[str, Any]) -> float:
-    """max |grad_PGT - grad_autograd| at the env's theta (Theorem 9.1 checked on the study's own point)."""
+    """max |grad_PGT - grad_autograd| at the env's theta (Theorem 9.1 checked on the study's own point).
+
+    On the LQR: autograd of the exact J vs its central differences (delta = 1e-5).
+    """
     mdp, theta = build_env(spec)
-    return float((exact.grad_pgt(mdp, theta) - exact.grad_autograd(mdp, theta)).abs().max())
+    if kind(mdp) == "tabular":
+        return float((exact.grad_pgt(mdp, theta) - exact.grad_autograd(mdp, theta)).abs().max())
+    from pglab.mdp import lqr
+
+    eye = torch.eye(theta.numel(), dtype=torch.float64)
+    fd = torch.stack([(lqr.J(mdp, mdp.gain(theta + 1e-5 * e)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * e))) / 2e-5 for e in eye])
+    return float((mdp.grad(theta) - fd).abs().max())

@@ -1,0 +1,130 @@
+"""The gradient study's pieces: Gaussian/LQR REINFORCE through the Collector, the plan of cells,
+per-env params, the compatible critic's natural-gradient weights, and the headline helpers.
+
+Statistical tolerances come from the estimates' own standard errors (z Bonferroni-corrected
+over coordinates at alpha = 1e-3); seeds are fixed.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy import stats
+
+from pglab.analysis.gradient_quality import hotelling_test
+from pglab.config.schema import GRADIENT_STUDY
+from pglab.config.validate import ParamsError
+from pglab.estimators import ESTIMATORS, estimate
+from pglab.mdp import garnet, library, natural_gradient
+from pglab.studies import gradient as study
+
+ALPHA = 1e-3
+
+
+def _lqr():
+    task = library.lqr(n=3, m=2, sigma=0.5, gamma=0.95, horizon=20, seed=0)
+    theta = 0.1 * torch.randn(task.n_features, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    return task, theta
+
+
+@pytest.mark.parametrize("name", ["reinforce", "reinforce_baseline"])
+def test_gaussian_reinforce_is_unbiased_on_the_lqr(name):
+    """ReinforceLoss with the linear Gaussian actor: E[g_hat] = exact grad J (moment recursion + autograd)."""
+    task, theta = _lqr()
+    g = task.grad(theta).numpy()
+    G = estimate(task, theta, name, episodes=8, repetitions=400, seed=21).g.numpy()
+    se = G.std(0, ddof=1) / math.sqrt(len(G))
+    z = stats.norm.ppf(1 - ALPHA / (2 * len(g)))
+    assert np.all(np.abs(G.mean(0) - g) <= z * se), (G.mean(0), g, se)
+    assert hotelling_test(G, g).p_value > ALPHA
+
+
+def test_dropping_gamma_t_is_biased_on_the_lqr_too():
+    task, theta = _lqr()
+    G = estimate(task, theta, "reinforce_no_discount_weight", episodes=64, repetitions=200, seed=22).g.numpy()
+    assert hotelling_test(G, task.grad(theta).numpy()).p_value < 1e-6
+
+
+def test_estimators_that_do_not_apply_are_rejected_or_skipped():
+    task, theta = _lqr()
+    with pytest.raises(ValueError, match="tabular"):
+        estimate(task, theta, "ac_compatible", episodes=2, repetitions=2)
+    with pytest.raises(ValueError, match="tabular"):
+        estimate(task, theta, "reinforce_optimal_baseline", episodes=2, repetitions=2)
+    applies = {n for n, e in ESTIMATORS.items() if e.applies(task)}
+    assert applies == {"reinforce", "reinforce_baseline", "reinforce_no_discount_weight"}
+    corridor = library.short_corridor(horizon=10)  # gamma = 1: the gamma^t variant is the same estimator
+    assert not ESTIMATORS["reinforce_no_discount_weight"].applies(corridor)
+    assert ESTIMATORS["fd_central"].applies(corridor)
+
+
+def test_plan_uses_per_env_estimators_and_budgets():
+    section = GRADIENT_STUDY.check({
+        "envs": {
+            "short_corridor": {"horizon": 10, "theta": [0.0, 0.5]},
+            "lqr": {"mdp": "lqr", "horizon": 5, "theta": {"seed": 0, "scale": 0.1}, "budgets": [3]},
+            "g": {"mdp": "garnet", "n_features": 2, "theta": [0.1, 0.2], "estimators": ["fd_central"]},
+        },
+        "estimators": ["reinforce", "ac_td", "reinforce_no_discount_weight"],
+        "budgets": [4, 2],
+        "repetitions": 10,
+        "bootstrap": 100,
+    }, "gradient_study")
+    jobs = [(env, est, b) for env, _, est, b in study.plan(section)]
+    assert jobs == [
+        ("short_corridor", "reinforce", 2), ("short_corridor", "reinforce", 4),
+        ("short_corridor", "ac_td", 2), ("short_corridor", "ac_td", 4),
+        ("lqr", "reinforce", 3), ("lqr", "reinforce_no_discount_weight", 3),
+        ("g", "fd_central", 2), ("g", "fd_central", 4),
+    ]
+
+
+@pytest.mark.parametrize("bad, key", [
+    ({"estimators": ["reinforce_typo"]}, "gradient_study.envs.short_corridor.estimators[0]"),
+    ({"budgets": [0]}, "gradient_study.envs.short_corridor.budgets[0]"),
+])
+def test_bad_per_env_params_name_the_key(bad, key):
+    section = {"envs": {"short_corridor": {"horizon": 10, "theta": [0.0, 0.5], **bad}},
+               "estimators": ["reinforce"], "budgets": [2], "repetitions": 10, "bootstrap": 100}
+    with pytest.raises(ParamsError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        GRADIENT_STUDY.check(section, "gradient_study")
+
+
+def test_lqr_sigma_must_be_positive():
+    section = {"envs": {"lqr": {"mdp": "lqr", "sigma": 0.0, "theta": {"seed": 0, "scale": 0.1}}},
+               "estimators": ["reinforce"], "budgets": [2], "repetitions": 10, "bootstrap": 100}
+    with pytest.raises(ParamsError, match="gradient_study.envs.lqr.sigma"):
+        GRADIENT_STUDY.check(section, "gradient_study")
+
+
+def test_compatible_critic_weights_approach_the_natural_gradient():
+    """w of the compatible least squares estimates F^-1 grad J (Theorem 9.2): closer with more episodes."""
+    mdp = garnet(n_states=10, n_actions=3, branching=3, n_features=4, gamma=0.9, horizon=20, seed=5)
+    theta = torch.tensor([0.3, -0.5, 0.2, 0.1], dtype=torch.float64)
+    ng = natural_gradient(mdp, theta).numpy()
+    errs = []
+    for N in (8, 128):
+        est = estimate(mdp, theta, "ac_compatible", episodes=N, repetitions=100, seed=4)
+        assert est.critic_weights.shape == (100, 4)
+        errs.append(np.linalg.norm(est.critic_weights.numpy() - ng, axis=1).mean() / np.linalg.norm(ng))
+    assert errs[1] < 0.5 * errs[0] and errs[1] < 0.3, errs
+    assert estimate(mdp, theta, "ac_generic", episodes=4, repetitions=2).critic_weights is None
+
+
+def test_headline_helpers_on_a_small_study():
+    spec = {"mdp": "garnet", "n_features": 2, "horizon": 10, "theta": [0.1, -0.2]}
+    cells = [study.run_cell("g", spec, est, 16, 60, 100, seed=0)
+             for est in ("reinforce", "reinforce_baseline", "fd_central", "ac_compatible")]
+    fd = study.fd_over_sf_mse_per_step(cells, ["fd_central"], "reinforce_baseline", 100, 0)["g"]["fd_central"]
+    assert fd["lo"] <= fd["value"] <= fd["hi"] and fd["d"] == 2
+    by = {c.estimator: c for c in cells}
+    expected = (by["fd_central"].quality["mse"].value * by["fd_central"].env_steps
+                / (by["reinforce_baseline"].quality["mse"].value * by["reinforce_baseline"].env_steps))
+    assert fd["value"] == pytest.approx(expected, rel=1e-9)
+    assert by["ac_compatible"].natural_gradient_cosine is not None
+    assert by["reinforce"].natural_gradient_cosine is None
+    unb = study.unbiasedness(cells)["g"]
+    assert unb["reinforce"]["claimed_unbiased"] and not unb["fd_central"]["claimed_unbiased"]
+    rows = [c.row() for c in cells]
+    assert len({frozenset(r) for r in rows}) == 1  # every cell has the same columns (and child-run metrics)
