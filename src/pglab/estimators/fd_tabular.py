@@ -1,4 +1,4 @@
-"""Finite-difference estimators on tabular MDPs (lecture §9.2.1): J by TorchRL rollouts.
+"""Finite-difference estimators on tabular MDPs and the LQR (lecture §9.2.1): J by TorchRL rollouts.
 
 The estimators of :mod:`pglab.estimators.finite_difference` need a batched
 objective J(thetas [n, d]) -> [n]; here each row's J is the mean discounted
@@ -22,10 +22,17 @@ from collections.abc import Callable
 import torch
 
 from pglab.estimators import finite_difference as fd
-from pglab.estimators.sampling import MASK_KEY, chunk_sizes, collect_episodes, seeded
+from pglab.estimators import tasks
+from pglab.estimators.sampling import (
+    MASK_KEY,
+    check_estimate_args,
+    chunk_sizes,
+    collect_episodes,
+    per_repetition,
+    seeded,
+)
 from pglab.estimators.score_function import Estimates
-from pglab.mdp.tabular import TabularMDP
-from pglab.policies.loglinear import loglinear_actor
+from pglab.estimators.tasks import Task
 
 DELTA = 0.2
 """Perturbation size delta (and Kohl-Stone's epsilon), in theta units."""
@@ -45,15 +52,15 @@ def _plan(method: str, d: int) -> tuple[int, Callable]:
     return plans[method]
 
 
-def rollout_J(mdp: TabularMDP, thetas: torch.Tensor, episodes: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+def rollout_J(mdp: Task, thetas: torch.Tensor, episodes: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean discounted return of ``episodes`` complete episodes per row of thetas [R, d], and env steps per row."""
-    per_row = episodes * mdp.horizon * mdp.n_actions * mdp.n_features
+    per_row = episodes * tasks.floats_per_episode(mdp)
     values, steps, start = [], [], 0
     for i, n in enumerate(chunk_sizes(thetas.shape[0], per_row)):
         rows = thetas[start : start + n]
         start += n
         with seeded(seed * 7919 + i):
-            actor = loglinear_actor(rows.to(torch.float32))
+            actor = tasks.make_actor(mdp, rows.to(torch.float32))
             td = collect_episodes(mdp, actor, (n, episodes), seed * 7919 + i)
         m = td[MASK_KEY].squeeze(-1).to(torch.float64)
         disc = mdp.gamma ** td["step_count"].squeeze(-1).to(torch.float64)
@@ -64,14 +71,11 @@ def rollout_J(mdp: TabularMDP, thetas: torch.Tensor, episodes: int, seed: int) -
 
 
 def _finite_difference(
-    mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, method: str
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, method: str
 ) -> Estimates:
-    if episodes < 1 or repetitions < 1:
-        raise ValueError(f"episodes and repetitions must be >= 1, got {episodes}, {repetitions}")
-    if theta.shape != (mdp.n_features,):
-        raise ValueError(f"theta must have shape [{mdp.n_features}] for {mdp.name}, got {tuple(theta.shape)}")
+    check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    theta = theta.detach().to(torch.float64)
+    theta_rows = per_repetition(theta.detach().to(torch.float64), repetitions)  # repetition k perturbs row k
     rows, call = _plan(method, mdp.n_features)
     M = max(1, episodes // rows)
 
@@ -85,7 +89,7 @@ def _finite_difference(
         return torch.zeros(thetas.shape[0], dtype=thetas.dtype)
 
     for k in range(repetitions):
-        call(record, theta, generator(k))
+        call(record, theta_rows[k], generator(k))
     values, steps = rollout_J(mdp, torch.cat(recorded), M, seed)
     per_call = [r.shape[0] for r in recorded]
     replay = iter(zip(recorded, torch.split(values, per_call)))
@@ -96,13 +100,13 @@ def _finite_difference(
             raise RuntimeError("FD replay drew different perturbations than the recording")
         return values_k
 
-    g = torch.stack([call(replayed, theta, generator(k)).gradient for k in range(repetitions)])
+    g = torch.stack([call(replayed, theta_rows[k], generator(k)).gradient for k in range(repetitions)])
     env_steps = torch.stack([s.sum() for s in torch.split(steps, per_call)]).to(torch.int64)
     return Estimates(g=g, episodes=per_call[0] * M, env_steps=env_steps, seconds=time.perf_counter() - start)
 
 
 def _make(method: str) -> Callable[..., Estimates]:
-    def estimator(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
+    def estimator(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
         return _finite_difference(mdp, theta, episodes, repetitions, seed, method)
 
     estimator.__name__ = method

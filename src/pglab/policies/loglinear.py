@@ -37,7 +37,18 @@ class LogLinear(nn.Module):
 
 
 class FastCategorical(torch.distributions.Categorical):
-    """Categorical with inverse-CDF sampling: one uniform per draw (~4x faster than multinomial here)."""
+    """Categorical with inverse-CDF sampling: one uniform per draw (~4x faster than multinomial here).
+
+    Without autograd (the Collector's sampling) it is built from softmax(logits)
+    once, skipping the logsumexp normalisation and argument validation; with
+    autograd (the loss's log_prob) it keeps the exact logits path.
+    """
+
+    def __init__(self, logits=None, probs=None, validate_args=None):
+        if logits is not None and probs is None and not torch.is_grad_enabled():
+            super().__init__(probs=torch.softmax(logits, -1), validate_args=False)
+        else:
+            super().__init__(logits=logits, probs=probs, validate_args=validate_args)
 
     def sample(self, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
         cdf = self.probs.cumsum(-1)
@@ -96,14 +107,21 @@ def value_weights(critic: ValueOperator) -> nn.Parameter:
 
 
 class TabularStateValue(nn.Module):
-    """state index -> b[s]: a fixed table (the exact optimal baseline reads the true state)."""
+    """state index -> b[s]: a fixed table (the exact optimal baseline reads the true state).
+
+    b is [S] (shared) or [*G, S] (one table per group, e.g. per repetition's theta).
+    """
 
     def __init__(self, b: torch.Tensor):
         super().__init__()
         self.register_buffer("b", b.detach().clone())
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return self.b.to(torch.float32)[state].unsqueeze(-1)
+        b = self.b.to(torch.float32)
+        if b.ndim == 1:
+            return b[state].unsqueeze(-1)
+        table = _broadcast(b, state.ndim)  # [*G, 1, ..., S]
+        return torch.take_along_dim(table, state.unsqueeze(-1), dim=-1)
 
 
 def tabular_value_operator(b: torch.Tensor) -> ValueOperator:
