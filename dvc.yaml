@@ -47,6 +47,60 @@ stages:
           x: budget
           y: seconds_per_estimate
 
+  learning:
+    cmd: python experiments/learning.py
+    deps:
+      - experiments/learning.py
+      - src/pglab/learning
+      - src/pglab/mdp
+      - src/pglab/envs
+      - src/pglab/policies
+      - src/pglab/estimators
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+    params:
+      - profile
+      - seed
+      - learning
+      - experiments/profiles/tiny.yaml:
+          - learning
+      - experiments/profiles/paper.yaml:
+          - learning
+    outs:
+      # checkpoints/ (only while a killed run waits to be resumed)
+      - data/learning:
+          persist: true
+    metrics:
+      - metrics/learning.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/learning/curves.csv:
+          cache: false
+          persist: true
+          x: episodes
+          y: J
+      - plots/learning/sutton_barto.csv:
+          cache: false
+          persist: true
+          x: episode
+          y: return
+      - plots/learning/aliased.csv:
+          cache: false
+          persist: true
+          x: cell
+          y: success
+      - plots/learning/pennies.csv:
+          cache: false
+          persist: true
+          x: p
+          y: q
+      - plots/learning/pendulum.csv:
+          cache: false
+          persist: true
+          x: env_steps
+          y: return
+
   gait:
     cmd: python experiments/gait.py
     deps:
@@ -149,6 +203,12 @@ stages:
       - plots/gradient_study/quality.csv
       - plots/gradient_study/ratios.csv
       - plots/gradient_study/cost.csv
+      - metrics/learning.json
+      - plots/learning/curves.csv
+      - plots/learning/sutton_barto.csv
+      - plots/learning/aliased.csv
+      - plots/learning/pennies.csv
+      - plots/learning/pendulum.csv
       - metrics/gait.json
       - plots/gait/curves.csv
       - plots/gait/params.csv

@@ -22,6 +22,65 @@ gradient_study:
   repetitions: 200              # K independent estimates per budget
   bootstrap: 1000               # bootstrap resamples for every CI
 
+learning:
+  # SPEC section 6 (lecture 9.1-9.4): what the estimators do when they learn.
+  curves:
+    # theta <- theta + alpha g_hat with every registry estimator; one learner per seed, all seeds in one
+    # batched estimator call per update; J(theta) is exact.  Step sizes per env (alpha_overrides per estimator).
+    envs:
+      short_corridor:
+        mdp: short_corridor
+        horizon: 100
+        theta0: [-1.47, 1.47]   # Pr[right] = 0.05, as in S&B Fig. 13.1 (J = -82 untruncated)
+        alpha: 0.05
+        max_step_norm: 0.5      # a rare huge estimate must not throw a learner across the optimum
+        alpha_overrides: {fd_central: 0.05}
+      aliased_gridworld:
+        mdp: aliased_gridworld
+        horizon: 20
+        alpha: 2.0              # J is in [-1, 1] here: gradients ~0.1, so larger steps
+        max_step_norm: 1.0
+    estimators: [reinforce, reinforce_baseline, reinforce_optimal_baseline, reinforce_no_discount_weight,
+                 ac_q, ac_advantage, ac_td, ac_compatible, ac_generic, fd_central]
+    episodes: 8        # per update (finite differences: rollouts per J estimate, as the registry counts them)
+    updates: 12
+    seeds: 10
+    bootstrap: 1000    # stratified bootstrap resamples of the aggregate IQM
+  sutton_barto:
+    # Figs. 13.1 and 13.2: per-step REINFORCE (+ baseline) on the short corridor, untruncated, gamma = 1.
+    runs: 10           # the book: 100 (paper profile)
+    episodes: 1000
+    alphas: [0.000244140625, 0.0001220703125, 0.00006103515625]   # 2^-12, 2^-13, 2^-14
+    baseline: {alpha_theta: 0.001953125, alpha_w: 0.015625}       # 2^-9, 2^-6
+    theta0: [-1.47, 1.47]   # Pr[right] = 0.05
+    min_prob: 0.05     # the book's companion code floors each action probability at 0.05
+    final_window: 100  # "final" = mean return of the last 100 episodes
+  aliased:
+    horizon: 20        # success = gold within 20 steps
+    runs: 10
+    softmax: {alpha: 0.0625, alpha_w: 0.0625, episodes: 1000}     # S&B REINFORCE with baseline, theta0 = 0
+    q_learning: {alpha: 0.1, epsilon: 0.1, episodes: 1000}
+  pennies:
+    p0: [0.8, 0.4]     # Pr[Heads] of the row and the column player at the start
+    eta: 0.5
+    iterations: 2000
+    runs: 10           # sampled-gradient runs
+    games: 8           # plays per sampled gradient
+    epsilon_greedy: [0.1, 0.2]
+    near_deterministic: [0.95, 0.99]
+  pendulum:
+    # InvertedPendulum-v5 (TorchRL GymEnv + DoubleToFloat), u ~ N(-K x, sigma^2); ~3 ms per env step
+    # through TorchRL here, so the default budget is small and the final return is far from 1000.
+    methods: [reinforce, reinforce_baseline, actor_critic]
+    seeds: 2
+    iterations: 1000   # upper bound; max_env_steps ends the run first
+    episodes: 5        # per update
+    max_env_steps: 4000
+    sigma: 0.5
+    lr: 0.02           # Adam on K
+    gamma: 0.99
+    final_episodes: 5  # mean-action episodes scoring the learned K
+
 gait:
   # Kohl & Stone (2004), lecture §9.5.1: the 12-parameter Aibo trot learned by
   # finite-difference policy gradient.  Every method gets the same traversal

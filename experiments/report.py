@@ -13,7 +13,7 @@ from pglab.report.build import build
 from pglab.stage import StageContext, run_stage
 
 STAGE = "report"
-EXPERIMENT_STAGES = ["gradient_study", "gait", "go_expert_data", "go_sl"]
+EXPERIMENT_STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_sl"]
 
 
 def body(ctx: StageContext) -> None:

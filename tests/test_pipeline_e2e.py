@@ -65,6 +65,8 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
     for env in ("short_corridor", "aliased_gridworld"):
         iv = m["headline"]["baseline_variance_ratio"][env]
         assert iv["lo"] <= iv["value"] <= iv["hi"]
+    h = json.loads((repo["path"] / "metrics" / "learning.json").read_text())["headline"]
+    assert h["aliased_stochastic_success_rate"]["value"] > h["aliased_best_deterministic_success_rate"]
 
 
 def test_second_repro_does_nothing(repo):

@@ -3,6 +3,25 @@ gradient_study:
   budgets: [1, 2, 4, 8, 16, 32, 64, 128, 256, 1024]
   repetitions: 1000
   bootstrap: 5000
+learning:
+  curves:
+    updates: 200
+    seeds: 100
+    bootstrap: 5000
+  sutton_barto:
+    runs: 100          # as in the book
+  aliased:
+    runs: 100
+    softmax: {episodes: 3000}
+    q_learning: {episodes: 3000}
+  pennies:
+    iterations: 20000
+    runs: 100
+  pendulum:
+    seeds: 10
+    iterations: 100000
+    max_env_steps: 300000
+    final_episodes: 20
 gait:
   seeds: 10
   evaluations: 1080    # 24 Kohl-Stone iterations of 15 policies x 3 traversals (the paper: 23 iterations)

@@ -3,6 +3,24 @@ gradient_study:
   budgets: [2, 8, 32]
   repetitions: 50
   bootstrap: 200
+learning:
+  curves:
+    estimators: [reinforce, reinforce_baseline, ac_td, fd_central]
+    updates: 4
+    bootstrap: 200
+  sutton_barto:
+    episodes: 150
+    final_window: 20
+  aliased:
+    softmax: {episodes: 400}
+    q_learning: {episodes: 300}
+  pennies:
+    iterations: 400
+  pendulum:
+    methods: [reinforce]
+    seeds: 1
+    max_env_steps: 300
+    final_episodes: 2
 gait:
   seeds: 2
   evaluations: 60

@@ -7,6 +7,7 @@ from typing import Any
 
 from pglab.config.gait_schema import GAIT
 from pglab.config.go_schema import GO_EXPERT_DATA, GO_SL
+from pglab.config.learning_schema import LEARNING
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
 from pglab.estimators.registry import ESTIMATORS
 from pglab.mdp.library import MDPS
@@ -85,6 +86,7 @@ PARAMS = Dict(
         "profile": Str(choices=PROFILES),
         "seed": Int(min=0),
         "gradient_study": GRADIENT_STUDY,
+        "learning": LEARNING,
         "gait": GAIT,
         "go_expert_data": GO_EXPERT_DATA,
         "go_sl": GO_SL,

@@ -167,6 +167,10 @@ def baseline_vs_none(t: Tracked) -> Section | None:
 
 SECTIONS: list[Callable[[Tracked], Section | None]] = [ground_truth, baseline_vs_none]
 
+from pglab.report.learning_section import gaussian_section, learning_curves_section, stochastic_section  # noqa: E402
+
+SECTIONS[:] = [stochastic_section, gaussian_section, ground_truth, baseline_vs_none, learning_curves_section]
+
 from pglab.report.gait_section import gait_section  # noqa: E402  (lecture order: §9.5.1 after §9.4)
 
 SECTIONS.append(gait_section)

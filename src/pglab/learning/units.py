@@ -1,0 +1,192 @@
+"""The units of work of stage ``learning`` as pure functions of (params section, seed) -> JSON-able results.
+
+Each unit is what the driver checkpoints (a finished unit is not re-run after
+a kill) and what could move to a process pool or Ray unchanged (SPEC §13).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from pglab.learning import aliased, ascent, pendulum, pennies
+from pglab.learning.exact_batch import J_batch, first_passage, policies
+from pglab.learning.sb_reinforce import reinforce as sb_reinforce
+from pglab.learning.sb_reinforce import short_corridor_value
+from pglab.learning.stats import band, iqm, mean_ci
+from pglab.mdp.library import make
+
+SHORT_CORRIDOR_OPTIMUM = float(short_corridor_value(2 - math.sqrt(2)))  # -11.657 (S&B Example 13.1)
+GOLD = 6  # aliased_gridworld's gold cell
+
+
+def _seed(seed: int, *names) -> int:
+    import zlib
+
+    return (seed * 1_000_003 + zlib.crc32("/".join(map(str, names)).encode())) % 2**31
+
+
+def env_mdp(spec: dict):
+    return make(spec["mdp"], horizon=spec["horizon"])
+
+
+def theta0(spec: dict, mdp) -> torch.Tensor:
+    t = spec.get("theta0")
+    return torch.zeros(mdp.n_features, dtype=torch.float64) if t is None else torch.tensor(t, dtype=torch.float64)
+
+
+def curve_unit(env: str, spec: dict, estimator: str, p: dict, seed: int) -> dict:
+    """Gradient ascent with one registry estimator on one env, ``p['seeds']`` learners in one batch."""
+    mdp = env_mdp(spec)
+    alpha = spec.get("alpha_overrides", {}).get(estimator, spec["alpha"])
+    run = ascent.ascend(
+        mdp, estimator, theta0(spec, mdp), alpha, p["episodes"], p["updates"], p["seeds"],
+        _seed(seed, "curves", env, estimator), max_step_norm=spec.get("max_step_norm"),
+    )
+    b = band(run.J)
+    return {
+        "env": env, "estimator": estimator, "alpha": alpha,
+        "episodes": run.episodes.tolist(), "J_mean": b["mean"].tolist(), "J_lo": b["lo"].tolist(),
+        "J_hi": b["hi"].tolist(), "J_iqm": iqm(run.J, axis=0).tolist(),
+        "J_final": run.J[:, -1].tolist(), "J_start": float(run.J[0, 0]),
+        "final": mean_ci(run.J[:, -1]), "env_steps_per_seed": float(run.env_steps.mean()), "seconds": run.seconds,
+    }
+
+
+def optimum_unit(env: str, spec: dict) -> dict:
+    """The exact sup of J over the log-linear class (for the reference line), by exact gradient ascent."""
+    mdp = env_mdp(spec)
+    J_star, _ = ascent.exact_optimum(mdp, theta0(spec, mdp))
+    out = {"env": env, "J_star_loglinear": J_star, "horizon": spec["horizon"]}
+    if spec["mdp"] == "short_corridor":
+        out["J_star_untruncated"] = SHORT_CORRIDOR_OPTIMUM
+    return out
+
+
+def sutton_barto_unit(p: dict, seed: int) -> dict:
+    """Figs. 13.1 and 13.2 in one lockstep batch: each alpha of 13.1 and the baseline run of 13.2, R runs each."""
+    mdp = make("short_corridor", horizon=None)
+    configs = [{"figure": "13.1", "label": f"alpha=2^{round(math.log2(a))}", "alpha": a, "alpha_w": 0.0}
+               for a in p["alphas"]]
+    b = p["baseline"]
+    configs.append({"figure": "13.2", "label": f"baseline alpha_theta=2^{round(math.log2(b['alpha_theta']))}, "
+                    f"alpha_w=2^{round(math.log2(b['alpha_w']))}", "alpha": b["alpha_theta"], "alpha_w": b["alpha_w"]})
+    R = p["runs"]
+    alpha = np.repeat([c["alpha"] for c in configs], R)
+    alpha_w = np.repeat([c["alpha_w"] for c in configs], R)
+    run = sb_reinforce(mdp, np.array(p["theta0"]), alpha, p["episodes"], len(configs) * R, _seed(seed, "sb"),
+                       alpha_w=alpha_w, min_prob=p["min_prob"])
+    out = []
+    for i, c in enumerate(configs):
+        rows = slice(i * R, (i + 1) * R)
+        ret = run.returns[rows]
+        bnd = band(ret)
+        th = run.theta[rows, -1]
+        pr = 1 / (1 + np.exp(-(th[:, 0] - th[:, 1])))
+        if p["min_prob"] > 0:
+            pr = np.clip(pr, p["min_prob"], 1 - p["min_prob"])
+        last = ret[:, -p["final_window"]:].mean(1)
+        out.append({
+            **c, "return_mean": bnd["mean"].tolist(), "return_lo": bnd["lo"].tolist(), "return_hi": bnd["hi"].tolist(),
+            "final_return": mean_ci(last), "final_value": mean_ci(short_corridor_value(pr)),
+            "final_p_right": mean_ci(pr), "first_return": mean_ci(ret[:, : p["final_window"]].mean(1)),
+        })
+    return {"configs": out, "truncated": run.truncated, "runs": R, "episodes": p["episodes"]}
+
+
+def _cell_table(mdp, pi: torch.Tensor) -> dict:
+    fp = first_passage(mdp, pi, [GOLD])
+    live = [s for s in range(mdp.n_states) if not bool(mdp.terminal[s])]
+    rate = float(mdp.rho0.numpy() @ fp["success"])
+    return {"success": [float(fp["success"][s]) for s in live], "steps": [float(fp["steps"][s]) for s in live],
+            "rate": rate, "probs": pi[live].tolist()}
+
+
+def aliased_unit(p: dict, seed: int) -> dict:
+    """§9.1: best deterministic policy (enumerated, cross-checked), epsilon-greedy Q-learning, learned softmax."""
+    from pglab.mdp import exact
+
+    mdp = make("aliased_gridworld", horizon=p["horizon"])
+    det = aliased.enumerate_deterministic(mdp, [GOLD])
+    J_solver = float(exact.J(mdp, aliased.realize(mdp, det.actions)))
+    det_pi = aliased.class_policy(
+        mdp, np.stack([np.eye(mdp.n_actions)[det.actions.get(c, 0)] for c in range(int(max(det.actions)) + 1)])
+    )
+    q = p["q_learning"]
+    ql = aliased.q_learning(mdp, q["episodes"], p["runs"], q["alpha"], q["epsilon"], _seed(seed, "q"))
+    q_tables = [_cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], q["epsilon"])))
+                for r in range(p["runs"])]
+    g_tables = [_cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], 0.0)))
+                for r in range(p["runs"])]
+    s = p["softmax"]
+    sm = sb_reinforce(mdp, np.zeros(mdp.n_features), s["alpha"], s["episodes"], p["runs"], _seed(seed, "softmax"),
+                      alpha_w=s["alpha_w"])
+    pis = policies(mdp, torch.as_tensor(sm.theta[:, -1]))
+    s_tables = [_cell_table(mdp, pis[r]) for r in range(p["runs"])]
+    uniform = _cell_table(mdp, torch.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions, dtype=torch.float64))
+
+    def summary(tables):
+        return {
+            "success_rate": mean_ci([t["rate"] for t in tables]),
+            "success_by_cell": np.mean([t["success"] for t in tables], 0).tolist(),
+            "steps_by_cell": np.nanmean([t["steps"] for t in tables], 0).tolist(),
+            "probs_mean": np.mean([t["probs"] for t in tables], 0).tolist(),
+        }
+
+    det_table = _cell_table(mdp, det_pi)
+    return {
+        "horizon": p["horizon"],
+        "best_deterministic": {
+            "actions": {str(k): mdp.action_names[v] for k, v in det.actions.items()}, "success_rate": det_table["rate"],
+            "success_by_cell": det_table["success"], "steps_by_cell": det_table["steps"], "probs_mean": det_table["probs"],
+            "J_enumeration": det.J, "J_exact_solver": J_solver, "n_policies": det.n_policies,
+            "n_policies_at_best_rate": int(np.sum(np.isclose(det.success_rates, det_table["rate"]))),
+        },
+        "q_learning_epsilon_greedy": summary(q_tables),
+        "q_learning_greedy": summary(g_tables),
+        "softmax": {**summary(s_tables), "J": mean_ci(J_batch(mdp, torch.as_tensor(sm.theta[:, -1])))},
+        "uniform": {"success_rate": uniform["rate"], "success_by_cell": uniform["success"],
+                    "steps_by_cell": uniform["steps"], "probs_mean": uniform["probs"]},
+    }
+
+
+def pennies_unit(p: dict, seed: int) -> dict:
+    """§9.1: simultaneous policy gradient in matching pennies (exact and sampled) and exploitability."""
+    p0 = tuple(p["p0"])
+    ex = pennies.simultaneous_gradient(p0, p["eta"], p["iterations"])
+    sa = pennies.simultaneous_gradient(p0, p["eta"], p["iterations"], runs=p["runs"], games=p["games"],
+                                       seed=_seed(seed, "pennies"))
+    every = max(1, p["iterations"] // 400)
+    expl = {"nash (1/2)": pennies.exploitability(0.5)}
+    for eps in p["epsilon_greedy"]:
+        expl[f"epsilon-greedy eps={eps}"] = pennies.exploitability(1 - eps + eps / 2)
+    for q in p["near_deterministic"]:
+        expl[f"near-deterministic Pr[H]={q}"] = pennies.exploitability(q)
+    last, avg = ex.p[0, -1], ex.p_avg[0, -1]
+    return {
+        "exact": {
+            "last_dist": float(ex.dist_to_nash(False)[0]), "average_dist": float(ex.dist_to_nash(True)[0]),
+            "last": last.tolist(), "average": avg.tolist(),
+            "nash_conv_last": pennies.nash_conv(*last), "nash_conv_average": pennies.nash_conv(*avg),
+            "trajectory": ex.p[0, ::every].tolist(), "average_trajectory": ex.p_avg[0, ::every].tolist(),
+        },
+        "sampled": {
+            "last_dist": mean_ci(sa.dist_to_nash(False)), "average_dist": mean_ci(sa.dist_to_nash(True)),
+            "games": p["games"], "runs": p["runs"],
+            "trajectory": sa.p[0, ::every].tolist(), "average_trajectory": sa.p_avg[0, ::every].tolist(),
+        },
+        "every": every,
+        "eta": p["eta"],
+        "iterations": p["iterations"],
+        "exploitability": expl,
+    }
+
+
+def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
+    """§9.2: one (method, seed) Gaussian-policy run on InvertedPendulum-v5."""
+    r = pendulum.train(method, run_seed, p["iterations"], p["episodes"], p["sigma"], p["lr"], p["gamma"],
+                       p["final_episodes"], p["max_env_steps"])
+    return {"method": method, "seed": run_seed, "returns": r.returns, "env_steps": r.env_steps, "K": r.K,
+            "final_return": r.final_return}

@@ -1,0 +1,240 @@
+"""Report sections for stage ``learning`` (SPEC §6): §9.1 aliasing and matching pennies, §9.2 Gaussian
+policies on InvertedPendulum, §9.4 learning curves and Sutton & Barto Figs. 13.1/13.2.
+
+Reads metrics/learning.json and plots/learning/*.csv only.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from pglab.report import figures
+
+if TYPE_CHECKING:
+    from pglab.report.sections import Section, Tracked
+
+plt = figures.plt
+POLICY_LABELS = {
+    "best_deterministic": "best deterministic (enumerated)",
+    "q_learning_epsilon_greedy": "ε-greedy Q-learning",
+    "softmax": "learned softmax (REINFORCE + baseline)",
+    "uniform": "uniform random",
+}
+
+
+def _grid_figure(al: pd.DataFrame) -> str:
+    """The aliased grid (top row + skull/gold/skull) with each policy's action probabilities as arrows."""
+    names = [n for n in POLICY_LABELS if n in set(al["policy"])]
+    fig, axes = plt.subplots(len(names), 1, figsize=(6.0, 1.7 * len(names)), squeeze=False)
+    arrows = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
+    for ax, name in zip(axes[:, 0], names):
+        sub = al[al["policy"] == name].reset_index(drop=True)
+        for c in range(5):
+            ax.add_patch(plt.Rectangle((c, 0), 1, 1, fill=False, lw=0.8))
+            row = sub.iloc[c]
+            for a, (dx, dy) in arrows.items():
+                pr = float(row[a])
+                if pr > 0.02:
+                    ax.arrow(c + 0.5, 0.5, 0.38 * pr * dx, 0.38 * pr * dy, width=0.02, head_width=0.08,
+                             length_includes_head=True, color="#1f77b4")
+            ax.text(c + 0.5, 0.08, f"{row['success']:.2f}", ha="center", fontsize=7, color="#444")
+        for c, (label, colour) in zip((0, 2, 4), (("skull", "#d62728"), ("gold", "#bcbd22"), ("skull", "#d62728"))):
+            ax.add_patch(plt.Rectangle((c, -1), 1, 1, color=colour, alpha=0.35))
+            ax.text(c + 0.5, -0.5, label, ha="center", va="center", fontsize=7)
+        ax.set_xlim(-0.05, 5.05)
+        ax.set_ylim(-1.05, 1.05)
+        ax.set_aspect("equal")
+        ax.axis("off")
+        ax.set_title(POLICY_LABELS[name] + " (number: success from the cell)", fontsize=8)
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def _pennies_figure(pn: pd.DataFrame, field) -> str:
+    fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.3))
+    P, Q, dP, dQ = field
+    for ax, mode in zip(axes, ("exact", "sampled")):
+        sub = pn[pn["mode"] == mode]
+        ax.quiver(P, Q, dP, dQ, color="#bbbbbb", angles="xy", width=0.004)
+        ax.plot(sub["p"], sub["q"], lw=0.6, color="#1f77b4", label="last iterate")
+        ax.plot(sub["p_avg"], sub["q_avg"], lw=1.4, color="#d62728", label="time average")
+        ax.plot([0.5], [0.5], marker="*", ms=10, color="black", ls="none", label="Nash (½, ½)")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("row player Pr[Heads]")
+        ax.set_ylabel("column player Pr[Heads]")
+        ax.set_title(f"{mode} gradients", fontsize=9)
+    axes[0].legend(frameon=False, fontsize=7, loc="lower left")
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def _iv(x) -> str:
+    from pglab.report.sections import ci
+
+    if isinstance(x, dict):
+        if x.get("lo") is None or x["lo"] != x["lo"]:
+            return f"{x['value']:.3f} (n = {x.get('n', 1)}, no CI)"
+        return ci(x, 3)
+    return f"{x:.3f}"
+
+
+def stochastic_section(t: Tracked) -> Section | None:
+    """§9.1: the aliased grid world and matching pennies."""
+    from pglab.report.sections import Figure, Section, Table
+
+    if not t.has("learning") or "aliased" not in t.series.get("learning", {}):
+        return None
+    h, r = t.metrics["learning"]["headline"], t.metrics["learning"]["results"]
+    al, pn = r["aliased"], r["pennies"]
+    det = al["best_deterministic"]
+    T = h["aliased_horizon"]
+    cap1 = (
+        f"Aliased grid world, horizon {T}: success = reaching the gold within {T} steps from a uniform top cell "
+        f"(exact, by first-passage recursion, per policy; learned policies averaged over {h['aliased_stochastic_success_rate']['n']} seeds). "
+        f"The learned softmax policy succeeds with probability {_iv(h['aliased_stochastic_success_rate'])}, "
+        f"the best of all {det['n_policies']} deterministic observation→action maps only {det['success_rate']:.3f} "
+        f"(it is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver "
+        f"at the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
+        f"{_iv(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
+    )
+    rows = []
+    for name in ("best_deterministic", "q_learning_epsilon_greedy", "q_learning_greedy", "softmax", "uniform"):
+        x = al[name]
+        steps = ", ".join("–" if s is None or s != s else f"{s:.1f}" for s in x["steps_by_cell"])
+        succ = ", ".join(f"{s:.2f}" for s in x["success_by_cell"])
+        rows.append([POLICY_LABELS.get(name, "greedy Q-learning (ε = 0)"), _iv(x["success_rate"]), succ, steps])
+    table1 = Table(
+        "Success rate (mean [95% t CI] over seeds where learned) and, per start cell c0…c4, success probability "
+        "and mean steps to the gold given success. Published: the lecture's claim that any deterministic policy "
+        "gets stuck from some start and the best stochastic one moves E/W with probability ½ in the aliased cells "
+        f"(learned Pr[E] in c1: {al['softmax']['probs_mean'][1][1]:.2f}, in c3: {al['softmax']['probs_mean'][3][1]:.2f}).",
+        ["policy", "success rate", "success by cell", "steps by cell"], rows,
+    )
+    ex, sa = pn["exact"], pn["sampled"]
+    from pglab.learning.pennies import vector_field
+
+    s = t.series["learning"]
+    cap2 = (
+        "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps "
+        f"η = {pn['eta']}, {pn['iterations']} iterations from the same start. The last iterate cycles and "
+        f"spirals out: its distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and "
+        f"{_iv(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time "
+        f"average ends at {ex['average_dist']:.3f} / {_iv(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) "
+        f"picture. NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average {ex['nash_conv_average']:.3f}."
+    )
+    rows2 = [[k, f"{v:.3f}"] for k, v in pn["exploitability"].items()]
+    table2 = Table(
+        "Exploitability of one player's policy against a best-responding opponent (game value 0): what the "
+        "opponent gains. Only the mixed equilibrium is unexploitable; ε-greedy and near-deterministic policies "
+        "lose almost the whole stake.", ["policy", "exploitability"], rows2,
+    )
+    return Section(
+        id="stochastic-policies", title="Why stochastic policies: aliasing and matching pennies", lecture="§9.1",
+        intro=("With aliased observations or an adversary, the best policy is stochastic: a value-based greedy "
+               "policy cannot represent it, a policy-gradient learner finds it."),
+        figures=[Figure(_grid_figure(s["aliased"]), cap1), Figure(_pennies_figure(s["pennies"], vector_field()), cap2)],
+        tables=[table1, table2],
+    )
+
+
+def _seed_bands(df: pd.DataFrame, x: str, y: str, group: str, grid: int = 40) -> pd.DataFrame:
+    """Mean and 95% t band over seeds after interpolating each seed's curve onto a common x grid."""
+    rows = []
+    for name, g in df.groupby(group, sort=False):
+        hi = g.groupby("seed")[x].max().min()
+        xs = np.linspace(g[x].min(), hi, grid)
+        ys = np.array([np.interp(xs, s[x], s[y]) for _, s in g.groupby("seed")])
+        mean = ys.mean(0)
+        half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else mean * np.nan
+        rows += [{group: name, x: a, y: m, f"{y}_lo": m - e, f"{y}_hi": m + e} for a, m, e in zip(xs, mean, half)]
+    return pd.DataFrame(rows)
+
+
+def gaussian_section(t: Tracked) -> Section | None:
+    """§9.2: Gaussian policies on InvertedPendulum-v5."""
+    from pglab.report.sections import Figure, Section, Table
+
+    if not t.has("learning") or "pendulum" not in t.series.get("learning", {}):
+        return None
+    h = t.metrics["learning"]["headline"]
+    pend = t.series["learning"]["pendulum"]
+    final = h["inverted_pendulum_final_return"]
+    fig = figures.panels_with_bands(
+        _seed_bands(pend, "env_steps", "return", "method"), "env_steps", "method",
+        [{"y": "return", "ylabel": "mean episode return (stochastic policy)"}], xlabel="env steps",
+    )
+    best = max(final, key=lambda k: final[k]["value"])
+    cap = (
+        "InvertedPendulum-v5 through TorchRL's GymEnv (DoubleToFloat), linear Gaussian policy u ~ N(−Kx, σ²) from "
+        f"K = 0, mean over seeds with 95% t bands. Final return of the mean action (max 1000): "
+        + "; ".join(f"{k} {_iv(v)}" for k, v in final.items())
+        + f". Best: {best}. The default budget is a few thousand env steps (TorchRL's GymEnv costs ~ms per step "
+        "here), far too few to balance for 1000 steps; the paper profile runs 300 k steps per seed."
+    )
+    table = Table("Final return (mean-action episodes) vs the task's maximum.",
+                  ["method", "final return", "maximum"], [[k, _iv(v), "1000"] for k, v in final.items()])
+    return Section(id="gaussian-policies", title="Gaussian policies on a MuJoCo task", lecture="§9.2",
+                   intro="Continuous actions: the score of a Gaussian policy is (a − μ(s))φ(s)/σ².",
+                   figures=[Figure(fig, cap)], tables=[table])
+
+
+def learning_curves_section(t: Tracked) -> Section | None:
+    """§9.4: J vs episodes for every estimator, and Sutton & Barto Figs. 13.1/13.2."""
+    from pglab.report.sections import Figure, Section, Table
+
+    if not t.has("learning") or "curves" not in t.series.get("learning", {}):
+        return None
+    m = t.metrics["learning"]
+    h, r = m["headline"], m["results"]
+    s = t.series["learning"]
+    cur = s["curves"]
+    envs = list(dict.fromkeys(cur["env"]))
+    svg = []
+    for env in envs:
+        sub = cur[cur["env"] == env]
+        svg.append(figures.panels_with_bands(
+            sub, "episodes", "estimator",
+            [{"y": "J", "ylabel": f"exact J (mean, 95% t band) — {env}", "hline": float(sub["J_star"].iloc[0])}],
+            xlabel="episodes per learner",
+        ))
+    sc = h["short_corridor_final_value"]
+    n = next(iter(sc.values()))["n"] if sc else 0
+    best = max(sc, key=lambda k: sc[k]["value"]) if sc else "–"
+    agg = r["aggregate_iqm_normalised"]
+    cap = (
+        f"J vs episodes, gradient ascent with each estimator, {n} seeds (dashed: the exact optimum of the log-linear "
+        f"class at the same horizon). Short corridor final J: best {best} {_iv(sc.get(best, {'value': float('nan')}))} vs "
+        f"optimum {h['short_corridor_optimum']:.3f}. Aggregate IQM of the normalised final score "
+        "((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
+        + "; ".join(f"{k} {_iv(v)}" for k, v in agg.items()) + "."
+    )
+    sb = s["sutton_barto"]
+    sbfig = figures.panels_with_bands(
+        sb.assign(**{"return": sb["return"].rolling(1).mean()}), "episode", "config",
+        [{"y": "return", "ylabel": "total reward on episode (mean over runs)", "hline": h["short_corridor_optimum"],
+          "ylim": (-100, 0)}],
+        xlabel="episode",
+    )
+    sbr = r["sutton_barto"]
+    cap_sb = (
+        f"Sutton & Barto Figs. 13.1/13.2 reproduced: per-step REINFORCE on the short corridor, {sbr['runs']} runs "
+        f"(the book: 100), {sbr['episodes']} episodes, Pr[right] = 0.05 at the start, probabilities floored at 0.05 "
+        "as in the book's code. Mean return of the last episodes: "
+        + "; ".join(f"{c['label']} {_iv(c['final_return'])}" for c in sbr["configs"])
+        + f" (v* = {h['short_corridor_optimum']:.3f}, dashed)."
+    )
+    rows = [[k, _iv(v), f"{h['short_corridor_optimum']:.3f}"] for k, v in sc.items()]
+    rows += [[f"S&B {c['figure']}: {c['label']}", _iv(c["final_value"]), f"{h['short_corridor_optimum']:.3f} "
+              "(figure: approaches v* within 1000 episodes)"] for c in sbr["configs"]]
+    table = Table("Short corridor: exact value of the final policy (mean [95% t CI] over seeds) beside the "
+                  "published optimum v* = −11.657 (S&B Example 13.1).", ["learner", "final J", "published"], rows)
+    return Section(id="learning-curves", title="Learning with the estimators", lecture="§9.4, S&B Figs. 13.1–13.2",
+                   intro="What bias and variance of §9.3–9.4 mean for learning: J of the iterate vs episodes.",
+                   figures=[Figure(svg[i], cap if i == 0 else f"The same for {envs[i]}.") for i in range(len(svg))]
+                   + [Figure(sbfig, cap_sb)], tables=[table])
