@@ -74,6 +74,29 @@ def test_selfplay_games_finish_and_z_is_for_the_player_to_move():
     assert score(color, winner) == float((winner == color).sum())
 
 
+def test_selfplay_planes_equal_the_sl_agents_planes():
+    """Mover-view boards with to_play = BLACK give p_sigma's planes of the true board and color (go_eval relies on it)."""
+    from pglab.go.board import board_from_state, make_game, to_play
+    from pglab.go.features import encode_batch
+    from pglab.go.selfplay import planes_of
+
+    game, rng, checked = make_game(N, KOMI), np.random.default_rng(0), 0
+    for _ in range(40):
+        s = game.new_initial_state()
+        for _ in range(int(rng.integers(1, 40))):
+            if not s.is_terminal():
+                s.apply_action(int(rng.choice(s.legal_actions())))
+        if s.is_terminal():
+            continue
+        board, color = board_from_state(s, N), to_play(s)
+        hist = np.array((s.history()[::-1] + [-1] * 4)[:4])[None]
+        legal = np.array(s.legal_actions_mask(), bool)[None]
+        ours = planes_of((board * color)[None], hist, legal, 4)
+        assert np.array_equal(ours, encode_batch(board[None], color, hist, legal, 4))
+        checked += 1
+    assert checked > 20
+
+
 def test_reinforce_loss_gradient_is_z_times_grad_log_p():
     net = tiny_net()
     td, color, winner = play_match(net, tiny_net(1), 4, N, KOMI, seed=1)
