@@ -36,13 +36,14 @@ go_sl:
 go_eval:
   board_size: 7
   komi: 5.5
-  policies: [random, sl]
+  policies: [random]
   lambdas: [0.0, 1.0]
   mcts:
-    simulations: 4
-    batch_size: 4
+    simulations: 2
+    batch_size: 2
   games_per_pair: 1
-  skip_pairs: []
+  skip_pairs: [[random, mcts_lambda_1]]
   elo:
     bootstrap: 100
+  workers: 1           # 5 short games: spawning workers (torch imports) costs more than it saves
 report: {}
