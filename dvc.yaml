@@ -291,8 +291,11 @@ stages:
       - profile
       - seed
       - go_eval
+      - go_expert_data.board_size
+      - go_expert_data.komi
       - experiments/profiles/tiny.yaml:
           - go_eval
+          - go_expert_data
       - experiments/profiles/paper.yaml:
           - go_eval
     outs:

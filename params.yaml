@@ -202,8 +202,6 @@ go_eval:
   # AlphaGo's search (Silver et al. 2016): PUCT MCTS with p_sigma priors and leaf value
   # (1 - lambda) v_theta + lambda z (z: a p_pi rollout), in a round-robin tournament with the policies
   # and GNU Go; Elo by a Bradley-Terry fit with bootstrap CIs. ~4 min on 2 cores.
-  board_size: 9
-  komi: 7.5
   checkpoints:         # written by go_sl, go_rl and go_value
     sl: data/go/sl/sl_policy.pt
     rollout: data/go/sl/rollout_policy.pt
@@ -227,7 +225,7 @@ go_eval:
     - [rollout, mcts_lambda_0.5]
     - [rollout, mcts_lambda_1]
   policy_sampling: true
-  rollout_impl: numpy  # numpy (rollout.playout_batch) or fast (fast_rollout.FastRollout, once merged)
+  rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.fast_rollout); numpy: rollout.playout_batch
   elo:
     anchor_rating: 0.0 # GNU Go at the lowest level
     bootstrap: 1000

@@ -78,8 +78,11 @@ def body(ctx: StageContext) -> None:
         if not (ctx.root / path).is_file():
             raise SystemExit(f"{STAGE}: checkpoint go_eval.checkpoints.{key} = {path} does not exist "
                              "(run its stage first)")
+    # The board and komi are the expert data's: every network was trained on them.
+    expert = ctx.params["go_expert_data"]
+    board_size, komi = expert["board_size"], expert["komi"]
     setup = Setup(entrants=entrants(p), checkpoints={k: str(ctx.root / v) for k, v in checkpoints.items()},
-                  board_size=p["board_size"], komi=p["komi"], mcts=dict(p["mcts"]),
+                  board_size=board_size, komi=komi, mcts=dict(p["mcts"]),
                   policy_sampling=p["policy_sampling"], scorer_level=min(p["gnugo_levels"]),
                   rollout_impl=p["rollout_impl"])
     jobs = schedule(names, p["games_per_pair"], ctx.seed, p["skip_pairs"])
@@ -128,7 +131,7 @@ def body(ctx: StageContext) -> None:
         "ranking": sorted(names, key=lambda n: -elo[n]["value"]),
         "anchor": {"entrant": anchor_name, "rating": e["anchor_rating"]},
         "games": len(jobs), "games_per_pair": p["games_per_pair"], "simulations": p["mcts"]["simulations"],
-        "board_size": p["board_size"], "komi": p["komi"],
+        "board_size": board_size, "komi": komi,
         "paper": PAPER,
         "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
         "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "

@@ -19,7 +19,6 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
 
 EVAL = {
-    "board_size": 7, "komi": 5.5,
     "checkpoints": {"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
     "policies": ["random", "sl", "rl"], "lambdas": [0.0, 1.0],
     "mcts": {"simulations": 4, "c_puct": 5.0, "batch_size": 4, "virtual_loss": 1.0, "max_seconds": 0.0,
@@ -35,6 +34,7 @@ def write_params(directory: Path, section=None) -> Path:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["profile"] = "default"
     params["go_eval"] = section or EVAL
+    params["go_expert_data"].update(board_size=7, komi=5.5)  # the board and komi of the networks
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / "params.yaml"
     path.write_text(yaml.safe_dump(params, sort_keys=False))

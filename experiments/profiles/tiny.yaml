@@ -80,8 +80,6 @@ go_value:
     epochs: 3
     batch_size: 16
 go_eval:
-  board_size: 7
-  komi: 5.5
   policies: [random]
   lambdas: [0.0, 1.0]
   mcts:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from pglab.config.go_schema import MAX_BOARD, MIN_BOARD
 from pglab.config.validate import Bool, Custom, Dict, Float, Int, List, ParamsError, Str
 
 POLICIES = ("random", "rollout", "sl", "rl")
@@ -48,8 +47,6 @@ ELO = Dict({
 })
 
 _FIELDS = Dict({
-    "board_size": Int(min=MIN_BOARD, max=MAX_BOARD),
-    "komi": Float(min=-50.0, max=50.0),
     "checkpoints": CHECKPOINTS,
     "policies": List(Str(choices=POLICIES), unique=True),
     "lambdas": Custom(_check_lambdas),
