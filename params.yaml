@@ -73,7 +73,7 @@ go_sl:
     lr: 0.003          # peak of the one-cycle schedule (AdamW)
     weight_decay: 0.0001
     symmetries: true   # a random one of the 8 board symmetries per position and batch
-    max_seconds: 150   # wall-clock cap on training (stops at the end of the batch that passes it)
+    max_seconds: 240   # a safety cap (stops at the end of the batch that passes it): ~110 s are needed unloaded
   rollout:             # pglab.go.rollout.RolloutConfig: linear softmax over 3x3 patterns
     epochs: 6
     batch_size: 512

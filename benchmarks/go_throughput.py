@@ -190,9 +190,11 @@ def main() -> None:
     ]
     for name, value, anchor in ratios:
         print(f"{name:<{width}}  {value:12.1f}   {anchor}")
+    # "per core" is per CPU-second: on a shared machine wall time also counts other processes' work
+    per_core = {r[0]: r[2] for r in rows}["p_pi compiled playouts/s (batch 1)"]
     print(f"issue goal: compiled p_pi >= 1,000 playouts/s per core on 9x9: "
-          f"{'met' if fast_rate >= 1000 else 'NOT met'} ({fast_rate:,.0f} wall, "
-          f"{dict((r[0], r[2]) for r in rows)['p_pi compiled playouts/s (batch 1)']:,.0f} per CPU-second)")
+          f"{'met' if per_core >= 1000 else 'NOT met'} ({per_core:,.0f} per CPU-second, {fast_rate:,.0f} per wall "
+          f"second with this machine's load)")
 
 
 if __name__ == "__main__":

@@ -218,7 +218,12 @@ def weight_tables(policy, board_size: int) -> tuple:
 
 
 class FastRollout:
-    """p_pi on the compiled board: playouts from pyspiel states, and p_pi's logits."""
+    """p_pi on the compiled board: playouts from pyspiel states, and p_pi's logits.
+
+    One instance owns one scratch board: use one instance per thread. A
+    pyspiel state is loaded by replaying its history (≈ 0.6 µs per move), so
+    a playout from a position k moves deep costs k replayed moves extra.
+    """
 
     def __init__(self, tables: tuple, board_size: int, komi: float, temperature: float = 1.0):
         if temperature <= 0:

@@ -143,8 +143,9 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
         "uniform_test_accuracy": float(np.mean(1.0 / test.legal.sum(1))),
         "sl_us_per_move": us_per_move(SLAgent(sl_net), states),
         "rollout_us_per_move": us_per_move(RolloutAgent(rollout, fast=compiled), states),
-        "rollout_us_per_move_numpy": us_per_move(RolloutAgent(rollout, fast=False), states),
     }
+    if compiled:
+        metrics["rollout_us_per_move_numpy"] = us_per_move(RolloutAgent(rollout, fast=False), states)
     metrics["sl_over_rollout_time"] = metrics["sl_us_per_move"] / metrics["rollout_us_per_move"]
     if compiled and not rollout.tactical:
         from .fast_rollout import FastRollout, playouts_per_second
