@@ -17,9 +17,10 @@ the book uses.
 
 R independent runs advance in lockstep as arrays [R, ...].  This is
 vectorised numpy rather than a TorchRL Collector: each update consumes one
-episode of unbounded length, and a Collector per episode costs ~0.1-0.3 s here
-(fixed frames_per_batch = runs x cap, construction and shutdown), ~100x the
-cost of the update itself (measured in benchmarks/learning_sb.py).
+episode, and one Collector batch of R = 40 episodes (frames = R x a 200-step
+cap) took 1.0 s against 0.25 s for the numpy episode *and* all its per-step
+updates (4x, ``benchmarks/learning_sb.py``, on a loaded machine); the
+Collector also needs a cap, which the book's episodes do not have.
 """
 
 from __future__ import annotations

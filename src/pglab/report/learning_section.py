@@ -49,7 +49,7 @@ def _grid_figure(al: pd.DataFrame) -> str:
         ax.set_ylim(-1.05, 1.05)
         ax.set_aspect("equal")
         ax.axis("off")
-        ax.set_title(POLICY_LABELS[name] + " (number: success from the cell)", fontsize=8)
+        ax.set_title(POLICY_LABELS[name] + " (arrows: Pr[a], mean over seeds; number: success from the cell)", fontsize=8)
     fig.tight_layout()
     return figures.to_svg(fig)
 
@@ -99,7 +99,7 @@ def stochastic_section(t: Tracked) -> Section | None:
         f"(exact, by first-passage recursion, per policy; learned policies averaged over {h['aliased_stochastic_success_rate']['n']} seeds). "
         f"The learned softmax policy succeeds with probability {_iv(h['aliased_stochastic_success_rate'])}, "
         f"the best of all {det['n_policies']} deterministic observation→action maps only {det['success_rate']:.3f} "
-        f"(it is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver "
+        f"({det['n_policies_at_best_rate']} maps tie; each is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver "
         f"at the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
         f"{_iv(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
     )
