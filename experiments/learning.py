@@ -147,7 +147,8 @@ def body(ctx: StageContext) -> None:
     }
     results = {
         "optima": optima,
-        "curves": [{k: v for k, v in r.items() if k not in ("J_lo", "J_hi", "J_iqm")} for r in curves],
+        # wall time differs between executions: it goes to the run block, not to results
+        "curves": [{k: v for k, v in r.items() if k not in ("J_lo", "J_hi", "J_iqm", "seconds")} for r in curves],
         "aggregate_iqm_normalised": aggregate,
         "sutton_barto": {"truncated": sb["truncated"], "runs": sb["runs"], "episodes": sb["episodes"],
                          "configs": [{k: v for k, v in cfg.items() if not k.startswith("return_")} for cfg in sb["configs"]]},
@@ -189,7 +190,8 @@ def body(ctx: StageContext) -> None:
     })
     write_json(ctx.root / "data" / STAGE / "units.json", {"curves": curves, "sutton_barto": sb, "aliased": al,
                                                         "pennies": pn, "pendulum": pend, "optima": optima})
-    write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(resumed_units=ck.resumed))
+    write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(
+        resumed_units=ck.resumed, estimator_seconds={f"{r['env']}/{r['estimator']}": r["seconds"] for r in curves}))
     ck.clear()
 
 
