@@ -172,13 +172,14 @@ SECTIONS: list[Callable[[Tracked], Section | None]] = [ground_truth, baseline_vs
 
 from pglab.report.learning_section import gaussian_section, learning_curves_section, stochastic_section  # noqa: E402
 
-SECTIONS[:] = [stochastic_section, gaussian_section, ground_truth, baseline_vs_none, learning_curves_section]
+SECTIONS[:] = [stochastic_section, gaussian_section, ground_truth, baseline_vs_none]
 
 from pglab.report.gait_section import gait_section  # noqa: E402  (lecture order: §9.5.1 after §9.4)
 
 from pglab.report.gradient_section import SECTIONS as GRADIENT_SECTIONS  # noqa: E402  (§9.2–9.4)
 
 SECTIONS.extend(GRADIENT_SECTIONS)
+SECTIONS.append(learning_curves_section)  # learning with the estimators, after their bias and variance
 SECTIONS.append(gait_section)
 
 from pglab.report.go_section import go_phase1_section  # noqa: E402  (lecture order: §9.5.2 after §9.5.1)
