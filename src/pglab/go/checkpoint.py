@@ -5,12 +5,14 @@ that cannot be read or is not a pglab checkpoint raises ValueError naming it.
 """
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from pathlib import Path
 
 import torch
 from torch import nn
+
+from pglab.io import atomic_write_bytes
 
 KINDS = ("policy", "value", "rollout")
 
@@ -22,17 +24,9 @@ def save_checkpoint(path: str | os.PathLike, model: nn.Module, meta: dict | None
         raise ValueError(f"model kind must be one of {KINDS}, got {kind!r}")
     payload = {"kind": kind, "config": dict(model.config), "state_dict": model.state_dict(),
                "meta": dict(meta or {})}
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".pt")
-    os.close(fd)
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    return atomic_write_bytes(path, buf.getvalue())
 
 
 def load_checkpoint(path: str | os.PathLike, kind: str | None = None) -> dict:

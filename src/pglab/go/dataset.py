@@ -13,8 +13,8 @@ does not change when the planes do.
 """
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pglab.io import atomic_write_bytes
 from .board import board_from_state, make_game, to_play
 from .features import encode_batch
 from .record import GameRecord
@@ -123,19 +124,10 @@ def split_by_game(table: PositionTable, test_fraction: float, seed: int) -> tupl
 
 def save_table(path: str | os.PathLike, table: PositionTable) -> Path:
     """Write a compressed .npz atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, board_size=table.board_size, komi=table.komi,
-                                **{f.name: getattr(table, f.name) for f in fields(table)
-                                   if f.name not in ("board_size", "komi")})
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    buf = io.BytesIO()
+    np.savez_compressed(buf, board_size=table.board_size, komi=table.komi,
+                        **{f.name: getattr(table, f.name) for f in fields(table) if f.name not in ("board_size", "komi")})
+    return atomic_write_bytes(path, buf.getvalue())
 
 
 def load_table(path: str | os.PathLike) -> PositionTable:

@@ -6,11 +6,11 @@ so game records are written here from the move list.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 from sgfmill import sgf
 
+from pglab.io import atomic_write_bytes
 from .board import action_to_point, check_board_size, point_to_action
 from .record import GameRecord
 
@@ -84,17 +84,7 @@ def sgf_to_record(data: bytes, name: str = "<sgf>") -> GameRecord:
 
 def write_sgf(path: str | os.PathLike, record: GameRecord) -> Path:
     """Write atomically (temp file + rename) and return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".sgf")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(record_to_sgf(record))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_bytes(path, record_to_sgf(record))
 
 
 def read_sgf(path: str | os.PathLike) -> GameRecord:
