@@ -50,22 +50,21 @@ def _curve_envs(q: pd.DataFrame) -> list[str]:
     return [env for env in dict.fromkeys(q["env"]) if n[env] > 1]
 
 
-def _bars(df: pd.DataFrame, columns: list[tuple[str, str]], group: str = "estimator", panels: str = "env",
-          logy: bool = True) -> str:
-    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``."""
+def _bars(df: pd.DataFrame, columns: list[tuple[str, str, bool]], group: str = "estimator", panels: str = "env") -> str:
+    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``; columns (name, label, logy)."""
     keys = list(dict.fromkeys(df[panels]))
     fig, axes = plt.subplots(len(columns), len(keys), figsize=(3.0 * len(keys), 2.4 * len(columns)), squeeze=False)
-    for j, (col, label) in enumerate(columns):
+    for j, (col, label, logy) in enumerate(columns):
         for ax, key in zip(axes[j], keys):
             sub = df[df[panels] == key]
             pos = np.arange(len(sub))
             val = sub[col].to_numpy(float)
             err = np.stack([val - sub[f"{col}_lo"].to_numpy(float), sub[f"{col}_hi"].to_numpy(float) - val]).clip(0)
-            ax.bar(pos, np.maximum(val, 1e-300) if logy else val, yerr=err, capsize=2,
+            ax.bar(pos, val, yerr=err, capsize=2,
                    color=[figures.color(str(n)) or "#1f77b4" for n in sub[group]])
             ax.set_xticks(pos, [str(n).replace("reinforce", "rf").replace("_", " ") for n in sub[group]],
                           rotation=60, ha="right", fontsize=6)
-            if logy and (val > 0).any():
+            if logy and (val > 0).all():
                 ax.set_yscale("log")
             ax.set_title(f"{key}", fontsize=8)
             ax.set_ylabel(label, fontsize=7)
@@ -218,11 +217,12 @@ def critic_variants(t: Tracked) -> Section | None:
         return None
     _, q = loaded
     names = ["reinforce_baseline", "ac_q", "ac_advantage", "ac_td"]
-    sub = q[q["estimator"].isin(names) & q["env"].isin(_curve_envs(q))]
+    with_critics = set(q.loc[q["estimator"].isin(names[1:]), "env"])
+    sub = q[q["estimator"].isin(names) & q["env"].isin([e for e in _curve_envs(q) if e in with_critics])]
     sub = sub.loc[sub.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
     if sub[sub["estimator"] != "reinforce_baseline"].empty:
         return None
-    fig = _bars(sub, [("bias", "bias ‖E ĝ − ∇J‖"), ("variance", "tr Cov(ĝ)")])
+    fig = _bars(sub, [("bias", "bias ‖E ĝ − ∇J‖", False), ("variance", "tr Cov(ĝ)", True)])
     rows = [[r.env, r.estimator, int(r.budget), f"{r.bias:.3g} [{r.bias_lo:.3g}, {r.bias_hi:.3g}]",
              f"{r.variance:.3g} [{r.variance_lo:.3g}, {r.variance_hi:.3g}]",
              f"{r.rel_mse:.3g} [{r.rel_mse_lo:.3g}, {r.rel_mse_hi:.3g}]"] for r in sub.itertuples()]
