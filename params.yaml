@@ -91,15 +91,17 @@ learning:
     epsilon_greedy: [0.1, 0.2]
     near_deterministic: [0.95, 0.99]
   pendulum:
-    # InvertedPendulum-v5 (TorchRL GymEnv + DoubleToFloat), u ~ N(-K x, sigma^2); ~3 ms per env step
-    # through TorchRL here, so the default budget is small and the final return is far from 1000.
+    # InvertedPendulum-v5 (TorchRL GymEnv + DoubleToFloat), u ~ N(-K x, sigma^2) from K = 0.  The episodes
+    # of one update run as one in-process vector env (~1 ms TorchRL overhead per batched step, ~0.1-0.2 ms
+    # MuJoCo per env step: see src/pglab/learning/pendulum.py); ~10 s CPU per (method, seed).
     methods: [reinforce, reinforce_baseline, actor_critic]
-    seeds: 2
+    seeds: 3
     iterations: 1000   # upper bound; max_env_steps ends the run first
-    episodes: 5        # per update
-    max_env_steps: 4000
+    episodes: 16       # per update, stepped as one batched env
+    horizon: 200       # training episodes truncated here (gamma^200 ~ 0.13); the final score runs 1000 steps
+    max_env_steps: 30000
     sigma: 0.5
-    lr: 0.02           # Adam on K
+    lr: 0.1            # Adam on K
     gamma: 0.99
     final_episodes: 5  # mean-action episodes scoring the learned K
 

@@ -26,10 +26,10 @@ learning:
   pennies:
     iterations: 400
   pendulum:
-    methods: [reinforce]
+    methods: [reinforce_baseline]
     seeds: 1
-    max_env_steps: 300
-    final_episodes: 2
+    max_env_steps: 4000
+    final_episodes: 4
 gait:
   seeds: 2
   evaluations: 60

@@ -117,6 +117,7 @@ PENDULUM = Dict(
         "seeds": Int(min=1),
         "iterations": Int(min=1),
         "episodes": Int(min=1),
+        "horizon": Int(min=1, max=1000),  # InvertedPendulum-v5's TimeLimit is 1000 steps
         "max_env_steps": Int(min=1),
         "sigma": POS,
         "lr": POS,

@@ -3,8 +3,8 @@
 The policy is the linear Gaussian of :mod:`pglab.policies.gaussian`,
 u ~ N(-K x, sigma^2) on the 4-dim observation x, with grad log pi =
 -(u - mu) x^T / sigma^2 (§9.3) obtained by autograd of the actor's log-prob.
-Each iteration samples complete episodes (the env ends them on a fall or at
-1000 steps) and takes an Adam step on the surrogate
+Each iteration samples ``episodes`` complete episodes *at once* (one batched
+env, below) and takes an Adam step on the surrogate
 
     L(K) = -(1/N) sum_episodes sum_t A_t log pi(u_t | x_t; K),
 
@@ -19,6 +19,32 @@ with A_t one of (lecture §9.4):
 
 V(x; w) is linear in [x, x*x, 1].  The return is the undiscounted episode
 length (reward 1 per step); the task's maximum is 1000.
+
+Batched sampling.  Per env step, measured with ``time.process_time`` on one
+thread on the shared 2-core machine (loaded; ``python benchmarks/pendulum_step_cost.py``):
+
+- one ``GymEnv`` (TransformedEnv + DoubleToFloat): 920-1000 us;
+- stock ``GymEnv(num_envs=8)`` (gymnasium AsyncVectorEnv): 320 us parent CPU
+  plus 8 worker processes, 480-620 us wall;
+- ``SyncGymEnv(num_envs=N)`` (gymnasium SyncVectorEnv): N=8 290 us,
+  N=16 200 us, N=32 140 us, N=128 80 us;
+- raw gymnasium ``env.step`` (no TorchRL): ~115 us.
+
+TorchRL costs ~1 ms per *batched* step whatever the batch, the gymnasium MuJoCo
+step itself ~80-115 us: so the N episodes of one iteration run in one in-process
+gymnasium ``SyncVectorEnv`` behind TorchRL's ``GymEnv`` (``SyncGymEnv``; the
+stock ``num_envs`` starts worker processes, which on 2 shared cores cost
+more wall time than they save).  ``env.rollout`` with
+``break_when_all_done`` stops once every episode has ended; steps after an
+episode's end are masked out of the loss and of the step count.
+
+Training episodes are cut at ``horizon`` steps (a TimeLimit, i.e.
+truncation, not a fall): one batch of N full 1000-step episodes would cost
+the whole budget, and with gamma = 0.99 the discounted return beyond 300
+steps carries weight gamma^300 ~ 0.05.  The final score runs the mean action
+for the task's full 1000 steps.  With N = 16, horizon 200 and 30 k env steps
+a (method, seed) run costs ~10.5 s CPU (~340 us per counted step: masked
+steps of ended episodes, the updates and the 1000-step final score included).
 """
 
 from __future__ import annotations
@@ -32,11 +58,28 @@ METHODS = ("reinforce", "reinforce_baseline", "actor_critic")
 MAX_RETURN = 1000.0
 
 
-def make_env(seed: int):
-    """InvertedPendulum-v5 as a TorchRL env with float32 observations (DoubleToFloat)."""
+def _sync_gym_env_class():
+    import gymnasium
+    from torchrl.envs import GymEnv
+
+    class SyncGymEnv(GymEnv):
+        """``GymEnv(name, num_envs=N)`` stepping the N copies in-process (gymnasium ``SyncVectorEnv``)."""
+
+        def _async_env(self, *args, **kwargs):
+            return gymnasium.vector.SyncVectorEnv(*args, **kwargs)
+
+    return SyncGymEnv
+
+
+def make_env(seed: int, num_envs: int = 1, horizon: int = int(MAX_RETURN)):
+    """InvertedPendulum-v5 as a TorchRL env of batch [num_envs], float32 observations (DoubleToFloat)."""
     from torchrl.envs import DoubleToFloat, GymEnv, TransformedEnv
 
-    env = TransformedEnv(GymEnv("InvertedPendulum-v5"), DoubleToFloat())
+    if num_envs == 1:
+        base = GymEnv("InvertedPendulum-v5", max_episode_steps=horizon)
+    else:
+        base = _sync_gym_env_class()("InvertedPendulum-v5", num_envs=num_envs, max_episode_steps=horizon)
+    env = TransformedEnv(base, DoubleToFloat())
     env.set_seed(seed)
     return env
 
@@ -45,14 +88,35 @@ def _critic_features(x: torch.Tensor) -> torch.Tensor:
     return torch.cat([x, x * x, torch.ones(*x.shape[:-1], 1)], -1).to(torch.float64)
 
 
+def _episodes(env, actor, horizon: int):
+    """N episodes in one batched rollout: the tensordict [N, T] and the mask of steps inside an episode."""
+    td = env.rollout(horizon, actor, break_when_any_done=False, break_when_all_done=True)
+    done = td["next", "done"].squeeze(-1)
+    # step t belongs to the episode iff no done before t (rollout repeats an ended env's last step)
+    before = torch.cumsum(done.int(), -1) - done.int()
+    return td, before == 0
+
+
+def _returns_to_go(r: torch.Tensor, mask: torch.Tensor, gamma: float) -> torch.Tensor:
+    """G_t = r_t + gamma G_{t+1} along the last dim, 0 outside the episode."""
+    r = torch.where(mask, r, 0.0)
+    G = torch.zeros_like(r)
+    acc = torch.zeros_like(r[..., 0])
+    for t in range(r.shape[-1] - 1, -1, -1):
+        acc = r[..., t] + gamma * acc
+        G[..., t] = acc
+    return G
+
+
 @dataclass(frozen=True)
 class PendulumRun:
-    """One (method, seed) run: per-iteration mean return, cumulative env steps, final K and score."""
+    """One (method, seed) run: per-iteration mean return, cumulative env steps, final K, score per final episode."""
 
     returns: list[float]
     env_steps: list[int]
     K: list[float]
     final_return: float
+    final_returns: list[float]
 
 
 def train(
@@ -65,11 +129,14 @@ def train(
     gamma: float,
     final_episodes: int,
     max_env_steps: int | None = None,
+    horizon: int = int(MAX_RETURN),
 ) -> PendulumRun:
     """Train a linear Gaussian policy from K = 0; score it on ``final_episodes`` fresh episodes.
 
-    The final score runs the policy's mean action (sigma = 0), the controller
-    the learning produced; the learning curve is of the stochastic policy.
+    ``episodes`` episodes (at most ``horizon`` steps each) per update, run as one
+    batched env.  The final score runs the policy's mean action (sigma = 0) for
+    the task's 1000 steps, the controller the learning produced; the learning
+    curve is of the stochastic policy's training episodes.
     """
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -78,7 +145,8 @@ def train(
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
     torch.manual_seed(seed)
-    env = make_env(seed)
+    # distinct env seeds per run: a vector env seeds its copies seed, seed + 1, ...
+    env = make_env(seed * 100_003, episodes, horizon)
     n = env.observation_spec["observation"].shape[-1]
     actor = gaussian_actor(torch.zeros(1, n), sigma, action_spec=env.action_spec)
     K = actor_K(actor)
@@ -89,45 +157,45 @@ def train(
     for _ in range(iterations):
         if max_env_steps is not None and used >= max_env_steps:
             break
-        with set_exploration_type(ExplorationType.RANDOM):  # the actor's default interaction is its mean
-            tds = [env.rollout(int(MAX_RETURN), actor, break_when_any_done=True) for _ in range(episodes)]
-        loss = torch.zeros(())
-        xs, Gs = [], []
-        for td in tds:
-            r = td["next", "reward"].squeeze(-1).to(torch.float64)
-            G = torch.zeros_like(r)
-            acc = 0.0
-            for t in range(r.shape[0] - 1, -1, -1):
-                acc = float(r[t]) + gamma * acc
-                G[t] = acc
-            x = td["observation"]
-            xs.append(_critic_features(x))
-            Gs.append(G)
-            if method == "reinforce" or w is None:
-                A = G
+        with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):  # the actor's default is its mean
+            td, mask = _episodes(env, actor, horizon)
+        r = td["next", "reward"].squeeze(-1).to(torch.float64)
+        G = _returns_to_go(r, mask, gamma)
+        X = _critic_features(td["observation"])
+        if method == "reinforce" or w is None:
+            A = G
+        else:
+            V = X @ w
+            if method == "reinforce_baseline":
+                A = G - V
             else:
-                V = xs[-1] @ w
-                if method == "reinforce_baseline":
-                    A = G - V
-                else:
-                    V_next = _critic_features(td["next", "observation"]) @ w
-                    fell = td["next", "terminated"].squeeze(-1)
-                    A = r + gamma * torch.where(fell, 0.0, V_next) - V
-            # The rollout ran without grad: recompute log pi(u|x; K) = log N(u; -K x, sigma^2) with it.
-            loc = -(x @ K.T)
-            logp = torch.distributions.Normal(loc, sigma).log_prob(td["action"]).sum(-1)
-            loss = loss - (A.detach().to(logp.dtype) * logp).sum() / episodes
+                V_next = _critic_features(td["next", "observation"]) @ w
+                fell = td["next", "terminated"].squeeze(-1)
+                A = r + gamma * torch.where(fell, 0.0, V_next) - V
+        # The rollout ran without grad: recompute log pi(u|x; K) through the actor with it.
+        logp = actor.get_dist(td).log_prob(td["action"])
+        loss = -(torch.where(mask, A, 0.0).to(logp.dtype) * logp).sum() / episodes
         opt.zero_grad()
         loss.backward()
         opt.step()
         if method != "reinforce":
-            X, y = torch.cat(xs), torch.cat(Gs)
-            w = torch.linalg.solve(X.T @ X + 1e-3 * torch.eye(X.shape[1], dtype=X.dtype), X.T @ y)
-        used += sum(td.shape[0] for td in tds)
-        returns.append(float(np.mean([td["next", "reward"].sum().item() for td in tds])))
+            Xm, y = X[mask], G[mask]
+            w = torch.linalg.solve(Xm.T @ Xm + 1e-3 * torch.eye(Xm.shape[1], dtype=Xm.dtype), Xm.T @ y)
+        used += int(mask.sum())
+        returns.append(float(torch.where(mask, r, 0.0).sum(-1).mean()))
         steps.append(used)
-    with torch.no_grad():
-        final = [env.rollout(int(MAX_RETURN), actor, break_when_any_done=True)["next", "reward"].sum().item()
-                 for _ in range(final_episodes)]
     env.close()
-    return PendulumRun(returns=returns, env_steps=steps, K=K.detach().flatten().tolist(), final_return=float(np.mean(final)))
+    final = evaluate(actor, seed * 100_003 + 50_000, final_episodes)  # fresh episodes, not the training ones
+    return PendulumRun(returns=returns, env_steps=steps, K=K.detach().flatten().tolist(),
+                       final_return=float(np.mean(final)), final_returns=final)
+
+
+def evaluate(actor, env_seed: int, episodes: int) -> list[float]:
+    """Returns of ``episodes`` episodes of the actor's mean action (sigma = 0), the task's 1000 steps each."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    env = make_env(env_seed, episodes)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td, mask = _episodes(env, actor, int(MAX_RETURN))
+    env.close()
+    return torch.where(mask, td["next", "reward"].squeeze(-1), 0.0).sum(-1).reshape(-1).tolist()

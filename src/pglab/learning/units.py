@@ -187,6 +187,6 @@ def pennies_unit(p: dict, seed: int) -> dict:
 def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
     """§9.2: one (method, seed) Gaussian-policy run on InvertedPendulum-v5."""
     r = pendulum.train(method, run_seed, p["iterations"], p["episodes"], p["sigma"], p["lr"], p["gamma"],
-                       p["final_episodes"], p["max_env_steps"])
+                       p["final_episodes"], p["max_env_steps"], p["horizon"])
     return {"method": method, "seed": run_seed, "returns": r.returns, "env_steps": r.env_steps, "K": r.K,
             "final_return": r.final_return}
