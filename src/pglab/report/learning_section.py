@@ -167,15 +167,19 @@ def gaussian_section(t: Tracked) -> Section | None:
     final = h["inverted_pendulum_final_return"]
     fig = figures.panels_with_bands(
         _seed_bands(pend, "env_steps", "return", "method"), "env_steps", "method",
-        [{"y": "return", "ylabel": "mean episode return (stochastic policy)"}], xlabel="env steps",
+        [{"y": "return", "ylabel": "mean training-episode return (stochastic policy)"}], xlabel="env steps",
     )
     best = max(final, key=lambda k: final[k]["value"])
+    solved = [k for k, v in final.items() if v["value"] >= 0.95 * h.get("inverted_pendulum_max_return", 1000.0)]
     cap = (
-        "InvertedPendulum-v5 through TorchRL's GymEnv (DoubleToFloat), linear Gaussian policy u ~ N(−Kx, σ²) from "
-        f"K = 0, mean over seeds with 95% t bands. Final return of the mean action (max 1000): "
+        "InvertedPendulum-v5 through TorchRL's GymEnv (DoubleToFloat; the episodes of one update stepped as one "
+        "in-process vector env), linear Gaussian policy u ~ N(−Kx, σ²) from K = 0, mean over seeds with 95% t bands. "
+        "Training episodes are cut at the params' horizon (so the curve saturates there); the final score runs "
+        "the mean action for the task's 1000 steps. Final return (max 1000): "
         + "; ".join(f"{k} {_iv(v)}" for k, v in final.items())
-        + f". Best: {best}. The default budget is a few thousand env steps (TorchRL's GymEnv costs ~ms per step "
-        "here), far too few to balance for 1000 steps; the paper profile runs 300 k steps per seed."
+        + f". Best: {best}; within 5% of the maximum: {', '.join(solved) or 'none'}. A stabilising linear feedback "
+        "exists; the actor-critic scores actions with a one-step TD error from a linear critic in [x, x², 1] (biased "
+        "where the critic is wrong), the REINFORCE variants with Monte-Carlo returns (unbiased)."
     )
     table = Table("Final return (mean-action episodes) vs the task's maximum.",
                   ["method", "final return", "maximum"], [[k, _iv(v), "1000"] for k, v in final.items()])
