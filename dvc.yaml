@@ -173,6 +173,37 @@ stages:
           cache: false
           persist: true
 
+  go_rollout:
+    cmd: python experiments/go_rollout.py
+    deps:
+      - experiments/go_rollout.py
+      - src/pglab/go
+      - src/pglab/tracking/dvc_outputs.py
+      - src/pglab/io.py
+      - data/go/expert
+    params:
+      - profile
+      - seed
+      - go_rollout
+      - experiments/profiles/tiny.yaml:
+          - go_rollout
+      - experiments/profiles/paper.yaml:
+          - go_rollout
+    outs:
+      # p_pi; its meta holds the per-epoch history go_sl reports beside p_sigma
+      - data/go/rollout/rollout_policy.pt:
+          persist: true
+    metrics:
+      - metrics/go_rollout.json:
+          cache: false
+          persist: true
+    plots:
+      - plots/go_rollout/accuracy.csv:
+          cache: false
+          persist: true
+          x: epoch
+          y: test_accuracy
+
   go_sl:
     cmd: python experiments/go_sl.py
     deps:
@@ -181,6 +212,7 @@ stages:
       - src/pglab/tracking/dvc_outputs.py
       - src/pglab/io.py
       - data/go/expert
+      - data/go/rollout/rollout_policy.pt
     params:
       - profile
       - seed
@@ -190,7 +222,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - go_sl
     outs:
-      # sl_policy.pt, rollout_policy.pt, games_vs_gnugo/*.sgf
+      # sl_policy.pt, games_vs_gnugo/*.sgf
       - data/go/sl:
           persist: true
     metrics:
@@ -284,7 +316,8 @@ stages:
       - src/pglab/go
       - src/pglab/tracking/dvc_outputs.py
       - src/pglab/io.py
-      - data/go/sl
+      - data/go/sl/sl_policy.pt
+      - data/go/rollout/rollout_policy.pt
       - data/go/rl/rl_policy.pt
       - data/go/value/value_net.pt
     params:
@@ -335,6 +368,8 @@ stages:
       - plots/gait/params.csv
       - reports/figures/gait_filmstrip.png
       - metrics/go_expert_data.json
+      - metrics/go_rollout.json
+      - plots/go_rollout/accuracy.csv
       - metrics/go_sl.json
       - plots/go_sl/accuracy.csv
       - metrics/go_rl.json

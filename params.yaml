@@ -144,9 +144,18 @@ go_expert_data:
   test_fraction: 0.2   # share of *games* held out (positions of one game never straddle the split)
   workers: 0           # GNU Go processes (0 = every CPU)
 
+go_rollout:
+  # The fast rollout policy p_pi (pglab.go.rollout.RolloutConfig): a linear softmax over local 3x3
+  # patterns around each candidate move plus simple features, trained on go_expert_data.
+  epochs: 6
+  batch_size: 512
+  lr: 0.05
+  l2: 0.00001
+  tactical: false      # capture/atari features: ~3x the time per move for ~+0.4 points
+
 go_sl:
-  # The SL policy network p_sigma and the fast rollout policy p_pi, trained on go_expert_data,
-  # then timed at batch 1 and played against GNU Go without search.
+  # The SL policy network p_sigma, trained on go_expert_data, then timed at batch 1 beside
+  # go_rollout's p_pi and both played against GNU Go without search.
   sl:                  # pglab.go.train_sl.SLConfig (AlphaGo: 13 layers x 192 filters on 19x19)
     filters: 64
     layers: 6          # including the 1x1 output convolution
@@ -157,12 +166,6 @@ go_sl:
     weight_decay: 0.0001
     symmetries: true   # a random one of the 8 board symmetries per position and batch
     max_seconds: 240   # a safety cap (stops at the end of the batch that passes it): ~110 s are needed unloaded
-  rollout:             # pglab.go.rollout.RolloutConfig: linear softmax over 3x3 patterns
-    epochs: 6
-    batch_size: 512
-    lr: 0.05
-    l2: 0.00001
-    tactical: false    # capture/atari features: ~3x the time per move for ~+0.4 points
   evaluation:
     games: 20          # per policy against GNU Go, colors alternating; Wilson 95% CIs
     level: 1           # GNU Go level of the opponent
@@ -204,9 +207,9 @@ go_eval:
   # AlphaGo's search (Silver et al. 2016): PUCT MCTS with p_sigma priors and leaf value
   # (1 - lambda) v_theta + lambda z (z: a p_pi rollout), in a round-robin tournament with the policies
   # and GNU Go; Elo by a Bradley-Terry fit with bootstrap CIs. ~4 min on 2 cores.
-  checkpoints:         # written by go_sl, go_rl and go_value
+  checkpoints:         # written by go_sl, go_rollout, go_rl and go_value
     sl: data/go/sl/sl_policy.pt
-    rollout: data/go/sl/rollout_policy.pt
+    rollout: data/go/rollout/rollout_policy.pt
     rl: data/go/rl/rl_policy.pt
     value: data/go/value/value_net.pt
   policies: [random, rollout, sl, rl]   # without search; p_sigma / p_rho sample their moves

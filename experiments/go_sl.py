@@ -1,18 +1,21 @@
-"""DVC stage ``go_sl``: AlphaGo's SL policy network p_sigma and fast rollout policy p_pi (SPEC section 8).
+"""DVC stage ``go_sl``: AlphaGo's SL policy network p_sigma, measured beside p_pi (SPEC section 8).
 
-Reads ``go_sl`` from params.yaml and the train/test tables of go_expert_data
-(split by game).  Trains p_sigma (``pglab.go.train_sl.fit_sl``, 8-fold
-symmetry augmentation, a wall-clock cap) and p_pi
-(``pglab.go.rollout.fit_rollout``), each as an MLflow child run with the same
-per-epoch metric names (``go/train_accuracy``, ``go/test_accuracy``,
-``go/loss``, ``go/test_loss``), then measures both with
+Reads ``go_sl`` from params.yaml, the train/test tables of go_expert_data
+(split by game) and the fast rollout policy p_pi that stage ``go_rollout``
+wrote to data/go/rollout/rollout_policy.pt (checked first: a missing file
+stops the stage before any training).  Trains p_sigma
+(``pglab.go.train_sl.fit_sl``, 8-fold symmetry augmentation, a wall-clock
+cap) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
+``rollout`` child uses (``go/train_accuracy``, ``go/test_accuracy``,
+``go/loss``, ``go/test_loss``), then measures both policies side by side with
 ``pglab.go.measure.phase1_metrics``: test accuracy, microseconds per move at
 batch 1 and win rates against GNU Go without search (Wilson 95% CIs).
 
-Writes data/go/sl/{sl_policy.pt, rollout_policy.pt, games_vs_gnugo/*.sgf},
-metrics/go_sl.json and plots/go_sl/accuracy.csv.  Training takes a few
-minutes, so a killed run simply starts again (no partial outs are left: every
-file is replaced atomically).
+Writes data/go/sl/{sl_policy.pt, games_vs_gnugo/*.sgf}, metrics/go_sl.json
+and plots/go_sl/accuracy.csv (p_sigma's epochs; p_pi's are in
+plots/go_rollout/accuracy.csv).  Training takes a few minutes, so a killed run
+simply starts again (no partial outs are left: every file is replaced
+atomically).
 """
 
 from __future__ import annotations
@@ -23,11 +26,10 @@ import torch
 from tqdm import tqdm
 
 from pglab.go.board import board_from_state, board_to_ascii, make_game, state_from_moves
-from pglab.go.checkpoint import save_checkpoint
+from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.dataset import load_table
 from pglab.go.measure import phase1_metrics
 from pglab.go.networks import PolicyNet
-from pglab.go.rollout import RolloutConfig, RolloutPolicy, fit_rollout
 from pglab.go.sgf import write_sgf
 from pglab.go.train_sl import SLConfig, fit_sl
 from pglab.stage import StageContext, run_stage
@@ -36,6 +38,8 @@ from pglab.tracking import write_series, write_stage_metrics
 STAGE = "go_sl"
 EXPERT = ("data", "go", "expert")
 OUT = ("data", "go", "sl")
+ROLLOUT = ("data", "go", "rollout", "rollout_policy.pt")
+"""p_pi, written by stage go_rollout."""
 PAPER = {"sl_test_accuracy": 0.557, "sl_test_accuracy_all_features": 0.570, "prior_art_accuracy": 0.444,
          "rollout_test_accuracy": 0.242, "sl_us_per_move": 3000.0, "rollout_us_per_move": 2.0,
          "source": "Silver et al. 2016 (KGS 19x19; 50 GPUs for p_sigma)"}
@@ -45,7 +49,7 @@ TIMING = ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time", "roll
 
 
 def epoch_metrics(rec: dict) -> dict:
-    """Per-epoch metrics, with the same names for p_sigma and p_pi."""
+    """Per-epoch metrics, with the names go_rollout uses for p_pi."""
     return {"go/train_accuracy": rec["train_accuracy"], "go/test_accuracy": rec["test_accuracy"],
             "go/loss": rec["train_loss"], "go/test_loss": rec["test_loss"], "go/seconds": rec["seconds"]}
 
@@ -78,10 +82,25 @@ def final_position(record) -> list[str]:
     return board_to_ascii(board_from_state(state, record.board_size)).splitlines()
 
 
+def load_rollout(ctx: StageContext, board_size: int):
+    """p_pi and its checkpoint meta; a clear error before any training if go_rollout has not run."""
+    path = ctx.root.joinpath(*ROLLOUT)
+    if not path.is_file():
+        raise FileNotFoundError(f"{STAGE}: rollout policy checkpoint {path} does not exist: run go_rollout first "
+                                "(dvc repro go_rollout, or python experiments/go_rollout.py)")
+    meta = load_checkpoint(path, kind="rollout").get("meta", {})
+    if meta.get("board_size", board_size) != board_size:
+        raise ValueError(f"{STAGE}: {path} was trained on {meta['board_size']}x{meta['board_size']}, the expert "
+                         f"data are {board_size}x{board_size}: run go_rollout again")
+    return load_model(path, kind="rollout"), meta
+
+
 def body(ctx: StageContext) -> None:
     p = ctx.section
     expert = ctx.root.joinpath(*EXPERT)
     train, test = load_table(expert / "train.npz"), load_table(expert / "test.npz")
+    rollout, ro_meta = load_rollout(ctx, test.board_size)
+    ro_hist = ro_meta.get("history", [])
     x_train, x_test = train.features(), test.features()
 
     sl_cfg = SLConfig(**p["sl"], seed=ctx.seed)
@@ -91,12 +110,6 @@ def body(ctx: StageContext) -> None:
     sl_hist = train_policy(ctx, "sl", sl_net, lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
                            sl_cfg, {"kind": "p_sigma"})
     sl_net.eval()
-
-    ro_cfg = RolloutConfig(**p["rollout"], seed=ctx.seed)
-    torch.manual_seed(ctx.seed)
-    rollout = RolloutPolicy(tactical=ro_cfg.tactical)
-    ro_hist = train_policy(ctx, "rollout", rollout, lambda c: fit_rollout(rollout, train, test, c), ro_cfg,
-                           {"kind": "p_pi"})
 
     ev = p["evaluation"]
     print(f"{STAGE}: timing and {2 * ev['games']} games against GNU Go level {ev['level']}", file=sys.stderr)
@@ -111,7 +124,8 @@ def body(ctx: StageContext) -> None:
     headline.update({
         "sl_epochs_run": len(sl_hist),
         "sl_train_accuracy": sl_hist[-1]["train_accuracy"],
-        "rollout_train_accuracy": ro_hist[-1]["train_accuracy"],
+        "rollout_train_accuracy": ro_meta.get("train_accuracy"),
+        "rollout_epochs_run": ro_meta.get("epochs_run"),
         "winrate_games": ev["games"],
         "gnugo_level": ev["level"],
         "board_size": test.board_size,
@@ -124,19 +138,18 @@ def body(ctx: StageContext) -> None:
         sample = {"policy": "sl", "game": 0, "agent_color": "black", "result": rec.result, "moves": list(rec.moves),
                   "final_board": final_position(rec)}
     results = {"positions_train": len(train), "positions_test": len(test),
-               "sl_history": untimed(sl_hist), "rollout_history": untimed(ro_hist), "sample_game": sample,
+               "sl_history": untimed(sl_hist), "rollout_history": ro_hist, "sample_game": sample,
                "games": {name: [{"result": r.result, "moves": len(r.moves)} for r in recs]
                          for name, recs in records.items()}}
-    rows = [{"policy": name, "epoch": r["epoch"], "train_accuracy": r["train_accuracy"],
+    rows = [{"policy": "sl", "epoch": r["epoch"], "train_accuracy": r["train_accuracy"],
              "test_accuracy": r["test_accuracy"], "train_loss": r["train_loss"], "test_loss": r["test_loss"],
              "seconds": r["seconds"]}
-            for name, hist in (("sl", sl_hist), ("rollout", ro_hist)) for r in hist]
+            for r in sl_hist]
     write_series(ctx.root, STAGE, "accuracy", rows)
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in m.items()})
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
     write_stage_metrics(ctx.root, STAGE, headline, results,
                         ctx.run_info(**{k: m[k] for k in TIMING if k in m}, sl_train_seconds=sl_hist[-1]["seconds"],
-                                     rollout_train_seconds=ro_hist[-1]["seconds"],
                                      sl_stopped_by_max_seconds=len(sl_hist) < sl_cfg.epochs))
 
 

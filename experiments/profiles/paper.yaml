@@ -35,14 +35,14 @@ gait:
     ramp: 0.4
 go_expert_data:
   n_games: 4000        # ~25 min on 2 cores
+go_rollout:
+  epochs: 10
 go_sl:
   sl:
     filters: 128
     layers: 8
     epochs: 8
     max_seconds: 1800
-  rollout:
-    epochs: 10
   evaluation:
     games: 100
     timing_states: 500

@@ -49,14 +49,14 @@ go_expert_data:
   komi: 5.5
   opening_moves: [1, 3]
   test_fraction: 0.3
+go_rollout:
+  epochs: 2
 go_sl:
   sl:
     filters: 16
     layers: 3
     epochs: 3
     max_seconds: 10
-  rollout:
-    epochs: 2
   evaluation:
     games: 4
     timing_states: 20

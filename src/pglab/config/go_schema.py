@@ -1,7 +1,7 @@
-"""The ``go_expert_data`` and ``go_sl`` sections of params.yaml (SPEC section 8, AlphaGo phase 1).
+"""The ``go_expert_data``, ``go_rollout`` and ``go_sl`` sections of params.yaml (SPEC section 8, AlphaGo phase 1).
 
-Every key is known (a typo is an error naming it), and the ``sl`` / ``rollout``
-blocks are also checked by constructing the library's own ``SLConfig`` /
+Every key is known (a typo is an error naming it), and the ``go_sl.sl`` block
+and the ``go_rollout`` section are also checked by constructing the library's own ``SLConfig`` /
 ``RolloutConfig`` and a ``PolicyNet`` on the smallest board allowed, so a
 combination the library would reject fails here, before any game is played.
 """
@@ -91,6 +91,7 @@ ROLLOUT = _library_check(
     ),
     "rollout",
 )
+"""p_pi's training: the whole ``go_rollout`` section (a flat ``RolloutConfig`` without the seed)."""
 
 EVALUATION = Dict(
     {
@@ -106,5 +107,8 @@ EVALUATION = Dict(
 GO_EXPERT_DATA = EXPERT_DATA
 """The ``go_expert_data`` section: GNU Go self-play games."""
 
-GO_SL = Dict({"sl": SL, "rollout": ROLLOUT, "evaluation": EVALUATION})
-"""The ``go_sl`` section: p_sigma and p_pi training and their phase-1 measurements."""
+GO_ROLLOUT = ROLLOUT
+"""The ``go_rollout`` section: the fast rollout policy p_pi on the expert tables."""
+
+GO_SL = Dict({"sl": SL, "evaluation": EVALUATION})
+"""The ``go_sl`` section: p_sigma's training and the phase-1 measurements of p_sigma beside go_rollout's p_pi."""

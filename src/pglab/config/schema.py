@@ -8,7 +8,7 @@ from typing import Any
 from pglab.config.gait_schema import GAIT
 from pglab.config.go_rl_schema import GO_RL, GO_VALUE
 from pglab.config.go_eval_schema import GO_EVAL
-from pglab.config.go_schema import GO_EXPERT_DATA, GO_SL
+from pglab.config.go_schema import GO_EXPERT_DATA, GO_ROLLOUT, GO_SL
 from pglab.config.learning_schema import LEARNING
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
 from pglab.estimators.registry import ESTIMATORS
@@ -101,6 +101,7 @@ PARAMS = Dict(
         "learning": LEARNING,
         "gait": GAIT,
         "go_expert_data": GO_EXPERT_DATA,
+        "go_rollout": GO_ROLLOUT,
         "go_sl": GO_SL,
         "go_rl": GO_RL,
         "go_value": GO_VALUE,
