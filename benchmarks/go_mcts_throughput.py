@@ -20,7 +20,7 @@ import torch
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sl", default="data/go/sl/sl_policy.pt")
-    ap.add_argument("--rollout", default="data/go/sl/rollout_policy.pt")
+    ap.add_argument("--rollout", default="data/go/rollout/rollout_policy.pt")
     ap.add_argument("--value", default="data/go/value/value_net.pt",
                     help="value net checkpoint (a random ValueNet if missing: the speed is the same)")
     ap.add_argument("--sims", type=int, default=200)

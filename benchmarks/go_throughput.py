@@ -60,7 +60,7 @@ def per_move(agent, states) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sl", help="SL policy checkpoint")
-    parser.add_argument("--rollout", help="rollout policy checkpoint")
+    parser.add_argument("--rollout", help="rollout policy checkpoint (data/go/rollout/rollout_policy.pt from go_rollout)")
     parser.add_argument("--seconds", type=float, default=5.0, help="time per measurement")
     parser.add_argument("--gnugo-games", type=int, default=4)
     args = parser.parse_args()

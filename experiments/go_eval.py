@@ -1,7 +1,7 @@
 """DVC stage ``go_eval``: AlphaGo's MCTS variants in a tournament with the policies and GNU Go (SPEC section 8).
 
-Reads ``go_eval`` from params.yaml and the checkpoints of go_sl (p_sigma,
-p_pi), go_rl (p_rho) and go_value (v_theta). Entrants: the policies without
+Reads ``go_eval`` from params.yaml and the checkpoints of go_sl (p_sigma),
+go_rollout (p_pi), go_rl (p_rho) and go_value (v_theta). Entrants: the policies without
 search (uniform random, p_pi, p_sigma, p_rho: each samples its moves, as
 AlphaGo evaluated its policy networks), PUCT MCTS with p_sigma priors and
 leaf value (1 - λ) v_theta + λ z for each λ in ``lambdas``, and GNU Go at

@@ -155,7 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--sample", action="store_true", help="sample moves instead of playing the policy's argmax")
     mcts = parser.add_argument_group("mcts agent (PUCT search with the --checkpoint policy as priors)")
     mcts.add_argument("--value-checkpoint", help="value network v_theta (needed if --lam < 1)")
-    mcts.add_argument("--rollout-checkpoint", help="rollout policy p_pi (needed if --lam > 0)")
+    mcts.add_argument("--rollout-checkpoint", help="rollout policy p_pi, e.g. data/go/rollout/rollout_policy.pt "
+                      "from stage go_rollout (needed if --lam > 0)")
     mcts.add_argument("--lam", type=float, default=0.5, help="leaf value (1 - lam) v + lam z (default: 0.5)")
     mcts.add_argument("--simulations", type=int, default=200, help="simulations per move (default: 200)")
     mcts.add_argument("--c-puct", type=float, default=5.0, help="PUCT exploration constant (default: 5)")
