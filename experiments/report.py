@@ -13,7 +13,7 @@ from pglab.report.build import build
 from pglab.stage import StageContext, run_stage
 
 STAGE = "report"
-EXPERIMENT_STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_sl", "go_rl", "go_value", "go_eval"]
+EXPERIMENT_STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
 
 
 def body(ctx: StageContext) -> None:

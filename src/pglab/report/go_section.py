@@ -1,7 +1,8 @@
-"""Report section for stages ``go_expert_data`` and ``go_sl``: AlphaGo phase 1 on a small board (SPEC section 8).
+"""Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board (SPEC section 8).
 
-Reads metrics/go_expert_data.json, metrics/go_sl.json and
-plots/go_sl/accuracy.csv only; draws the per-epoch accuracy of p_sigma and
+Reads metrics/go_expert_data.json, metrics/go_sl.json,
+plots/go_sl/accuracy.csv (p_sigma's epochs) and plots/go_rollout/accuracy.csv
+(p_pi's epochs) only; draws the per-epoch accuracy of p_sigma and
 p_pi beside AlphaGo's anchors, tabulates accuracy and time per move beside the
 paper's, states the win rates against GNU Go with their Wilson intervals, and
 draws the final positions of a stored expert game and of p_sigma's first game
@@ -13,6 +14,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
+import pandas as pd
 from matplotlib.ticker import MaxNLocator
 
 from pglab.report import figures
@@ -30,6 +32,9 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
                "rollout": [(paper["rollout_test_accuracy"], "AlphaGo p_π 24.2%")]}
     for ax, policy in zip(axes[0], ("sl", "rollout")):
         g = curves[curves["policy"] == policy].sort_values("epoch")
+        if g.empty:
+            ax.set_axis_off()
+            continue
         c = POLICY_COLORS[policy]
         ax.plot(g["epoch"], g["test_accuracy"], marker="o", ms=3, color=c, label="test (held-out games)")
         ax.plot(g["epoch"], g["train_accuracy"], marker="o", ms=3, color=c, ls=":", label="train (augmented)")
@@ -68,7 +73,12 @@ def go_phase1_section(t: Tracked) -> Section | None:
     sl_acc, ro_acc = head["sl_test_accuracy"], head["rollout_test_accuracy"]
     uniform = head["uniform_test_accuracy"]
 
-    figs = [Figure(_accuracy_figure(t.series["go_sl"]["accuracy"], paper, uniform), (
+    # p_pi's curve comes from go_rollout; go_sl outputs of before the split carried both policies' rows.
+    curves = t.series["go_sl"]["accuracy"]
+    if "accuracy" in t.series.get("go_rollout", {}):
+        curves = pd.concat([curves[curves["policy"] != "rollout"], t.series["go_rollout"]["accuracy"]],
+                           ignore_index=True)
+    figs = [Figure(_accuracy_figure(curves, paper, uniform), (
         f"Move-prediction accuracy per epoch on {res['positions_test']:,} held-out positions (test games never "
         f"seen in training) and {res['positions_train']:,} training positions, {n}×{n}. p_σ reached "
         f"{sl_acc:.1%} after {head['sl_epochs_run']} epoch(s), p_π {ro_acc:.1%}; uniform random over legal moves "
