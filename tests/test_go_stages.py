@@ -1,4 +1,7 @@
-"""Stages ``go_expert_data`` and ``go_sl`` end to end on a tiny 7x7 budget: metrics, resume, params checked first."""
+"""Stages ``go_expert_data``, ``go_rollout`` and ``go_sl`` end to end on a tiny 7x7 budget.
+
+Metrics, checkpoints, resume, and params checked first.
+"""
 
 import importlib.util
 import json
@@ -13,18 +16,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 EXPERT = {"n_games": 16, "level": 1, "board_size": 7, "komi": 5.5, "opening_moves": [1, 3], "test_fraction": 0.25,
           "workers": 2}
+ROLLOUT = {"epochs": 2, "batch_size": 256, "lr": 0.05, "l2": 0.00001, "tactical": False}
 SL = {
     "sl": {"filters": 16, "layers": 3, "first_kernel": 5, "epochs": 2, "batch_size": 64, "lr": 0.003,
            "weight_decay": 0.0001, "symmetries": True, "max_seconds": 20},
-    "rollout": {"epochs": 2, "batch_size": 256, "lr": 0.05, "l2": 0.00001, "tactical": False},
     "evaluation": {"games": 2, "level": 1, "timing_states": 10},
 }
 
 
-def write_params(directory: Path, expert=None, sl=None) -> Path:
+def write_params(directory: Path, expert=None, sl=None, rollout=None) -> Path:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["profile"] = "default"
     params["go_expert_data"] = expert or EXPERT
+    params["go_rollout"] = rollout or ROLLOUT
     params["go_sl"] = sl or SL
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / "params.yaml"
@@ -52,6 +56,7 @@ def stages(tmp_path_factory):
     d = tmp_path_factory.mktemp("go_stages")
     write_params(d)
     assert run_driver("go_expert_data", d) == 0
+    assert run_driver("go_rollout", d) == 0
     assert run_driver("go_sl", d) == 0
     return d
 
@@ -78,6 +83,40 @@ def test_expert_data_resumes_from_its_sgf_files(stages):
     assert after["headline"] == before["headline"] and after["results"] == before["results"]
 
 
+def test_rollout_stage_metrics_checkpoint_and_curve(stages):
+    from pglab.go.checkpoint import load_checkpoint
+
+    m = metrics(stages, "go_rollout")
+    head = m["headline"]
+    assert head["paper"]["rollout_test_accuracy"] == 0.242
+    assert head["rollout_test_accuracy"] > head["uniform_test_accuracy"]
+    assert [r["epoch"] for r in m["results"]["history"]] == [1, 2]
+    assert head["rollout_test_accuracy"] == m["results"]["history"][-1]["test_accuracy"]
+    ck = load_checkpoint(stages / "data" / "go" / "rollout" / "rollout_policy.pt", kind="rollout")
+    assert ck["meta"]["test_accuracy"] == head["rollout_test_accuracy"]
+    assert ck["meta"]["history"] == m["results"]["history"]
+    curves = (stages / "plots" / "go_rollout" / "accuracy.csv").read_text().splitlines()
+    assert curves[0].startswith("policy,epoch") and len(curves) == 1 + ROLLOUT["epochs"]
+
+
+def test_sl_stage_measures_go_rollouts_checkpoint(stages):
+    sl, ro = metrics(stages, "go_sl"), metrics(stages, "go_rollout")
+    # go_sl recomputes p_pi's accuracy on the same test table from the loaded checkpoint.
+    assert sl["headline"]["rollout_test_accuracy"] == pytest.approx(ro["headline"]["rollout_test_accuracy"])
+    assert sl["headline"]["rollout_train_accuracy"] == ro["headline"]["rollout_train_accuracy"]
+    assert sl["results"]["rollout_history"] == ro["results"]["history"]
+
+
+def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp_path, stages):
+    import shutil
+
+    write_params(tmp_path)
+    shutil.copytree(stages / "data" / "go" / "expert", tmp_path / "data" / "go" / "expert")
+    with pytest.raises(FileNotFoundError, match=r"data/go/rollout/rollout_policy\.pt.*run go_rollout first"):
+        run_driver("go_sl", tmp_path)
+    assert not (tmp_path / "data" / "go" / "sl").exists() and not (tmp_path / "metrics").exists()
+
+
 def test_sl_stage_metrics_checkpoints_and_curves(stages):
     m = metrics(stages, "go_sl")
     head, run = m["headline"], m["run"]
@@ -91,19 +130,22 @@ def test_sl_stage_metrics_checkpoints_and_curves(stages):
     assert head["rollout_test_accuracy"] > head["uniform_test_accuracy"]
     assert head["sl_winrate_ci_low"] <= head["sl_winrate_vs_gnugo"] <= head["sl_winrate_ci_high"]
     out = stages / "data" / "go" / "sl"
-    assert (out / "sl_policy.pt").is_file() and (out / "rollout_policy.pt").is_file()
+    assert (out / "sl_policy.pt").is_file() and not (out / "rollout_policy.pt").exists()
     assert len(list((out / "games_vs_gnugo").glob("*.sgf"))) == 2 * SL["evaluation"]["games"]
     curves = (stages / "plots" / "go_sl" / "accuracy.csv").read_text().splitlines()
-    assert curves[0].startswith("policy,epoch") and len(curves) == 1 + 2 + 2
+    assert curves[0].startswith("policy,epoch") and len(curves) == 1 + SL["sl"]["epochs"]
 
 
-def test_sl_stage_logs_child_runs_with_shared_metric_names(stages):
+def test_sl_and_rollout_stages_log_child_runs_with_shared_metric_names(stages):
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{stages / 'mlflow.db'}")
-    exp = client.get_experiment_by_name("go_sl")
-    runs = client.search_runs([exp.experiment_id], filter_string="tags.`pglab.role` = 'child'")
-    assert {r.info.run_name for r in runs} >= {"sl", "rollout"}
+    runs = []
+    for stage, child in (("go_sl", "sl"), ("go_rollout", "rollout")):
+        exp = client.get_experiment_by_name(stage)
+        found = client.search_runs([exp.experiment_id], filter_string="tags.`pglab.role` = 'child'")
+        assert child in {r.info.run_name for r in found}, stage
+        runs += found
     for r in runs:
         assert {"go/train_accuracy", "go/test_accuracy", "go/loss"} <= set(r.data.metrics)
         assert r.info.status == "FINISHED"
@@ -114,7 +156,7 @@ def test_report_section_renders_from_tracked_outputs(stages):
     from pglab.report.build import load_tracked
     from pglab.report.go_section import go_phase1_section
 
-    section = go_phase1_section(load_tracked(stages, ["go_expert_data", "go_sl"]))
+    section = go_phase1_section(load_tracked(stages, ["go_expert_data", "go_rollout", "go_sl"]))
     assert section is not None and len(section.figures) == 2
     assert "55.7%" in section.figures[0].caption and "[" in section.intro
 
@@ -123,14 +165,15 @@ def test_report_section_renders_from_tracked_outputs(stages):
     ("go_expert_data", "go_expert_data", "n_gamez", 10),
     ("go_expert_data", "go_expert_data", "board_size", 3),
     ("go_sl", "go_sl", "evaluation", {"games": -1, "level": 1, "timing_states": 10}),
+    ("go_rollout", "go_rollout", "epochs", 0),
+    ("go_rollout", "go_rollout", "tacticle", True),
 ])
 def test_bad_go_param_fails_before_any_game(tmp_path, capsys, stage, section, key, bad):
-    expert = dict(EXPERT)
-    sl = dict(SL)
-    target = expert if section == "go_expert_data" else sl
+    expert, sl, rollout = dict(EXPERT), dict(SL), dict(ROLLOUT)
+    target = {"go_expert_data": expert, "go_sl": sl, "go_rollout": rollout}[section]
     target[key] = bad
-    path = write_params(tmp_path, expert, sl)
-    with pytest.raises(ParamsError, match=key):
+    path = write_params(tmp_path, expert, sl, rollout)
+    with pytest.raises(ParamsError, match=f"{section}.{key}"):
         load_params(path)
     assert run_driver(stage, tmp_path) == 2
     assert key in capsys.readouterr().err
@@ -141,3 +184,8 @@ def test_library_rejects_even_first_kernel_as_params_error(tmp_path):
     sl = {**SL, "sl": {**SL["sl"], "first_kernel": 4}}
     with pytest.raises(ParamsError, match="go_sl.sl"):
         load_params(write_params(tmp_path, sl=sl))
+
+
+def test_rollout_block_left_in_go_sl_is_an_error_naming_it(tmp_path):
+    with pytest.raises(ParamsError, match="go_sl.rollout"):
+        load_params(write_params(tmp_path, sl={**SL, "rollout": ROLLOUT}))

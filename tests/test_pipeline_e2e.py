@@ -61,7 +61,8 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
     for stage in stages:
         assert f"Running stage '{stage}'" in repo["first"].stdout
     assert repo["seconds"] < 300, f"tiny profile took {repo['seconds']:.0f} s (budget 300 s)"
-    for stage, key in (("go_rl", "rl_vs_sl_winrate"), ("go_value", "value_mse_test_one_per_game")):
+    for stage, key in (("go_rollout", "rollout_test_accuracy"), ("go_sl", "rollout_test_accuracy"),
+                       ("go_rl", "rl_vs_sl_winrate"), ("go_value", "value_mse_test_one_per_game")):
         assert key in json.loads((repo["path"] / "metrics" / f"{stage}.json").read_text())["headline"], stage
     m = json.loads((repo["path"] / "metrics" / "gradient_study.json").read_text())
     for env in ("short_corridor", "aliased_gridworld"):
