@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from pglab.go.checkpoint import save_checkpoint
 from pglab.go.dataset import load_table
+from pglab.go.measure import epoch_metrics, untimed
 from pglab.go.rollout import RolloutConfig, RolloutPolicy, fit_rollout
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
@@ -34,17 +35,6 @@ CHECKPOINT = ("data", "go", "rollout", "rollout_policy.pt")
 PAPER = {"rollout_test_accuracy": 0.242, "rollout_us_per_move": 2.0,
          "source": "Silver et al. 2016 (KGS 19x19, p_pi over 3x3 patterns and simple features)"}
 """AlphaGo's p_pi anchor: 24.2% top-1 move prediction in 2 µs per move."""
-
-
-def epoch_metrics(rec: dict) -> dict:
-    """Per-epoch metrics under the names go_sl's ``sl`` child run uses, so the two runs compare in MLflow."""
-    return {"go/train_accuracy": rec["train_accuracy"], "go/test_accuracy": rec["test_accuracy"],
-            "go/loss": rec["train_loss"], "go/test_loss": rec["test_loss"], "go/seconds": rec["seconds"]}
-
-
-def untimed(history: list[dict]) -> list[dict]:
-    """Per-epoch metrics without wall times (``results`` must depend on params + seed only)."""
-    return [{k: v for k, v in rec.items() if k != "seconds"} for rec in history]
 
 
 def body(ctx: StageContext) -> None:

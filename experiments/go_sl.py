@@ -28,7 +28,7 @@ from tqdm import tqdm
 from pglab.go.board import board_from_state, board_to_ascii, make_game, state_from_moves
 from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.dataset import load_table
-from pglab.go.measure import phase1_metrics
+from pglab.go.measure import epoch_metrics, phase1_metrics, untimed
 from pglab.go.networks import PolicyNet
 from pglab.go.sgf import write_sgf
 from pglab.go.train_sl import SLConfig, fit_sl
@@ -48,12 +48,6 @@ TIMING = ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time", "roll
           "rollout_playouts_per_second", "rollout_us_per_move_playout", "sl_over_rollout_playout_time")
 
 
-def epoch_metrics(rec: dict) -> dict:
-    """Per-epoch metrics, with the names go_rollout uses for p_pi."""
-    return {"go/train_accuracy": rec["train_accuracy"], "go/test_accuracy": rec["test_accuracy"],
-            "go/loss": rec["train_loss"], "go/test_loss": rec["test_loss"], "go/seconds": rec["seconds"]}
-
-
 def train_policy(ctx: StageContext, name: str, model, fit, config, tags: dict) -> list[dict]:
     """Fit ``model`` in place as one MLflow child run; save and log its checkpoint."""
     run = ctx.tracker.child(name, tags={"policy": name, **tags},
@@ -70,11 +64,6 @@ def train_policy(ctx: StageContext, name: str, model, fit, config, tags: dict) -
     run.log_artifact(path, "checkpoint")
     ctx.tracker.end_child(run)
     return history
-
-
-def untimed(history: list[dict]) -> list[dict]:
-    """Per-epoch metrics without wall times (``results`` must depend on params + seed only)."""
-    return [{k: v for k, v in rec.items() if k != "seconds"} for rec in history]
 
 
 def final_position(record) -> list[str]:

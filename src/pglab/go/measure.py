@@ -173,3 +173,15 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
             metrics[f"{name}_winrate_ci_low"] = r["ci_low"]
             metrics[f"{name}_winrate_ci_high"] = r["ci_high"]
     return metrics, records
+
+
+def epoch_metrics(rec: dict) -> dict:
+    """One epoch of ``fit_sl`` / ``fit_rollout`` under the MLflow names p_sigma and p_pi share,
+    so that their child runs compare side by side in the UI."""
+    return {"go/train_accuracy": rec["train_accuracy"], "go/test_accuracy": rec["test_accuracy"],
+            "go/loss": rec["train_loss"], "go/test_loss": rec["test_loss"], "go/seconds": rec["seconds"]}
+
+
+def untimed(history: list[dict]) -> list[dict]:
+    """Per-epoch records without wall times (``results`` must depend on params + seed only)."""
+    return [{k: v for k, v in rec.items() if k != "seconds"} for rec in history]
