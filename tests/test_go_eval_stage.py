@@ -152,3 +152,18 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
     records = run_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0), workers=1)
     assert records[0].result
     assert calls[0] == ("load", "ro.pt", 0.5) and any(c[0] == "playout" for c in calls)
+
+
+def test_fingerprint_changes_with_the_checkpoint_weights(tmp_path):
+    # A game stored before the networks were retrained must not be taken for a game of the new ones.
+    from pglab.go.tournament import Setup, schedule
+
+    torch.manual_seed(0)
+    path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
+    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"}},
+                  checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
+    job = schedule(["sl", "random"], 1, seed=0)[0]
+    before = setup.fingerprint(job)
+    assert setup.fingerprint(job) == before  # stable for the same files
+    save_checkpoint(path, PolicyNet(board_size=5, filters=4, layers=2))  # retrained: new weights
+    assert setup.fingerprint(job) != before

@@ -17,6 +17,7 @@ Go's ``final_score`` (dead stones removed) on a separate scorer engine.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import multiprocessing as mp
@@ -62,9 +63,25 @@ class Setup:
 
     def fingerprint(self, job: Job) -> str:
         """A hash of everything that decides a game (a stored game with another one is replayed)."""
+        # The networks' weights too: a game stored before a retraining must be played again.
+        weights = {k: _digest(v) for k, v in sorted(self.checkpoints.items())}
         blob = json.dumps([self.entrants[job.black], self.entrants[job.white], self.board_size, self.komi,
-                           self.mcts, self.policy_sampling, self.rollout_impl, job.seed], sort_keys=True)
+                           self.mcts, self.policy_sampling, self.rollout_impl, job.seed, weights], sort_keys=True)
         return "h" + hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+
+@functools.lru_cache(maxsize=64)
+def _digest_of(path: str, mtime_ns: int, size: int) -> str:
+    return hashlib.sha1(Path(path).read_bytes()).hexdigest()[:12]
+
+
+def _digest(path: str) -> str:
+    """Content hash of a checkpoint ("missing" if absent), cached per (path, mtime, size)."""
+    p = Path(path)
+    if not p.is_file():
+        return "missing"
+    st = p.stat()
+    return _digest_of(str(p), st.st_mtime_ns, st.st_size)
 
 
 def schedule(names: Sequence[str], games_per_pair: int, seed: int,
