@@ -26,6 +26,7 @@ import torch
 
 from pglab.estimators import estimate, get
 from pglab.mdp import library
+from pglab.policies.loglinear import softmax_last
 
 
 def pure_torch_reinforce(mdp, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
@@ -41,7 +42,7 @@ def pure_torch_reinforce(mdp, theta: torch.Tensor, episodes: int, repetitions: i
     th = theta.float()
     for t in range(T):
         f = phi[s]  # [B, A, d]
-        pi = torch.softmax(f @ th, -1)
+        pi = softmax_last(f @ th)  # the same softmax as the TorchRL actor's sampler
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_actions - 1)
         psi = f[torch.arange(B), a] - (pi[..., None] * f).sum(-2)
         s2 = torch.searchsorted(cdf[s, a], torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_states - 1)
@@ -68,7 +69,7 @@ def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> 
     alive = torch.ones(B)
     ret = torch.zeros(B)
     for t in range(T):
-        pi = torch.softmax(torch.einsum("bad,bd->ba", phi[s], th), -1)
+        pi = softmax_last(torch.einsum("bad,bd->ba", phi[s], th))
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_actions - 1)
         s2 = torch.searchsorted(cdf[s, a], torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_states - 1)
         ret += alive * r[s, a, s2] * mdp.gamma**t
@@ -96,14 +97,19 @@ def pure_torch_gaussian_reinforce(lqr, theta: torch.Tensor, episodes: int, repet
     return (G[..., None] * torch.stack(scores, 1)).sum(1).reshape(repetitions, episodes, -1).mean(1)
 
 
-def measure(fn, repeats: int) -> float:
+def measure(fn, repeats: int) -> tuple[float, float]:
+    """Best-of-``repeats`` (wall, CPU) seconds; CPU time is robust to other jobs on a shared machine."""
     fn()  # warm-up
-    best = float("inf")
+    wall, cpu = float("inf"), float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+    return wall, cpu
+
+
+def geomean(xs: list[float]) -> float:
+    return float(torch.tensor(xs).log().mean().exp())
 
 
 FAMILIES = {
@@ -123,8 +129,9 @@ def main() -> None:
     torch.set_num_threads(1)
     horizons = {"short_corridor": 50, "aliased_gridworld": 20, "garnet": 30, "lqr": 20}
     print(f"K={args.repetitions} estimates of N episodes in one batch, 1 thread, best of {args.repeats}")
-    print(f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'ratio':>6s}")
+    print(f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'wall':>6s} {'cpu':>6s}")
     ratios: dict[str, list[float]] = {}
+    cpu_ratios: dict[str, list[float]] = {}
     for name in args.envs:
         mdp = library.make(name, horizon=horizons.get(name, 30))
         scale = 0.1 if name == "lqr" else 0.3
@@ -144,14 +151,23 @@ def main() -> None:
                     thetas = theta.expand(rows * args.repetitions, -1)
                     t_ref = measure(lambda: pure_torch_rollouts(mdp, thetas, max(1, N // rows), 0), args.repeats)
                 t_rl = measure(lambda: estimate(mdp, theta, est, N, args.repetitions, seed=0), args.repeats)
-                ratios.setdefault(family, []).append(t_ref / t_rl)
-                print(f"{name:18s} {N:4d} {est:20s} {n / t_rl:13.0f} {n / t_ref:16.0f} {t_ref / t_rl:6.2f}", flush=True)
-    every = [r for rs in ratios.values() for r in rs]
+                ratios.setdefault(family, []).append(t_ref[0] / t_rl[0])
+                cpu_ratios.setdefault(family, []).append(t_ref[1] / t_rl[1])
+                print(
+                    f"{name:18s} {N:4d} {est:20s} {n / t_rl[0]:13.0f} {n / t_ref[0]:16.0f} "
+                    f"{t_ref[0] / t_rl[0]:6.2f} {t_ref[1] / t_rl[1]:6.2f}",
+                    flush=True,
+                )
+    print("ratio = pure-torch time / TorchRL time (wall | CPU)")
     for family, rs in ratios.items():
-        geo = float(torch.tensor(rs).log().mean().exp())
-        print(f"{family:18s} geometric mean ratio {geo:.2f} (min {min(rs):.2f}, max {max(rs):.2f})")
-    geo = float(torch.tensor(every).log().mean().exp())
-    print(f"all families       geometric mean ratio {geo:.2f} (goal >= 0.5); min {min(every):.2f}, max {max(every):.2f}")
+        cs = cpu_ratios[family]
+        print(f"{family:18s} geometric mean ratio wall {geomean(rs):.2f} | cpu {geomean(cs):.2f} (wall min {min(rs):.2f}, max {max(rs):.2f})")
+    every = [r for rs in ratios.values() for r in rs]
+    every_cpu = [r for rs in cpu_ratios.values() for r in rs]
+    print(
+        f"all families       geometric mean ratio wall {geomean(every):.2f} | cpu {geomean(every_cpu):.2f} (goal >= 0.5); "
+        f"wall min {min(every):.2f}, max {max(every):.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -26,6 +26,9 @@ from pglab.estimators import tasks
 from pglab.estimators.tasks import Task
 
 MASK_KEY = "first_episode"
+# The ("next", key)s the estimators read besides reward and done: the critics'
+# inputs (linear V reads state_features, the exact b*(s) table reads state).
+NEXT_KEYS = ("state_features", "state")
 
 
 def first_episode_mask(done: torch.Tensor) -> torch.Tensor:
@@ -64,17 +67,42 @@ def collect_episodes(mdp: Task, actor, batch_shape: tuple[int, ...], seed: int) 
         trust_policy=True,
         track_traj_ids=False,
         return_same_td=True,
+        # Stack the per-step tds once at the end instead of pre-allocating
+        # buffers with a dry-run rollout (one-shot batches gain nothing from them).
+        use_buffers=False,
+        # Do not store ("next", obs) copies of the root observations: stacking them
+        # doubled the largest key (observation [.., A, d]); see _rehydrate_next.
+        compact_obs=True,
         auto_register_policy_transforms=False,
     )
     try:
         td = next(iter(collector))
     finally:
         collector.shutdown()
+    _rehydrate_next(td, [k for k in NEXT_KEYS if k in env.observation_spec.keys()])
     td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
     return td
 
 
-def chunk_sizes(repetitions: int, per_repetition_floats: int, max_floats: int = 2**23) -> list[int]:
+def _rehydrate_next(td: TensorDictBase, keys: list[str]) -> None:
+    """Rebuild ("next", key) [..., T, ...] from the root keys shifted by one step.
+
+    Every env runs from one reset to T without a reset in between, so the next
+    observation of step t is the root observation of step t + 1.  Step T - 1 has
+    no successor in the batch: it is terminated (reached T), so no value
+    estimator bootstraps from it and its ("next", key) only has to be finite; it
+    repeats the root value.  The other next keys (observation, step_count,
+    absorbed) are not rebuilt: nothing downstream reads them.
+    """
+    if not bool(td["next", "terminated"][..., -1, :].all()):
+        raise RuntimeError("collect_episodes: every env must terminate at its last step")
+    t = td.ndim - 1
+    for key in keys:
+        value = td[key]
+        td["next", key] = torch.cat([value.narrow(t, 1, value.shape[t] - 1), value.narrow(t, value.shape[t] - 1, 1)], t)
+
+
+def chunk_sizes(repetitions: int, per_repetition_floats: int, max_floats: int = 2**26) -> list[int]:
     """Split K repetitions into chunks whose observations stay under ``max_floats``."""
     size = max(1, min(repetitions, max_floats // max(per_repetition_floats, 1)))
     full, rest = divmod(repetitions, size)

@@ -31,9 +31,26 @@ class LogLinear(nn.Module):
         self.theta = nn.Parameter(theta.detach().clone())
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
-        theta = _broadcast(self.theta.to(observation.dtype), observation.ndim - 2)
-        # einsum is ~10x faster here than broadcasting a product and summing.
-        return torch.einsum("...ad,...d->...a", observation, theta)
+        theta = self.theta.to(observation.dtype)
+        G, d = theta.shape[:-1], theta.shape[-1]
+        if not G:
+            return observation @ theta
+        # One batched matmul per group: [g, rest*A, d] @ [g, d, 1]; ~2x faster
+        # than the broadcasting einsum on [K, N, A, d] batches (and ~10x faster
+        # than a broadcast product and sum).
+        g = G.numel()
+        logits = torch.bmm(observation.reshape(g, -1, d), theta.reshape(g, d, 1))
+        return logits.reshape(observation.shape[:-1])
+
+
+def softmax_last(logits: torch.Tensor) -> torch.Tensor:
+    """softmax over the last dim, computed in an actions-first layout.
+
+    torch's CPU softmax over a short contiguous last dim (A = 2..4 actions) is
+    3-10x slower than over a leading dim of the same tensor; the values agree
+    to float rounding (~3e-8).  Used for sampling only (no autograd).
+    """
+    return torch.softmax(logits.movedim(-1, 0).contiguous(), 0).movedim(0, -1).contiguous()
 
 
 class FastCategorical(torch.distributions.Categorical):
@@ -46,7 +63,14 @@ class FastCategorical(torch.distributions.Categorical):
 
     def __init__(self, logits=None, probs=None, validate_args=None):
         if logits is not None and probs is None and not torch.is_grad_enabled():
-            super().__init__(probs=torch.softmax(logits, -1), validate_args=False)
+            # Sampling only needs probs: set them directly rather than through
+            # Categorical.__init__, whose renormalisation and logits bookkeeping
+            # cost as much as the softmax itself on [K*N, A] batches.
+            probs = softmax_last(logits)
+            self.probs = probs
+            self._param = probs
+            self._num_events = probs.shape[-1]
+            torch.distributions.Distribution.__init__(self, probs.shape[:-1], validate_args=False)
         else:
             super().__init__(logits=logits, probs=probs, validate_args=validate_args)
 
