@@ -13,7 +13,10 @@ K*N episodes of T steps in one batch:
 
 The TorchRL path is pglab's: Collector over the batched env (absorbing terminal
 states: no partial resets mid-batch), a ProbabilisticActor, TD(1) returns and
-ReinforceLoss's gradient.  Goal: ratio >= 0.5.
+ReinforceLoss's gradient.  Both paths sample actions from the same
+``softmax_last`` probabilities (the TorchRL actor's sampler), so neither gains
+from a faster softmax the other lacks.  Goal: ratio >= 0.5.  Ratios are printed
+for wall time and CPU time (the latter is robust to other jobs on the machine).
 Run: python benchmarks/gradient_throughput.py [--envs short_corridor ...] [--episodes 64 256]
 """
 
@@ -161,12 +164,15 @@ def main() -> None:
     print("ratio = pure-torch time / TorchRL time (wall | CPU)")
     for family, rs in ratios.items():
         cs = cpu_ratios[family]
-        print(f"{family:18s} geometric mean ratio wall {geomean(rs):.2f} | cpu {geomean(cs):.2f} (wall min {min(rs):.2f}, max {max(rs):.2f})")
+        print(
+            f"{family:18s} geometric mean ratio wall {geomean(rs):.2f} | cpu {geomean(cs):.2f} "
+            f"(wall min {min(rs):.2f}, max {max(rs):.2f})"
+        )
     every = [r for rs in ratios.values() for r in rs]
     every_cpu = [r for rs in cpu_ratios.values() for r in rs]
     print(
-        f"all families       geometric mean ratio wall {geomean(every):.2f} | cpu {geomean(every_cpu):.2f} (goal >= 0.5); "
-        f"wall min {min(every):.2f}, max {max(every):.2f}"
+        f"all families       geometric mean ratio wall {geomean(every):.2f} | cpu {geomean(every_cpu):.2f} "
+        f"(goal >= 0.5); wall min {min(every):.2f}, max {max(every):.2f}"
     )
 
 
