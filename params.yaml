@@ -215,14 +215,14 @@ go_eval:
   policies: [random, rollout, sl, rl]   # without search; p_sigma / p_rho sample their moves
   lambdas: [0.0, 0.5, 1.0]              # one MCTS entrant per mixing constant
   mcts:                # pglab.go.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
-    simulations: 16    # per move: the numpy rollouts make lambda > 0 ~6x slower than lambda = 0 (4 min budget)
+    simulations: 32    # per move (compiled p_pi rollouts: 46 games took 24 s at 16 simulations)
     c_puct: 5.0
     batch_size: 16     # leaves per network call and rollout batch, with virtual loss
     virtual_loss: 1.0
     max_seconds: 0.0   # no wall-clock cap: games depend on params and seed only
     reuse_tree: true
   gnugo_levels: [1]    # the lowest level is the Elo anchor
-  games_per_pair: 2    # colours alternate
+  games_per_pair: 6    # colours alternate
   skip_pairs:          # pairs that do not play: the weakest policies' games against MCTS are the longest
     - [random, mcts_lambda_0]
     - [random, mcts_lambda_0.5]
