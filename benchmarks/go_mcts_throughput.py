@@ -30,6 +30,8 @@ def main() -> None:
     ap.add_argument("--game", action="store_true", help="also time one game against GNU Go level 1")
     ap.add_argument("--game-lambda", type=float, default=0.0)
     ap.add_argument("--game-batch", type=int, default=16)
+    ap.add_argument("--rollouts", nargs="+", choices=("fast", "numpy"), default=["fast", "numpy"],
+                    help="p_pi playouts: compiled (pglab.go.fast_rollout, the stage default) and/or numpy")
     args = ap.parse_args()
     torch.set_num_threads(1)
 
@@ -42,6 +44,14 @@ def main() -> None:
     from pglab.go.mcts import MCTSAgent, MCTSConfig, build_mcts
     from pglab.go.networks import ValueNet
 
+    def playouts(impl: str):
+        """build_mcts kwargs for the rollout implementation ``impl``."""
+        if impl == "numpy":
+            return {}
+        from pglab.go.fast_rollout import FastRollout
+
+        return {"playout_many": FastRollout.from_checkpoint(args.rollout, komi=7.5).playout_many}
+
     sl, ro = load_model(args.sl, "policy"), load_model(args.rollout, "rollout")
     if Path(args.value).is_file():
         vn = load_model(args.value, "value")
@@ -52,10 +62,11 @@ def main() -> None:
     print(f"{args.sims} simulations from {len(states)} positions, torch threads = 1")
     print("simulations per wall second and per CPU second of this process (= one idle core)")
     print(f"{'lambda':>6}      " + " ".join(f"{'batch ' + str(b):>10}" for b in args.batches) + "   best/batch-1")
-    for lam in args.lambdas:
+    for impl, lam in [(i, lam) for i in args.rollouts for lam in args.lambdas if lam > 0 or i == args.rollouts[0]]:
         rates = []
         for b in args.batches:
-            m = build_mcts(sl, vn, ro, lam, MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False), seed=0)
+            m = build_mcts(sl, vn, ro, lam, MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False), seed=0,
+                           **(playouts(impl) if lam > 0 else {}))
             m.search(states[0].clone())  # warm-up
             m.simulations_run = 0
             t, c = time.perf_counter(), time.process_time()
@@ -63,12 +74,13 @@ def main() -> None:
                 m.search(s)
             rates.append((m.simulations_run / (time.perf_counter() - t), m.simulations_run / (time.process_time() - c)))
         wall, cpu = [r[0] for r in rates], [r[1] for r in rates]
-        print(f"{lam:>6g} wall " + " ".join(f"{r:>8.0f}/s" for r in wall) + f"   {max(wall) / wall[0]:.1f}x")
+        print(f"{lam:>6g} wall " + " ".join(f"{r:>8.0f}/s" for r in wall) + f"   {max(wall) / wall[0]:.1f}x"
+              + (f"   ({impl} rollouts)" if lam > 0 else ""))
         print(f"{'':>6} cpu  " + " ".join(f"{r:>8.0f}/s" for r in cpu) + f"   {max(cpu) / cpu[0]:.1f}x")
 
     if args.game:
         m = build_mcts(sl, vn, ro, args.game_lambda, MCTSConfig(simulations=args.sims, batch_size=args.game_batch),
-                       seed=0)
+                       seed=0, **playouts(args.rollouts[0]))
         agent = MCTSAgent(m, name=f"mcts_lambda_{args.game_lambda:g}")
         client = GtpClient.gnugo(level=1, board_size=sl.board_size, komi=7.5)
         try:
@@ -77,7 +89,8 @@ def main() -> None:
             dt, dc = time.perf_counter() - t, time.process_time() - c
         finally:
             client.close()
-        print(f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}) as Black vs "
+        print(f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}, "
+              f"{args.rollouts[0]} rollouts) as Black vs "
               f"GNU Go level 1: {dt:.1f} s wall ({dc:.1f} s CPU of the MCTS process), {len(rec.moves)} moves, "
               f"{rec.result}; {m.simulations_run / dt:.0f} simulations/s over the game")
 
