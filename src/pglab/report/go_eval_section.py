@@ -146,7 +146,9 @@ def go_eval_section(t: Tracked) -> Section | None:
         "(1 − λ) v_θ(s_L) + λ z_L (z from a p_π rollout), values backed up with the sign of the player to move; "
         "the move played is the most visited. Leaves are evaluated in batches with a virtual loss. "
         f"The tournament puts the MCTS mixes beside the policies without search and GNU Go. Honest caveats: "
-        f"{sims} simulations per move is a tiny search (the numpy rollouts cost most of it), {head['games_per_pair']} "
+        f"{sims} simulations per move is a tiny search (AlphaGo: ~10^5 per move; this tournament took "
+        f"{run.get('wall_time_s', float('nan')):.0f} s), "
+        f"{head['games_per_pair']} "
         "games per pair give Elo intervals hundreds of points wide, and the ratings are only defined relative "
         "to the anchor." + (f" Mean wall time of an MCTS game against GNU Go: {timing}." if timing else "")
     )
