@@ -1,6 +1,5 @@
 """Stage `gait` end to end on a tiny budget: metrics, resume after a kill, params checked before any simulation."""
 
-import importlib.util
 import json
 import os
 import signal
@@ -13,6 +12,7 @@ import pytest
 import yaml
 
 from pglab.config import ParamsError, load_params
+from stage_driver import run_driver
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "experiments" / "gait.py"
@@ -39,20 +39,9 @@ def write_params(directory: Path, **gait) -> Path:
     return path
 
 
-def load_driver():
-    spec = importlib.util.spec_from_file_location("gait_driver", DRIVER)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def run_in_process(directory: Path) -> int:
     """The driver's main in this process (the CLI's code path without a subprocess's ~10 s of imports)."""
-    gait = load_driver()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
-        return gait.run_stage(gait.STAGE, gait.body, description=gait.__doc__,
-                              argv=["--params", str(directory / "params.yaml")])
+    return run_driver("gait", directory)
 
 
 def driver(directory: Path) -> subprocess.Popen:

@@ -1,7 +1,6 @@
 """Stage ``go_eval`` end to end on a tiny 7x7 budget with small untrained networks: metrics, SGF games,
 resume after a lost game file, and bad params failing first with the key named."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -14,6 +13,8 @@ from pglab.go.checkpoint import save_checkpoint
 from pglab.go.gtp_client import gnugo_available
 from pglab.go.networks import PolicyNet, ValueNet
 from pglab.go.rollout import RolloutPolicy
+from stage_driver import metrics as stage_metrics
+from stage_driver import run_driver as run_stage_driver
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
@@ -41,18 +42,14 @@ def write_params(directory: Path, section=None) -> Path:
     return path
 
 
+
+
 def run_driver(directory: Path) -> int:
-    spec = importlib.util.spec_from_file_location("go_eval_driver", ROOT / "experiments" / "go_eval.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
-        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(directory / "params.yaml")])
+    return run_stage_driver("go_eval", directory)
 
 
 def metrics(d: Path) -> dict:
-    return json.loads((d / "metrics" / "go_eval.json").read_text())
+    return stage_metrics(d, "go_eval")
 
 
 @pytest.fixture(scope="module")

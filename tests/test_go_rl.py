@@ -1,7 +1,5 @@
 """AlphaGo phases 2-3 (go_rl, go_value): pool sampler, REINFORCE gradient, value-data scheme, resume, tiny stages."""
 
-import importlib.util
-import json
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,7 @@ from pglab.go.pool import OpponentPool
 from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
 from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
 from pglab.go.value_data import all_positions, one_per_game, play_scheme_batch
+from stage_driver import metrics, run_driver
 
 ROOT = Path(__file__).resolve().parents[1]
 N, KOMI = 7, 5.5
@@ -167,18 +166,6 @@ def write_params(directory: Path) -> Path:
     return path
 
 
-def run_driver(name: str, directory: Path) -> int:
-    spec = importlib.util.spec_from_file_location(f"{name}_driver", ROOT / "experiments" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
-        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(directory / "params.yaml")])
-
-
-def metrics(d: Path, stage: str) -> dict:
-    return json.loads((d / "metrics" / f"{stage}.json").read_text())
 
 
 @pytest.fixture(scope="module")

@@ -3,14 +3,13 @@
 Metrics, checkpoints, resume, and params checked first.
 """
 
-import importlib.util
-import json
 from pathlib import Path
 
 import pytest
 import yaml
 
 from pglab.config import ParamsError, load_params
+from stage_driver import metrics, run_driver
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,19 +35,6 @@ def write_params(directory: Path, expert=None, sl=None, rollout=None) -> Path:
     return path
 
 
-def run_driver(name: str, directory: Path) -> int:
-    """The driver's main in this process (the CLI's code path without a subprocess's imports)."""
-    spec = importlib.util.spec_from_file_location(f"{name}_driver", ROOT / "experiments" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
-        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(directory / "params.yaml")])
-
-
-def metrics(d: Path, stage: str) -> dict:
-    return json.loads((d / "metrics" / f"{stage}.json").read_text())
 
 
 @pytest.fixture(scope="module")

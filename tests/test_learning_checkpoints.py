@@ -1,17 +1,12 @@
 """Stage learning resumes finished units after a kill, and never resumes a unit of other params."""
 
-import importlib.util
-from pathlib import Path
 from types import SimpleNamespace
 
-ROOT = Path(__file__).resolve().parents[1]
+from stage_driver import load_driver
 
 
 def _driver():
-    spec = importlib.util.spec_from_file_location("learning_driver", ROOT / "experiments" / "learning.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_driver("learning")
 
 
 def test_finished_units_are_reused_and_other_params_are_not(tmp_path):

@@ -1,0 +1,36 @@
+"""Run a DVC stage's driver (experiments/<stage>.py) inside the test process.
+
+The CLI's code path without a subprocess's ~10 s of imports; MLflow goes to a
+sqlite store inside the test's directory.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_driver(stage: str):
+    """The module experiments/<stage>.py, freshly executed."""
+    spec = importlib.util.spec_from_file_location(f"{stage}_driver", ROOT / "experiments" / f"{stage}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_driver(stage: str, directory: Path) -> int:
+    """The driver's main on directory/params.yaml; returns its exit code."""
+    module = load_driver(stage)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
+        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
+                                argv=["--params", str(directory / "params.yaml")])
+
+
+def metrics(directory: Path, stage: str) -> dict:
+    return json.loads((directory / "metrics" / f"{stage}.json").read_text())
