@@ -34,3 +34,13 @@ def run_driver(stage: str, directory: Path) -> int:
 
 def metrics(directory: Path, stage: str) -> dict:
     return json.loads((directory / "metrics" / f"{stage}.json").read_text())
+
+
+def save_params(directory: Path, params: dict) -> Path:
+    """Write ``params`` as directory/params.yaml (the file run_driver reads)."""
+    import yaml
+
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / "params.yaml"
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    return path

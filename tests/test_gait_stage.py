@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from pglab.config import ParamsError, load_params
-from stage_driver import run_driver
+from stage_driver import run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "experiments" / "gait.py"
@@ -33,10 +33,7 @@ def write_params(directory: Path, **gait) -> Path:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["profile"] = "default"
     params["gait"] = {**GAIT, **gait}
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "params.yaml"
-    path.write_text(yaml.safe_dump(params, sort_keys=False))
-    return path
+    return save_params(directory, params)
 
 
 def run_in_process(directory: Path) -> int:

@@ -15,6 +15,7 @@ from pglab.go.networks import PolicyNet, ValueNet
 from pglab.go.rollout import RolloutPolicy
 from stage_driver import metrics as stage_metrics
 from stage_driver import run_driver as run_stage_driver
+from stage_driver import save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
@@ -36,10 +37,7 @@ def write_params(directory: Path, section=None) -> Path:
     params["profile"] = "default"
     params["go_eval"] = section or EVAL
     params["go_expert_data"].update(board_size=7, komi=5.5)  # the board and komi of the networks
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "params.yaml"
-    path.write_text(yaml.safe_dump(params, sort_keys=False))
-    return path
+    return save_params(directory, params)
 
 
 

@@ -16,7 +16,7 @@ from pglab.go.pool import OpponentPool
 from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
 from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
 from pglab.go.value_data import all_positions, one_per_game, play_scheme_batch
-from stage_driver import metrics, run_driver
+from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 N, KOMI = 7, 5.5
@@ -154,9 +154,7 @@ def write_params(directory: Path) -> Path:
     raw = yaml.safe_load((ROOT / "params.yaml").read_text())
     params = deep_merge(raw, yaml.safe_load((ROOT / "experiments" / "profiles" / "tiny.yaml").read_text()))
     params["profile"] = "default"
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "params.yaml"
-    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    path = save_params(directory, params)
     assert params["go_expert_data"]["board_size"] == N
     # p_sigma of the tiny profile's size (untrained: these tests check the machinery, not the play)
     torch.manual_seed(0)

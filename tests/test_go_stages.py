@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from pglab.config import ParamsError, load_params
-from stage_driver import metrics, run_driver
+from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,10 +29,7 @@ def write_params(directory: Path, expert=None, sl=None, rollout=None) -> Path:
     params["go_expert_data"] = expert or EXPERT
     params["go_rollout"] = rollout or ROLLOUT
     params["go_sl"] = sl or SL
-    directory.mkdir(parents=True, exist_ok=True)
-    path = directory / "params.yaml"
-    path.write_text(yaml.safe_dump(params, sort_keys=False))
-    return path
+    return save_params(directory, params)
 
 
 
