@@ -1,22 +1,26 @@
 """Episodes per second of the TorchRL estimator path vs a hand-written pure-torch loop (SPEC §11).
 
-Every estimator family is timed against the pure-torch loop that samples the same
-K*N episodes of T steps in one batch:
+Every estimator is timed against a pure-torch loop that computes *the same
+estimator* from the same K*N episodes of T steps, sampled in one batch:
 
-* score function (reinforce, reinforce_baseline) and actor-critic (ac_td,
-  ac_compatible) vs pure-torch REINFORCE (sampling + sum_t G_t psi_t by hand);
-  the actor-critic path also fits its critics, work the reference does not do;
-* finite differences (fd_central) vs pure-torch rollouts of the same number of
-  episodes (J only);
-* the LQR with the Gaussian policy (reinforce, reinforce_baseline) vs a
-  pure-torch Gaussian REINFORCE loop.
+* reinforce:           sampling by hand, g = (1/N) sum gamma^t G_t psi_t;
+* reinforce_baseline:  the same plus the cross-fitted baseline V(s; w) on x(s);
+* ac_td:               the same sampling plus the cross-fitted LSTD critic, U = TD error;
+* ac_compatible:       the same sampling plus the cross-fitted compatible critic psi^T w
+                       and the all-episode w (the natural-gradient estimate);
+* fd_central:          pure-torch rollouts of the same number of episodes (J only);
+* the LQR with the Gaussian policy: reinforce and reinforce_baseline by hand.
 
-The TorchRL path is pglab's: Collector over the batched env (absorbing terminal
-states: no partial resets mid-batch), a ProbabilisticActor, TD(1) returns and
-ReinforceLoss's gradient.  Both paths sample actions from the same
-``softmax_last`` probabilities (the TorchRL actor's sampler), so neither gains
-from a faster softmax the other lacks.  Goal: ratio >= 0.5.  Ratios are printed
-for wall time and CPU time (the latter is robust to other jobs on the machine).
+The references share only pglab's least-squares solver
+(:mod:`pglab.estimators.least_squares`, plain tensor math) with the TorchRL
+path, so the ratio measures what the TorchRL machinery costs: EnvBase env,
+ProbabilisticActor, Collector (absorbing terminal states: no partial resets
+mid-batch), TD(1) returns and ReinforceLoss's gradient.  Both paths sample
+actions from the same ``softmax_last`` probabilities and look tables up with
+``index_select``, so neither gains from a trick the other lacks.  Goal: ratio
+>= 0.5.  Ratios are printed for wall time and CPU time (the latter is robust
+to other jobs on the machine).
+
 Run: python benchmarks/gradient_throughput.py [--envs short_corridor ...] [--episodes 64 256]
 """
 
@@ -24,91 +28,158 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import NamedTuple
 
 import torch
 
+from pglab.envs.tabular import state_feature_table
 from pglab.estimators import estimate, get
+from pglab.estimators.least_squares import cross_fit, full_fit
 from pglab.mdp import library
 from pglab.policies.loglinear import softmax_last
 
 
-def pure_torch_reinforce(mdp, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
-    """K REINFORCE estimates with plain tensor ops (inverse-CDF sampling, as the TorchRL path uses)."""
+class Batch(NamedTuple):
+    """What the hand-written loop keeps per step, [B, T, ...]."""
+
+    psi: torch.Tensor  # grad log pi(a_t|s_t), [B, T, d]
+    r: torch.Tensor  # r_t, [B, T]
+    alive: torch.Tensor  # step t is in the episode, [B, T] float
+    x: torch.Tensor | None  # x(s_t) state features (baseline / TD critic), [B, T, p]
+
+
+def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, keep_x: bool) -> Batch:
+    """B episodes of the log-linear policy; theta [d] shared by ``groups`` equal blocks of episodes."""
     g = torch.Generator().manual_seed(seed)
-    B, T = repetitions * episodes, mdp.horizon
-    phi = mdp.phi.float()
-    cdf = mdp.P.cumsum(-1).float()
-    r = mdp.r.float()
+    S, A, d, T = mdp.n_states, mdp.n_actions, mdp.n_features, mdp.horizon
+    phi = mdp.phi.float().reshape(S, A * d)
+    x_table = state_feature_table(mdp.phi).float()
+    cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
+    r_table = mdp.r.float().reshape(-1)
+    th = theta.float().expand(groups, d).reshape(groups, d, 1)
     s = torch.searchsorted(mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)).squeeze(-1)
-    alive = torch.ones(B, dtype=torch.bool)
-    psis, rewards, alives = [], [], []
-    th = theta.float()
+    alive = torch.ones(B)
+    psis, rewards, alives, xs = [], [], [], []
     for t in range(T):
-        f = phi[s]  # [B, A, d]
-        pi = softmax_last(f @ th)  # the same softmax as the TorchRL actor's sampler
-        a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_actions - 1)
-        psi = f[torch.arange(B), a] - (pi[..., None] * f).sum(-2)
-        s2 = torch.searchsorted(cdf[s, a], torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_states - 1)
-        psis.append(psi)
-        rewards.append(r[s, a, s2] * mdp.gamma**t)
-        alives.append(alive.clone())
-        alive = alive & ~mdp.terminal[s2]
+        f = phi.index_select(0, s).view(B, A, d)
+        pi = softmax_last(torch.bmm(f.view(groups, -1, d), th).view(B, A))
+        a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
+        w = torch.nn.functional.one_hot(a, A).float() - pi
+        psis.append(torch.bmm(w.unsqueeze(1), f).squeeze(1))  # phi(s, a) - sum_b pi(b|s) phi(s, b)
+        if keep_x:
+            xs.append(x_table.index_select(0, s))
+        sa = s * A + a
+        s2 = torch.searchsorted(cdf.index_select(0, sa), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        rewards.append(r_table.take(sa * S + s2))
+        alives.append(alive)
+        alive = alive * (~mdp.terminal[s2]).float()
         s = s2
-    m = torch.stack(alives, 1).float()
-    R = torch.stack(rewards, 1) * m
-    G = R.flip(1).cumsum(1).flip(1)  # gamma^t * discounted return-to-go
-    grad = (G[..., None] * torch.stack(psis, 1) * m[..., None]).sum(1)
-    return grad.reshape(repetitions, episodes, -1).mean(1)
+    m = torch.stack(alives, 1)
+    return Batch(torch.stack(psis, 1), torch.stack(rewards, 1) * m, m, torch.stack(xs, 1) if keep_x else None)
+
+
+def sample_lqr(lqr, theta: torch.Tensor, B: int, seed: int, keep_x: bool) -> Batch:
+    """B episodes of u ~ N(-K x, sigma^2 I); psi = vec(-(u - mu) x^T / sigma^2), x(s) = [x_i x_j, 1]."""
+    g = torch.Generator().manual_seed(seed)
+    A, Bm, Q, Rm = (M.float() for M in (lqr.A, lqr.B, lqr.Q, lqr.R))
+    K = lqr.gain(theta.float())
+    iu = torch.triu_indices(lqr.n, lqr.n)
+    x = torch.randn(B, lqr.n, generator=g) @ torch.linalg.cholesky(lqr.Sigma0).float().T
+    psis, rewards, xs = [], [], []
+    for t in range(lqr.horizon):
+        mu = -x @ K.T
+        u = mu + lqr.sigma * torch.randn(B, lqr.m, generator=g)
+        psis.append((-(u - mu)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
+        if keep_x:
+            xs.append(torch.cat([x.index_select(1, iu[0]) * x.index_select(1, iu[1]), x.new_ones(B, 1)], 1))
+        rewards.append(-((x @ Q) * x).sum(-1) - ((u @ Rm) * u).sum(-1))
+        x = x @ A.T + u @ Bm.T
+    r = torch.stack(rewards, 1)
+    return Batch(torch.stack(psis, 1), r, torch.ones_like(r), torch.stack(xs, 1) if keep_x else None)
+
+
+def returns_to_go(r: torch.Tensor, gamma: float) -> torch.Tensor:
+    """G_t = sum_{k >= t} gamma^{k - t} r_k over the last dim (a backward scan)."""
+    G, acc = torch.empty_like(r), torch.zeros_like(r[..., 0])
+    for t in range(r.shape[-1] - 1, -1, -1):
+        acc = r[..., t] + gamma * acc
+        G[..., t] = acc
+    return G
+
+
+def pure_torch_estimator(task, estimator: str, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
+    """The [K, d] estimates of ``estimator`` with plain tensor ops (see the module docstring)."""
+    K, N, B = repetitions, episodes, repetitions * episodes
+    lqr = not hasattr(task, "phi")
+    keep_x = estimator in ("reinforce_baseline", "ac_td")
+    batch = sample_lqr(task, theta, B, seed, keep_x) if lqr else sample_tabular(task, theta, B, K, seed, keep_x)
+    T, gamma = batch.r.shape[1], task.gamma
+    view = lambda t: t.reshape(K, N, T, *t.shape[2:])  # noqa: E731
+    psi, r, m = view(batch.psi), view(batch.r).double(), view(batch.alive).double()
+    gamma_t = gamma ** torch.arange(T, dtype=torch.float64)
+    G = returns_to_go(r, gamma)
+    if estimator == "reinforce":
+        U = G
+    elif estimator == "reinforce_baseline":
+        x = view(batch.x)
+        W = cross_fit(x, x, G, m)
+        U = G - torch.einsum("kntp,knp->knt", x.double(), W)
+    elif estimator == "ac_td":
+        x = view(batch.x)
+        alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
+        xn = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], 2) * alive_next[..., None].float()
+        W = cross_fit(x, x - gamma * xn, r, m)
+        U = r + gamma * torch.einsum("kntp,knp->knt", xn.double(), W) - torch.einsum("kntp,knp->knt", x.double(), W)
+    elif estimator == "ac_compatible":
+        W = cross_fit(psi, psi, G, m * gamma_t)
+        full_fit(psi, G, m * gamma_t)  # the natural-gradient estimate the TorchRL path also returns
+        U = torch.einsum("kntp,knp->knt", psi.double(), W)
+    else:
+        raise ValueError(f"no pure-torch reference for {estimator!r}")
+    weight = (U * gamma_t * m).float()
+    return torch.bmm(weight.reshape(K, 1, N * T), psi.reshape(K, N * T, -1)).squeeze(1).double() / N
 
 
 def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> torch.Tensor:
     """Mean discounted return of ``episodes`` episodes per row of thetas [R, d] (what FD needs)."""
     g = torch.Generator().manual_seed(seed)
     R, T = thetas.shape[0], mdp.horizon
+    S, A, d = mdp.n_states, mdp.n_actions, mdp.n_features
     B = R * episodes
-    phi, cdf, r = mdp.phi.float(), mdp.P.cumsum(-1).float(), mdp.r.float()
-    th = thetas.float().repeat_interleave(episodes, 0)  # [B, d]
+    phi = mdp.phi.float().reshape(S, A * d)
+    cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
+    r_table = mdp.r.float().reshape(-1)
+    th = thetas.float().reshape(R, d, 1)
     s = torch.searchsorted(mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)).squeeze(-1)
     alive = torch.ones(B)
     ret = torch.zeros(B)
     for t in range(T):
-        pi = softmax_last(torch.einsum("bad,bd->ba", phi[s], th))
-        a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_actions - 1)
-        s2 = torch.searchsorted(cdf[s, a], torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(mdp.n_states - 1)
-        ret += alive * r[s, a, s2] * mdp.gamma**t
+        f = phi.index_select(0, s).view(R, episodes * A, d)
+        pi = softmax_last(torch.bmm(f, th).view(B, A))
+        a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
+        sa = s * A + a
+        s2 = torch.searchsorted(cdf.index_select(0, sa), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        ret += alive * r_table.take(sa * S + s2) * mdp.gamma**t
         alive = alive * (~mdp.terminal[s2]).float()
         s = s2
     return ret.reshape(R, episodes).mean(1)
 
 
-def pure_torch_gaussian_reinforce(lqr, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
-    """K REINFORCE estimates for u ~ N(-K x, sigma^2 I) on the LQR with plain tensor ops."""
-    g = torch.Generator().manual_seed(seed)
-    B, T = repetitions * episodes, lqr.horizon
-    A, Bm, Q, Rm = (M.float() for M in (lqr.A, lqr.B, lqr.Q, lqr.R))
-    K = lqr.gain(theta.float())
-    x = torch.randn(B, lqr.n, generator=g) @ torch.linalg.cholesky(lqr.Sigma0).float().T
-    scores, rewards = [], []
-    for t in range(T):
-        mu = -x @ K.T
-        u = mu + lqr.sigma * torch.randn(B, lqr.m, generator=g)
-        scores.append((-(u - mu)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
-        rewards.append(-((x @ Q) * x).sum(-1) - ((u @ Rm) * u).sum(-1))
-        x = x @ A.T + u @ Bm.T
-    disc = lqr.gamma ** torch.arange(T, dtype=torch.float32)
-    G = (torch.stack(rewards, 1) * disc).flip(1).cumsum(1).flip(1)
-    return (G[..., None] * torch.stack(scores, 1)).sum(1).reshape(repetitions, episodes, -1).mean(1)
+def measure_pair(reference, torchrl, repeats: int) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Best-of-``repeats`` (wall, CPU) seconds of both paths, timed alternately.
 
-
-def measure(fn, repeats: int) -> tuple[float, float]:
-    """Best-of-``repeats`` (wall, CPU) seconds; CPU time is robust to other jobs on a shared machine."""
-    fn()  # warm-up
-    wall, cpu = float("inf"), float("inf")
+    Alternating the two keeps a burst of load on a shared machine from landing on
+    one path only; CPU time is robust to other jobs as well.
+    """
+    best = {"ref": [float("inf")] * 2, "rl": [float("inf")] * 2}
+    reference(), torchrl()  # warm-up
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
-    return wall, cpu
+        for name, fn in (("ref", reference), ("rl", torchrl)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            best[name] = [min(best[name][0], wall), min(best[name][1], cpu)]
+    return tuple(best["ref"]), tuple(best["rl"])
 
 
 def geomean(xs: list[float]) -> float:
@@ -126,7 +197,7 @@ def main() -> None:
     parser.add_argument("--envs", nargs="+", default=["short_corridor", "aliased_gridworld", "garnet", "lqr"])
     parser.add_argument("--episodes", type=int, nargs="+", default=[64, 256], help="episodes per estimate N")
     parser.add_argument("--repetitions", type=int, default=200, help="estimates K in one batch")
-    parser.add_argument("--repeats", type=int, default=3, help="timed repeats (best of)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed repeats of each path, alternating (best of)")
     parser.add_argument("--estimators", nargs="+", default=list(FAMILIES))
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -142,18 +213,17 @@ def main() -> None:
         names = [e for e in args.estimators if get(e).applies(mdp)]
         for N in args.episodes:
             n = N * args.repetitions
-            if name == "lqr":
-                t_pure = measure(lambda: pure_torch_gaussian_reinforce(mdp, theta, N, args.repetitions, 0), args.repeats)
-            else:
-                t_pure = measure(lambda: pure_torch_reinforce(mdp, theta, N, args.repetitions, 0), args.repeats)
             for est in names:
                 family = "lqr_gaussian" if name == "lqr" else FAMILIES.get(est, get(est).family)
-                t_ref = t_pure
                 if family == "finite_difference":  # the same number of episodes, returns only
                     rows = 2 * mdp.n_features
                     thetas = theta.expand(rows * args.repetitions, -1)
-                    t_ref = measure(lambda: pure_torch_rollouts(mdp, thetas, max(1, N // rows), 0), args.repeats)
-                t_rl = measure(lambda: estimate(mdp, theta, est, N, args.repetitions, seed=0), args.repeats)
+                    reference = lambda: pure_torch_rollouts(mdp, thetas, max(1, N // rows), 0)  # noqa: E731
+                else:
+                    reference = lambda: pure_torch_estimator(mdp, est, theta, N, args.repetitions, 0)  # noqa: E731
+                t_ref, t_rl = measure_pair(
+                    reference, lambda: estimate(mdp, theta, est, N, args.repetitions, seed=0), args.repeats
+                )
                 ratios.setdefault(family, []).append(t_ref[0] / t_rl[0])
                 cpu_ratios.setdefault(family, []).append(t_ref[1] / t_rl[1])
                 print(

@@ -15,6 +15,8 @@ def test_env_passes_check_env_specs_for_every_batch_shape():
     for mdp in (short_corridor(horizon=30), aliased_gridworld(), garnet(horizon=10)):
         for shape in ((), (5,), (3, 4)):
             check_env_specs(TabularEnv(mdp, shape, seed=0), seed=0)
+        # Without the critics' features (what finite differences sample), and absorbing.
+        check_env_specs(TabularEnv(mdp, (3,), seed=0, absorbing=True, state_features=False), seed=0)
 
 
 def test_observations_are_encodings_so_aliased_states_look_alike():

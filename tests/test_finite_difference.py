@@ -178,6 +178,23 @@ def test_bad_inputs_raise():
     with pytest.raises(ValueError, match="signs"):
         fd_kohl_stone(J, theta, 0.1, signs=torch.full((4, 3), 2.0))
     with pytest.raises(ValueError, match="theta"):
-        fd_central(J, torch.zeros(2, 2), 0.1)
+        fd_central(J, torch.zeros(2, 2, 2), 0.1)  # a batch of points is [K, d], not deeper
+    with pytest.raises(ValueError, match="theta"):
+        fd_lstsq(J, torch.zeros(2, 3), 0.1, 3)  # only the deterministic methods take a batch
     with pytest.raises(ValueError, match="J must return"):
         fd_central(lambda th: th, theta, 0.1)
+
+
+def test_a_batch_of_points_gives_each_point_its_own_estimate():
+    """fd_forward / fd_central on theta [K, d] equal K separate calls (one call of J for all)."""
+    J = lambda th: (th**3).sum(1) + th[:, 0] * th[:, 1]  # noqa: E731
+    points = torch.tensor([[0.1, -0.2, 0.3], [1.0, 0.5, -1.5]], dtype=torch.float64)
+    for method in (fd_forward, fd_central):
+        calls = []
+        counted = lambda th: (calls.append(th.shape[0]), J(th))[1]  # noqa: E731
+        batched = method(counted, points, 0.1)
+        assert len(calls) == 1
+        for k in range(2):
+            single = method(J, points[k], 0.1)
+            torch.testing.assert_close(batched.gradient[k], single.gradient)
+            assert batched.evaluations == single.evaluations

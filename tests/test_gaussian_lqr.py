@@ -14,6 +14,7 @@ from pglab.policies.gaussian import gaussian_actor
 def test_lqr_env_passes_check_env_specs():
     for shape in ((), (4,), (2, 3)):
         check_env_specs(LQREnv(random_lqr(seed=0, horizon=5), shape, seed=0), seed=0)
+    check_env_specs(LQREnv(random_lqr(seed=0, horizon=5), (3,), seed=0, state_features=False), seed=0)
 
 
 def test_score_of_the_gaussian_policy_is_the_lecture_formula():

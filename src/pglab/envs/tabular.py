@@ -48,6 +48,8 @@ class TabularEnv(EnvBase):
         seed: seed of the env's own generator (dynamics and start states).
         absorbing: hold finished episodes in their terminal state until the horizon
             instead of signalling done (needs a finite horizon).
+        state_features: emit x(s) (``state_features``) for state-value critics;
+            returns alone (finite differences) do without.
     """
 
     def __init__(
@@ -57,32 +59,38 @@ class TabularEnv(EnvBase):
         dtype: torch.dtype = torch.float32,
         seed: int | None = None,
         absorbing: bool = False,
+        state_features: bool = True,
     ):
         super().__init__(batch_size=torch.Size(batch_size))
         if absorbing and mdp.horizon is None:
             raise ValueError(f"{mdp.name}: absorbing=True needs a finite horizon")
         self.mdp = mdp
         self.absorbing = absorbing
-        self._phi = mdp.phi.to(dtype)
+        self.emits_state_features = state_features
+        S, A, d = mdp.n_states, mdp.n_actions, mdp.n_features
+        # Tables flattened to 2-D so that every per-step lookup is one index_select
+        # (5-6x faster than advanced indexing phi[s], cdf[s, a] on [K, N] batches).
+        self._phi = mdp.phi.to(dtype).reshape(S, A * d)
         self._x = state_feature_table(mdp.phi).to(dtype)
-        self._cdf = mdp.P.cumsum(-1).to(torch.float64)
-        self._cdf[..., -1] = 1.0  # guard against rounding: every uniform lands somewhere
-        self._r = mdp.r.to(dtype)
+        cdf = mdp.P.cumsum(-1).to(torch.float64)
+        cdf[..., -1] = 1.0  # guard against rounding: every uniform lands somewhere
+        self._cdf = cdf.reshape(S * A, S)  # row s * A + a
+        self._r = mdp.r.to(dtype).reshape(-1)  # entry (s * A + a) * S + s2
         self._rho0_cdf = mdp.rho0.cumsum(-1).to(torch.float64)
         self._rho0_cdf[-1] = 1.0
         self._terminal = mdp.terminal
         self._horizon = mdp.horizon
         self._generator = torch.Generator()
         B = self.batch_size
-        S, A, d = mdp.n_states, mdp.n_actions, mdp.n_features
         self.observation_spec = Composite(
             observation=Unbounded(shape=(*B, A, d), dtype=dtype),
-            state_features=Unbounded(shape=(*B, d + 1), dtype=dtype),
             state=Categorical(S, shape=B, dtype=torch.int64),
             step_count=Unbounded(shape=(*B, 1), dtype=torch.int64),
             absorbed=Categorical(2, shape=(*B, 1), dtype=torch.bool),
             shape=B,
         )
+        if state_features:
+            self.observation_spec["state_features"] = Unbounded(shape=(*B, d + 1), dtype=dtype)
         self.action_spec = Categorical(A, shape=B, dtype=torch.int64)
         self.reward_spec = Unbounded(shape=(*B, 1), dtype=dtype)
         self.done_spec = done_spec(B)
@@ -93,10 +101,16 @@ class TabularEnv(EnvBase):
         return torch.searchsorted(cdf, u).squeeze(-1).clamp_max(cdf.shape[-1] - 1)
 
     def _observe(self, s: torch.Tensor, t: torch.Tensor) -> dict[str, torch.Tensor]:
-        return {
-            "observation": self._phi[s], "state_features": self._x[s], "state": s, "step_count": t,
+        flat = s.reshape(-1)
+        out = {
+            "observation": self._phi.index_select(0, flat).view(*s.shape, self.mdp.n_actions, self.mdp.n_features),
+            "state": s,
+            "step_count": t,
             "absorbed": self._terminal[s].unsqueeze(-1) if self.absorbing else torch.zeros_like(t, dtype=torch.bool),
         }
+        if self.emits_state_features:
+            out["state_features"] = self._x.index_select(0, flat).view(*s.shape, -1)
+        return out
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         B = self.batch_size
@@ -115,8 +129,9 @@ class TabularEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         s, a, t = tensordict["state"], tensordict["action"], tensordict["step_count"]
-        s2 = self._sample(self._cdf[s, a])
-        r = self._r[s, a, s2].unsqueeze(-1)
+        sa = s * self.mdp.n_actions + a
+        s2 = self._sample(self._cdf.index_select(0, sa.reshape(-1)).view(*s.shape, -1))
+        r = self._r.take(sa * self.mdp.n_states + s2).unsqueeze(-1)
         t2 = t + 1
         if self.absorbing:
             # A finished episode stays in its terminal state and earns nothing until T.

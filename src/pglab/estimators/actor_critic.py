@@ -44,49 +44,36 @@ from collections.abc import Callable
 import torch
 from tensordict import TensorDictBase
 
+from pglab.estimators.least_squares import cross_fit, full_fit
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks
 from pglab.estimators.score_function import Estimates, reinforce_loss
 from pglab.mdp.tabular import TabularMDP
-from pglab.policies.loglinear import actor_theta, linear_value_operator
+from pglab.policies.loglinear import actor_theta, constant_value_operator, softmax_last
 
 CRITICS = ("q", "advantage", "td", "compatible", "generic")
-
-
-def _fold_solve(A: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Per-(k, fold) solutions of A w = b (pseudo-inverse: features may be collinear)."""
-    return (torch.linalg.pinv(A) @ b.unsqueeze(-1)).squeeze(-1)
-
-
-def _cross_fit(X: torch.Tensor, Y: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-    """Weights [k, N, p] for each episode, fitted on the other fold.
-
-    Solves sum_{fold, t} weight X (Y)^T w = sum weight X target per fold: with
-    Y = X a weighted least-squares fit, with Y = X - gamma X' the TD(0) fixed point.
-    X, Y [k, N, T, p]; target, weight [k, N, T].
-    """
-    N = X.shape[1]
-    fold = torch.arange(N) % 2
-    ws = []
-    for f in (0, 1):
-        sel = weight * (fold == f).to(X.dtype)[None, :, None]
-        A = torch.einsum("kntp,kntq->kpq", X * sel[..., None], Y)
-        b = torch.einsum("kntp,knt->kp", X * sel[..., None], target)
-        ws.append(_fold_solve(A, b))
-    w = torch.stack(ws, dim=1)  # [k, 2, p]
-    return w[:, 1 - fold]
 
 
 def _next_step(x: torch.Tensor, alive_next: torch.Tensor) -> torch.Tensor:
     """x_{t+1} of the same episode ([..., T, p]), zero where the episode has ended."""
     nxt = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], dim=2)
-    return nxt * alive_next[..., None]
+    return nxt * alive_next[..., None].to(x.dtype)
 
 
-def _full_fit(X: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-    """Weighted least squares on all N episodes of each repetition: w [k, p]."""
-    A = torch.einsum("kntp,kntq->kpq", X * weight[..., None], X)
-    b = torch.einsum("kntp,knt->kp", X * weight[..., None], target)
-    return _fold_solve(A, b)
+def _action_sum(weights: torch.Tensor, phi_all: torch.Tensor) -> torch.Tensor:
+    """sum_b weights[..., b] phi_all[..., b, :] ([..., A] x [..., A, d] -> [..., d]).
+
+    Unrolled over the few actions: ~1.6x faster than a broadcast product and sum
+    over the action dim, and no [..., A, d] temporary.
+    """
+    out = weights[..., 0, None] * phi_all[..., 0, :]
+    for b in range(1, phi_all.shape[-2]):
+        out.addcmul_(weights[..., b, None], phi_all[..., b, :])
+    return out
+
+
+def _chosen(phi_all: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+    """phi(s_t, a_t) [..., d] from phi_all [..., A, d] and the actions [...]."""
+    return phi_all.gather(-2, a[..., None, None].expand(*a.shape, 1, phi_all.shape[-1])).squeeze(-2)
 
 
 def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -95,43 +82,52 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Ten
     The compatible w is fitted on all N episodes (not cross-fitted): it solves
     F_hat w = g_hat with F_hat = (1/N) sum gamma^t psi psi^T, the sample version of
     F w = grad J, so it estimates the natural gradient F^{-1} grad J (Theorem 9.2).
+
+    Each critic reads only what it needs: the TD critic never touches the
+    [k, N, T, A, d] observations; the others reduce them over the actions in
+    float32 (psi = phi(s, a) - sum_b pi(b|s) phi(s, b), §9.2) before the
+    float64 regressions.
     """
     f64 = torch.float64
     m = td[MASK_KEY].squeeze(-1).to(f64)
-    phi_all = td["observation"].to(f64)  # [k, N, T, A, d]
-    a = td["action"]
-    pi = torch.softmax(td["logits"].to(f64), -1)
-    phi = phi_all.gather(-2, a[..., None, None].expand(*a.shape, 1, phi_all.shape[-1])).squeeze(-2)
-    psi = phi - (pi[..., None] * phi_all).sum(-2)
     r = td["next", "reward"].squeeze(-1).to(f64)
-    gamma_t = mdp.gamma ** td["step_count"].squeeze(-1).to(f64)
     # The episode goes on after step t iff step t + 1 is still in it (the mask is
     # monotone in t: it drops the steps after the end and the absorbed ones).
     alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
+    if critic == "td":
+        x = td["state_features"]
+        xn = td["next", "state_features"] * alive_next[..., None].to(x.dtype)
+        V = cross_fit(x, x - mdp.gamma * xn, r, m)
+        v = torch.einsum("kntp,knp->knt", x.to(f64), V)
+        v_next = torch.einsum("kntp,knp->knt", xn.to(f64), V)
+        return r + mdp.gamma * v_next - v, None
+    if critic not in CRITICS:
+        raise ValueError(f"critic must be one of {', '.join(CRITICS)}, got {critic!r}")
+    phi_all = td["observation"]  # [k, N, T, A, d] float32
+    a = td["action"]
     if critic in ("compatible", "generic"):
         G = td["value_target"].squeeze(-1).to(f64)  # Monte-Carlo return-to-go (TD(lambda = 1))
-        X = psi if critic == "compatible" else phi
-        W = _cross_fit(X, X, G, m * gamma_t)
-        w_all = _full_fit(X, G, m * gamma_t) if critic == "compatible" else None
-        return torch.einsum("kntp,knp->knt", X, W), w_all
-    if critic in ("q", "advantage"):
-        ones = torch.ones_like(phi[..., :1])
-        X = torch.cat([phi, ones], -1)
-        Xn = _next_step(X, alive_next)
-        W = _cross_fit(X, X - mdp.gamma * Xn, r, m)
-        Q = torch.einsum("kntp,knp->knt", X, W)
-        if critic == "q":
-            return Q, None
-        Q_all = torch.einsum("kntad,knd->knta", phi_all, W[..., :-1]) + W[..., -1][:, :, None, None]
-        return Q - (pi * Q_all).sum(-1), None
-    if critic == "td":
-        x = td["state_features"].to(f64)
-        xn = td["next", "state_features"].to(f64) * alive_next[..., None]
-        V = _cross_fit(x, x - mdp.gamma * xn, r, m)
-        v = torch.einsum("kntp,knp->knt", x, V)
-        v_next = torch.einsum("kntp,knp->knt", xn, V)
-        return r + mdp.gamma * v_next - v, None
-    raise ValueError(f"critic must be one of {', '.join(CRITICS)}, got {critic!r}")
+        gamma_t = mdp.gamma ** td["step_count"].squeeze(-1).to(f64)
+        if critic == "compatible":
+            pi = softmax_last(td["logits"].to(phi_all.dtype))
+            onehot = torch.nn.functional.one_hot(a, phi_all.shape[-2]).to(pi.dtype)
+            X = _action_sum(onehot - pi, phi_all)  # psi
+        else:
+            X = _chosen(phi_all, a)
+        W = cross_fit(X, X, G, m * gamma_t)
+        w_all = full_fit(X, G, m * gamma_t) if critic == "compatible" else None
+        return torch.einsum("kntp,knp->knt", X.to(f64), W), w_all
+    # q, advantage: Q(s, a; w) = [phi(s, a), 1]^T w, SARSA TD(0) fixed point.
+    phi = _chosen(phi_all, a)
+    X = torch.cat([phi, torch.ones_like(phi[..., :1])], -1)
+    Xn = _next_step(X, alive_next)
+    W = cross_fit(X, X - mdp.gamma * Xn, r, m)
+    Q = torch.einsum("kntp,knp->knt", X.to(f64), W)
+    if critic == "q":
+        return Q, None
+    pi = softmax_last(td["logits"].to(f64))
+    Q_all = torch.einsum("kntad,knd->knta", phi_all, W[..., :-1].to(phi_all.dtype)).to(f64) + W[..., -1][:, :, None, None]
+    return Q - (pi * Q_all).sum(-1), None
 
 
 def _actor_critic(
@@ -144,9 +140,14 @@ def _actor_critic(
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
     gs, steps, ws = [], [], []
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed):
+    # Store only what the critic reads: x(s) for the TD critic, the logits (pi) for
+    # the compatible and advantage critics.
+    discard = (() if critic == "td" else ("state_features",)) + (
+        () if critic in ("compatible", "advantage") else ("logits",)
+    )
+    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard):
         k = td.shape[0]
-        loss = reinforce_loss(actor, linear_value_operator(torch.zeros(k, episodes, mdp.n_features + 1)), mdp.gamma)
+        loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)  # V = 0: the estimator yields G_t
         with torch.no_grad():
             loss.value_estimator(td)  # G_t, used by the Monte-Carlo-fitted critics
             U, w = _signal(td, mdp, critic)

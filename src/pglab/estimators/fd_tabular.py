@@ -8,10 +8,12 @@ method needs (d + 1 forward, 2d central, 3d least squares, 2d joint least
 squares, max(15, 2d) Kohl-Stone), M = max(1, N // rows): FD's cost grows with
 d, the score function's does not.
 
-K repetitions run in one sampling batch: every estimate's rows are first
-*recorded* (the perturbations come from per-repetition generators), all rows
-are evaluated together, and the estimates are then *replayed* with the same
-generators on the recorded values.
+K repetitions run in one sampling batch.  Forward and central differences
+take the K points in one call (their perturbations are fixed).  For the
+randomised methods every estimate's rows are first *recorded* (the
+perturbations come from per-repetition generators), all rows are evaluated
+together, and the estimates are then *replayed* with the same generators on
+the recorded values.
 """
 
 from __future__ import annotations
@@ -52,6 +54,10 @@ def _plan(method: str, d: int) -> tuple[int, Callable]:
     return plans[method]
 
 
+BATCHED = ("fd_forward", "fd_central")
+"""Methods whose perturbations do not depend on chance: all K repetitions go through one call."""
+
+
 def rollout_J(mdp: Task, thetas: torch.Tensor, episodes: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean discounted return of ``episodes`` complete episodes per row of thetas [R, d], and env steps per row."""
     per_row = episodes * tasks.floats_per_episode(mdp)
@@ -61,7 +67,9 @@ def rollout_J(mdp: Task, thetas: torch.Tensor, episodes: int, seed: int) -> tupl
         start += n
         with seeded(seed * 7919 + i):
             actor = tasks.make_actor(mdp, rows.to(torch.float32))
-            td = collect_episodes(mdp, actor, (n, episodes), seed * 7919 + i)
+            # J needs the rewards only: what else the actor and env write is dropped
+            # as soon as the actor has acted.
+            td = collect_episodes(mdp, actor, (n, episodes), seed * 7919 + i, discard=tasks.return_only_discards(mdp))
         m = td[MASK_KEY].squeeze(-1).to(torch.float64)
         disc = mdp.gamma ** td["step_count"].squeeze(-1).to(torch.float64)
         G = (td["next", "reward"].squeeze(-1).to(torch.float64) * disc * m).sum(-1)  # [n, M]
@@ -78,6 +86,19 @@ def _finite_difference(
     theta_rows = per_repetition(theta.detach().to(torch.float64), repetitions)  # repetition k perturbs row k
     rows, call = _plan(method, mdp.n_features)
     M = max(1, episodes // rows)
+
+    if method in BATCHED:
+        # Deterministic perturbations: every repetition's rows in one call of J.
+        measured: list[torch.Tensor] = []
+
+        def J(thetas: torch.Tensor) -> torch.Tensor:
+            values, steps = rollout_J(mdp, thetas, M, seed)
+            measured.append(steps)
+            return values
+
+        g = call(J, theta_rows, None).gradient
+        env_steps = measured[0].reshape(repetitions, rows).sum(1).to(torch.int64)
+        return Estimates(g=g, episodes=rows * M, env_steps=env_steps, seconds=time.perf_counter() - start)
 
     def generator(k: int) -> torch.Generator:
         return torch.Generator().manual_seed(seed * 1_000_003 + k)

@@ -44,9 +44,11 @@ class FDEstimate(NamedTuple):
     """Method-specific quantities (see each function)."""
 
 
-def _check_theta(theta: Tensor) -> Tensor:
-    if not isinstance(theta, Tensor) or theta.ndim != 1 or theta.numel() == 0:
-        raise ValueError(f"theta must be a non-empty 1-D tensor, got {getattr(theta, 'shape', type(theta))}")
+def _check_theta(theta: Tensor, batch: bool = False) -> Tensor:
+    ndims = (1, 2) if batch else (1,)
+    if not isinstance(theta, Tensor) or theta.ndim not in ndims or theta.numel() == 0:
+        what = "a non-empty 1-D tensor" + (" or a [K, d] batch" if batch else "")
+        raise ValueError(f"theta must be {what}, got {getattr(theta, 'shape', type(theta))}")
     if not torch.is_floating_point(theta):
         raise ValueError(f"theta must be floating point, got {theta.dtype}")
     return theta
@@ -78,17 +80,20 @@ def fd_forward(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate
 
     Args:
         J: batched objective.
-        theta: [d] point.
+        theta: [d] point, or a [K, d] batch of points estimated in one call of J
+            (the perturbations do not depend on chance, so K estimates batch freely).
         delta: δ (scalar or per-coordinate [d], > 0).
     Returns:
-        ĝ [d]; d + 1 evaluations; value = Ĵ(θ).
+        ĝ [d] (or [K, d]); d + 1 evaluations per point; value = Ĵ(θ).
     """
-    theta = _check_theta(theta)
-    delta = _per_coordinate(delta, theta, "delta")
-    d = theta.shape[0]
-    rows = torch.cat([theta[None], theta[None] + torch.diag(delta)])
-    values = _call(J, rows)
-    return FDEstimate((values[1:] - values[0]) / delta, d + 1, values[0])
+    theta = _check_theta(theta, batch=True)
+    points = theta.reshape(-1, theta.shape[-1])  # [K, d]
+    delta = _per_coordinate(delta, points[0], "delta")
+    K, d = points.shape
+    rows = torch.cat([points[:, None], points[:, None] + torch.diag(delta)], 1)  # [K, d + 1, d]
+    values = _call(J, rows.reshape(-1, d)).reshape(K, d + 1)
+    g = (values[:, 1:] - values[:, :1]) / delta
+    return FDEstimate(g.reshape(theta.shape), d + 1, values[:, 0].reshape(theta.shape[:-1]))
 
 
 def fd_central(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate:
@@ -96,15 +101,20 @@ def fd_central(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate
 
         ∂J/∂θ_i ≈ (Ĵ(θ + δ_i e_i) - Ĵ(θ - δ_i e_i)) / (2 δ_i).
 
+    theta is a [d] point or a [K, d] batch of points (one call of J for all).
+
     Returns:
-        ĝ [d]; 2d evaluations.
+        ĝ [d] (or [K, d]); 2d evaluations per point.
     """
-    theta = _check_theta(theta)
-    delta = _per_coordinate(delta, theta, "delta")
-    d = theta.shape[0]
+    theta = _check_theta(theta, batch=True)
+    points = theta.reshape(-1, theta.shape[-1])  # [K, d]
+    delta = _per_coordinate(delta, points[0], "delta")
+    K, d = points.shape
     step = torch.diag(delta)
-    values = _call(J, torch.cat([theta[None] + step, theta[None] - step]))
-    return FDEstimate((values[:d] - values[d:]) / (2 * delta), 2 * d)
+    rows = torch.cat([points[:, None] + step, points[:, None] - step], 1)  # [K, 2d, d]
+    values = _call(J, rows.reshape(-1, d)).reshape(K, 2 * d)
+    g = (values[:, :d] - values[:, d:]) / (2 * delta)
+    return FDEstimate(g.reshape(theta.shape), 2 * d)
 
 
 def random_directions(n: int, d: int, generator: torch.Generator | None, dtype=torch.float64) -> Tensor:

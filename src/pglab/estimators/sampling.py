@@ -20,6 +20,7 @@ from contextlib import contextmanager
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 from torchrl.collectors import Collector
 
 from pglab.estimators import tasks
@@ -45,20 +46,45 @@ def seeded(seed: int):
         yield
 
 
-def collect_episodes(mdp: Task, actor, batch_shape: tuple[int, ...], seed: int) -> TensorDictBase:
+class Discard(TensorDictModuleBase):
+    """Deletes keys from the tensordict it is given (in place), after the actor has read them.
+
+    Put after the actor, it keeps the Collector from storing per-step keys that
+    nothing downstream reads: finite differences need the rewards only, not the
+    [*B, A, d] observations (the largest key; storing it is most of the
+    Collector's cost).  The env's step reads the state and action, never the
+    observation, so nothing it needs is removed.
+    """
+
+    def __init__(self, keys: tuple[str, ...]):
+        super().__init__()
+        self.in_keys, self.out_keys = list(keys), []
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        for key in self.in_keys:
+            if key in tensordict.keys():
+                del tensordict[key]
+        return tensordict
+
+
+def collect_episodes(
+    mdp: Task, actor, batch_shape: tuple[int, ...], seed: int, discard: tuple[str, ...] = ()
+) -> TensorDictBase:
     """One complete episode per env of a [*batch_shape] batch, as a [*batch_shape, T] tensordict.
 
     The returned tensordict carries the ``first_episode`` mask [..., T, 1].
+    ``discard`` names root keys dropped at every step once the actor has acted
+    (see :class:`Discard`); ``state_features`` among them is not even computed.
     The caller wraps the call in :func:`seeded` so the actor's draws are
     reproducible too.
     """
     if mdp.horizon is None:
         raise ValueError(f"{mdp.name}: sampling needs a finite horizon (use mdp.with_horizon(T))")
-    env = tasks.make_env(mdp, batch_shape, seed)
+    env = tasks.make_env(mdp, batch_shape, seed, state_features="state_features" not in discard)
     frames = env.batch_size.numel() * mdp.horizon
     collector = Collector(
         env,
-        actor,
+        TensorDictSequential(actor, Discard(discard)) if discard else actor,
         frames_per_batch=frames,
         total_frames=frames,
         reset_at_each_iter=True,
@@ -79,7 +105,7 @@ def collect_episodes(mdp: Task, actor, batch_shape: tuple[int, ...], seed: int) 
         td = next(iter(collector))
     finally:
         collector.shutdown()
-    _rehydrate_next(td, [k for k in NEXT_KEYS if k in env.observation_spec.keys()])
+    _rehydrate_next(td, [k for k in NEXT_KEYS if k in env.observation_spec.keys() and k not in discard])
     td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
     return td
 
@@ -129,9 +155,12 @@ def per_repetition(theta: torch.Tensor, repetitions: int) -> torch.Tensor:
     return theta.expand(repetitions, -1) if theta.ndim == 1 else theta
 
 
-def episode_chunks(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int):
+def episode_chunks(
+    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, discard: tuple[str, ...] = ()
+):
     """Yield (actor, td) per chunk of repetitions: td [k, episodes, T] of complete episodes under theta.
 
+    ``discard``: per-step keys not to store (see :func:`collect_episodes`).
     The actor carries one theta per repetition (theta [K, d], or k copies of a
     shared [d] theta) so that one backward pass yields k gradients; chunks keep
     the observations under a memory cap.  The sampling depends on the theta
@@ -144,6 +173,6 @@ def episode_chunks(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: i
         chunk_seed = seed * 7919 + i
         with seeded(chunk_seed):
             actor = tasks.make_actor(mdp, thetas[start : start + k])
-            td = collect_episodes(mdp, actor, (k, episodes), chunk_seed)
+            td = collect_episodes(mdp, actor, (k, episodes), chunk_seed, discard)
         start += k
         yield actor, td

@@ -35,14 +35,15 @@ import torch
 from torchrl.objectives import ReinforceLoss, ValueEstimators
 
 from pglab.estimators import tasks
+from pglab.estimators.least_squares import cross_fit
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks, per_repetition
 from pglab.mdp.exact import optimal_state_baseline
 from pglab.mdp.tabular import TabularMDP
 from pglab.estimators.tasks import Task
 from pglab.policies.loglinear import (
+    constant_value_operator,
     linear_value_operator,
     tabular_value_operator,
-    value_weights,
 )
 
 
@@ -64,24 +65,6 @@ class Estimates:
     env_steps: torch.Tensor
     seconds: float
     critic_weights: torch.Tensor | None = None
-
-
-def _cross_fitted_weights(x: torch.Tensor, G: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Per-episode baseline weights [k, N, p]: fold f gets the least-squares w of fold 1 - f.
-
-    x [k, N, T, p] state features, G [k, N, T, 1] returns-to-go, mask [k, N, T, 1].
-    """
-    k, N, _, p = x.shape
-    fold = torch.arange(N) % 2
-    m = mask.to(x.dtype)
-    w = []
-    for f in (0, 1):
-        sel = (fold == f).to(x.dtype)[None, :, None, None] * m
-        A = torch.einsum("kntp,kntq->kpq", x * sel, x)
-        b = torch.einsum("kntp,knt->kp", x * sel, G.squeeze(-1))
-        w.append((torch.linalg.pinv(A, hermitian=True) @ b.unsqueeze(-1)).squeeze(-1))
-    w_fit = torch.stack(w, dim=1)  # [k, 2, p]
-    return w_fit[:, 1 - fold]  # episode in fold f uses the other fold's w
 
 
 def _optimal_baselines(mdp: TabularMDP, theta: torch.Tensor, repetitions: int) -> torch.Tensor:
@@ -122,28 +105,29 @@ def _reinforce(
         raise ValueError(f"{mdp.name}: the exact optimal baseline needs a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    p = tasks.n_state_features(mdp)  # tabular x(s) = [mean_a phi(s, a), 1]; LQR [x_i x_j, 1]
     if baseline == "optimal":
         b_star = _optimal_baselines(mdp, theta, repetitions)  # [S] or [K, S]
     gs, steps, start_k = [], [], 0
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed):
+    # The loss recomputes the actor's distribution with autograd: the sampled
+    # logits (loc, scale) need not be stored; only the learned baseline reads x(s).
+    discard = tasks.distribution_keys(mdp) + (() if baseline == "learned" else ("state_features",))
+    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard):
         k = td.shape[0]
         if baseline == "optimal":
             critic = tabular_value_operator(b_star if b_star.ndim == 1 else b_star[start_k : start_k + k])
             start_k += k
         else:
-            critic = linear_value_operator(torch.zeros(k, episodes, p))
+            critic = constant_value_operator()  # b = 0 here: the estimator yields G_t
         loss = reinforce_loss(actor, critic, mdp.gamma)
         with torch.no_grad():
             loss.value_estimator(td)  # advantage = G_t - b(s_t): b = 0 or the exact b*(s)
         if baseline == "learned":
-            x = td["state_features"].to(torch.float64)
-            W = _cross_fitted_weights(x, td["value_target"].to(torch.float64), td[MASK_KEY])
-            value_weights(critic).data.copy_(W)
+            x = td["state_features"]
+            baseline_net = linear_value_operator(cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1)))
             with torch.no_grad():
                 # advantage = G_t - V(s_t; w): G_t (value_target) does not depend on the critic
-                # for lambda = 1, so the critic is evaluated rather than the estimator re-run.
-                td["advantage"] = td["value_target"] - critic(td.select("state_features"))["state_value"]
+                # for lambda = 1, so the baseline is evaluated rather than the estimator re-run.
+                td["advantage"] = td["value_target"] - baseline_net(td.select("state_features"))["state_value"]
         if discount_weight and mdp.gamma != 1.0:
             td["advantage"] = td["advantage"] * mdp.gamma ** td["step_count"].to(td["advantage"].dtype)
         theta_k = tasks.actor_parameter(mdp, actor)

@@ -32,15 +32,18 @@ def kind(task: Task) -> str:
     raise TypeError(f"not a task: {type(task).__name__}")
 
 
-def make_env(task: Task, batch_shape: tuple[int, ...], seed: int) -> EnvBase:
-    """The batched TorchRL env of the task (tabular: absorbing terminal states, see TabularEnv)."""
+def make_env(task: Task, batch_shape: tuple[int, ...], seed: int, state_features: bool = True) -> EnvBase:
+    """The batched TorchRL env of the task (tabular: absorbing terminal states, see TabularEnv).
+
+    ``state_features=False`` leaves out the critics' features x(s) (returns need none).
+    """
     if kind(task) == "tabular":
         from pglab.envs.tabular import TabularEnv
 
-        return TabularEnv(task, batch_shape, seed=seed, absorbing=True)
+        return TabularEnv(task, batch_shape, seed=seed, absorbing=True, state_features=state_features)
     from pglab.envs.lqr import LQREnv
 
-    return LQREnv(task, batch_shape, seed=seed)
+    return LQREnv(task, batch_shape, seed=seed, state_features=state_features)
 
 
 def make_actor(task: Task, thetas: torch.Tensor) -> ProbabilisticActor:
@@ -68,6 +71,26 @@ def actor_parameter(task: Task, actor: ProbabilisticActor) -> nn.Parameter:
 def grad_rows(param: nn.Parameter) -> torch.Tensor:
     """The accumulated gradient as [k, d] float64 (vec K for the LQR gain)."""
     return param.grad.detach().reshape(param.shape[0], -1).to(torch.float64)
+
+
+def distribution_keys(task: Task) -> tuple[str, ...]:
+    """The keys the actor writes besides the action (its distribution's parameters).
+
+    The loss recomputes them from the observation with autograd, so the sampled
+    batch need not store them.
+    """
+    return ("logits",) if kind(task) == "tabular" else ("loc", "scale")
+
+
+def return_only_discards(task: Task) -> tuple[str, ...]:
+    """Per-step keys that returns alone never read, and that the env's step does not need.
+
+    Tabular: the observation phi(s, ., .) (the env steps from the state index),
+    the critics' features and the logits.  LQR: the observation is the state x
+    the env steps from, so only the features and the actor's loc/scale go.
+    """
+    unread = ("observation", "state_features") if kind(task) == "tabular" else ("state_features",)
+    return unread + distribution_keys(task)
 
 
 def floats_per_episode(task: Task) -> int:

@@ -28,9 +28,15 @@ class LinearGaussian(nn.Module):
         self.sigma = float(sigma)
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        G = self.K.shape[:-2]
-        K = self.K.to(observation.dtype).reshape(*G, *([1] * (observation.ndim - 1 - len(G))), *self.K.shape[-2:])
-        loc = -torch.einsum("...mn,...n->...m", K, observation)
+        K = self.K.to(observation.dtype)
+        G, (m, n) = K.shape[:-2], K.shape[-2:]
+        if not G:
+            loc = -(observation @ K.T)
+        else:
+            # One batched matmul per group, [g, rest, n] @ [g, n, m] (as LogLinear does).
+            g = G.numel()
+            loc = -torch.bmm(observation.reshape(g, -1, n), K.reshape(g, m, n).transpose(1, 2))
+            loc = loc.reshape(*observation.shape[:-1], m)
         return loc, torch.full_like(loc, self.sigma)
 
 

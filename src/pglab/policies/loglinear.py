@@ -116,8 +116,13 @@ class LinearStateValue(nn.Module):
         self.w = nn.Parameter(w.detach().clone(), requires_grad=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        w = _broadcast(self.w.to(x.dtype), x.ndim - 1)
-        return torch.einsum("...p,...p->...", x, w).unsqueeze(-1)
+        w = self.w.to(x.dtype)
+        G, p = w.shape[:-1], w.shape[-1]
+        if G and G == x.shape[: len(G)]:
+            # w has one row per leading batch element: one bmm, ~2x faster than einsum.
+            g = G.numel()
+            return torch.bmm(x.reshape(g, -1, p), w.reshape(g, p, 1)).reshape(*x.shape[:-1], 1)
+        return torch.einsum("...p,...p->...", x, _broadcast(w, x.ndim - 1)).unsqueeze(-1)
 
 
 def linear_value_operator(w: torch.Tensor) -> ValueOperator:
@@ -125,9 +130,25 @@ def linear_value_operator(w: torch.Tensor) -> ValueOperator:
     return ValueOperator(LinearStateValue(w), in_keys=["state_features"])
 
 
-def value_weights(critic: ValueOperator) -> nn.Parameter:
-    """The w parameter of a critic built by :func:`linear_value_operator`."""
-    return critic.module.w
+class ConstantStateValue(nn.Module):
+    """V(s) = c for every state; c = 0 makes TD(lambda = 1)'s advantage the bare return G_t.
+
+    It reads ``done`` only for the batch shape: a constant needs no features, and
+    ``done`` is present at every step and its successor, so evaluating it costs
+    nothing next to a linear critic over ``state_features``.
+    """
+
+    def __init__(self, value: float = 0.0):
+        super().__init__()
+        self.value = float(value)
+
+    def forward(self, done: torch.Tensor) -> torch.Tensor:
+        return torch.full(done.shape, self.value, dtype=torch.float32)
+
+
+def constant_value_operator(value: float = 0.0) -> ValueOperator:
+    """A TorchRL ``ValueOperator`` writing ``state_value`` = value (no baseline for value = 0)."""
+    return ValueOperator(ConstantStateValue(value), in_keys=["done"])
 
 
 class TabularStateValue(nn.Module):

@@ -1,0 +1,60 @@
+"""Weighted least squares for the critics and baselines, cross-fitted over two folds of episodes.
+
+Cross-fitting (§9.4 baseline, Theorem 9.2 critics): episode n of a batch is in
+fold n mod 2 and is scored with the weights fitted on the *other* fold, so a
+critic or baseline never depends on the episode it is applied to.  Pure tensor
+math (no TorchRL), shared by :mod:`~pglab.estimators.score_function` and
+:mod:`~pglab.estimators.actor_critic`.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+# Relative cut-off of the pseudo-inverse.  Features reach the regressions in
+# float32 (rounding ~6e-8), so directions that are exactly null in exact
+# arithmetic (psi sums to zero under pi; aliased encodings are collinear) leave
+# singular values ~1e-15 of the largest; float64's default cut-off (~1e-15)
+# would invert that rounding noise.  1e-10 drops it and keeps every real
+# direction of these small regressions (condition numbers far below 1e10).
+PINV_RTOL = 1e-10
+
+
+def fold_solve(A: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Per-(k, fold) solutions of A w = b (pseudo-inverse: features may be collinear)."""
+    return (torch.linalg.pinv(A, rtol=PINV_RTOL) @ b.unsqueeze(-1)).squeeze(-1)
+
+
+def normal_equations(
+    X: torch.Tensor, Y: torch.Tensor, target: torch.Tensor, weight: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """A = sum_{n, t} weight X Y^T [k, p, p] and b = sum weight X target [k, p], in float64.
+
+    X, Y [k, n, T, p]; target, weight [k, n, T].  The float32 inputs are widened
+    after the weighting, one pass each, rather than copied to float64 first.
+    """
+    f64 = torch.float64
+    Xw = (X * weight.unsqueeze(-1).to(X.dtype)).flatten(1, 2).to(f64).transpose(1, 2)  # [k, p, nT]
+    A = Xw @ Y.flatten(1, 2).to(f64)
+    b = (Xw @ target.flatten(1, 2).to(f64).unsqueeze(-1)).squeeze(-1)
+    return A, b
+
+
+def cross_fit(X: torch.Tensor, Y: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """Weights [k, N, p] for each episode, fitted on the other fold.
+
+    Solves sum_{fold, t} weight X (Y)^T w = sum weight X target per fold: with
+    Y = X a weighted least-squares fit, with Y = X - gamma X' the TD(0) fixed point.
+    X, Y [k, N, T, p]; target, weight [k, N, T].  Episode n is in fold n mod 2
+    (with N = 1 fold 1 is empty and its w is 0: no baseline from no data).
+    """
+    N = X.shape[1]
+    ws = [fold_solve(*normal_equations(X[:, f::2], Y[:, f::2], target[:, f::2], weight[:, f::2])) for f in (0, 1)]
+    w = torch.stack(ws, dim=1)  # [k, 2, p]
+    return w[:, 1 - torch.arange(N) % 2]  # episode in fold f uses the other fold's w
+
+
+def full_fit(X: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """Weighted least squares on all N episodes of each repetition: w [k, p]."""
+    return fold_solve(*normal_equations(X, X, target, weight))
