@@ -46,9 +46,9 @@ from tensordict import TensorDictBase
 
 from pglab.estimators.least_squares import cross_fit, full_fit
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks
-from pglab.estimators.score_function import Estimates, reinforce_loss
+from pglab.estimators.score_function import Estimates, actor_gradient, reinforce_loss
 from pglab.mdp.tabular import TabularMDP
-from pglab.policies.loglinear import actor_theta, constant_value_operator, softmax_last
+from pglab.policies.loglinear import constant_value_operator, softmax_last
 
 CRITICS = ("q", "advantage", "td", "compatible", "generic")
 
@@ -155,11 +155,9 @@ def _actor_critic(
             ws.append(w)
         gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
         td["advantage"] = (U.unsqueeze(-1) * gamma_t).to(td["value_target"].dtype)
-        theta_k = actor_theta(actor)
-        theta_k.grad = None
-        loss(td)["loss_actor"].backward()
-        gs.append(-theta_k.grad.detach().to(torch.float64) / episodes)
-        steps.append(td[MASK_KEY].sum((1, 2, 3)))
+        g, n_steps = actor_gradient(mdp, actor, loss, td, episodes)
+        gs.append(g)
+        steps.append(n_steps)
     return Estimates(
         g=torch.cat(gs),
         episodes=episodes,

@@ -89,6 +89,18 @@ def reinforce_loss(actor, critic, gamma: float) -> ReinforceLoss:
     return loss
 
 
+def actor_gradient(mdp: Task, actor, loss: ReinforceLoss, td, episodes: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """ĝ [k, d] = -(1/N) grad_theta loss_actor per repetition, and the env steps [k] the mask keeps.
+
+    ``td["advantage"]`` holds the signal U_t (already weighted by gamma^t); the
+    sum-reduced loss is -sum U_t log pi(a_t|s_t), so its gradient over N is -ĝ.
+    """
+    theta_k = tasks.actor_parameter(mdp, actor)
+    theta_k.grad = None
+    loss(td)["loss_actor"].backward()
+    return -tasks.grad_rows(theta_k) / episodes, td[MASK_KEY].sum((1, 2, 3))
+
+
 def _reinforce(
     mdp: Task,
     theta: torch.Tensor,
@@ -130,11 +142,9 @@ def _reinforce(
                 td["advantage"] = td["value_target"] - baseline_net(td.select("state_features"))["state_value"]
         if discount_weight and mdp.gamma != 1.0:
             td["advantage"] = td["advantage"] * mdp.gamma ** td["step_count"].to(td["advantage"].dtype)
-        theta_k = tasks.actor_parameter(mdp, actor)
-        theta_k.grad = None
-        loss(td)["loss_actor"].backward()
-        gs.append(-tasks.grad_rows(theta_k) / episodes)
-        steps.append(td[MASK_KEY].sum((1, 2, 3)))
+        g, n_steps = actor_gradient(mdp, actor, loss, td, episodes)
+        gs.append(g)
+        steps.append(n_steps)
     return Estimates(
         g=torch.cat(gs),
         episodes=episodes,

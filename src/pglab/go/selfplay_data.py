@@ -11,12 +11,7 @@ from (seed, game index) alone, so the games do not depend on ``workers``.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
-import sys
 import time
-from contextlib import contextmanager
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from collections.abc import Callable
 from pathlib import Path
 
@@ -27,6 +22,7 @@ from .dataset import positions_from_records, save_table, split_by_game
 from .gtp_client import RESIGN, GtpClient, GtpTimeout, find_gnugo
 from .record import GameRecord
 from .sgf import read_sgf, write_sgf
+from .workers import run_jobs
 
 _WORKER: dict = {}
 
@@ -88,30 +84,6 @@ def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int
     return record
 
 
-@contextmanager
-def _without_main_module():
-    """Spawned workers skip re-running the parent's ``__main__`` (a stage driver).
-
-    A spawned child imports the parent's main script before it unpickles its
-    job; for ``experiments/go_expert_data.py`` that is MLflow and the stage
-    runner, ≈ 7 CPU-seconds per worker (a minute of wall time on a loaded
-    machine) for nothing: the worker needs only this module. The workers are
-    started by the first ``submit``, so hiding the script's path for that call
-    is enough.
-    """
-    main = sys.modules.get("__main__")
-    path = getattr(main, "__file__", None)
-    spec = getattr(main, "__spec__", None)
-    if main is None or path is None or spec is not None:
-        yield
-        return
-    del main.__file__
-    try:
-        yield
-    finally:
-        main.__file__ = path
-
-
 def _init_worker(level: int, board_size: int, komi: float) -> None:
     _WORKER["client"] = GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=60.0)
     _WORKER["level"] = level
@@ -158,39 +130,9 @@ def play_expert_games(n_games: int, level: int = 1, board_size: int = 9, komi: f
         if progress:
             progress(finished, n_games)
 
-    if not jobs:
-        return records
-    if workers == 1:
-        _init_worker(level, board_size, komi)
-        try:
-            for job in jobs:
-                collect(*_play_indexed(job))
-        finally:
-            _WORKER.pop("client").close()
-        return records
-    # spawn, not fork: the caller may hold torch's thread pools, which a forked
-    # child can deadlock on; this module imports no torch, so spawning costs < 1 s.
-    # An executor (unlike mp.Pool) reports a dead worker instead of waiting for it
-    # forever, and the stall watchdog turns a hung engine into a clear error.
-    ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=_init_worker,
-                             initargs=(level, board_size, komi)) as pool:
-        with _without_main_module():
-            pending = {pool.submit(_play_indexed, job) for job in jobs}
-        try:
-            while pending:
-                finished_now, pending = wait(pending, timeout=stall_seconds, return_when=FIRST_COMPLETED)
-                if not finished_now:
-                    raise RuntimeError(f"no expert game finished within {stall_seconds:.0f} s (a hung engine?); "
-                                       "the games written so far are kept: rerun to resume")
-                for fut in finished_now:
-                    collect(*fut.result())
-        except BrokenProcessPool as e:
-            raise RuntimeError("a GNU Go self-play worker died; the games written so far are kept: "
-                               "rerun to resume") from e
-        finally:
-            for fut in pending:
-                fut.cancel()
+    run_jobs(jobs, _play_indexed, collect, workers=workers, initializer=_init_worker,
+             initargs=(level, board_size, komi), close=lambda: _WORKER.pop("client").close(),
+             stall_seconds=stall_seconds, what="expert game")
     return records
 
 

@@ -20,15 +20,13 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import multiprocessing as mp
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .record import GameRecord
+from .workers import run_jobs
 
 AGENT_KINDS = ("random", "rollout", "sl", "rl", "mcts", "gnugo")
 _WORKER: dict = {}
@@ -269,34 +267,8 @@ def run_games(setup: Setup, jobs: Sequence[Job], workers: int = 1,
         if on_game:
             on_game(i, rec)
 
-    if not order:
-        return out
-    if workers == 1:
-        _init_worker(setup)
-        try:
-            for job in order:
-                collect(*play_job(job))
-        finally:
-            _close_engines()
-        return out
-    # spawn, not fork: a fork after torch has started its thread pools can hang the child.
-    ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(min(workers, len(order)), mp_context=ctx, initializer=_init_worker,
-                             initargs=(setup,)) as pool:
-        pending = {pool.submit(play_job, job) for job in order}
-        try:
-            while pending:
-                done, pending = wait(pending, timeout=stall_seconds, return_when=FIRST_COMPLETED)
-                if not done:
-                    raise RuntimeError(f"no tournament game finished within {stall_seconds:.0f} s; the games "
-                                       "written so far are kept: rerun to resume")
-                for fut in done:
-                    collect(*fut.result())
-        except BrokenProcessPool as e:
-            raise RuntimeError("a tournament worker died; the games written so far are kept: rerun to resume") from e
-        finally:
-            for fut in pending:
-                fut.cancel()
+    run_jobs(order, play_job, collect, workers=workers, initializer=_init_worker, initargs=(setup,),
+             close=_close_engines, stall_seconds=stall_seconds, what="tournament game")
     return out
 
 
