@@ -73,3 +73,19 @@ def test_each_env_contributes_exactly_one_complete_episode():
     # the absorbed steps earn nothing, and some episodes really ended early
     assert bool((td["next", "reward"].squeeze(-1)[~mask] == 0).all())
     assert bool((~mask).any())
+
+
+def test_collect_episodes_refuses_to_discard_what_the_env_step_reads():
+    """Dropping a key the env's step reads would fail deep inside the Collector: refused up front, by name."""
+    import pytest
+
+    from pglab.estimators import tasks
+    from pglab.mdp import library
+
+    lqr = library.make("lqr", horizon=3)
+    actor = tasks.make_actor(lqr, torch.zeros(1, lqr.n_features))
+    with pytest.raises(ValueError, match="observation"):
+        collect_episodes(lqr, actor, (1, 2), seed=0, discard=("observation",))
+    mdp = short_corridor(horizon=5)
+    with pytest.raises(ValueError, match="state"):
+        collect_episodes(mdp, loglinear_actor(torch.zeros(1, mdp.n_features)), (1, 2), seed=0, discard=("state",))

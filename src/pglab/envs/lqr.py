@@ -20,6 +20,8 @@ from pglab.mdp.lqr import LQR
 class LQREnv(EnvBase):
     """Batched LQR simulator; ``observation`` is the state x [*B, n], ``action`` u [*B, m]."""
 
+    STEP_READS = ("observation", "action", "step_count")  # the root keys _step reads
+
     def __init__(self, lqr: LQR, batch_size: tuple[int, ...] | torch.Size = (), dtype=torch.float32,
                  seed: int | None = None, state_features: bool = True):
         super().__init__(batch_size=torch.Size(batch_size))

@@ -41,6 +41,8 @@ def state_feature_table(phi: torch.Tensor) -> torch.Tensor:
 class TabularEnv(EnvBase):
     """Batched simulator of a tabular MDP.
 
+    ``STEP_READS``: the root keys ``_step`` reads (never the observation).
+
     Args:
         mdp: the MDP; its ``horizon`` caps episodes (None: until termination).
         batch_size: shape of the env batch, e.g. (K, N) for K repetitions of N episodes.
@@ -51,6 +53,8 @@ class TabularEnv(EnvBase):
         state_features: emit x(s) (``state_features``) for state-value critics;
             returns alone (finite differences) do without.
     """
+
+    STEP_READS = ("state", "action", "step_count")
 
     def __init__(
         self,

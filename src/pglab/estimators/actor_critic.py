@@ -101,8 +101,6 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Ten
         v = torch.einsum("kntp,knp->knt", x.to(f64), V)
         v_next = torch.einsum("kntp,knp->knt", xn.to(f64), V)
         return r + mdp.gamma * v_next - v, None
-    if critic not in CRITICS:
-        raise ValueError(f"critic must be one of {', '.join(CRITICS)}, got {critic!r}")
     phi_all = td["observation"]  # [k, N, T, A, d] float32
     a = td["action"]
     if critic in ("compatible", "generic"):
@@ -126,7 +124,8 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Ten
     if critic == "q":
         return Q, None
     pi = softmax_last(td["logits"].to(f64))
-    Q_all = torch.einsum("kntad,knd->knta", phi_all, W[..., :-1].to(phi_all.dtype)).to(f64) + W[..., -1][:, :, None, None]
+    # float64 like Q, so that Q - sum_b pi(b) Q(s, b) cancels exactly where pi is one-hot.
+    Q_all = torch.einsum("kntad,knd->knta", phi_all.to(f64), W[..., :-1]) + W[..., -1][:, :, None, None]
     return Q - (pi * Q_all).sum(-1), None
 
 
@@ -145,8 +144,8 @@ def _actor_critic(
     discard = (() if critic == "td" else ("state_features",)) + (
         () if critic in ("compatible", "advantage") else ("logits",)
     )
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard):
-        k = td.shape[0]
+    next_keys = ("state_features",) if critic == "td" else ()  # x(s_{t+1}) of the TD error
+    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
         loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)  # V = 0: the estimator yields G_t
         with torch.no_grad():
             loss.value_estimator(td)  # G_t, used by the Monte-Carlo-fitted critics

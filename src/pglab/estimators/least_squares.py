@@ -15,10 +15,12 @@ import torch
 # Relative cut-off of the pseudo-inverse.  Features reach the regressions in
 # float32 (rounding ~6e-8), so directions that are exactly null in exact
 # arithmetic (psi sums to zero under pi; aliased encodings are collinear) leave
-# singular values ~1e-15 of the largest; float64's default cut-off (~1e-15)
-# would invert that rounding noise.  1e-10 drops it and keeps every real
-# direction of these small regressions (condition numbers far below 1e10).
-PINV_RTOL = 1e-10
+# singular values of ~4e-15 of the largest: at float64's default cut-off
+# (p * eps ~ 4e-15 here) the pseudo-inverse would invert that rounding noise.
+# 1e-12 drops it with a margin of ~250x.  The price: a regression whose real
+# condition number exceeds 1e12 loses its weakest directions (e.g. an LQR gain
+# that destabilises the system, states ~1e5; its estimates are noise anyway).
+PINV_RTOL = 1e-12
 
 
 def fold_solve(A: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

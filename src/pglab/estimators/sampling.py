@@ -27,8 +27,8 @@ from pglab.estimators import tasks
 from pglab.estimators.tasks import Task
 
 MASK_KEY = "first_episode"
-# The ("next", key)s the estimators read besides reward and done: the critics'
-# inputs (linear V reads state_features, the exact b*(s) table reads state).
+# The ("next", key)s an estimator may read besides reward and done: the TD
+# critic's x(s_{t+1}) (state_features) and the exact b*(s) table's state.
 NEXT_KEYS = ("state_features", "state")
 
 
@@ -51,9 +51,9 @@ class Discard(TensorDictModuleBase):
 
     Put after the actor, it keeps the Collector from storing per-step keys that
     nothing downstream reads: finite differences need the rewards only, not the
-    [*B, A, d] observations (the largest key; storing it is most of the
-    Collector's cost).  The env's step reads the state and action, never the
-    observation, so nothing it needs is removed.
+    tabular env's [*B, A, d] observations (the largest key; storing it is most
+    of the Collector's cost).  It must not remove what the env's step reads
+    (``STEP_READS`` of the env): :func:`collect_episodes` checks that.
     """
 
     def __init__(self, keys: tuple[str, ...]):
@@ -68,19 +68,28 @@ class Discard(TensorDictModuleBase):
 
 
 def collect_episodes(
-    mdp: Task, actor, batch_shape: tuple[int, ...], seed: int, discard: tuple[str, ...] = ()
+    mdp: Task,
+    actor,
+    batch_shape: tuple[int, ...],
+    seed: int,
+    discard: tuple[str, ...] = (),
+    next_keys: tuple[str, ...] = NEXT_KEYS,
 ) -> TensorDictBase:
     """One complete episode per env of a [*batch_shape] batch, as a [*batch_shape, T] tensordict.
 
     The returned tensordict carries the ``first_episode`` mask [..., T, 1].
     ``discard`` names root keys dropped at every step once the actor has acted
     (see :class:`Discard`); ``state_features`` among them is not even computed.
+    ``next_keys``: the ("next", key)s to rebuild (see :func:`_rehydrate_next`).
     The caller wraps the call in :func:`seeded` so the actor's draws are
     reproducible too.
     """
     if mdp.horizon is None:
         raise ValueError(f"{mdp.name}: sampling needs a finite horizon (use mdp.with_horizon(T))")
     env = tasks.make_env(mdp, batch_shape, seed, state_features="state_features" not in discard)
+    needed = sorted(set(discard) & set(env.STEP_READS))
+    if needed:
+        raise ValueError(f"{mdp.name}: cannot discard {needed}: the env's step reads them")
     frames = env.batch_size.numel() * mdp.horizon
     collector = Collector(
         env,
@@ -105,7 +114,7 @@ def collect_episodes(
         td = next(iter(collector))
     finally:
         collector.shutdown()
-    _rehydrate_next(td, [k for k in NEXT_KEYS if k in env.observation_spec.keys() and k not in discard])
+    _rehydrate_next(td, [k for k in next_keys if k in env.observation_spec.keys() and k not in discard])
     td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
     return td
 
@@ -156,11 +165,18 @@ def per_repetition(theta: torch.Tensor, repetitions: int) -> torch.Tensor:
 
 
 def episode_chunks(
-    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int, seed: int, discard: tuple[str, ...] = ()
+    mdp: Task,
+    theta: torch.Tensor,
+    episodes: int,
+    repetitions: int,
+    seed: int,
+    discard: tuple[str, ...] = (),
+    next_keys: tuple[str, ...] = NEXT_KEYS,
 ):
     """Yield (actor, td) per chunk of repetitions: td [k, episodes, T] of complete episodes under theta.
 
-    ``discard``: per-step keys not to store (see :func:`collect_episodes`).
+    ``discard``, ``next_keys``: per-step keys not to store, ("next", key)s to
+    rebuild (see :func:`collect_episodes`).
     The actor carries one theta per repetition (theta [K, d], or k copies of a
     shared [d] theta) so that one backward pass yields k gradients; chunks keep
     the observations under a memory cap.  The sampling depends on the theta
@@ -173,6 +189,6 @@ def episode_chunks(
         chunk_seed = seed * 7919 + i
         with seeded(chunk_seed):
             actor = tasks.make_actor(mdp, thetas[start : start + k])
-            td = collect_episodes(mdp, actor, (k, episodes), chunk_seed, discard)
+            td = collect_episodes(mdp, actor, (k, episodes), chunk_seed, discard, next_keys)
         start += k
         yield actor, td

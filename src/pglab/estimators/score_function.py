@@ -9,9 +9,9 @@ an unbiased estimate of grad J(theta) for any baseline b that does not depend
 on the episode's own actions (§9.4: sum_a b(s) grad pi(a|s) = 0).
 
 ĝ is the gradient of TorchRL's ``ReinforceLoss``: its TD(lambda = 1) value estimator
-with a linear critic gives advantage = G_t - V(s_t; w) (a frozen all-zero
-critic gives the no-baseline case), the ``first_episode`` mask keeps only the
-complete episodes' steps, and ``reduction="sum"`` with a division by N puts ĝ
+with the constant critic V = 0 gives the return G_t (with the exact b*(s) table,
+G_t - b*(s_t)), the learned baseline V(s_t; w) is subtracted from it afterwards,
+the ``first_episode`` mask keeps only the complete episodes' steps, and ``reduction="sum"`` with a division by N puts ĝ
 at the scale of grad J (trap 2 of SPEC §4: the default mean over collected
 steps estimates grad J / E[steps per episode] instead).
 
@@ -92,8 +92,9 @@ def reinforce_loss(actor, critic, gamma: float) -> ReinforceLoss:
 def actor_gradient(mdp: Task, actor, loss: ReinforceLoss, td, episodes: int) -> tuple[torch.Tensor, torch.Tensor]:
     """ĝ [k, d] = -(1/N) grad_theta loss_actor per repetition, and the env steps [k] the mask keeps.
 
-    ``td["advantage"]`` holds the signal U_t (already weighted by gamma^t); the
-    sum-reduced loss is -sum U_t log pi(a_t|s_t), so its gradient over N is -ĝ.
+    ``td["advantage"]`` holds the signal U_t times the step's weight in ĝ (gamma^t,
+    or 1 for the gamma^t-dropping variant); the sum-reduced loss is
+    -sum U_t log pi(a_t|s_t), so its gradient over N is -ĝ.
     """
     theta_k = tasks.actor_parameter(mdp, actor)
     theta_k.grad = None
@@ -123,7 +124,9 @@ def _reinforce(
     # The loss recomputes the actor's distribution with autograd: the sampled
     # logits (loc, scale) need not be stored; only the learned baseline reads x(s).
     discard = tasks.distribution_keys(mdp) + (() if baseline == "learned" else ("state_features",))
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard):
+    # Only the b*(s) table is evaluated at the successor state (by the value estimator).
+    next_keys = ("state",) if baseline == "optimal" else ()
+    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
         k = td.shape[0]
         if baseline == "optimal":
             critic = tabular_value_operator(b_star if b_star.ndim == 1 else b_star[start_k : start_k + k])

@@ -100,13 +100,6 @@ def floats_per_episode(task: Task) -> int:
     return task.horizon * (task.n + task.n * (task.n + 1) // 2 + 1)
 
 
-def n_state_features(task: Task) -> int:
-    """Length p of ``state_features``, the features of a state-value baseline V(s; w) = x(s)^T w."""
-    if kind(task) == "tabular":
-        return task.n_features + 1
-    return task.n * (task.n + 1) // 2 + 1
-
-
 def absorbed_mask(td) -> torch.Tensor:
     """Steps that are not past the episode's end ([..., T, 1]); all True for a task without terminal states."""
     if "absorbed" in td.keys():

@@ -74,8 +74,8 @@ def run_jobs(jobs: Iterable, play: Callable, collect: Callable, *, workers: int,
                 close()
         return
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=initializer,
-                             initargs=initargs) as pool:
+    pool = ProcessPoolExecutor(min(workers, len(jobs)), mp_context=ctx, initializer=initializer, initargs=initargs)
+    try:
         with without_main_module():
             pending = {pool.submit(play, job) for job in jobs}
         try:
@@ -89,6 +89,18 @@ def run_jobs(jobs: Iterable, play: Callable, collect: Callable, *, workers: int,
         except BrokenProcessPool as e:
             raise RuntimeError(f"a worker playing {what}s died; the games written so far are kept: "
                                "rerun to resume") from e
-        finally:
-            for fut in pending:
-                fut.cancel()
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now: ``shutdown(wait=True)`` would wait for a hung game forever.
+
+    Python 3.11 has no public way to kill an executor's workers (3.14 adds
+    ``terminate_workers``), hence the private ``_processes``.
+    """
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)

@@ -32,6 +32,8 @@ class LinearGaussian(nn.Module):
         G, (m, n) = K.shape[:-2], K.shape[-2:]
         if not G:
             loc = -(observation @ K.T)
+        elif observation.shape[: len(G)] != G:
+            raise ValueError(f"observation {tuple(observation.shape)} does not lead with K's groups {tuple(G)}")
         else:
             # One batched matmul per group, [g, rest, n] @ [g, n, m] (as LogLinear does).
             g = G.numel()

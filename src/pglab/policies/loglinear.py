@@ -35,6 +35,8 @@ class LogLinear(nn.Module):
         G, d = theta.shape[:-1], theta.shape[-1]
         if not G:
             return observation @ theta
+        if observation.shape[: len(G)] != G:
+            raise ValueError(f"observation {tuple(observation.shape)} does not lead with theta's groups {tuple(G)}")
         # One batched matmul per group: [g, rest*A, d] @ [g, d, 1]; ~2x faster
         # than the broadcasting einsum on [K, N, A, d] batches (and ~10x faster
         # than a broadcast product and sum).
@@ -48,7 +50,8 @@ def softmax_last(logits: torch.Tensor) -> torch.Tensor:
 
     torch's CPU softmax over a short contiguous last dim (A = 2..4 actions) is
     3-10x slower than over a leading dim of the same tensor; the values agree
-    to float rounding (~3e-8).  Used for sampling only (no autograd).
+    to float rounding (~3e-8).  For sampling and for the critics' pi (no autograd:
+    the loss's log_prob keeps torch's own path).
     """
     return torch.softmax(logits.movedim(-1, 0).contiguous(), 0).movedim(0, -1).contiguous()
 
