@@ -46,7 +46,7 @@ from tensordict import TensorDictBase
 
 from pglab.estimators.least_squares import cross_fit, full_fit
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks
-from pglab.estimators.score_function import Estimates, actor_gradient, reinforce_loss
+from pglab.estimators.score_function import Estimates, actor_gradient, estimates_from, reinforce_loss
 from pglab.mdp.tabular import TabularMDP
 from pglab.policies.loglinear import constant_value_operator, softmax_last
 
@@ -138,7 +138,7 @@ def _actor_critic(
         raise ValueError(f"{getattr(mdp, 'name', mdp)}: the actor-critic estimators need a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    gs, steps, ws = [], [], []
+    parts, ws = [], []
     # Store only what the critic reads: x(s) for the TD critic, the logits (pi) for
     # the compatible and advantage critics.
     discard = (() if critic == "td" else ("state_features",)) + (
@@ -154,16 +154,8 @@ def _actor_critic(
             ws.append(w)
         gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
         td["advantage"] = (U.unsqueeze(-1) * gamma_t).to(td["value_target"].dtype)
-        g, n_steps = actor_gradient(mdp, actor, loss, td, episodes)
-        gs.append(g)
-        steps.append(n_steps)
-    return Estimates(
-        g=torch.cat(gs),
-        episodes=episodes,
-        env_steps=torch.cat(steps),
-        seconds=time.perf_counter() - start,
-        critic_weights=torch.cat(ws) if ws else None,
-    )
+        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
+    return estimates_from(parts, episodes, start, ws)
 
 
 def _make(critic: str, doc: str) -> Callable[..., Estimates]:

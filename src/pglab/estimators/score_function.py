@@ -102,6 +102,19 @@ def actor_gradient(mdp: Task, actor, loss: ReinforceLoss, td, episodes: int) -> 
     return -tasks.grad_rows(theta_k) / episodes, td[MASK_KEY].sum((1, 2, 3))
 
 
+def estimates_from(
+    parts: list[tuple[torch.Tensor, torch.Tensor]], episodes: int, start: float, critic_weights=None
+) -> Estimates:
+    """The Estimates of per-chunk (ĝ [k, d], env steps [k]) pairs, timed from ``start`` (perf_counter)."""
+    return Estimates(
+        g=torch.cat([g for g, _ in parts]),
+        episodes=episodes,
+        env_steps=torch.cat([steps for _, steps in parts]),
+        seconds=time.perf_counter() - start,
+        critic_weights=torch.cat(critic_weights) if critic_weights else None,
+    )
+
+
 def _reinforce(
     mdp: Task,
     theta: torch.Tensor,
@@ -120,7 +133,7 @@ def _reinforce(
     start = time.perf_counter()
     if baseline == "optimal":
         b_star = _optimal_baselines(mdp, theta, repetitions)  # [S] or [K, S]
-    gs, steps, start_k = [], [], 0
+    parts, start_k = [], 0
     # The loss recomputes the actor's distribution with autograd: the sampled
     # logits (loc, scale) need not be stored; only the learned baseline reads x(s).
     discard = tasks.distribution_keys(mdp) + (() if baseline == "learned" else ("state_features",))
@@ -145,15 +158,8 @@ def _reinforce(
                 td["advantage"] = td["value_target"] - baseline_net(td.select("state_features"))["state_value"]
         if discount_weight and mdp.gamma != 1.0:
             td["advantage"] = td["advantage"] * mdp.gamma ** td["step_count"].to(td["advantage"].dtype)
-        g, n_steps = actor_gradient(mdp, actor, loss, td, episodes)
-        gs.append(g)
-        steps.append(n_steps)
-    return Estimates(
-        g=torch.cat(gs),
-        episodes=episodes,
-        env_steps=torch.cat(steps),
-        seconds=time.perf_counter() - start,
-    )
+        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
+    return estimates_from(parts, episodes, start)
 
 
 def reinforce(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
