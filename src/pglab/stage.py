@@ -1,9 +1,13 @@
-"""What every DVC stage driver shares: --help, params validation, a tracked parent run.
+"""What every DVC stage driver shares: --help, params validation, a tracked parent run, its units of work.
 
 A driver in ``experiments/`` is ``run_stage("name", body)``: params are loaded
 and validated first (a bad key or value exits 2 with one message naming it,
 before anything is written), then ``body(ctx)`` runs inside the stage's MLflow
-parent run.
+parent run.  ``ctx.run_units(plan, on_result)`` runs the stage's units on the
+executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``),
+reusing the stored results of finished units, with a progress bar; the
+driver tracks each result as it arrives.  A unit or executor failure ends the
+stage with one line naming the unit (exit 1); the finished units stay stored.
 """
 
 from __future__ import annotations
@@ -16,8 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from pglab.config import ParamsError, load_params, params_hash
+from pglab.executor import Executor, ExecutorError, UnitFailed, from_env
 from pglab.tracking import StageTracker, repo_root
+from pglab.units import RunSummary, Unit, UnitStore, run_units
 
 
 @dataclass
@@ -27,6 +35,45 @@ class StageContext:
     params: dict[str, Any]
     tracker: StageTracker
     started: float = field(default_factory=time.perf_counter)
+    data_dir: Path | None = None  # where the stage's units are stored (default data/<stage>)
+    units_summary: RunSummary = field(default_factory=RunSummary)
+    _executor: Executor | None = None
+    _planned: set[str] = field(default_factory=set)
+
+    @property
+    def executor(self) -> Executor:
+        """The stage's executor, started on first use and closed when the stage ends."""
+        if self._executor is None:
+            self._executor = from_env()
+            self.tracker.parent.set_tags({"pglab.executor": self._executor.name,
+                                          "pglab.workers": self._executor.workers})
+        return self._executor
+
+    @property
+    def store(self) -> UnitStore:
+        return UnitStore((self.data_dir or self.root / "data" / self.stage) / "units")
+
+    def run_units(self, units: list[Unit], on_result: Callable[[Unit, Any, bool], None] | None = None,
+                  desc: str | None = None, what: str = "unit") -> dict[str, Any]:
+        """Run ``units`` (stored ones reused) with a progress bar; results by key, in plan order."""
+        self._planned.update(u.key for u in units)
+        with tqdm(total=len(units), desc=desc or self.stage, unit=what, file=sys.stderr, dynamic_ncols=True) as bar:
+            def arrived(unit: Unit, result: Any, resumed: bool) -> None:
+                if on_result is not None:
+                    on_result(unit, result, resumed)
+                bar.update(1)
+
+            # the executor starts only if some unit is not stored (a Ray instance takes seconds)
+            return run_units(units, lambda: self.executor, self.store, arrived, self.units_summary)
+
+    def prune_units(self) -> int:
+        """Forget stored units the stage did not plan this time (its params changed)."""
+        return self.store.prune(self._planned)
+
+    def close(self) -> None:
+        if self._executor is not None:
+            self._executor.close()
+            self._executor = None
 
     @property
     def section(self) -> dict[str, Any]:
@@ -50,6 +97,9 @@ class StageContext:
             "profile": self.profile,
             "params_hash": self.tracker.tags["pglab.params_hash"],
             "wall_time_s": round(time.perf_counter() - self.started, 3),
+            "executor": self._executor.name if self._executor else "none",
+            "workers": self._executor.workers if self._executor else 0,
+            "units": self.units_summary.as_dict(),
             **extra,
         }
 
@@ -71,6 +121,18 @@ def run_stage(stage: str, body: Callable[[StageContext], None], description: str
     torch.set_num_threads(1)
     section = {"seed": params["seed"], "profile": params["profile"], stage: params[stage]}
     tracker = StageTracker(root, experiment or stage, stage, params[stage], params_hash(section), params["profile"])
-    with tracker:
-        body(StageContext(root=root, stage=stage, params=params, tracker=tracker))
+    try:
+        with tracker:
+            ctx = StageContext(root=root, stage=stage, params=params, tracker=tracker)
+            try:
+                body(ctx)
+                ctx.prune_units()
+            finally:
+                ctx.close()
+    except (UnitFailed, ExecutorError) as e:
+        # the unit's own traceback, then one line that names it
+        if isinstance(e, UnitFailed) and e.details:
+            print(e.details, file=sys.stderr)
+        print(f"error: {stage}: {e}", file=sys.stderr)
+        return 1
     return 0

@@ -1,0 +1,43 @@
+"""Tiny units for measuring and testing executors (the benchmark, the kill-a-worker and cluster tests)."""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from pathlib import Path
+
+
+def empty(index: int) -> int:
+    """A unit that does nothing: what an executor costs per unit."""
+    return index
+
+
+def where(index: int, seconds: float = 0.0) -> dict:
+    """Which process (and Ray node, under Ray) ran the unit, after ``seconds`` of work."""
+    if seconds:
+        time.sleep(seconds)
+    node = None
+    try:
+        import ray
+
+        if ray.is_initialized():
+            node = ray.get_runtime_context().get_node_id()
+    except ImportError:
+        node = None
+    return {"index": index, "pid": os.getpid(), "host": socket.gethostname(), "node": node}
+
+
+def pid_then_wait(index: int, directory: str, seconds: float) -> int:
+    """Write this worker's pid to ``directory/<index>.pid`` and work for ``seconds``; returns index**2.
+
+    The kill-a-worker test kills the pid mid-unit; the retried attempt writes
+    its own pid and finishes with the same result.
+    """
+    Path(directory, f"{index}.pid").write_text(str(os.getpid()))
+    time.sleep(seconds)
+    return index * index
+
+
+def fail(index: int) -> int:
+    raise ValueError(f"probe {index} fails on purpose")
