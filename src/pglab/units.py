@@ -226,3 +226,19 @@ def run_units(units: Sequence[Unit], executor: Executor | Callable[[], Executor]
         if on_result is not None:
             on_result(by_key[key], result, False)
     return {k: results[k] for k in keys}
+
+
+@dataclass(frozen=True)
+class StageWork:
+    """How much work a stage's params make, for ``pglab plan`` (no unit is built or run).
+
+    ``units_by_kind``: units per kind (the key prefix, see :func:`kind_of`);
+    ``waves``: rounds that must run one after another (go_rl's iterations: the
+    units of wave i+1 need the weights wave i produced), each holding
+    ``units_by_kind[k] / waves`` units of kind k; ``serial_kinds``: kinds whose
+    units run in the driver between waves (a training step).
+    """
+
+    units_by_kind: dict[str, int]
+    waves: int = 1
+    serial_kinds: tuple[str, ...] = ()
