@@ -41,3 +41,8 @@ def pid_then_wait(index: int, directory: str, seconds: float) -> int:
 
 def fail(index: int) -> int:
     raise ValueError(f"probe {index} fails on purpose")
+
+
+def sum_shared(handle, offset: float) -> float:
+    """The sum of a shared {"w": array} plus ``offset`` (tests that a Shared reaches every worker)."""
+    return float(handle.get()["w"].sum()) + offset

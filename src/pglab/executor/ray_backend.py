@@ -15,6 +15,7 @@ exactly what the first attempt would have.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,8 +33,21 @@ RETRIES = 3
 
 
 def quiet_environment() -> None:
+    """Loopback and no usage reports, also for the raylet and workers (they inherit the environment).
+
+    Ray reads ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER`` once, when it is first
+    imported: without it, ``_node_ip_address="127.0.0.1"`` is resolved back to
+    the machine's network address and every Ray process listens on all
+    interfaces.  If ray was imported before this ran, the constant is set too.
+    """
     for key, value in QUIET_ENV.items():
         os.environ.setdefault(key, value)
+    constants = sys.modules.get("ray._private.ray_constants")
+    if constants is not None and os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] == "0":
+        constants.ENABLE_RAY_CLUSTER = False
+
+
+quiet_environment()  # before anything imports ray
 
 
 def init_ray(workers: int) -> dict[str, Any]:
@@ -42,6 +56,8 @@ def init_ray(workers: int) -> dict[str, Any]:
     import ray
 
     address = os.environ.get("RAY_ADDRESS")
+    if not address:
+        quiet_environment()  # ``import ray`` above may have been the first
     if ray.is_initialized():
         return {"address": address or "local", "reused": True}
     common = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
