@@ -4,6 +4,7 @@
     pglab estimate  --env short_corridor --estimator reinforce_baseline --episodes 100
     pglab estimators                                         list the estimators
     pglab validate  [params.yaml]                            check params before a run
+    pglab plan      --profile paper --workers 2 16 128       units and wall time per stage on N workers
     pglab go gtp    --agent sl --checkpoint sl.pt            any Go agent as a GTP engine
 """
 
@@ -118,6 +119,28 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_plan(args) -> int:
+    from pathlib import Path
+
+    from pglab.config import ParamsError
+    from pglab.plan import format_plan, plan
+
+    if any(n < 1 for n in args.workers):
+        print("error: --workers takes integers >= 1", file=sys.stderr)
+        return 2
+    params_file = Path(args.params)
+    try:
+        plans = plan(params_file, args.profile, params_file.resolve().parent)
+    except ParamsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    import yaml
+
+    profile = args.profile or (yaml.safe_load(params_file.read_text()) or {}).get("profile", "default")
+    print(format_plan(plans, args.workers, profile))
+    return 0
+
+
 def _add_env_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", required=True, help="a built-in MDP: short_corridor, aliased_gridworld, garnet")
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="builder arguments, e.g. n_features=16")
@@ -147,6 +170,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validate params.yaml (with its profile) before a run")
     p.add_argument("params", nargs="?", default="params.yaml")
     p.set_defaults(fn=cmd_validate)
+
+    p = sub.add_parser("plan", help="units per stage and the estimated wall time on N workers (from measured costs)")
+    p.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")
+    p.add_argument("--profile", default=None, choices=["default", "tiny", "paper"],
+                   help="size this profile (default: the one params.yaml selects)")
+    p.add_argument("--workers", type=int, nargs="+", default=[2, 16, 128], metavar="N",
+                   help="worker counts to estimate for (default: 2 16 128)")
+    p.set_defaults(fn=cmd_plan)
 
     p = sub.add_parser("go", help="the AlphaGo phases on 9x9: `pglab go gtp --help`")
     go = p.add_subparsers(dest="go_command", required=True)

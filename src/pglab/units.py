@@ -236,9 +236,13 @@ class StageWork:
     ``waves``: rounds that must run one after another (go_rl's iterations: the
     units of wave i+1 need the weights wave i produced), each holding
     ``units_by_kind[k] / waves`` units of kind k; ``serial_kinds``: kinds whose
-    units run in the driver between waves (a training step).
+    units run in the driver between waves (a training step); ``size_by_kind``:
+    the work in one unit of a kind in any unit of measure (env steps, moves x
+    simulations), so a cost measured under one profile scales to another
+    (a kind without a size is assumed to cost the same in every profile).
     """
 
     units_by_kind: dict[str, int]
     waves: int = 1
     serial_kinds: tuple[str, ...] = ()
+    size_by_kind: dict[str, float] = field(default_factory=dict)

@@ -42,10 +42,16 @@ def deep_merge(base: dict, override: dict) -> dict:
     return out
 
 
-def load_params(path: str | Path = "params.yaml", profiles_dir: str | Path | None = None) -> dict:
-    """The validated params: params.yaml with its profile's overrides merged in."""
+def load_params(path: str | Path = "params.yaml", profiles_dir: str | Path | None = None,
+                profile: str | None = None) -> dict:
+    """The validated params: params.yaml with its profile's overrides merged in.
+
+    ``profile`` overrides the file's ``profile:`` (what ``pglab plan --profile`` sizes).
+    """
     path = Path(path)
     raw = read_yaml(path)
+    if profile is not None:
+        raw["profile"] = profile
     profile = raw.get("profile", "default")
     if profile not in PROFILES:
         raise ParamsError(f"{path}: profile: must be one of {', '.join(PROFILES)}, got {profile!r}")
