@@ -110,3 +110,22 @@ def test_dvc_temp_experiments_log_into_the_real_repository(tmp_path, monkeypatch
     temp = tmp_path / "repo" / ".dvc" / "tmp" / "exps" / "standalone" / "tmpab12"
     assert tracking_uri(temp) == f"sqlite:///{(tmp_path / 'repo' / 'mlflow.db').resolve()}"
     assert tracking_uri(tmp_path / "repo") == f"sqlite:///{(tmp_path / 'repo' / 'mlflow.db').resolve()}"
+
+
+def test_experiments_open_on_their_runs_and_runs_carry_the_dvc_experiment(store, tmp_path, monkeypatch):
+    monkeypatch.setenv("DVC_EXP_NAME", "lean-pika")
+    with StageTracker(tmp_path, "study", "study", {}, "h1", "tiny") as tr:
+        tr.end_child(tr.child("c", tags={}))
+    client = MlflowClient(tracking_uri=store)
+    assert client.get_experiment_by_name("study").tags["mlflow.experimentKind"] == "custom_model_development"
+    assert {r.data.tags["pglab.dvc_exp"] for r in _runs(store, "study")} == {"lean-pika"}
+
+
+def test_a_headline_becomes_flat_parent_metrics_with_legal_names():
+    from pglab.stage import headline_metrics
+
+    flat = headline_metrics({"ratio": {"garnet": {"value": 1.5, "lo": 1.2, "hi": 1.9}},
+                             "by_config": {"alpha=2^-12": 3.0}, "best": "mcts", "paper": {"elo": 2890},
+                             "flag": True, "missing": float("nan")})
+    assert flat == {"headline/ratio/garnet": 1.5, "headline/ratio/garnet/lo": 1.2, "headline/ratio/garnet/hi": 1.9,
+                    "headline/by_config/alpha_2_-12": 3.0}

@@ -13,6 +13,7 @@ stage with one line naming the unit (exit 1); the finished units stay stored.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from collections.abc import Callable
@@ -104,6 +105,31 @@ class StageContext:
         }
 
 
+def headline_metrics(headline: Any, prefix: str = "headline") -> dict[str, float]:
+    """The numbers of a metrics file's headline as flat MLflow metric names (``headline/a/b/value``)."""
+    out: dict[str, float] = {}
+    if isinstance(headline, dict):
+        for key, value in headline.items():
+            if key in ("paper", "source", "ci"):  # published anchors and prose, not this run's numbers
+                continue
+            out.update(headline_metrics(value, f"{prefix}/{key}"))
+    elif isinstance(headline, (int, float)) and not isinstance(headline, bool) and headline == headline:
+        # MLflow allows letters, digits, _ - . / and spaces in a metric name
+        out[re.sub(r"[^A-Za-z0-9_./ -]", "_", prefix.removesuffix("/value"))] = float(headline)
+    return out
+
+
+def log_headline(ctx: StageContext) -> None:
+    """The stage's headline on its parent run: the experiment list compares executions without children."""
+    from pglab.io import read_json
+    from pglab.tracking import metrics_path
+
+    path = metrics_path(ctx.root, ctx.stage)
+    if path.is_file():
+        ctx.tracker.parent.log_metrics(headline_metrics(read_json(path).get("headline")))
+        ctx.tracker.parent.flush()
+
+
 def run_stage(stage: str, body: Callable[[StageContext], None], description: str, experiment: str | None = None,
               argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=f"experiments/{stage}.py", description=description)
@@ -129,6 +155,7 @@ def run_stage(stage: str, body: Callable[[StageContext], None], description: str
                 ctx.prune_units()
             finally:
                 ctx.close()
+            log_headline(ctx)
     except (UnitFailed, ExecutorError) as e:
         # the unit's own traceback, then one line that names it
         if isinstance(e, UnitFailed) and e.details:

@@ -5,7 +5,10 @@
 - One experiment per stage family, a parent run per stage execution and child
   runs per unit of work (env, estimator, budget, seed, ...), all with the same
   metric names so the UI compares them side by side.
-- Tags on every run: git commit, dirty flag, DVC stage, params hash, profile.
+- Tags on every run: git commit, dirty flag, DVC stage, params hash, profile,
+  and the DVC experiment's name when ``dvc exp run`` set one (``DVC_EXP_NAME``).
+- Experiments are marked as model-training ones (``mlflow.experimentKind``), so
+  MLflow 3's UI opens on their runs, not on its GenAI view.
 - Metrics are buffered and sent with ``log_batch`` (≤ 1000 a call): one
   ``log_metric`` costs ~5 ms on this store.
 - A run never stays RUNNING: errors and SIGTERM end it FAILED / KILLED, and a
@@ -28,6 +31,8 @@ from pglab.tracking.provenance import git_commit, git_dirty
 T = TypeVar("T")
 
 TAG_STAGE = "pglab.dvc_stage"
+TAG_DVC_EXP = "pglab.dvc_exp"
+EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
 TAG_PID = "pglab.pid"
 TAG_HOST = "pglab.host"
 MAX_BATCH = 1000
@@ -162,6 +167,8 @@ class StageTracker:
             TAG_HOST: socket.gethostname(),
             "mlflow.source.git.commit": git_commit(self.root),
         }
+        if os.environ.get("DVC_EXP_NAME"):  # set by `dvc exp run`: a row of `dvc exp show` leads here
+            self.tags[TAG_DVC_EXP] = os.environ["DVC_EXP_NAME"]
         self.uri = tracking_uri(self.root)
         self.parent: Run | None = None
         self._open: list[Run] = []
@@ -194,14 +201,18 @@ class StageTracker:
 
     def _experiment_id(self) -> str:
         exp = _retry(lambda: self.client.get_experiment_by_name(self.experiment))
-        if exp is not None:
-            return exp.experiment_id
-        location = _artifact_location(self.uri, self.experiment)
-        try:
-            return _retry(lambda: self.client.create_experiment(self.experiment, artifact_location=location))
-        except Exception:
-            # Another process created it first.
-            return _retry(lambda: self.client.get_experiment_by_name(self.experiment)).experiment_id
+        if exp is None:
+            location = _artifact_location(self.uri, self.experiment)
+            try:
+                experiment_id = _retry(lambda: self.client.create_experiment(
+                    self.experiment, artifact_location=location, tags=dict([EXPERIMENT_KIND])))
+                return experiment_id
+            except Exception:
+                # Another process created it first.
+                exp = _retry(lambda: self.client.get_experiment_by_name(self.experiment))
+        if exp.tags.get(EXPERIMENT_KIND[0]) != EXPERIMENT_KIND[1]:  # a store made before the tag existed
+            _retry(lambda: self.client.set_experiment_tag(exp.experiment_id, *EXPERIMENT_KIND))
+        return exp.experiment_id
 
     def _sweep_stale_runs(self) -> None:
         """Mark KILLED the RUNNING runs of this stage whose process is gone (kill -9, power loss)."""
