@@ -129,3 +129,38 @@ def test_a_headline_becomes_flat_parent_metrics_with_legal_names():
                              "flag": True, "missing": float("nan")})
     assert flat == {"headline/ratio/garnet": 1.5, "headline/ratio/garnet/lo": 1.2, "headline/ratio/garnet/hi": 1.9,
                     "headline/by_config/alpha_2_-12": 3.0}
+
+
+def test_a_damaged_store_is_one_clear_error_naming_the_file(tmp_path, monkeypatch):
+    from pglab.tracking import TrackingError
+
+    db = tmp_path / "mlflow.db"
+    db.write_bytes(b"SQLite format 3\x00" + os.urandom(4096))  # a header and garbage: what a torn copy leaves
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{db}")
+    import re
+
+    pattern = re.escape(f"{db}: the MLflow store cannot be read") + ".*" + re.escape(f"mv {db} {db}.damaged")
+    with pytest.raises(TrackingError, match=pattern):
+        with StageTracker(tmp_path, "study", "study", {}, "h1", "tiny"):
+            pass
+
+
+def test_a_store_copied_from_another_checkout_is_refused_naming_both_paths(tmp_path, monkeypatch):
+    import shutil
+
+    from pglab.tracking import TrackingError
+
+    original, copy = tmp_path / "original", tmp_path / "copy"
+    original.mkdir()
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{original / 'mlflow.db'}")
+    with StageTracker(original, "study", "study", {}, "h1", "tiny"):
+        pass
+    shutil.copytree(original, copy)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{copy / 'mlflow.db'}")
+    import re
+
+    both = re.escape(f"{original / 'mlartifacts' / 'study'}, not beside this store ({copy / 'mlartifacts' / 'study'})")
+    with pytest.raises(TrackingError, match=both):
+        with StageTracker(copy, "study", "study", {}, "h1", "tiny"):
+            pass
+    assert not (original / "mlartifacts").exists() or not any((original / "mlartifacts").rglob("*.json"))

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from pglab.config import ParamsError, load_params, params_hash
 from pglab.executor import Executor, ExecutorError, UnitFailed, from_env
-from pglab.tracking import StageTracker, repo_root
+from pglab.tracking import StageTracker, TrackingError, repo_root
 from pglab.units import RunSummary, Unit, UnitStore, run_units
 
 
@@ -156,6 +156,9 @@ def run_stage(stage: str, body: Callable[[StageContext], None], description: str
             finally:
                 ctx.close()
             log_headline(ctx)
+    except TrackingError as e:
+        print(f"error: {stage}: {e}", file=sys.stderr)
+        return 1
     except (UnitFailed, ExecutorError) as e:
         # the unit's own traceback, then one line that names it
         if isinstance(e, UnitFailed) and e.details:

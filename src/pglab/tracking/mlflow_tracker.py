@@ -79,6 +79,40 @@ def _artifact_location(uri: str, experiment: str) -> str | None:
     return (db.parent / "mlartifacts" / experiment).as_uri()
 
 
+class TrackingError(RuntimeError):
+    """The MLflow store cannot be used as it is (damaged, or another checkout's): the message says what to do."""
+
+
+def _store_file(uri: str) -> Path | None:
+    return Path(uri.removeprefix("sqlite:///")).resolve() if uri.startswith("sqlite:///") else None
+
+
+def _check_artifact_location(uri: str, experiment: str, location: str) -> None:
+    """Refuse a local store whose artifacts live in another checkout (a copied ``mlflow.db``).
+
+    MLflow keeps an experiment's artifact location as an absolute path: after
+    ``cp -a`` of a checkout, the copy's runs would write into the original's
+    ``mlartifacts/``.
+    """
+    expected = _artifact_location(uri, experiment)
+    if expected is None or not location.startswith("file://") or location == expected:
+        return
+    db = _store_file(uri)
+    raise TrackingError(
+        f"{db}: experiment {experiment!r} keeps its artifacts in {location.removeprefix('file://')}, not beside this "
+        f"store ({expected.removeprefix('file://')}): the store was copied from another checkout. Move it away "
+        f"(mv {db} {db}.copied) to start a fresh one here, or point MLFLOW_TRACKING_URI at the original's store.")
+
+
+def _damaged(uri: str, error: Exception) -> TrackingError:
+    db = _store_file(uri)
+    where = str(db) if db else uri
+    return TrackingError(
+        f"{where}: the MLflow store cannot be read ({type(error).__name__}: {str(error).splitlines()[0][:200]}). "
+        + (f"If the file is damaged, move it away (mv {db} {db}.damaged) to start a fresh store; the runs in it "
+           "are lost, metrics/, plots/ and data/ are not." if db else "Is the tracking server up?"))
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -177,9 +211,14 @@ class StageTracker:
     def __enter__(self) -> "StageTracker":
         from mlflow.tracking import MlflowClient
 
-        self.client = MlflowClient(tracking_uri=self.uri)
-        self.experiment_id = self._experiment_id()
-        self._sweep_stale_runs()
+        try:
+            self.client = MlflowClient(tracking_uri=self.uri)
+            self.experiment_id = self._experiment_id()
+            self._sweep_stale_runs()
+        except TrackingError:
+            raise
+        except Exception as e:  # sqlite "database disk image is malformed", "file is not a database", ...
+            raise _damaged(self.uri, e) from e
         run = _retry(
             lambda: self.client.create_run(
                 self.experiment_id, run_name=f"{self.stage}", tags={**self.tags, "pglab.role": "parent"}
@@ -210,6 +249,7 @@ class StageTracker:
             except Exception:
                 # Another process created it first.
                 exp = _retry(lambda: self.client.get_experiment_by_name(self.experiment))
+        _check_artifact_location(self.uri, self.experiment, exp.artifact_location)
         if exp.tags.get(EXPERIMENT_KIND[0]) != EXPERIMENT_KIND[1]:  # a store made before the tag existed
             _retry(lambda: self.client.set_experiment_tag(exp.experiment_id, *EXPERIMENT_KIND))
         return exp.experiment_id
