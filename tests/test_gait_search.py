@@ -78,3 +78,18 @@ def test_state_round_trip_and_validation():
         run_method("central", 0, 100, state=st.to_dict())
     with pytest.raises(ValueError, match="epsilon"):
         SearchConfig(epsilon=(0.1,) * 11 + (0.0,))
+
+
+def test_a_given_evaluator_is_used_and_must_match_eval_config():
+    from pglab.gait.evaluate import Evaluator
+
+    evaluator = Evaluator(TINY, n_threads=1)
+    try:
+        cfg = SearchConfig()
+        budget = cfg.cost("kohl_stone")
+        assert run_method("kohl_stone", 2, budget, cfg, TINY, evaluator=evaluator) == \
+            run_method("kohl_stone", 2, budget, cfg, TINY, n_threads=2)
+        with pytest.raises(ValueError, match="another EvalConfig"):
+            run_method("kohl_stone", 2, budget, cfg, SHORT, evaluator=evaluator)
+    finally:
+        evaluator.close()

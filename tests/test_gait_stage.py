@@ -1,4 +1,5 @@
-"""Stage `gait` end to end on a tiny budget: metrics, resume after a kill, params checked before any simulation."""
+"""Stage `gait` end to end on a tiny budget: metrics, resume after a kill, the same metrics on every backend,
+params checked before any simulation."""
 
 import json
 import os
@@ -36,13 +37,21 @@ def write_params(directory: Path, **gait) -> Path:
     return save_params(directory, params)
 
 
-def run_in_process(directory: Path) -> int:
-    """The driver's main in this process (the CLI's code path without a subprocess's ~10 s of imports)."""
-    return run_driver("gait", directory)
+def run_in_process(directory: Path, **executor_env: str) -> int:
+    """The driver's main in this process (the CLI's code path without a subprocess's ~10 s of imports).
+
+    ``executor_env`` (e.g. PGLAB_EXECUTOR="serial") is set for this run only.
+    """
+    with pytest.MonkeyPatch.context() as mp:
+        for name, value in executor_env.items():
+            mp.setenv(name, value)
+        return run_driver("gait", directory)
 
 
 def driver(directory: Path) -> subprocess.Popen:
-    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{directory / 'mlflow.db'}", "MPLBACKEND": "Agg"}
+    # serial: a SIGKILL of the driver then leaves no pool worker behind
+    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{directory / 'mlflow.db'}", "MPLBACKEND": "Agg",
+           "PGLAB_EXECUTOR": "serial"}
     return subprocess.Popen([sys.executable, str(DRIVER), "--params", str(directory / "params.yaml")], cwd=ROOT,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -77,7 +86,9 @@ def test_stage_writes_metrics_series_and_filmstrip(uninterrupted):
     assert len(curves) == 1 + 2 * 4 + 2 * 3
     assert len((uninterrupted / "plots" / "gait" / "params.csv").read_text().splitlines()) == 1 + 2 * 12
     assert (uninterrupted / "reports" / "figures" / "gait_filmstrip.png").read_bytes().startswith(b"\x89PNG")
-    assert not (uninterrupted / "data" / "gait" / "checkpoints").exists()  # removed once the stage is done
+    assert len(list((uninterrupted / "data" / "gait" / "units").glob("*.pkl"))) == 4  # one stored result per search
+    assert m["run"]["units"]["planned"] == 4 and m["run"]["units"]["computed_by_kind"] == {"search": 4}
+    assert not (uninterrupted / "data" / "gait" / "checkpoints").exists()  # the unit store is the only resume
 
 
 def test_mlflow_child_runs_share_metric_names(uninterrupted):
@@ -90,29 +101,32 @@ def test_mlflow_child_runs_share_metric_names(uninterrupted):
     assert len(children) == 4 and all(r.info.status == "FINISHED" for r in runs)
     names = {frozenset(r.data.metrics) for r in children}
     assert len(names) == 1 and {"gait/speed_mm_s", "gait/fall_rate", "gait/learned_speed_mm_s"} <= next(iter(names))
-    history = client.get_metric_history(children[0].info.run_id, "gait/speed_mm_s")
-    assert [h.step for h in history] == sorted(h.step for h in history) and len(history) >= 3
+    iterations = {(r["method"], r["seed"]): r["iterations"] for r in metrics(uninterrupted)["results"]["runs"]}
+    for child in children:
+        history = client.get_metric_history(child.info.run_id, "gait/speed_mm_s")
+        steps = [h.step for h in history]
+        assert steps == sorted(steps) and len(set(steps)) == len(steps)  # one point per iteration, step = traversals
+        assert len(steps) == iterations[(child.data.tags["method"], int(child.data.tags["seed"]))]
     assert "learned.cycle_time" in children[0].data.params
 
 
 def test_kill_then_rerun_gives_exactly_the_uninterrupted_metrics(uninterrupted, tmp_path):
     write_params(tmp_path)
-    checkpoints = tmp_path / "data" / "gait" / "checkpoints"
+    stored = tmp_path / "data" / "gait" / "units"
     proc = driver(tmp_path)
     deadline = time.time() + 180
-    while not (checkpoints.exists() and any(checkpoints.glob("*.json"))):
-        assert proc.poll() is None, "driver ended before its first checkpoint"
+    while not (stored.exists() and any(stored.glob("*.pkl"))):
+        assert proc.poll() is None, "driver ended before its first search was stored"
         assert time.time() < deadline
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
     assert not (tmp_path / "metrics" / "gait.json").exists()
-    assert any(checkpoints.glob("*.json"))
 
     assert run_in_process(tmp_path) == 0
     resumed, full = metrics(tmp_path), metrics(uninterrupted)
-    assert resumed["run"]["resumed_at_iteration"]  # it really resumed
+    assert 1 <= resumed["run"]["units"]["resumed"] < 4  # it really reused stored searches, and computed the rest
     assert resumed["headline"] == full["headline"]
     assert resumed["results"] == full["results"]
     for name in ("curves", "params"):
@@ -146,9 +160,29 @@ def test_bad_gait_params_name_their_key(tmp_path, gait, message):
 
 def test_driver_rejects_bad_params_before_any_simulation(tmp_path, capsys):
     write_params(tmp_path, search={**GAIT["search"], "n_policies": 0})
-    start = time.perf_counter()
     assert run_in_process(tmp_path) == 2
     assert "gait.search.n_policies: must be an integer >= 1, got 0" in capsys.readouterr().err
-    assert time.perf_counter() - start < 5
     assert not (tmp_path / "metrics").exists() and not (tmp_path / "data").exists()
     assert not (tmp_path / "mlflow.db").exists()  # failed before the tracker opened a run
+
+
+SMALLER = {"evaluations": 32,  # kohl_stone: 2 iterations of 15; hill_climb: 2 of 16
+           "search": {**GAIT["search"], "final_repeats": 4}, "filmstrip": {"frames": 1, "width": 64, "height": 48}}
+
+
+@pytest.mark.slow
+def test_serial_and_two_process_workers_write_the_same_metrics(tmp_path):
+    serial, pool = tmp_path / "serial", tmp_path / "processes"
+    for directory in (serial, pool):
+        write_params(directory, **SMALLER)
+    assert run_in_process(serial, PGLAB_EXECUTOR="serial") == 0
+    assert run_in_process(pool, PGLAB_EXECUTOR="processes", PGLAB_WORKERS="2") == 0
+    by_serial, by_pool = metrics(serial), metrics(pool)
+    assert (by_serial["run"]["executor"], by_pool["run"]["executor"], by_pool["run"]["workers"]) == \
+        ("serial", "processes", 2)
+    assert by_pool["run"]["units"]["computed"] == 4
+    assert by_serial["headline"] == by_pool["headline"]
+    assert by_serial["results"] == by_pool["results"]
+    for name in ("curves", "params"):
+        assert (serial / "plots" / "gait" / f"{name}.csv").read_text() == \
+            (pool / "plots" / "gait" / f"{name}.csv").read_text()

@@ -95,7 +95,7 @@ def _check_gait(value: Any, path: str) -> dict:
             "methods": List(Str(choices=_methods), min_len=1, unique=True),
             "seeds": Int(min=1),
             "evaluations": Int(min=1),
-            "threads": Int(min=0),  # 0 = every CPU this process may use
+            "threads": Int(min=0),  # rollout threads per search; 0 = this worker's share of the CPUs
             "search": SEARCH,
             "evaluation": EVALUATION,
             "filmstrip": FILMSTRIP,

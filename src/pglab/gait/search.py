@@ -208,6 +208,7 @@ def run_method(
     state: dict | None = None,
     on_iteration: Callable[[dict, dict], None] | None = None,
     n_threads: int | None = None,
+    evaluator: Evaluator | None = None,
 ) -> dict:
     """Run (or resume) one search until the next iteration would exceed `evaluations`.
 
@@ -220,7 +221,12 @@ def run_method(
         state: a dict from a previous `on_iteration` call to resume from.
         on_iteration: called as on_iteration(state_dict, record) after every
             iteration (checkpoint, log); state_dict is JSON-serialisable.
-        n_threads: rollout threads (default: available CPUs).
+        n_threads: rollout threads (default: available CPUs); the results do
+            not depend on it (every traversal runs on its own MjData from a
+            full-physics start state, whichever thread takes it).
+        evaluator: the Evaluator to run the traversals on (e.g. a worker's
+            cached one); its config must be `eval_config` when both are given.
+            Default: the shared one for (eval_config, n_threads).
     Returns:
         {"method", "seed", "param_names", "theta_start", "theta_final",
          "evaluations", "iterations", "falls", "fall_rate", "records",
@@ -236,7 +242,10 @@ def run_method(
         raise ValueError(
             f"evaluations={evaluations} is less than one {method} iteration ({search.cost(method)} traversals)"
         )
-    evaluator = default_evaluator(eval_config, n_threads)
+    if evaluator is None:
+        evaluator = default_evaluator(eval_config, n_threads)
+    elif eval_config is not None and evaluator.config != eval_config:
+        raise ValueError("evaluator was built for another EvalConfig than eval_config")
     if state is None:
         st = SearchState.start(method, seed, np.asarray(search.theta_start))
     else:
