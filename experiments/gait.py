@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import sys
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from pglab.gait.gait import PARAM_NAMES
@@ -71,7 +72,7 @@ def track_search(ctx: StageContext, unit: Unit, result: dict, resumed: bool) -> 
     ctx.tracker.end_child(run)
 
 
-def write_filmstrip(ctx: StageContext, best: dict[str, Any]):
+def write_filmstrip(ctx: StageContext, best: dict[str, Any]) -> Path:
     """The start gait and the best learned one, rendered to reports/figures/gait_filmstrip.png."""
     _, evaluation = configs(ctx.section)
     film = ctx.section["filmstrip"]

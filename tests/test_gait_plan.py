@@ -1,5 +1,7 @@
 """Stage gait's plan: one unit per (method, seed), work() without building them, thread counts that change no result."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -49,7 +51,7 @@ def test_rollout_threads_are_the_param_or_this_workers_share(monkeypatch):
     monkeypatch.setenv("PGLAB_WORKERS", "64")
     assert rollout_threads(0) == 1  # many workers: one thread each, never zero
     monkeypatch.setenv("PGLAB_EXECUTOR", "serial")
-    assert rollout_threads(0) == len(__import__("os").sched_getaffinity(0))
+    assert rollout_threads(0) == len(os.sched_getaffinity(0))
 
 
 def test_search_result_does_not_depend_on_rollout_threads():

@@ -7,6 +7,7 @@ Modules, one job each:
     evaluate    batched noisy traversals (speed in mm/s, falls)
     env         the traversal as a batched TorchRL EnvBase
     search      Kohl-Stone and baseline searches with resumable state
+    plan        stage gait as units of work: one per (method, seed) search
     render      offscreen filmstrip frames
 
 Importing this package imports nothing heavy; import the submodules.
