@@ -77,7 +77,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - learning
     outs:
-      # checkpoints/ (only while a killed run waits to be resumed)
+      # units/ (the stored units: a rerun computes only what is missing or changed)
       - data/learning:
           persist: true
     metrics:
@@ -128,7 +128,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - gait
     outs:
-      # checkpoints/ (only while a killed run waits to be resumed), learned/, runs.json
+      # units/ (the stored searches: the only resume), learned/, runs.json
       - data/gait:
           persist: true
       - reports/figures/gait_filmstrip.png:

@@ -113,7 +113,7 @@ gait:
   seeds: 3             # runs per method, seeded seed, seed+1, ...; CIs are t intervals over them
   evaluations: 960     # traversals per run (paper: ~1000); 960 = 64 x 15 = 40 x 24 = 60 x 16, so every
                        # method spends exactly the budget
-  threads: 0           # rollout threads (0 = every CPU); one batch = one iteration's policies
+  threads: 0           # rollout threads (0 = this worker's share of the CPUs: 1 per search with 2 workers on 2 cores; never changes a result); one batch = one iteration's policies
   search:
     eta: 2.0           # step in epsilon-units on the normalised A (as usually quoted for the paper)
     n_policies: 15     # t: perturbed policies per iteration (paper: 15)
