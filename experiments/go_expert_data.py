@@ -1,10 +1,11 @@
 """DVC stage ``go_expert_data``: GNU Go self-play games as AlphaGo's "human expert" data (SPEC section 8).
 
 Reads ``go_expert_data`` from params.yaml and plays ``n_games`` GNU Go
-self-play games with ``pglab.go.selfplay_data.generate_games`` over the cores.
-Each game's SGF is written atomically as it ends, and a re-run after a kill
-plays only the missing games (a game depends on (seed, index) alone), so the
-resumed stage writes the same tables and metrics as an uninterrupted one.
+self-play games, one unit of work per game (``pglab.go.selfplay_data``), on
+the executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``).
+Each game's SGF is written as it arrives; finished games are kept in the unit
+store (data/go/expert/units/), so a re-run after a kill plays only the games
+that were in flight, and writes the same tables and metrics.
 
 Writes data/go/expert/{sgf/, train.npz, test.npz} (split by game) and
 metrics/go_expert_data.json.
@@ -14,12 +15,10 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
-from tqdm import tqdm
-
-from pglab.go.board import board_to_ascii, board_from_state, make_game, state_from_moves
-from pglab.go.selfplay_data import generate_games
-from pglab.go.sgf import read_sgf
+from pglab.go.selfplay_data import expert_metrics, plan_games, save_tables, sgf_path
+from pglab.go.sgf import write_sgf
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_stage_metrics
 
@@ -27,44 +26,29 @@ STAGE = "go_expert_data"
 OUT = ("data", "go", "expert")
 
 
-def sample_game(out_dir, board_size: int, komi: float) -> dict:
-    """Game 0's moves, result and final position (ASCII rows) for the report's board diagram."""
-    rec = read_sgf(out_dir / "sgf" / "game_00000.sgf")
-    state = state_from_moves(make_game(board_size, komi), rec.moves)
-    return {"game": 0, "result": rec.result, "moves": list(rec.moves), "opening_moves": rec.info.get("opening_moves"),
-            "final_board": board_to_ascii(board_from_state(state, board_size)).splitlines()}
-
-
 def body(ctx: StageContext) -> None:
     p = ctx.section
-    workers = p["workers"] or len(os.sched_getaffinity(0))
     out_dir = ctx.root.joinpath(*OUT)
-    with tqdm(total=p["n_games"], desc=STAGE, unit="game", file=sys.stderr) as bar:
-        def progress(done: int, total: int) -> None:
-            bar.update(done - bar.n)
+    ctx.data_dir = out_dir  # the unit store lives in the stage's persistent DVC output
+    units = plan_games(p["n_games"], p["level"], p["board_size"], p["komi"], ctx.seed, p["opening_moves"])
 
-        summary = generate_games(p["n_games"], p["level"], p["board_size"], p["komi"], ctx.seed, workers, out_dir,
-                                 tuple(p["opening_moves"]), p["test_fraction"], progress,
-                                 opening_in_tables=p.get("opening_in_tables", True))
-    headline = {
-        "games": summary["n_games"],
-        "usable_games": summary["n_usable_games"],
-        "positions_train": summary["n_positions_train"],
-        "positions_test": summary["n_positions_test"],
-        "black_win_rate": summary["black_win_rate"],
-        "mean_moves": summary["mean_moves"],
-        "board_size": p["board_size"],
-        "gnugo_level": p["level"],
-    }
-    results = {"white_win_rate": summary["white_win_rate"],
-               "sample_game": sample_game(out_dir, p["board_size"], p["komi"]),
-               "paths": {k: os.path.relpath(v, ctx.root) for k, v in summary["paths"].items()}}
+    def write_game(unit, record, resumed: bool) -> None:
+        # resumed games too: the SGFs are outputs, complete whatever the store held
+        write_sgf(sgf_path(out_dir, unit.meta["index"]), record)
+
+    started = time.perf_counter()
+    records = list(ctx.run_units(units, on_result=write_game, what="game").values())
+    seconds = time.perf_counter() - started
+    tables = save_tables(records, out_dir, ctx.seed, p["test_fraction"], p.get("opening_in_tables", True))
+    headline, results = expert_metrics(records, tables, p["level"], p["board_size"])
+    results["paths"] = {name: os.path.relpath(path, ctx.root) for name, path in tables["paths"].items()}
+    played = ctx.units_summary.computed
+    games_per_second = played / seconds if played else float("nan")
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in headline.items()})
-    ctx.tracker.parent.log_metrics({"go/games_per_second": summary["games_per_second"]})
+    ctx.tracker.parent.log_metrics({"go/games_per_second": games_per_second})
     write_stage_metrics(ctx.root, STAGE, headline, results,
-                        ctx.run_info(workers=workers, seconds=round(summary["seconds"], 3),
-                                     games_per_second=summary["games_per_second"],
-                                     games_resumed=summary["n_games_resumed"]))
+                        ctx.run_info(seconds=round(seconds, 3), games_per_second=games_per_second,
+                                     games_resumed=ctx.units_summary.resumed))
 
 
 if __name__ == "__main__":

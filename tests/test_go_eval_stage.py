@@ -1,5 +1,6 @@
 """Stage ``go_eval`` end to end on a tiny 7x7 budget with small untrained networks: metrics, SGF games,
-resume after a lost game file, and bad params failing first with the key named."""
+resume from the unit store, the same games serial and over two processes, and bad params failing first
+with the key named."""
 
 import json
 from pathlib import Path
@@ -27,7 +28,7 @@ EVAL = {
              "reuse_tree": True},
     "gnugo_levels": [1], "games_per_pair": 1, "skip_pairs": [["random", "mcts_lambda_1"]],
     "policy_sampling": True, "rollout_impl": "numpy",
-    "elo": {"anchor_rating": 100.0, "bootstrap": 50, "ridge": 0.001}, "workers": 2,
+    "elo": {"anchor_rating": 100.0, "bootstrap": 50, "ridge": 0.001},
 }
 NAMES = ["random", "sl", "rl", "mcts_lambda_0", "mcts_lambda_1", "gnugo_l1"]
 
@@ -50,14 +51,18 @@ def metrics(d: Path) -> dict:
     return stage_metrics(d, "go_eval")
 
 
-@pytest.fixture(scope="module")
-def stage(tmp_path_factory):
-    d = tmp_path_factory.mktemp("go_eval")
+def save_networks(d: Path) -> None:
     torch.manual_seed(0)
     save_checkpoint(d / "ck" / "sl.pt", PolicyNet(board_size=7, filters=8, layers=3))
     save_checkpoint(d / "ck" / "rl.pt", PolicyNet(board_size=7, filters=8, layers=3))
     save_checkpoint(d / "ck" / "value.pt", ValueNet(board_size=7, filters=8, layers=3, hidden=16))
     save_checkpoint(d / "ck" / "rollout.pt", RolloutPolicy())
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    d = tmp_path_factory.mktemp("go_eval")
+    save_networks(d)
     write_params(d)
     assert run_driver(d) == 0
     return d
@@ -85,13 +90,38 @@ def test_stage_writes_elo_with_cis_games_and_sgf(stage):
     assert rows[0].startswith("entrant,") and len(rows) == len(NAMES) + 1
 
 
-def test_stage_resumes_from_its_sgf_files(stage):
+def test_stage_resumes_from_its_unit_store(stage):
+    # As if killed while game 3 was in flight: only game 3 is played again, and its SGF written again.
     before = metrics(stage)
-    next((stage / "data" / "go" / "eval" / "sgf").glob("game_0003_*.sgf")).unlink()
+    out = stage / "data" / "go" / "eval"
+    stored = list((out / "units").glob("game_00003_*.pkl"))
+    assert len(stored) == 1
+    stored[0].unlink()
+    sgf = next((out / "sgf").glob("game_0003_*.sgf"))
+    sgf.unlink()
     assert run_driver(stage) == 0
     after = metrics(stage)
-    assert after["run"]["games_played_now"] == 1
+    assert after["run"]["games_played_now"] == 1 and after["run"]["units"]["resumed"] == before["headline"]["games"] - 1
     assert after["headline"] == before["headline"] and after["results"] == before["results"]
+    assert sgf.is_file()
+
+
+@pytest.mark.slow
+def test_games_are_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
+    # A game is a function of its setup and job only: cached models and GNU Go engines carry nothing over.
+    section = {**EVAL, "policies": ["sl"], "lambdas": [0.5], "games_per_pair": 2, "skip_pairs": []}
+    out = {}
+    for backend, workers in (("serial", "1"), ("processes", "2")):
+        d = tmp_path / backend
+        save_networks(d)
+        write_params(d, section)
+        monkeypatch.setenv("PGLAB_EXECUTOR", backend)
+        monkeypatch.setenv("PGLAB_WORKERS", workers)
+        assert run_driver(d) == 0
+        m = metrics(d)
+        assert m["run"]["executor"] == backend and m["run"]["games_played_now"] == 6
+        out[backend] = (m["headline"], m["results"])
+    assert out["serial"] == out["processes"]
 
 
 def test_bad_params_name_the_key(tmp_path):
@@ -123,7 +153,9 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
 
     import numpy as np
 
-    from pglab.go.tournament import Setup, run_games, schedule
+    from pglab.executor.serial import SerialExecutor
+    from pglab.go.tournament import Setup, plan_games, schedule
+    from pglab.units import run_units
 
     calls = []
 
@@ -144,21 +176,32 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
     setup = Setup(entrants={"mcts_lambda_1": {"kind": "mcts", "lam": 1.0, "prior": "sl"}, "random": {"kind": "random"}},
                   checkpoints={k: str(v) for k, v in ck.items()}, board_size=5, komi=0.5,
                   mcts={"simulations": 4, "batch_size": 4}, rollout_impl="fast")
-    records = run_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0), workers=1)
+    with SerialExecutor() as executor:
+        records = list(run_units(plan_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0)), executor,
+                                 store=None).values())
     assert records[0].result
     assert calls[0] == ("load", "ro.pt", 0.5) and any(c[0] == "playout" for c in calls)
 
 
-def test_fingerprint_changes_with_the_checkpoint_weights(tmp_path):
-    # A game stored before the networks were retrained must not be taken for a game of the new ones.
-    from pglab.go.tournament import Setup, schedule
+def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_path):
+    # A game stored before its networks were retrained must not be taken for a game of the new ones;
+    # a game without networks keeps its stored result.
+    from pglab.go.tournament import Setup, plan_games, schedule
+    from pglab.units import fingerprint
 
     torch.manual_seed(0)
     path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
-    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"}},
+    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
                   checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
-    job = schedule(["sl", "random"], 1, seed=0)[0]
-    before = setup.fingerprint(job)
-    assert setup.fingerprint(job) == before  # stable for the same files
+    jobs = schedule(["sl", "random", "gnugo_l1"], 1, seed=0)
+
+    def prints():
+        return {u.key: fingerprint(u) for u in plan_games(setup, jobs)}
+
+    before = prints()
+    assert prints() == before  # stable for the same files
     save_checkpoint(path, PolicyNet(board_size=5, filters=4, layers=2))  # retrained: new weights
-    assert setup.fingerprint(job) != before
+    after = prints()
+    changed = {key for key in before if before[key] != after[key]}
+    assert changed == {key for key in before if "/sl-vs-" in key or "-vs-sl" in key}
+    assert len(changed) == 2

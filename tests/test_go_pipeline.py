@@ -10,9 +10,11 @@ from pglab.go.dataset import load_table, positions_from_records, save_table, spl
 from pglab.go.gtp_client import GtpClient, gnugo_available
 from pglab.go.measure import phase1_metrics, rollout_accuracy, sl_accuracy, winrate_vs_gnugo
 from pglab.go.rollout import RolloutConfig, train_rollout
-from pglab.go.selfplay_data import game_seed, generate_games, play_expert_game
+from pglab.executor.serial import SerialExecutor
+from pglab.go.selfplay_data import game_seed, plan_games, play_expert_game, play_game_unit, save_tables, sgf_path
 from pglab.go.record import GameRecord
-from pglab.go.sgf import read_sgf
+from pglab.go.sgf import read_sgf, write_sgf
+from pglab.units import run_units
 from pglab.go.train_sl import SLConfig, train_sl
 
 needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
@@ -20,9 +22,14 @@ needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found
 
 @pytest.fixture(scope="module")
 def expert_data(tmp_path_factory):
+    # what the go_expert_data driver does: the plan's games, their SGFs, the tables
     out = tmp_path_factory.mktemp("expert")
-    summary = generate_games(n_games=12, level=1, board_size=7, komi=7.5, seed=11, workers=2, out_dir=out,
-                             opening_moves=(2, 3), test_fraction=0.25)
+    units = plan_games(n_games=12, level=1, board_size=7, komi=7.5, seed=11, opening_moves=(2, 3))
+    with SerialExecutor() as executor:
+        records = list(run_units(units, executor, store=None).values())
+    for unit, record in zip(units, records):
+        write_sgf(sgf_path(out, unit.meta["index"]), record)
+    summary = save_tables(records, out, seed=11, test_fraction=0.25)
     return out, summary
 
 
@@ -30,7 +37,7 @@ def expert_data(tmp_path_factory):
 @needs_gnugo
 def test_expert_data_files(expert_data):
     out, summary = expert_data
-    assert summary["n_games"] == 12 and summary["games_per_second"] > 0
+    assert summary["n_usable_games"] <= 12
     sgfs = sorted((out / "sgf").glob("*.sgf"))
     assert len(sgfs) == 12
     train, test = load_table(out / "train.npz"), load_table(out / "test.npz")
@@ -46,19 +53,19 @@ def test_expert_data_files(expert_data):
 
 @pytest.mark.gnugo
 @needs_gnugo
-def test_generate_games_resumes_after_a_kill(expert_data, tmp_path):
-    out, summary = expert_data
-    copy = tmp_path / "resumed"
-    (copy / "sgf").mkdir(parents=True)
-    for path in sorted((out / "sgf").glob("*.sgf"))[:10]:       # as if killed after 10 games
-        (copy / "sgf" / path.name).write_bytes(path.read_bytes())
-    (copy / "sgf" / "game_00003.sgf").write_bytes(b"(;GM[1]SZ[7];B[")  # a damaged file is replayed
-    again = generate_games(n_games=12, level=1, board_size=7, komi=7.5, seed=11, workers=1, out_dir=copy,
-                           opening_moves=(2, 3), test_fraction=0.25)
-    assert again["n_games_resumed"] == 9
-    for name in ("train.npz", "test.npz"):
-        a, b = load_table(out / name), load_table(copy / name)
-        assert np.array_equal(a.moves, b.moves) and np.array_equal(a.game_id, b.game_id)
+def test_a_game_unit_does_not_depend_on_the_games_its_engine_played_before():
+    # A worker's cached engine is reset and reseeded per game: game 2 after games 0 and 1 is game 2 alone.
+    from pglab.executor.base import clear_cache
+
+    args = dict(seed=4, level=1, board_size=5, komi=0.5, opening_moves=(1, 2))
+    try:
+        after_others = [play_game_unit(index=i, **args) for i in (0, 1, 2)][-1]
+        clear_cache()  # a fresh worker
+        alone = play_game_unit(index=2, **args)
+    finally:
+        clear_cache()
+    assert alone.moves == after_others.moves and alone.result == after_others.result
+    assert alone.info["seed"] == game_seed(4, 2)
 
 
 @pytest.mark.gnugo

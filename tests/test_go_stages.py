@@ -13,8 +13,7 @@ from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
-EXPERT = {"n_games": 16, "level": 1, "board_size": 7, "komi": 5.5, "opening_moves": [1, 3], "test_fraction": 0.25,
-          "workers": 2}
+EXPERT = {"n_games": 16, "level": 1, "board_size": 7, "komi": 5.5, "opening_moves": [1, 3], "test_fraction": 0.25}
 ROLLOUT = {"epochs": 2, "batch_size": 256, "lr": 0.05, "l2": 0.00001, "tactical": False}
 SL = {
     "sl": {"filters": 16, "layers": 3, "first_kernel": 5, "epochs": 2, "batch_size": 64, "lr": 0.003,
@@ -57,13 +56,37 @@ def test_expert_data_writes_games_tables_and_metrics(stages):
     assert len(m["results"]["sample_game"]["final_board"]) == EXPERT["board_size"]
 
 
-def test_expert_data_resumes_from_its_sgf_files(stages):
+def test_expert_data_resumes_from_its_unit_store(stages):
+    # As if killed while game 3 was in flight: only game 3 is played again, and its SGF written again.
     before = metrics(stages, "go_expert_data")
-    (stages / "data" / "go" / "expert" / "sgf" / "game_00003.sgf").unlink()
+    expert = stages / "data" / "go" / "expert"
+    stored = list((expert / "units").glob("game_00003-*.pkl"))
+    assert len(stored) == 1
+    stored[0].unlink()
+    (expert / "sgf" / "game_00003.sgf").unlink()
     assert run_driver("go_expert_data", stages) == 0
     after = metrics(stages, "go_expert_data")
-    assert after["run"]["games_resumed"] == EXPERT["n_games"] - 1
+    assert after["run"]["games_resumed"] == EXPERT["n_games"] - 1 and after["run"]["units"]["computed"] == 1
     assert after["headline"] == before["headline"] and after["results"] == before["results"]
+    assert (expert / "sgf" / "game_00003.sgf").is_file()
+
+
+@pytest.mark.gnugo
+def test_expert_data_is_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
+    # A game is a function of (seed, index) only: not of the worker it lands on nor of what that worker played.
+    expert = {**EXPERT, "n_games": 6, "board_size": 5, "komi": 0.5}
+    out = {}
+    for backend, workers in (("serial", "1"), ("processes", "2")):
+        directory = tmp_path / backend
+        write_params(directory, expert=expert)
+        monkeypatch.setenv("PGLAB_EXECUTOR", backend)
+        monkeypatch.setenv("PGLAB_WORKERS", workers)
+        assert run_driver("go_expert_data", directory) == 0
+        m = metrics(directory, "go_expert_data")
+        assert m["run"]["executor"] == backend and m["run"]["units"]["computed"] == expert["n_games"]
+        sgfs = sorted((directory / "data" / "go" / "expert" / "sgf").glob("*.sgf"))
+        out[backend] = (m["headline"], m["results"], [f.read_bytes() for f in sgfs])
+    assert out["serial"] == out["processes"]
 
 
 def test_rollout_stage_metrics_checkpoint_and_curve(stages):

@@ -89,5 +89,4 @@ go_eval:
   skip_pairs: [[random, mcts_lambda_1]]
   elo:
     bootstrap: 100
-  workers: 1           # 5 short games: spawning workers (torch imports) costs more than it saves
 report: {}

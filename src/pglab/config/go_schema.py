@@ -32,9 +32,11 @@ EXPERT_DATA = Dict(
         "opening_moves": Custom(_check_opening),
         "opening_in_tables": Bool(),  # tabulate the random opening moves as if they were expert moves
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
-        "workers": Int(min=0),  # 0 = every CPU this process may use
+        # Ignored: PGLAB_WORKERS decides the parallelism (docs/DESIGN.md, "Units of work"); accepted only
+        # until params.yaml drops the key.
+        "workers": Int(min=0),
     },
-    optional=frozenset({"opening_in_tables"}),  # absent: true (the tables of earlier runs)
+    optional=frozenset({"opening_in_tables", "workers"}),  # opening_in_tables absent: true (earlier runs' tables)
 )
 
 

@@ -1,30 +1,36 @@
-"""Expert games: GNU Go self-play in parallel over the cores (SPEC section 8, go_expert_data).
+"""Expert games: GNU Go self-play as units of work (SPEC section 8, go_expert_data; docs/DESIGN.md "Units of work").
 
 AlphaGo's SL policy learned from 30 million KGS positions (Silver et al. 2016);
 offline there are no human games, so GNU Go plays itself. Diversity comes from
 a few uniformly random opening moves and a different ``set_random_seed`` per
-game (GNU Go with one seed replays the same game). Each game's seed is derived
-from (seed, game index) alone, so the games do not depend on ``workers``.
+game (GNU Go with one seed replays the same game).
 
-``play_expert_games`` is pure apart from the engine processes;
-``generate_games`` also writes SGF files and the train/test position tables.
+* plan: :func:`plan_games`, one unit per game, key ``game/<index:05d>``;
+* unit: :func:`play_game_unit`, a pure function of (seed, index) and the
+  engine settings: the seed is derived from (seed, index) alone and the
+  worker's cached engine is reset before every game, so a game never depends
+  on the worker it lands on or on the games that worker played before;
+* reduce: :func:`save_tables` writes the train/test position tables (split
+  by game) and :func:`expert_metrics` the stage's headline and results.
 """
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from .board import BLACK, WHITE, action_to_gtp, color_of_player, make_game
+from pglab.executor import cached
+from pglab.units import StageWork, Unit
+
+from .board import BLACK, WHITE, action_to_gtp, board_from_state, board_to_ascii, color_of_player, make_game, \
+    state_from_moves
 from .dataset import positions_from_records, save_table, split_by_game
 from .gtp_client import RESIGN, GtpClient, GtpTimeout, find_gnugo
 from .record import GameRecord
-from .sgf import read_sgf, write_sgf
-from .workers import run_jobs
 
-_WORKER: dict = {}
+GTP_TIMEOUT = 60.0
+"""Seconds GNU Go may think about one move before the client restarts it."""
 
 
 def game_seed(seed: int, index: int) -> int:
@@ -84,106 +90,95 @@ def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int
     return record
 
 
-def _init_worker(level: int, board_size: int, komi: float) -> None:
-    _WORKER["client"] = GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=60.0)
-    _WORKER["level"] = level
+def expert_engine(level: int, board_size: int, komi: float) -> GtpClient:
+    """This worker's GNU Go for these settings, started once and reused by its games."""
+    return cached(("gnugo", int(level), int(board_size), float(komi)),
+                  lambda: GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=GTP_TIMEOUT))
 
 
-def _play_indexed(job: tuple[int, int, tuple[int, int]]) -> tuple[int, GameRecord]:
-    index, seed, opening = job
-    return index, play_expert_game(_WORKER["client"], seed, opening, _WORKER["level"])
+def play_game_unit(seed: int, index: int, level: int, board_size: int, komi: float,
+                   opening_moves: tuple[int, int]) -> GameRecord:
+    """Expert game ``index`` of the stage seeded ``seed``: the unit of go_expert_data.
 
-
-def play_expert_games(n_games: int, level: int = 1, board_size: int = 9, komi: float = 7.5,
-                      seed: int = 0, workers: int = 1, opening_moves: tuple[int, int] = (2, 4),
-                      progress: Callable[[int, int], None] | None = None,
-                      done: dict[int, GameRecord] | None = None,
-                      on_game: Callable[[int, GameRecord], None] | None = None,
-                      stall_seconds: float = 900.0) -> list[GameRecord]:
-    """``n_games`` GNU Go self-play games, in game-index order, over ``workers`` processes.
-
-    Args:
-        progress: called as progress(games finished, n_games) after each game.
-        done: games already played (index -> record), e.g. from a killed run: not replayed.
-        on_game: called as on_game(index, record) as each new game finishes.
-        stall_seconds: with several workers, give up (RuntimeError) when no game
-            finishes for this long.
+    The reused engine is reset first (board size, empty board, komi; then
+    :func:`play_expert_game` sets the game's own random seed): GNU Go reseeds
+    its generator before every move, so its moves depend on the position and
+    the seed only, never on the games this engine played before.
     """
+    client = expert_engine(level, board_size, komi)
+    client.new_game(board_size, komi)
+    return play_expert_game(client, game_seed(seed, index), tuple(opening_moves), level)
+
+
+def unit_key(index: int) -> str:
+    return f"game/{index:05d}"
+
+
+def plan_games(n_games: int, level: int, board_size: int, komi: float, seed: int,
+               opening_moves: Sequence[int] = (2, 4)) -> list[Unit]:
+    """One unit per game, in game-index order (the order of the tables' game ids)."""
     if n_games < 1:
         raise ValueError(f"n_games must be >= 1, got {n_games}")
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    find_gnugo()  # fail early with the install hint
-    records: list[GameRecord | None] = [None] * n_games
-    for i, rec in (done or {}).items():
-        if 0 <= i < n_games:
-            records[i] = rec
-    jobs = [(i, game_seed(seed, i), tuple(opening_moves)) for i in range(n_games) if records[i] is None]
-    finished = n_games - len(jobs)
-
-    def collect(i: int, rec: GameRecord) -> None:
-        nonlocal finished
-        records[i] = rec
-        finished += 1
-        if on_game:
-            on_game(i, rec)
-        if progress:
-            progress(finished, n_games)
-
-    run_jobs(jobs, _play_indexed, collect, workers=workers, initializer=_init_worker,
-             initargs=(level, board_size, komi), close=lambda: _WORKER.pop("client").close(),
-             stall_seconds=stall_seconds, what="expert game")
-    return records
+    lo, hi = opening_moves
+    if not 0 <= lo <= hi:
+        raise ValueError(f"opening_moves must be (lo, hi) with 0 <= lo <= hi, got {opening_moves}")
+    find_gnugo()  # fail before planning with the install hint
+    opening = (int(lo), int(hi))
+    return [Unit(unit_key(i), play_game_unit, (int(seed), i, int(level), int(board_size), float(komi), opening),
+                 meta={"index": i}) for i in range(n_games)]
 
 
-def generate_games(n_games: int, level: int, board_size: int, komi: float, seed: int, workers: int,
-                   out_dir: str | Path, opening_moves: tuple[int, int] = (2, 4),
-                   test_fraction: float = 0.2, progress: Callable[[int, int], None] | None = None,
-                   opening_in_tables: bool = True) -> dict:
-    """Play expert games and write ``out_dir``/sgf/game_XXXXX.sgf, train.npz and test.npz.
+def work(params: dict) -> StageWork:
+    """The units go_expert_data plans for ``params`` (the full merged params): one per game."""
+    return StageWork({"game": int(params["go_expert_data"]["n_games"])})
 
-    Each SGF is written (atomically) as its game ends; a rerun after a kill
-    reads the SGFs of the same board size and komi back and plays only the
-    missing games (each game depends on (seed, index) only, so the result is
-    the same as an uninterrupted run). ``opening_in_tables=False`` leaves the
-    random opening moves out of the tables (``positions_from_records``). Games without a usable result
-    (OpenSpiel rejected a move) are kept as SGF but left out of the tables.
-    Returns a summary: counts, seconds, games/s (of the games played now),
-    Black's win rate, mean length, and the paths written.
+
+def sgf_path(out_dir: str | Path, index: int) -> Path:
+    """Where game ``index``'s SGF goes (the tables' game ids are these indices)."""
+    return Path(out_dir) / "sgf" / f"game_{index:05d}.sgf"
+
+
+def save_tables(records: Sequence[GameRecord], out_dir: str | Path, seed: int, test_fraction: float = 0.2,
+                opening_in_tables: bool = True) -> dict:
+    """Write ``out_dir``/train.npz and test.npz from the games in index order; their counts and paths.
+
+    Games without a usable result (OpenSpiel rejected a move) are kept as SGF
+    but left out of the tables; ``opening_in_tables=False`` leaves the random
+    opening moves out (``positions_from_records``). The split is by game, so
+    the positions of one game never straddle it.
     """
     out = Path(out_dir)
-    sgf_dir = out / "sgf"
-    done: dict[int, GameRecord] = {}
-    for path in sorted(sgf_dir.glob("game_*.sgf")) if sgf_dir.is_dir() else []:
-        try:
-            rec = read_sgf(path)
-            index = int(path.stem.split("_")[1])
-        except ValueError:
-            continue  # a corrupt leftover is simply played again
-        if (rec.board_size, rec.komi, rec.info.get("seed"), rec.info.get("level")) == \
-                (board_size, komi, game_seed(seed, index), level):
-            done[index] = rec
-    start = time.perf_counter()
-    records = play_expert_games(n_games, level, board_size, komi, seed, workers, opening_moves, progress,
-                                done=done, on_game=lambda i, rec: write_sgf(sgf_dir / f"game_{i:05d}.sgf", rec))
-    seconds = time.perf_counter() - start
-    played = n_games - len([i for i in done if i < n_games])
     usable = [i for i, r in enumerate(records) if r.result]
     table = positions_from_records([records[i] for i in usable], usable, skip_opening=not opening_in_tables)
     train, test = split_by_game(table, test_fraction, seed)
     save_table(out / "train.npz", train)
     save_table(out / "test.npz", test)
-    winners = np.array([records[i].winner for i in usable])
-    return {
-        "n_games": n_games,
-        "n_usable_games": len(usable),
-        "n_positions_train": len(train),
-        "n_positions_test": len(test),
-        "n_games_resumed": n_games - played,
-        "seconds": seconds,
-        "games_per_second": played / seconds if played else float("nan"),
-        "black_win_rate": float(np.mean(winners == BLACK)) if len(usable) else float("nan"),
-        "white_win_rate": float(np.mean(winners == WHITE)) if len(usable) else float("nan"),
+    return {"n_usable_games": len(usable), "n_positions_train": len(train), "n_positions_test": len(test),
+            "paths": {"sgf": out / "sgf", "train": out / "train.npz", "test": out / "test.npz"}}
+
+
+def sample_game(record: GameRecord, index: int = 0) -> dict:
+    """A game's moves, result and final position (ASCII rows) for the report's board diagram."""
+    state = state_from_moves(make_game(record.board_size, record.komi), record.moves)
+    return {"game": index, "result": record.result, "moves": list(record.moves),
+            "opening_moves": record.info.get("opening_moves"),
+            "final_board": board_to_ascii(board_from_state(state, record.board_size)).splitlines()}
+
+
+def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, board_size: int) -> tuple[dict, dict]:
+    """The stage's headline and results: counts, who wins (over the usable games), mean length, game 0."""
+    winners = np.array([r.winner for r in records if r.result])
+    usable = len(winners)
+    headline = {
+        "games": len(records),
+        "usable_games": tables["n_usable_games"],
+        "positions_train": tables["n_positions_train"],
+        "positions_test": tables["n_positions_test"],
+        "black_win_rate": float(np.mean(winners == BLACK)) if usable else float("nan"),
         "mean_moves": float(np.mean([len(r.moves) for r in records])),
-        "paths": {"sgf": str(out / "sgf"), "train": str(out / "train.npz"), "test": str(out / "test.npz")},
+        "board_size": board_size,
+        "gnugo_level": level,
     }
+    results = {"white_win_rate": float(np.mean(winners == WHITE)) if usable else float("nan"),
+               "sample_game": sample_game(records[0])}
+    return headline, results

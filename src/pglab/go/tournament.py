@@ -1,35 +1,42 @@
-"""A round-robin tournament of Go agents and GNU Go levels, in spawned worker processes.
+"""A round-robin tournament of Go agents and GNU Go levels, one unit of work per game.
 
 AlphaGo's evaluation (Silver et al. 2016, Methods "Evaluation"; Extended
 Data Table 7) rated its variants and other programs by a Bradley-Terry fit
 to tournament games. Here every pair of entrants plays ``games_per_pair``
 games with colours alternating (game k of a pair: the first-named entrant is
 Black for even k); GNU Go plays through GTP with its random seed set per game,
-so its games differ. Each game's seed comes from (seed, game index) alone, so
-the games do not depend on the number of workers, and a game already stored
-(SGF with matching info) is not replayed after a kill.
+so its games differ.
 
-Entrants are plain dicts: ``{"name", "kind": random | rollout | sl | rl |
-mcts | gnugo, ...}`` with ``level`` for GNU Go and ``lam`` / ``prior``
-(``sl`` or ``uniform``) / ``simulations`` for MCTS; models come from
-checkpoint paths loaded once per worker. Finished games are scored by GNU
+* plan (:func:`plan_games`): one unit per game, key
+  ``game/<index:05d>/<black>-vs-<white>``; its arguments are the game's own
+  :class:`Setup` (its two entrants and the checkpoints they load, which the
+  unit also ``reads``), so the unit fingerprint covers everything that
+  decides the game, the networks' weights included;
+* unit (:func:`play_tournament_game`): a pure function of the setup and the
+  job; the seed comes from (seed, game index) alone, models and GNU Go
+  engines are per-worker caches (engines reset and reseeded every game), so a
+  game never depends on the worker or on the games played before it;
+* reduce: :mod:`pglab.go.tournament_reduce` (Elo, win rates, tables).
+
+Entrants are plain dicts: ``{"kind": random | rollout | sl | rl | mcts |
+gnugo, ...}`` with ``level`` for GNU Go and ``lam`` / ``prior`` (``sl`` or
+``uniform``) / ``simulations`` for MCTS. Finished games are scored by GNU
 Go's ``final_score`` (dead stones removed) on a separate scorer engine.
 """
 from __future__ import annotations
 
-import functools
-import hashlib
-import json
+import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pglab.executor import cached
+from pglab.units import StageWork, Unit, file_digest
+
 from .record import GameRecord
-from .workers import run_jobs
 
 AGENT_KINDS = ("random", "rollout", "sl", "rl", "mcts", "gnugo")
-_WORKER: dict = {}
 
 
 def mcts_name(lam: float) -> str:
@@ -47,7 +54,7 @@ class Job:
 
 @dataclass
 class Setup:
-    """What every worker needs to build the players (picklable)."""
+    """What a game needs to build its players (picklable; a unit's argument, so its fingerprint)."""
 
     entrants: dict[str, dict]
     checkpoints: dict[str, str]
@@ -59,27 +66,53 @@ class Setup:
     rollout_impl: str = "numpy"                   # "numpy": rollout.playout_batch; "fast": fast_rollout.FastRollout
     gtp_timeout: float = 60.0
 
-    def fingerprint(self, job: Job) -> str:
-        """A hash of everything that decides a game (a stored game with another one is replayed)."""
-        # The networks' weights too: a game stored before a retraining must be played again.
-        weights = {k: _digest(v) for k, v in sorted(self.checkpoints.items())}
-        blob = json.dumps([self.entrants[job.black], self.entrants[job.white], self.board_size, self.komi,
-                           self.mcts, self.policy_sampling, self.rollout_impl, job.seed, weights], sort_keys=True)
-        return "h" + hashlib.sha1(blob.encode()).hexdigest()[:12]
+    def for_game(self, job: Job) -> Setup:
+        """Only what decides ``job``: its two entrants, the checkpoints they load, MCTS settings if searched.
+
+        A unit's fingerprint then changes when something its game uses
+        changes, not when another entrant is added or retrained.
+        """
+        names = (job.black, job.white)
+        used = set().union(*(models_of(self.entrants[n]) for n in names))
+        searched = any(self.entrants[n]["kind"] == "mcts" for n in names)
+        return dataclasses.replace(self, entrants={n: self.entrants[n] for n in names},
+                                   checkpoints={k: v for k, v in self.checkpoints.items() if k in used},
+                                   mcts=dict(self.mcts) if searched else {})
 
 
-@functools.lru_cache(maxsize=64)
-def _digest_of(path: str, mtime_ns: int, size: int) -> str:
-    return hashlib.sha1(Path(path).read_bytes()).hexdigest()[:12]
+def models_of(entrant: dict) -> set[str]:
+    """The checkpoints (keys of go_eval.checkpoints) an entrant loads."""
+    kind = entrant["kind"]
+    if kind in ("rollout", "sl", "rl"):
+        return {kind}
+    if kind != "mcts":
+        return set()
+    lam = float(entrant.get("lam", 0.5))
+    return (({"sl"} if entrant.get("prior", "sl") == "sl" else set()) | ({"value"} if lam < 1 else set())
+            | ({"rollout"} if lam > 0 else set()))
 
 
-def _digest(path: str) -> str:
-    """Content hash of a checkpoint ("missing" if absent), cached per (path, mtime, size)."""
-    p = Path(path)
-    if not p.is_file():
-        return "missing"
-    st = p.stat()
-    return _digest_of(str(p), st.st_mtime_ns, st.st_size)
+def entrants(p: dict) -> dict[str, dict]:
+    """The entrants of the go_eval section ``p``: the policies, one MCTS per λ, GNU Go per level."""
+    out = {name: {"kind": name} for name in p["policies"]}
+    for lam in p["lambdas"]:
+        out[mcts_name(lam)] = {"kind": "mcts", "lam": float(lam), "prior": "sl"}
+    for level in sorted(p["gnugo_levels"]):
+        out[f"gnugo_l{level}"] = {"kind": "gnugo", "level": int(level)}
+    return out
+
+
+def needed_checkpoints(p: dict) -> dict[str, str]:
+    """Only the checkpoints some entrant loads (the driver checks they exist before any game)."""
+    use = set().union(*(models_of(e) for e in entrants(p).values()))
+    return {k: v for k, v in p["checkpoints"].items() if k in use}
+
+
+def setup_from_params(p: dict, board_size: int, komi: float, root: str | Path = ".") -> Setup:
+    """The tournament's Setup: checkpoint paths resolved under ``root``, GNU Go's lowest level scores."""
+    return Setup(entrants=entrants(p), checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
+                 board_size=board_size, komi=komi, mcts=dict(p["mcts"]), policy_sampling=p["policy_sampling"],
+                 scorer_level=min(p["gnugo_levels"]), rollout_impl=p["rollout_impl"])
 
 
 def schedule(names: Sequence[str], games_per_pair: int, seed: int,
@@ -103,7 +136,7 @@ def schedule(names: Sequence[str], games_per_pair: int, seed: int,
 
 
 def cost(setup: Setup, job: Job) -> float:
-    """A rough relative cost, to start the slow (MCTS) games first and balance the workers."""
+    """A rough relative cost: the plan puts the slow (MCTS) games first, so no worker idles at the end."""
     def one(name):
         e = setup.entrants[name]
         if e["kind"] != "mcts":
@@ -113,87 +146,70 @@ def cost(setup: Setup, job: Job) -> float:
     return one(job.black) + one(job.white)
 
 
-# -------------------------------------------------------------- the workers
-def _init_worker(setup: Setup) -> None:
-    import torch
-
-    torch.set_num_threads(1)
-    _WORKER.clear()
-    _WORKER.update(setup=setup, models={}, engines={})
-
-
-def _model(key: str):
+# ---------------------------------------------------------- in the workers
+def _model(setup: Setup, key: str):
+    """The network of checkpoint ``key``, loaded once per worker and content (a retrained file reloads)."""
     from .checkpoint import load_model
 
-    models = _WORKER["models"]
-    if key not in models:
-        path = _WORKER["setup"].checkpoints.get(key)
-        if not path:
-            raise ValueError(f"no checkpoint given for {key!r}")
-        models[key] = load_model(path)
-    return models[key]
+    path = setup.checkpoints.get(key)
+    if not path:
+        raise ValueError(f"no checkpoint given for {key!r}")
+    return cached(("model", path, file_digest(path)), lambda: load_model(path))
 
 
-def _engine(level: int, role: str):
+def _engine(setup: Setup, level: int, role: str):
+    """This worker's GNU Go at ``level`` for ``role`` ("player" or "scorer"), reset for a new game.
+
+    GNU Go reseeds its generator before every move, so after ``new_game``
+    and ``set_random_seed`` its moves depend on the position and the seed
+    only, not on the games the engine played before.
+    """
     from .gtp_client import GtpClient
 
-    setup, engines = _WORKER["setup"], _WORKER["engines"]
-    key = (role, level)
-    if key not in engines:
-        engines[key] = GtpClient.gnugo(level=level, board_size=setup.board_size, komi=setup.komi,
-                                       timeout=setup.gtp_timeout)
-    return engines[key]
+    key = ("gnugo", int(level), setup.board_size, float(setup.komi), setup.gtp_timeout, role)
+    client = cached(key, lambda: GtpClient.gnugo(level=level, board_size=setup.board_size, komi=setup.komi,
+                                                 timeout=setup.gtp_timeout))
+    client.new_game(setup.board_size, setup.komi)
+    return client
 
 
-def _close_engines() -> None:
-    for client in _WORKER.get("engines", {}).values():
-        client.close()
-    _WORKER.get("engines", {}).clear()
-
-
-def _playout_many():
+def _playout_many(setup: Setup):
     """The batched playout of p_pi used by the MCTS rollouts (None: the numpy ``playout_batch``)."""
-    setup, models = _WORKER["setup"], _WORKER["models"]
     if setup.rollout_impl == "numpy":
         return None
-    if "fast_rollout" not in models:
-        from .fast_rollout import FastRollout  # the compiled rollout of branch gofast
+    from .fast_rollout import FastRollout  # the compiled rollout of branch gofast
 
-        models["fast_rollout"] = FastRollout.from_checkpoint(setup.checkpoints["rollout"], komi=setup.komi)
-    return models["fast_rollout"].playout_many
+    path = setup.checkpoints["rollout"]
+    fast = cached(("fast_rollout", path, file_digest(path), float(setup.komi)),
+                  lambda: FastRollout.from_checkpoint(path, komi=setup.komi))
+    return fast.playout_many
 
 
-def make_player(name: str, seed: int):
-    """The Player for entrant ``name`` in this worker (a fresh agent per game)."""
+def make_player(setup: Setup, name: str, seed: int):
+    """The Player for entrant ``name`` in this worker (a fresh agent per game, cached models and engines)."""
     from .agents import RandomAgent, RolloutAgent, SLAgent
     from .match import AgentPlayer, GtpPlayer
     from .mcts import MCTSAgent, MCTSConfig, build_mcts
 
-    setup = _WORKER["setup"]
     e = setup.entrants[name]
     kind = e["kind"]
     if kind == "gnugo":
-        # A fresh engine per game: GNU Go's moves after set_random_seed still depend on the games
-        # that the process played before, so a reused engine would make a resumed run differ.
-        from .gtp_client import GtpClient
-
-        client = GtpClient.gnugo(level=int(e["level"]), seed=seed, board_size=setup.board_size,
-                                 komi=setup.komi, timeout=setup.gtp_timeout)
-        _WORKER["engines"][("game", name)] = client
+        client = _engine(setup, int(e["level"]), "player")
+        client.set_random_seed(seed)
         return GtpPlayer(client, name)
     if kind == "random":
         agent = RandomAgent(seed)
     elif kind == "rollout":
-        agent = RolloutAgent(_model("rollout"), seed)
+        agent = RolloutAgent(_model(setup, "rollout"), seed)
     elif kind in ("sl", "rl"):
-        agent = SLAgent(_model(kind), seed, greedy=not setup.policy_sampling, name=name)
+        agent = SLAgent(_model(setup, kind), seed, greedy=not setup.policy_sampling, name=name)
     elif kind == "mcts":
         cfg = MCTSConfig(**{**setup.mcts, **({"simulations": e["simulations"]} if "simulations" in e else {})})
         lam = float(e.get("lam", 0.5))
-        prior = _model("sl") if e.get("prior", "sl") == "sl" else None
-        fast = _playout_many() if lam > 0 else None
-        agent = MCTSAgent(build_mcts(prior, _model("value") if lam < 1 else None,
-                                     _model("rollout") if lam > 0 and fast is None else None, lam, cfg, seed,
+        prior = _model(setup, "sl") if e.get("prior", "sl") == "sl" else None
+        fast = _playout_many(setup) if lam > 0 else None
+        agent = MCTSAgent(build_mcts(prior, _model(setup, "value") if lam < 1 else None,
+                                     _model(setup, "rollout") if lam > 0 and fast is None else None, lam, cfg, seed,
                                      playout_many=fast), name=name)
     else:
         raise ValueError(f"unknown entrant kind {kind!r}: expected one of {', '.join(AGENT_KINDS)}")
@@ -228,70 +244,53 @@ class _Timed:
         return mcts.simulations_run if mcts is not None else 0
 
 
-def play_job(job: Job) -> tuple[int, GameRecord]:
-    """Play one scheduled game in this worker; the record's info holds seed, times and simulations."""
+def play_tournament_game(setup: Setup, job: Job) -> GameRecord:
+    """The unit of go_eval: play ``job``; the record's info holds seed, times and simulations."""
     from .match import play_game
 
-    setup = _WORKER["setup"]
     start = time.perf_counter()
-    black = _Timed(make_player(job.black, job.seed))
-    white = _Timed(make_player(job.white, job.seed + 1))
-    try:
-        record = play_game(black, white, setup.board_size, setup.komi, scorer=_engine(setup.scorer_level, "scorer"))
-    finally:
-        for key in [k for k in _WORKER["engines"] if k[0] == "game"]:
-            _WORKER["engines"].pop(key).close()
-    record.info.update(index=job.index, seed=job.seed, spec=setup.fingerprint(job),
-                       seconds=round(time.perf_counter() - start, 3),
+    black = _Timed(make_player(setup, job.black, job.seed))
+    white = _Timed(make_player(setup, job.white, job.seed + 1))
+    scorer = _engine(setup, setup.scorer_level, "scorer")
+    scorer.set_random_seed(job.seed)
+    record = play_game(black, white, setup.board_size, setup.komi, scorer=scorer)
+    record.info.update(index=job.index, seed=job.seed, seconds=round(time.perf_counter() - start, 3),
                        black_seconds=round(black.seconds, 3), white_seconds=round(white.seconds, 3),
                        black_cpu_seconds=round(black.cpu_seconds, 3), white_cpu_seconds=round(white.cpu_seconds, 3),
                        black_sims=black.simulations, white_sims=white.simulations,
                        black_moves=(len(record.moves) + 1) // 2, white_moves=len(record.moves) // 2)
-    return job.index, record
+    return record
 
 
-def run_games(setup: Setup, jobs: Sequence[Job], workers: int = 1,
-              on_game: Callable[[int, GameRecord], None] | None = None,
-              stall_seconds: float = 900.0) -> dict[int, GameRecord]:
-    """Play ``jobs`` over ``workers`` spawned processes (slow games first); index -> record."""
+# ---------------------------------------------------------------- the plan
+def unit_key(job: Job) -> str:
+    return f"game/{job.index:05d}/{job.black}-vs-{job.white}"
+
+
+def plan_games(setup: Setup, jobs: Sequence[Job]) -> list[Unit]:
+    """One unit per game, the slow (MCTS) games first; each reads the checkpoints its players load."""
     from .gtp_client import find_gnugo
 
-    find_gnugo()  # fail early with the install hint
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    order = sorted(jobs, key=lambda j: -cost(setup, j))
-    out: dict[int, GameRecord] = {}
+    find_gnugo()  # fail before any game with the install hint
+    units = []
+    for job in sorted(jobs, key=lambda j: -cost(setup, j)):
+        game_setup = setup.for_game(job)
+        units.append(Unit(unit_key(job), play_tournament_game, (game_setup, job),
+                          reads=tuple(sorted(game_setup.checkpoints.values())),
+                          meta={"index": job.index, "black": job.black, "white": job.white}))
+    return units
 
-    def collect(i, rec):
-        out[i] = rec
-        if on_game:
-            on_game(i, rec)
 
-    run_jobs(order, play_job, collect, workers=workers, initializer=_init_worker, initargs=(setup,),
-             close=_close_engines, stall_seconds=stall_seconds, what="tournament game")
-    return out
+def work(params: dict) -> StageWork:
+    """The units go_eval plans for ``params`` (the full merged params): one per scheduled game."""
+    from pglab.config.go_eval_schema import entrant_names
+
+    p = params["go_eval"]
+    return StageWork({"game": len(schedule(entrant_names(p), p["games_per_pair"], params["seed"], p["skip_pairs"]))})
 
 
 def sgf_name(job: Job) -> str:
     return f"game_{job.index:04d}_{job.black}_vs_{job.white}.sgf"
-
-
-def stored_games(setup: Setup, jobs: Sequence[Job], sgf_dir: str | Path) -> dict[int, GameRecord]:
-    """Games of ``jobs`` already in ``sgf_dir`` with the same fingerprint (a resumed run skips them)."""
-    from .sgf import read_sgf
-
-    done = {}
-    for job in jobs:
-        path = Path(sgf_dir) / sgf_name(job)
-        if not path.is_file():
-            continue
-        try:
-            rec = read_sgf(path)
-        except ValueError:
-            continue  # a damaged leftover is played again
-        if rec.info.get("spec") == setup.fingerprint(job) and rec.result:
-            done[job.index] = rec
-    return done
 
 
 def score_of(record: GameRecord, name: str) -> float:
