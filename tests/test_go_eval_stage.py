@@ -191,7 +191,8 @@ def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_p
 
     torch.manual_seed(0)
     path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
-    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
+    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"},
+                            "gnugo_l1": {"kind": "gnugo", "level": 1}},
                   checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
     jobs = schedule(["sl", "random", "gnugo_l1"], 1, seed=0)
 
@@ -205,3 +206,11 @@ def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_p
     changed = {key for key in before if before[key] != after[key]}
     assert changed == {key for key in before if "/sl-vs-" in key or "-vs-sl" in key}
     assert len(changed) == 2
+
+
+def test_work_counts_the_games_the_stage_plans(stage):
+    from pglab.go.tournament import work
+
+    planned = work(load_params(stage / "params.yaml"))
+    assert planned.units_by_kind == {"game": metrics(stage)["run"]["units"]["planned"]}
+    assert planned.units_by_kind["game"] == metrics(stage)["headline"]["games"]

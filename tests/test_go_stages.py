@@ -89,6 +89,14 @@ def test_expert_data_is_the_same_serial_and_over_two_processes(tmp_path, monkeyp
     assert out["serial"] == out["processes"]
 
 
+def test_expert_data_work_is_one_unit_per_game(tmp_path):
+    from pglab.go.selfplay_data import work
+
+    assert work(load_params(write_params(tmp_path))).units_by_kind == {"game": EXPERT["n_games"]}
+    bigger = {**EXPERT, "n_games": 40}
+    assert work(load_params(write_params(tmp_path / "b", expert=bigger))).units_by_kind == {"game": 40}
+
+
 def test_rollout_stage_metrics_checkpoint_and_curve(stages):
     from pglab.go.checkpoint import load_checkpoint
 

@@ -9,7 +9,7 @@ Modules (one job each):
     gtp_client    a supervised GTP engine process (GNU Go or any argv)
     gtp_engine    serve any agent over GTP on stdin/stdout (``pglab go gtp``)
     match         the GTP/agent match referee and win-rate statistics
-    selfplay_data GNU Go self-play expert games over cores -> SGF + position table (I/O)
+    selfplay_data GNU Go self-play expert games as units of work -> position tables (I/O)
     dataset       the position table (load, split, feature tensors)
     features      AlphaGo-style input planes, vectorised numpy
     networks      the policy CNN p_sigma (and p_rho) and a value net v_theta trunk
