@@ -74,3 +74,15 @@ def test_errors_timeout_and_restart_after_kill():
         assert gg.restarts == 2 and gg.alive()
         assert gg.moves == before + [(BLACK, 0)]       # the timed-out move was not recorded
         assert len(gg.send("list_stones black").split()) == 2
+
+
+@pytest.mark.gnugo
+@needs_gnugo
+def test_a_restarted_engine_keeps_its_random_seed():
+    # A cached engine reseeded per game must replay on its seed after a crash, not on its --seed.
+    with GtpClient.gnugo(level=1, seed=2, board_size=7, komi=5.5, timeout=30) as gg:
+        gg.set_random_seed(1234)
+        os.kill(gg.pid, signal.SIGKILL)
+        gg.play(BLACK, 24)                             # detects the crash, restarts, replays
+        assert gg.restarts == 1
+        assert gg.send("get_random_seed") == "1234"

@@ -105,6 +105,7 @@ class GtpClient:
         self.name = name or Path(self.argv[0]).name
         self.env = None if env is None else dict(env)
         self.level: int | None = None
+        self.random_seed: int | None = None  # the last set_random_seed, replayed after a restart
         self.restarts = 0
         self.board_size: int | None = None
         self.komi_value: float | None = None
@@ -167,6 +168,9 @@ class GtpClient:
             self._raw(f"komi {self.komi_value:g}")
         if self.level is not None:
             self._raw(f"level {self.level}")
+        if self.random_seed is not None:
+            # a reused engine's game stays a function of its seed (GNU Go reseeds before every move)
+            self._raw(f"set_random_seed {self.random_seed}")
         for color, action in moves:
             self._raw(f"play {color_to_gtp(color)} {action_to_gtp(action, self.board_size)}")
 
@@ -281,6 +285,7 @@ class GtpClient:
 
     def set_random_seed(self, seed: int) -> None:
         self.send(f"set_random_seed {int(seed)}")
+        self.random_seed = int(seed)
 
     def _size(self) -> int:
         if self.board_size is None:
