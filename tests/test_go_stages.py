@@ -71,6 +71,7 @@ def test_expert_data_resumes_from_its_unit_store(stages):
     assert (expert / "sgf" / "game_00003.sgf").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.gnugo
 def test_expert_data_is_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
     # A game is a function of (seed, index) only: not of the worker it lands on nor of what that worker played.
