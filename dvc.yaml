@@ -165,7 +165,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - go_expert_data
     outs:
-      # sgf/ (one file per game, written as it ends: a killed run resumes from them), train.npz, test.npz
+      # sgf/, train.npz, test.npz; units/ (the stored games: a killed run resumes from them)
       - data/go/expert:
           persist: true
     metrics:
@@ -332,7 +332,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - go_eval
     outs:
-      # sgf/ (one file per tournament game, written as it ends: a killed run resumes from them)
+      # sgf/ (one file per game), units/ (the stored games: a killed run resumes from them)
       - data/go/eval:
           persist: true
     metrics:

@@ -113,7 +113,7 @@ gait:
   seeds: 3             # runs per method, seeded seed, seed+1, ...; CIs are t intervals over them
   evaluations: 960     # traversals per run (paper: ~1000); 960 = 64 x 15 = 40 x 24 = 60 x 16, so every
                        # method spends exactly the budget
-  threads: 0           # rollout threads (0 = this worker's share of the CPUs: 1 per search with 2 workers on 2 cores; never changes a result); one batch = one iteration's policies
+  threads: 0           # rollout threads (0 = this worker's share of the CPUs; never changes a result)
   search:
     eta: 2.0           # step in epsilon-units on the normalised A (as usually quoted for the paper)
     n_policies: 15     # t: perturbed policies per iteration (paper: 15)
@@ -142,7 +142,6 @@ go_expert_data:
   opening_moves: [2, 4]  # [lo, hi]: k ~ U{lo..hi} random legal moves off the first line
   opening_in_tables: false  # the random opening moves are not expert moves: left out of train/test
   test_fraction: 0.2   # share of *games* held out (positions of one game never straddle the split)
-  workers: 0           # GNU Go processes (0 = every CPU)
 
 go_rollout:
   # The fast rollout policy p_pi (pglab.go.rollout.RolloutConfig): a linear softmax over local 3x3
@@ -235,7 +234,6 @@ go_eval:
     anchor_rating: 0.0 # GNU Go at the lowest level
     bootstrap: 1000
     ridge: 0.001
-  workers: 0           # game processes (0 = every CPU)
 
 report:
   title: "pglab: policy optimization, measured"

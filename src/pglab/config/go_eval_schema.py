@@ -57,10 +57,7 @@ _FIELDS = Dict({
     "policy_sampling": Bool(),
     "rollout_impl": Str(choices=("numpy", "fast")),  # fast = pglab.go.fast_rollout (compiled p_pi playouts)
     "elo": ELO,
-    # Ignored: PGLAB_WORKERS decides the parallelism (docs/DESIGN.md, "Units of work"); accepted only
-    # until params.yaml drops the key.
-    "workers": Int(min=0),
-}, optional=frozenset({"workers"}))
+})
 
 
 def entrant_names(section: dict) -> list[str]:

@@ -32,11 +32,8 @@ EXPERT_DATA = Dict(
         "opening_moves": Custom(_check_opening),
         "opening_in_tables": Bool(),  # tabulate the random opening moves as if they were expert moves
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
-        # Ignored: PGLAB_WORKERS decides the parallelism (docs/DESIGN.md, "Units of work"); accepted only
-        # until params.yaml drops the key.
-        "workers": Int(min=0),
     },
-    optional=frozenset({"opening_in_tables", "workers"}),  # opening_in_tables absent: true (earlier runs' tables)
+    optional=frozenset({"opening_in_tables"}),  # opening_in_tables absent: true (earlier runs' tables)
 )
 
 
