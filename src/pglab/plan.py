@@ -24,9 +24,9 @@ from pglab.units import StageWork
 STAGES = ("gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value",
           "go_eval", "report")
 WORK = {
-    "gradient_study": "pglab.studies.gradient_units:work",
+    "gradient_study": "pglab.studies.gradient:work",
     "learning": "pglab.learning.plan:work",
-    "gait": "pglab.gait.units:work",
+    "gait": "pglab.gait.plan:work",
     "go_expert_data": "pglab.go.selfplay_data:work",
     "go_rl": "pglab.go.rl_units:work",
     "go_value": "pglab.go.value_units:work",
