@@ -181,7 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("go", help="the AlphaGo phases on 9x9: `pglab go gtp --help`")
     go = p.add_subparsers(dest="go_command", required=True)
-    go.add_parser("gtp", help="serve an agent (random, rollout, sl) as a GTP engine on stdin/stdout (see --help)")
+    # the names of pglab.go.agents.AGENT_KINDS, spelled out: importing it would load torch for every command
+    go.add_parser("gtp", help="serve an agent (random, rollout, sl, mcts) as a GTP engine on stdin/stdout "
+                  "(see `pglab go gtp --help`)")
     return parser
 
 
