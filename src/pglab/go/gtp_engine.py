@@ -140,6 +140,15 @@ class Clock:
                (self.main_time == 0 and self.byo_yomi_time == 0)
 
 
+MAX_SECONDS = 1e9
+"""longest time accepted by the clock commands (about 30 years)"""
+
+
+def _check_time(seconds: float, stones: int) -> None:
+    if not (0 <= seconds <= MAX_SECONDS and 0 <= stones <= MAX_SECONDS):
+        raise ValueError(f"syntax error: times and stones must be in [0, {MAX_SECONDS:g}]")
+
+
 def move_budget(clock: Clock | None, left: tuple[float, int] | None, moves_to_go: int) -> float | None:
     """Seconds for this move, or None for no limit.
 
@@ -380,8 +389,8 @@ class GtpEngine:
         main_time = parse_number(args[0], "main time")
         byo_yomi_time = parse_number(args[1], "byo-yomi time")
         stones = parse_int(args[2], "byo-yomi stones")
-        if min(main_time, byo_yomi_time, stones) < 0:
-            raise ValueError("syntax error: times and stones must be >= 0")
+        _check_time(main_time, stones)
+        _check_time(byo_yomi_time, stones)
         self.clock = Clock(main_time, byo_yomi_time, stones)
         return ""
 
@@ -389,8 +398,7 @@ class GtpEngine:
         color = parse_color(args[0])
         seconds = parse_number(args[1], "time")
         stones = parse_int(args[2], "stones")
-        if seconds < 0 or stones < 0:
-            raise ValueError("syntax error: time and stones must be >= 0")
+        _check_time(seconds, stones)
         self.time_left = {**self.time_left, color: (seconds, stones)}
         return ""
 
