@@ -16,7 +16,8 @@ from pglab.go.gtp_client import GtpClient, gnugo_available
 from pglab.go.gtp_engine import (MAX_LINE_BYTES, Clock, GtpEngine, build_engine, build_parser, main,
                                   move_budget, playable_sizes)
 from pglab.go.match import AgentPlayer, GtpPlayer, play_game
-from pglab.go.networks import PolicyNet
+from pglab.go.mcts import MCTSAgent, MCTSConfig, build_mcts
+from pglab.go.networks import PolicyNet, ValueNet
 
 needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
 
@@ -224,6 +225,18 @@ def test_boardsize_refuses_a_size_the_network_cannot_play(tmp_path, capsys):
     assert "7x7" in capsys.readouterr().err
     args = build_parser().parse_args(["--agent", "sl", "--checkpoint", str(ckpt)])
     assert build_engine(args).board_size == 5                        # the default: the network's size
+    assert main(["--agent", "random", "--board-size", "0"]) == 2
+    assert "sizes are 2 to 19" in capsys.readouterr().err
+    assert main(["--agent", "random", "--komi", "nan"]) == 2
+    assert "komi" in capsys.readouterr().err
+    search = MCTSAgent(build_mcts(net, ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8),
+                                  None, 0.0, MCTSConfig(simulations=4, batch_size=2)))
+    assert playable_sizes(search) == {5}
+    mixed = MCTSAgent(build_mcts(net, ValueNet(board_size=7, in_planes=num_planes(), filters=4, layers=2, hidden=8),
+                                 None, 0.0))
+    assert playable_sizes(mixed) == frozenset()                     # no size suits both networks
+    with pytest.raises(ValueError, match="different sizes"):
+        GtpEngine(mixed, board_size=5)
     big_komi = GtpEngine(RandomAgent(0), board_size=9, komi=50)
     assert big_komi.handle("boardsize 5").startswith("? unacceptable size (komi 50")
     assert big_komi.board_size == 9

@@ -19,8 +19,12 @@ Commands (``list_commands``):
                      else ``? unacceptable size``; clears the board
     clear_board, komi K (finite, |K| <= N*N)
     play C V         any colour, any order: consecutive moves of one colour
-                     are accepted, the colour to move is then the other one
-    genmove C        the agent's move for C, played; reg_genmove C: not played
+                     are accepted, the colour to move is then the other one;
+                     passes never end the game. Illegal: occupied, suicide,
+                     ko, a repeated board (positional superko), or past
+                     OpenSpiel's 2 N^2 actions (``gtp_state`` says why)
+    genmove C        the agent's move for C, played (a move that would repeat
+                     a board is replaced by a pass); reg_genmove C: not played
     kgs-genmove_cleanup C
                      genmove that does not pass while a capture is legal (the
                      engine has no dead-stone estimate: capturing is how it
@@ -240,8 +244,9 @@ class GtpEngine:
         self.name = name or f"pglab-{agent.name}"
         self.sizes = playable_sizes(agent)
         if not self._playable(board_size):
-            raise ValueError(f"agent {agent.name!r} cannot play on a {board_size}x{board_size} board "
-                             f"(its networks are for {self._sizes_text()})")
+            why = (f"its networks are for {self._sizes_text()}" if self.sizes is not None
+                   else f"sizes are 2 to {MAX_BOARD_SIZE}")
+            raise ValueError(f"agent {agent.name!r} cannot play on a {board_size}x{board_size} board ({why})")
         self.position = Position.empty(board_size, komi)
         self.clock: Clock | None = None
         self.time_left: dict[int, tuple[float, int]] = {}
@@ -341,7 +346,8 @@ class GtpEngine:
         komi = parse_number(args[0], "komi")
         points = self.board_size ** 2
         if abs(komi) > points:
-            raise ValueError(f"komi {komi:g} is more than the {self.board_size}x{self.board_size} board's {points} points")
+            size = self.board_size
+            raise ValueError(f"komi {komi:g} is more than the {size}x{size} board's {points} points")
         self.position = self.position.with_komi(komi)
         return ""
 
