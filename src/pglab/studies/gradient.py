@@ -1,7 +1,10 @@
 """The gradient study (SPEC §5): K estimates per (env, estimator, budget) against the exact grad J.
 
 Every unit of work is a pure function of (params, seed) -> results, so that it
-can move to a process pool or a Ray cluster unchanged (SPEC §13).
+can move to a process pool or a Ray cluster unchanged (docs/DESIGN.md, "Units of
+work"): :func:`units` plans one :class:`~pglab.units.Unit` per (env, estimator,
+budget) cell, :func:`run_cell` is its function and
+:mod:`pglab.studies.gradient_reduce` turns the cells into the stage's outputs.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from pglab.analysis.gradient_quality import (
 from pglab.estimators.registry import estimate, get
 from pglab.estimators.tasks import Task, kind
 from pglab.mdp import exact, library
+from pglab.units import StageWork, Unit
 
 
 ENV_STUDY_KEYS = ("mdp", "theta", "estimators", "budgets")
@@ -62,6 +66,33 @@ def plan(section: dict[str, Any]) -> list[tuple[str, dict[str, Any], str, int]]:
             for b in sorted(spec.get("budgets", section["budgets"])):
                 jobs.append((env, spec, est, b))
     return jobs
+
+
+def cell_key(env: str, estimator: str, budget: int) -> str:
+    """The unit key of one cell (its kind "cell" first, for costs by kind)."""
+    return f"cell/{env}/{estimator}/N={budget}"
+
+
+def units(section: dict[str, Any], seed: int) -> list[Unit]:
+    """One unit per cell of :func:`plan`, in its order; the unit's function is :func:`run_cell`.
+
+    A cell's arguments hold its env's builder keys only (not the env's lists of
+    estimators and budgets), so adding a budget recomputes only the new cells.
+    """
+    out = []
+    for env, spec, est, budget in plan(section):
+        env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
+        args = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
+        meta = {"tags": {"env": env, "estimator": est, "budget": budget, "family": get(est).family},
+                "params": {"env": env, "estimator": est, "budget": budget, "repetitions": section["repetitions"],
+                           "mdp": spec["mdp"], "seed": seed, "cell_seed": cell_seed(seed, env, est, budget)}}
+        out.append(Unit(cell_key(env, est, budget), run_cell, args, meta=meta))
+    return out
+
+
+def work(params: dict[str, Any]) -> StageWork:
+    """How many cells ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
+    return StageWork({"cell": len(plan(params["gradient_study"]))})
 
 
 def cell_seed(seed: int, *parts: Any) -> int:

@@ -1,0 +1,143 @@
+"""The gradient study's reduce: its cells, in plan order -> headline, results, series, estimates.
+
+Everything here is a function of the cells (and params + seed) only; the
+cells' wall times go to the ``cost`` series and never into ``results``, so two
+runs with the same params write the same headline and results whatever the
+executor (docs/DESIGN.md, "Units of work").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pglab.studies import gradient as study
+from pglab.studies.gradient import Cell
+
+FD_ESTIMATORS = ["fd_forward", "fd_central", "fd_lstsq", "fd_lstsq_joint", "fd_kohl_stone"]
+"""The finite-difference estimators compared with the score function in ``fd_over_sf_mse_per_step``."""
+
+SF_REFERENCE = "reinforce_baseline"
+"""The score-function estimator the FD estimators are compared with (both cost-adjusted)."""
+
+HEADLINE_BY_ENV = ("baseline_variance_ratio", "optimal_baseline_variance_ratio", "compatible_rel_bias",
+                   "generic_rel_bias", "natural_gradient_cosine", "no_discount_weight_rel_bias")
+"""Headline entries that map env -> interval (their values also go to the parent MLflow run)."""
+
+RATIO_COLUMNS = ["env", "budget", "value", "lo", "hi"]
+FD_COLUMNS = ["env", "estimator", "value", "lo", "hi", "budget", "d"]
+
+
+@dataclass(frozen=True)
+class Reduced:
+    """What the stage writes: metrics parts, CSV series (name -> rows, columns) and the raw estimates."""
+
+    headline: dict[str, Any]
+    results: dict[str, Any]
+    series: dict[str, tuple[list[dict[str, Any]], list[str] | None]]
+    estimates: dict[str, np.ndarray]  # "<env>/<estimator>/<budget>" -> G [K, d]
+
+
+def _at_top_budget(ratios: dict[str, dict[str, dict]]) -> dict[str, dict]:
+    """Per env, the ratio at its largest budget, with that budget."""
+    return {env: {**by_budget[max(by_budget, key=int)], "budget": int(max(by_budget, key=int))}
+            for env, by_budget in ratios.items()}
+
+
+def _rel_bias_at_top_budget(cells: list[Cell], estimator: str) -> dict[str, dict[str, float]]:
+    return {env: study.rel_bias(cell) for env, cell in study.top_budget_cells(cells, estimator).items()}
+
+
+def tables(cells: list[Cell], section: dict[str, Any], seed: int) -> dict[str, dict]:
+    """The by-budget tables behind the headline, each ratio with its 95% CI.
+
+    ``baseline``: tr Cov(reinforce) / tr Cov(reinforce_baseline); ``optimal``:
+    the same against the optimal baseline; ``fd_over_sf``: (MSE x env steps) of
+    each FD estimator over the score function's, on the garnets only (where d varies).
+    """
+    resamples = section["bootstrap"]
+    garnets = [env for env, spec in section["envs"].items() if spec["mdp"] == "garnet"]
+    return {
+        "baseline": study.baseline_variance_ratios(cells, resamples, seed),
+        "optimal": study.variance_ratios(cells, "reinforce", "reinforce_optimal_baseline", resamples, seed),
+        "fd_over_sf": study.fd_over_sf_mse_per_step([c for c in cells if c.env in garnets], FD_ESTIMATORS,
+                                                    SF_REFERENCE, resamples, seed),
+    }
+
+
+def headline(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, dict]) -> dict[str, Any]:
+    """The study's headline numbers, each with a 95% CI, from the cells and :func:`tables`."""
+    natural = {
+        env: {**cell.natural_gradient_cosine.as_dict(), "budget": cell.budget}
+        for env, cell in study.top_budget_cells(cells, "ac_compatible").items()
+        if cell.natural_gradient_cosine is not None
+    }
+    return {
+        "baseline_variance_ratio": _at_top_budget(by_budget["baseline"]),
+        "optimal_baseline_variance_ratio": _at_top_budget(by_budget["optimal"]),
+        "compatible_rel_bias": _rel_bias_at_top_budget(cells, "ac_compatible"),
+        "generic_rel_bias": _rel_bias_at_top_budget(cells, "ac_generic"),
+        # keyed by d, the parameter dimension of the garnet (one garnet per d)
+        "fd_over_sf_mse_per_step": {str(next(iter(by_fd.values()))["d"]): by_fd
+                                    for by_fd in by_budget["fd_over_sf"].values()},
+        "natural_gradient_cosine": natural,
+        "no_discount_weight_rel_bias": _rel_bias_at_top_budget(cells, "reinforce_no_discount_weight"),
+        "budget": max(c.budget for c in cells),
+        "repetitions": section["repetitions"],
+    }
+
+
+def results(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, dict]) -> dict[str, Any]:
+    """Everything else that is a function of params + seed: exact checks, tables, every cell's row."""
+    envs_with_cells = list(dict.fromkeys(c.env for c in cells))
+    return {
+        "exact_checks": {
+            "short_corridor": study.short_corridor_exact(),
+            "pgt_vs_autograd_max_abs": {env: study.pgt_vs_autograd(section["envs"][env]) for env in envs_with_cells},
+        },
+        "exact_grad": {env: next(c.grad for c in cells if c.env == env).tolist() for env in envs_with_cells},
+        "baseline_variance_ratio_by_budget": by_budget["baseline"],
+        "optimal_baseline_variance_ratio_by_budget": by_budget["optimal"],
+        "unbiasedness": study.unbiasedness(cells),
+        "ratio_interval": "jackknife on the log ratio (pglab.analysis.gradient_quality.ratio_interval)",
+        "cells": [c.row() for c in cells],  # no wall time (Cell.row leaves it to cost_row)
+    }
+
+
+def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[list[dict], list[str] | None]]:
+    """plots/gradient_study/<name>.csv: name -> (rows, columns; columns given where a series may be empty)."""
+    def ratio_rows(ratios: dict) -> list[dict]:
+        return [{"env": env, "budget": int(b), **iv} for env, r in ratios.items() for b, iv in r.items()]
+
+    return {
+        "quality": ([c.row() for c in cells], None),
+        "cost": ([c.cost_row() for c in cells], None),
+        # empty without the pair of estimators
+        "ratios": (ratio_rows(by_budget["baseline"]), RATIO_COLUMNS),
+        "optimal_ratios": (ratio_rows(by_budget["optimal"]), RATIO_COLUMNS),
+        "fd_vs_sf": ([{"env": env, "estimator": fd, **iv} for env, r in by_budget["fd_over_sf"].items()
+                      for fd, iv in r.items()], FD_COLUMNS),
+    }
+
+
+def reduce(cells: list[Cell], section: dict[str, Any], seed: int) -> Reduced:
+    """The stage's outputs from its cells in plan order."""
+    by_budget = tables(cells, section, seed)
+    return Reduced(
+        headline=headline(cells, section, by_budget),
+        results=results(cells, section, by_budget),
+        series=series(cells, by_budget),
+        estimates={f"{c.env}/{c.estimator}/{c.budget}": c.G for c in cells},
+    )
+
+
+def headline_metrics(head: dict[str, Any]) -> dict[str, float]:
+    """The headline's point values as flat MLflow metric names (``headline/<entry>/<env>``)."""
+    flat = {}
+    for key in HEADLINE_BY_ENV:
+        flat.update({f"headline/{key}/{env}": iv["value"] for env, iv in head[key].items()})
+    for d, by_fd in head["fd_over_sf_mse_per_step"].items():
+        flat.update({f"headline/fd_over_sf_mse_per_step/d{d}/{fd}": iv["value"] for fd, iv in by_fd.items()})
+    return flat
