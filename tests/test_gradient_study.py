@@ -1,5 +1,6 @@
 """The gradient study's pieces: Gaussian/LQR REINFORCE through the Collector, the plan of cells,
-per-env params, the compatible critic's natural-gradient weights, and the headline helpers.
+per-env params, the compatible critic's natural-gradient weights, the headline helpers, and the
+stage as units of work (same metrics on one or two worker processes, a rerun reuses the stored cells).
 
 Statistical tolerances come from the estimates' own standard errors (z Bonferroni-corrected
 over coordinates at alpha = 1e-3); seeds are fixed.
@@ -128,3 +129,74 @@ def test_headline_helpers_on_a_small_study():
     assert unb["reinforce"]["claimed_unbiased"] and not unb["fd_central"]["claimed_unbiased"]
     rows = [c.row() for c in cells]
     assert len({frozenset(r) for r in rows}) == 1  # every cell has the same columns (and child-run metrics)
+
+
+# The stage as units of work: plan keys, work(), and the driver on any executor.
+
+SMALL_STUDY = {
+    "envs": {
+        "short_corridor": {"horizon": 10, "theta": [0.0, 0.5]},
+        "g": {"mdp": "garnet", "n_features": 2, "horizon": 10, "theta": [0.1, -0.2], "budgets": [8]},
+    },
+    "estimators": ["reinforce", "reinforce_baseline"],
+    "budgets": [4, 8],
+    "repetitions": 20,
+    "bootstrap": 100,
+}
+
+
+def test_units_are_one_cell_each_keyed_by_kind_and_counted_by_work():
+    section = GRADIENT_STUDY.check(SMALL_STUDY, "gradient_study")
+    units = study.units(section, seed=3)
+    assert [u.key for u in units] == [
+        "cell/short_corridor/reinforce/N=4", "cell/short_corridor/reinforce/N=8",
+        "cell/short_corridor/reinforce_baseline/N=4", "cell/short_corridor/reinforce_baseline/N=8",
+        "cell/g/reinforce/N=8", "cell/g/reinforce_baseline/N=8",
+    ]
+    assert study.work({"seed": 3, "gradient_study": section}).units_by_kind == {"cell": 6}
+    # an env's own lists are not arguments of its cells: adding a budget keeps the other cells' fingerprints
+    assert all("budgets" not in u.args[1] and "estimators" not in u.args[1] for u in units)
+    assert units[4].meta["params"]["cell_seed"] == study.cell_seed(3, "g", "reinforce", 8)
+    cell = units[0].fn(*units[0].args)
+    assert (cell.env, cell.estimator, cell.budget, cell.G.shape) == ("short_corridor", "reinforce", 4, (20, 2))
+
+
+def _run_small_study(directory, monkeypatch, **env):
+    import yaml
+
+    from stage_driver import ROOT, metrics, run_driver, save_params
+
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["profile"] = "default"
+    params["gradient_study"] = SMALL_STUDY
+    save_params(directory, params)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    assert run_driver("gradient_study", directory) == 0
+    return metrics(directory, "gradient_study")
+
+
+@pytest.mark.slow  # two spawned workers import torch: ~25 s on a busy machine
+def test_driver_writes_the_same_metrics_on_one_or_two_worker_processes(tmp_path, monkeypatch):
+    serial = _run_small_study(tmp_path / "serial", monkeypatch, PGLAB_EXECUTOR="serial")
+    pooled = _run_small_study(tmp_path / "pool", monkeypatch, PGLAB_EXECUTOR="processes", PGLAB_WORKERS="2")
+    assert pooled["run"]["executor"] == "processes" and pooled["run"]["workers"] == 2
+    assert serial["run"]["units"]["computed"] == pooled["run"]["units"]["computed"] == 6
+    assert pooled["headline"] == serial["headline"] and pooled["results"] == serial["results"]
+    assert set(serial["headline"]["baseline_variance_ratio"]) == {"short_corridor", "g"}
+    for name in ("quality", "ratios"):
+        path = f"plots/gradient_study/{name}.csv"
+        assert (tmp_path / "pool" / path).read_text() == (tmp_path / "serial" / path).read_text()
+    import numpy as np
+
+    with np.load(tmp_path / "serial" / "data/gradient_study/estimates.npz") as a, \
+            np.load(tmp_path / "pool" / "data/gradient_study/estimates.npz") as b:
+        assert sorted(a.files) == sorted(b.files) and len(a.files) == 6
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
+
+
+def test_a_rerun_reuses_every_stored_cell(tmp_path, monkeypatch):
+    first = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
+    again = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
+    assert again["run"]["units"]["resumed"] == 6 and again["run"]["units"]["computed"] == 0
+    assert again["headline"] == first["headline"] and again["results"] == first["results"]
