@@ -1,0 +1,103 @@
+"""The MLflow child runs of stage ``learning``, built from its units' results as they arrive.
+
+One child per (experiment, estimator/method, aggregate or seed), with the same
+metric names across methods (``learning/J``, ``learning/final_J``, ...), so
+runs compare column by column.  A learning curve's child also logs its env's
+exact optimum J* (the reference line), so it waits until that optimum's unit
+has arrived: units finish in any order on a pool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from pglab.units import kind_of
+
+ALIASED_METHODS = ("best_deterministic", "q_learning_epsilon_greedy", "q_learning_greedy", "softmax", "uniform")
+
+
+@dataclass(frozen=True)
+class ChildRun:
+    """What the driver logs as one child run: metrics at step 0, then ``steps`` = [(step, metrics)]."""
+
+    name: str
+    tags: dict[str, Any]
+    params: dict[str, Any]
+    metrics: dict[str, float]
+    steps: list[tuple[int, dict[str, float]]] = field(default_factory=list)
+
+
+def _ci_metrics(prefix: str, iv: dict | float) -> dict[str, float]:
+    """An interval as three metrics; a plain number (no spread over runs) is its own interval."""
+    if not isinstance(iv, dict):
+        iv = {"value": iv, "lo": iv, "hi": iv}
+    return {prefix: iv["value"], f"{prefix}_lo": iv["lo"], f"{prefix}_hi": iv["hi"]}
+
+
+class ChildRuns:
+    """Turns each arriving unit result into the child runs that are ready to be logged."""
+
+    def __init__(self, section: dict[str, Any]):
+        self.section = section
+        self.optima: dict[str, dict] = {}
+        self._waiting: dict[str, list[dict]] = {}  # env -> curves that arrived before its optimum
+
+    def arrived(self, key: str, result: Any) -> list[ChildRun]:
+        kind = kind_of(key)
+        if kind == "optimum":
+            self.optima[result["env"]] = result
+            return [self._curve(curve) for curve in self._waiting.pop(result["env"], [])]
+        if kind == "curve":
+            if result["env"] not in self.optima:
+                self._waiting.setdefault(result["env"], []).append(result)
+                return []
+            return [self._curve(result)]
+        return {"sutton_barto": self._sutton_barto, "aliased": self._aliased, "pennies": self._pennies,
+                "pendulum": self._pendulum}[kind](result)
+
+    def _curve(self, res: dict) -> ChildRun:
+        c = self.section["curves"]
+        env, est = res["env"], res["estimator"]
+        return ChildRun(
+            f"curves/{env}/{est}", {"experiment": "curves", "env": env, "estimator": est, "seeds": "aggregate"},
+            {"alpha": res["alpha"], "episodes_per_update": c["episodes"], "updates": c["updates"], "seeds": c["seeds"]},
+            {**_ci_metrics("learning/final_J", res["final"]), "learning/J_star": self.optima[env]["J_star_loglinear"]},
+            [(int(e), {"learning/J": m, "learning/J_iqm": q})
+             for e, m, q in zip(res["episodes"], res["J_mean"], res["J_iqm"])],
+        )
+
+    def _sutton_barto(self, sb: dict) -> list[ChildRun]:
+        return [ChildRun(
+            f"sutton_barto/{cfg['figure']}/{cfg['label']}",
+            {"experiment": "sutton_barto", "figure": cfg["figure"], "estimator": "sb_reinforce", "seeds": "aggregate"},
+            {"alpha": cfg["alpha"], "alpha_w": cfg["alpha_w"], "runs": sb["runs"]},
+            {**_ci_metrics("learning/final_return", cfg["final_return"]),
+             **_ci_metrics("learning/final_J", cfg["final_value"])},
+            # every 10th episode: the full curve is in plots/learning/sutton_barto.csv
+            [(i + 1, {"learning/return": v}) for i, v in enumerate(cfg["return_mean"]) if i % 10 == 9],
+        ) for cfg in sb["configs"]]
+
+    def _aliased(self, al: dict) -> list[ChildRun]:
+        return [ChildRun(f"aliased/{name}", {"experiment": "aliased", "method": name, "seeds": "aggregate"},
+                         {"horizon": al["horizon"]}, _ci_metrics("learning/success_rate", al[name]["success_rate"]))
+                for name in ALIASED_METHODS]
+
+    def _pennies(self, pn: dict) -> list[ChildRun]:
+        p = self.section["pennies"]
+        return [ChildRun(f"pennies/{mode}", {"experiment": "pennies", "method": f"simultaneous_pg_{mode}",
+                                             "seeds": "aggregate"},
+                         {"eta": p["eta"], "iterations": p["iterations"]},
+                         {**_ci_metrics("learning/last_dist_to_nash", pn[mode]["last_dist"]),
+                          **_ci_metrics("learning/average_dist_to_nash", pn[mode]["average_dist"])})
+                for mode in ("exact", "sampled")]
+
+    def _pendulum(self, res: dict) -> list[ChildRun]:
+        pp = self.section["pendulum"]
+        return [ChildRun(
+            f"pendulum/{res['method']}/s{res['seed']}",
+            {"experiment": "pendulum", "method": res["method"], "seeds": str(res["seed"])},
+            {"sigma": pp["sigma"], "lr": pp["lr"], "episodes": pp["episodes"], "max_env_steps": pp["max_env_steps"]},
+            {"learning/final_return": res["final_return"]},
+            [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])],
+        )]
