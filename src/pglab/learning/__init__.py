@@ -8,5 +8,7 @@ Modules (one job each):
 - :mod:`~pglab.learning.ascent`      gradient ascent with any registry estimator, one theta per seed;
 - :mod:`~pglab.learning.aliased`     deterministic policies by enumeration, epsilon-greedy Q-learning (§9.1);
 - :mod:`~pglab.learning.pennies`     matching pennies: simultaneous policy gradient, exploitability (§9.1);
-- :mod:`~pglab.learning.pendulum`    Gaussian policies on MuJoCo InvertedPendulum-v5 via TorchRL (§9.2).
+- :mod:`~pglab.learning.pendulum`    Gaussian policies on MuJoCo InvertedPendulum-v5 via TorchRL (§9.2);
+- :mod:`~pglab.learning.units`       the stage's units of work, :mod:`~pglab.learning.plan` their plan,
+  :mod:`~pglab.learning.children` their MLflow child runs, :mod:`~pglab.learning.reduce` the stage's outputs.
 """

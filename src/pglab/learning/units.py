@@ -1,7 +1,10 @@
 """The units of work of stage ``learning`` as pure functions of (params section, seed) -> JSON-able results.
 
-Each unit is what the driver checkpoints (a finished unit is not re-run after
-a kill) and what could move to a process pool or Ray unchanged (SPEC §13).
+:mod:`pglab.learning.plan` makes one :class:`~pglab.units.Unit` of each call;
+a finished unit's result is stored (a rerun after a kill does not redo it) and
+a unit runs unchanged in the driver, a process pool or Ray (docs/DESIGN.md,
+"Units of work").  Each random stream derives from the stage seed and the
+unit's name only.
 """
 
 from __future__ import annotations
