@@ -36,11 +36,10 @@ def test_plan_keys_start_with_their_kind_and_work_counts_them():
     units = plan.units(section, seed=7)
     keys = [u.key for u in units]
     assert keys == [
-        "optimum/short_corridor", "optimum/aliased_gridworld",
+        "optimum/short_corridor", "optimum/aliased_gridworld", "sutton_barto/all",
+        "pendulum/reinforce_baseline/s7", "pendulum/reinforce_baseline/s8", "aliased/all",
         "curve/short_corridor/reinforce", "curve/short_corridor/reinforce_baseline",
-        "curve/aliased_gridworld/reinforce", "curve/aliased_gridworld/reinforce_baseline",
-        "sutton_barto/all", "aliased/all", "pennies/all",
-        "pendulum/reinforce_baseline/s7", "pendulum/reinforce_baseline/s8",
+        "curve/aliased_gridworld/reinforce", "curve/aliased_gridworld/reinforce_baseline", "pennies/all",
     ]
     counts = {}
     for key in keys:

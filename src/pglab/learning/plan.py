@@ -36,20 +36,28 @@ def pendulum_seeds(section: dict[str, Any], seed: int) -> list[int]:
 
 
 def units(section: dict[str, Any], seed: int) -> list[Unit]:
-    """Every unit of the stage, in the order :mod:`pglab.learning.reduce` reads them."""
+    """Every unit of the stage; :mod:`pglab.learning.reduce` reads each kind in this order.
+
+    The executor starts units in plan order, so the long single units (the
+    Sutton & Barto batch, the pendulum runs, the aliased grid world) go first
+    and the many short curves fill the workers at the end (longest first
+    balances a pool); the optima go before them all because each curve's
+    child run waits for its env's optimum.
+    """
     curves = section["curves"]
     curve_params = {k: curves[k] for k in CURVE_KEYS}
-    plan = [Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
-            for env, spec in curves["envs"].items()]
-    plan += [Unit(f"curve/{env}/{est}", unit_fns.curve_unit, (env, _curve_env(spec, est), est, curve_params, seed))
-             for env, spec in curves["envs"].items() for est in curves["estimators"]]
-    plan += [Unit("sutton_barto/all", unit_fns.sutton_barto_unit, (section["sutton_barto"], seed)),
-             Unit("aliased/all", unit_fns.aliased_unit, (section["aliased"], seed)),
-             Unit("pennies/all", unit_fns.pennies_unit, (section["pennies"], seed))]
     pendulum = {k: v for k, v in section["pendulum"].items() if k not in ("methods", "seeds")}
-    plan += [Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum))
-             for method in section["pendulum"]["methods"] for run_seed in pendulum_seeds(section, seed)]
-    return plan
+    return [
+        *(Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
+          for env, spec in curves["envs"].items()),
+        Unit("sutton_barto/all", unit_fns.sutton_barto_unit, (section["sutton_barto"], seed)),
+        *(Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum))
+          for method in section["pendulum"]["methods"] for run_seed in pendulum_seeds(section, seed)),
+        Unit("aliased/all", unit_fns.aliased_unit, (section["aliased"], seed)),
+        *(Unit(f"curve/{env}/{est}", unit_fns.curve_unit, (env, _curve_env(spec, est), est, curve_params, seed))
+          for env, spec in curves["envs"].items() for est in curves["estimators"]),
+        Unit("pennies/all", unit_fns.pennies_unit, (section["pennies"], seed)),
+    ]
 
 
 def work(params: dict[str, Any]) -> StageWork:
