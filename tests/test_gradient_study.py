@@ -161,14 +161,14 @@ def test_units_are_one_cell_each_keyed_by_kind_and_counted_by_work():
     assert (cell.env, cell.estimator, cell.budget, cell.G.shape) == ("short_corridor", "reinforce", 4, (20, 2))
 
 
-def _run_small_study(directory, monkeypatch, **env):
+def _run_small_study(directory, monkeypatch, section=SMALL_STUDY, **env):
     import yaml
 
     from stage_driver import ROOT, metrics, run_driver, save_params
 
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["profile"] = "default"
-    params["gradient_study"] = SMALL_STUDY
+    params["gradient_study"] = section
     save_params(directory, params)
     for name, value in env.items():
         monkeypatch.setenv(name, value)
@@ -195,8 +195,11 @@ def test_driver_writes_the_same_metrics_on_one_or_two_worker_processes(tmp_path,
         assert all(np.array_equal(a[k], b[k]) for k in a.files)
 
 
-def test_a_rerun_reuses_every_stored_cell(tmp_path, monkeypatch):
+def test_a_rerun_reuses_every_stored_cell_and_a_new_budget_computes_only_its_cells(tmp_path, monkeypatch):
     first = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
     again = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
     assert again["run"]["units"]["resumed"] == 6 and again["run"]["units"]["computed"] == 0
     assert again["headline"] == first["headline"] and again["results"] == first["results"]
+    wider = _run_small_study(tmp_path, monkeypatch, {**SMALL_STUDY, "budgets": [4, 8, 16]}, PGLAB_EXECUTOR="serial")
+    assert wider["run"]["units"]["resumed"] == 6 and wider["run"]["units"]["computed"] == 2  # short_corridor N=16
+    assert wider["results"]["cells"][:2] == first["results"]["cells"][:2]

@@ -63,10 +63,10 @@ def test_a_curve_child_run_waits_for_its_envs_optimum():
     assert children.arrived("optimum/aliased_gridworld", {"env": "aliased_gridworld", "J_star_loglinear": 1.0}) == []
 
 
-def _run_small(directory: Path, monkeypatch, **env) -> dict:
+def _run_small(directory: Path, monkeypatch, section: dict | None = None, **env) -> dict:
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     params["profile"] = "default"
-    params["learning"] = small_section()
+    params["learning"] = section or small_section()
     save_params(directory, params)
     for name, value in env.items():
         monkeypatch.setenv(name, value)
@@ -85,6 +85,11 @@ def test_a_rerun_reuses_every_stored_unit_and_writes_the_same_metrics(tmp_path, 
     assert again["run"]["units"]["computed"] == 0
     assert again["headline"] == first["headline"] and again["results"] == first["results"]
     assert (tmp_path / "plots" / "learning" / "curves.csv").read_text() == curves_csv
+    # the aggregate's bootstrap is a reduce param: no unit depends on it
+    section = small_section()
+    section["curves"]["bootstrap"] = 200
+    rebooted = _run_small(tmp_path, monkeypatch, section, PGLAB_EXECUTOR="serial")
+    assert rebooted["run"]["units"]["resumed"] == PLANNED and rebooted["results"]["curves"] == first["results"]["curves"]
 
 
 @pytest.mark.slow  # two spawned workers import torch, TorchRL and MuJoCo: ~30 s on a busy machine
