@@ -13,6 +13,7 @@ stages:
       - src/pglab/estimators
       - src/pglab/analysis
       - src/pglab/studies/gradient.py
+      - src/pglab/studies/gradient_reduce.py
       - src/pglab/tracking/dvc_outputs.py
       - src/pglab/io.py
     params:

@@ -71,10 +71,13 @@ def invoke(call: Call) -> tuple[str, bool, Any, float]:
     global _THREADS_SET
     if not _THREADS_SET:
         import torch
+        from threadpoolctl import threadpool_limits
 
-        # One thread per worker: these small batched ops ran ~2x faster than with two, and
-        # N workers on N cores must not each spawn N threads.
+        # One thread per worker, for torch and for numpy's BLAS alike, in every backend: these small
+        # batched ops ran ~2x faster than with two, N workers on N cores must not each spawn N
+        # threads, and the same thread count everywhere keeps every reduction in the same order.
         torch.set_num_threads(1)
+        threadpool_limits(limits=1)
         _THREADS_SET = True
     started = time.perf_counter()
     try:

@@ -111,9 +111,9 @@ class ProcessExecutor(Executor):
         pool.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
-        pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True)
+        # Every unit handed out has finished: stopping the idle workers is safe, and waiting for
+        # workers that loaded torchrl to exit by themselves took 5-7 s per stage.
+        self._stop()
         if self._shared_dir is not None:
             shutil.rmtree(self._shared_dir, ignore_errors=True)
             self._shared_dir = None
