@@ -15,7 +15,7 @@ from pglab.go.networks import PolicyNet, ValueNet
 from pglab.go.pool import OpponentPool
 from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
 from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
-from pglab.go.value_data import all_positions, one_per_game, play_scheme_batch
+from pglab.go.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
 from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,20 +131,28 @@ def test_value_scheme_plays_sigma_then_random_then_rho():
 
 def test_value_data_takes_exactly_one_position_per_game():
     rho, sigma = tiny_net(0), tiny_net(1)
-    s = one_per_game(rho, sigma, 20, N, KOMI, u_max=12, seed=0, batch=8)
-    assert len(s) + s.dropped == 20
-    assert len(np.unique(s.game)) == len(s)                      # never two positions of one game
+    s = one_per_game(rho, sigma, 20, N, KOMI, u_max=12, seed=0, first_game=40)
+    assert len(s) + s.dropped == 20 and s.games_played == 20
+    assert len(np.unique(s.game)) == len(s) and np.all((s.game >= 40) & (s.game < 60))  # one position per game
     assert np.all((s.ply >= 1) & (s.ply <= 12)) and set(np.unique(s.z)) <= {-1.0, 1.0}
     # the position is s_{U+1}: U stones or fewer (captures) on the board, planes 0/1 = own/opponent stones
     stones = s.planes[:, 0].sum((1, 2)) + s.planes[:, 1].sum((1, 2))
     assert np.all(stones <= s.ply) and np.all(stones >= 1)
-    n = 2 * N * N + 2                                             # more than one game can hold
-    contrast = all_positions(rho, sigma, n, N, KOMI, u_max=12, seed=1, batch=4)
-    assert len(contrast) == n
-    games, counts = np.unique(contrast.game, return_counts=True)
-    assert 2 <= len(games) < n / 10                               # few games, all their positions
-    for g in games[:-1]:                                          # every game but the cut last one is whole
-        assert np.array_equal(np.sort(contrast.ply[contrast.game == g]), np.arange(counts[games == g][0]))
+
+
+def test_all_positions_chunks_cut_in_game_order():
+    rho, sigma = tiny_net(0), tiny_net(1)
+    chunks = [all_positions(rho, sigma, 3, N, KOMI, u_max=12, seed=c, first_game=3 * c) for c in range(2)]
+    whole = concatenate(chunks)
+    assert whole.games_played == 6 and list(np.unique(whole.game)) == list(range(6))
+    for g in range(6):                                            # every position of every game, in order
+        assert np.array_equal(whole.ply[whole.game == g], np.arange(int((whole.game == g).sum())))
+    n = int((whole.game <= 2).sum()) + 2                          # all of games 0..2, two positions of game 3
+    contrast = first_positions(whole, n)
+    assert len(contrast) == n and contrast.info["games_used"] == 4
+    assert np.array_equal(contrast.game, whole.game[:n]) and np.array_equal(contrast.planes, whole.planes[:n])
+    with pytest.raises(ValueError, match="play more games"):
+        first_positions(whole, len(whole) + 1)
     train, test = contrast.split_by_game(0.25, seed=0)
     assert set(train.game).isdisjoint(test.game) and len(train) + len(test) == n
 

@@ -6,7 +6,8 @@ i.e. minimising the mean squared error between v_theta(s) in [-1, 1] (tanh)
 and the outcome z = ±1 for the player to move in s. AdamW with weight decay,
 minibatches under a random one of the 8 board symmetries (as for p_sigma).
 Train and test MSE are measured on the whole sets after every epoch, in eval
-mode, so the per-epoch curves show the overfitting gap.
+mode, so the per-epoch curves show the overfitting gap.  The final MSEs get
+95% intervals from a standard error clustered by game (``clustered_mse``).
 """
 from __future__ import annotations
 
@@ -82,3 +83,23 @@ def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: 
             opt.step()
         yield {"epoch": epoch, "train_mse": mse(net, x_train, z_train), "test_mse": mse(net, x_test, z_test),
                "seconds": time.perf_counter() - start}
+
+
+def clustered_mse(net: nn.Module, planes: np.ndarray, z: np.ndarray, game: np.ndarray, batch_size: int = 1024) -> dict:
+    """MSE with a 95% CI from the game-clustered standard error.
+
+    Positions of one game share its outcome, so their squared errors e_j are
+    not independent; with G games, S_g the sum of e_j over game g, n_g its
+    positions and m the mean over all n positions, the cluster-robust standard
+    error of m is  sqrt(G / (G - 1) * sum_g (S_g - m n_g)^2) / n  (NaN for G = 1).
+    """
+    with torch.inference_mode():
+        v = torch.cat([net(torch.from_numpy(planes[i:i + batch_size]).float()) for i in range(0, len(z), batch_size)])
+    err = (torch.from_numpy(z) - v).numpy().astype(np.float64) ** 2
+    m = float(err.mean())
+    games, inv = np.unique(game, return_inverse=True)
+    g = len(games)
+    sums = np.bincount(inv, weights=err)
+    sizes = np.bincount(inv).astype(np.float64)
+    se = float(np.sqrt(g / max(1, g - 1) * np.sum((sums - m * sizes) ** 2)) / len(err)) if g > 1 else float("nan")
+    return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "positions": len(err), "games": g}

@@ -11,7 +11,7 @@ network memorise games (AlphaGo: MSE 0.19 train / 0.37 test on all KGS
 positions vs 0.226 / 0.234 on one position per self-play game).
 
 The contrast set keeps *all* positions of fewer games of the same generator,
-cut to the same number of positions. Both sets are split train/test by game.
+cut to the same number of positions (the first ones in game order). Both sets are split train/test by game.
 A game that ends before move U (both players passed) yields no position and is
 counted in ``dropped``.
 
@@ -84,50 +84,63 @@ def play_scheme_batch(rho: nn.Module, sigma: nn.Module, games: int, board_size: 
     return td, u, outcome_for_mover(td, winner)
 
 
-def one_per_game(rho: nn.Module, sigma: nn.Module, n_games: int, board_size: int, komi: float, u_max: int,
-                 seed: int, batch: int = 64, bins: int = 4) -> ValueSet:
-    """One position s_{U+1} per game of ``n_games`` games (fewer if some end before U)."""
+def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
+                 seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+    """One position s_{U+1} per game of ``games`` games played at once (fewer if some end before U).
+
+    Games are numbered ``first_game``, ``first_game + 1``, ... (their index in the whole set).
+    """
     planes, z, game, ply, dropped = [], [], [], [], 0
-    for start in range(0, n_games, batch):
-        b = min(batch, n_games - start)
-        td, u, zt = play_scheme_batch(rho, sigma, b, board_size, komi, u_max, seed + start, bins)
-        live = live_steps(td)
-        for i in range(b):
-            t = int(u[i])
-            if t >= td.shape[1] or not bool(live[i, t]):
-                dropped += 1
-                continue
-            planes.append(td["planes"][i, t].numpy())
-            z.append(float(zt[i, t]))
-            game.append(start + i)
-            ply.append(t)
+    td, u, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(td)
+    for i in range(games):
+        t = int(u[i])
+        if t >= td.shape[1] or not bool(live[i, t]):
+            dropped += 1
+            continue
+        planes.append(td["planes"][i, t].numpy())
+        z.append(float(zt[i, t]))
+        game.append(first_game + i)
+        ply.append(t)
     return ValueSet(_stack(planes, board_size, bins), np.asarray(z, np.float32), np.asarray(game, np.int64),
-                    np.asarray(ply, np.int64), dropped=dropped, games_played=n_games)
+                    np.asarray(ply, np.int64), dropped=dropped, games_played=games)
 
 
-def all_positions(rho: nn.Module, sigma: nn.Module, n_positions: int, board_size: int, komi: float, u_max: int,
-                  seed: int, batch: int = 16, bins: int = 4) -> ValueSet:
-    """Every position (and its z) of as few games of the same scheme as give ``n_positions``, the last cut short."""
+def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
+                  seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+    """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
     planes, z, game, ply = [], [], [], []
-    played, have = 0, 0
-    while have < n_positions:
-        td, _, zt = play_scheme_batch(rho, sigma, batch, board_size, komi, u_max, seed + played, bins)
-        live = live_steps(td)
-        for i in range(batch):
-            steps = np.flatnonzero(live[i].numpy())[: n_positions - have]
-            if steps.size == 0:
-                continue
-            planes.append(td["planes"][i, steps].numpy())
-            z.append(zt[i, steps].numpy())
-            game.append(np.full(steps.size, played + i))
-            ply.append(steps)
-            have += steps.size
-            if have >= n_positions:
-                break
-        played += batch
-    games_used = len(game)
+    td, _, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(td)
+    for i in range(games):
+        steps = np.flatnonzero(live[i].numpy())
+        planes.append(td["planes"][i, steps].numpy())
+        z.append(zt[i, steps].numpy())
+        game.append(np.full(steps.size, first_game + i, dtype=np.int64))
+        ply.append(steps)
     return ValueSet(np.concatenate(planes), np.concatenate(z).astype(np.float32), np.concatenate(game),
-                    np.concatenate(ply).astype(np.int64), games_played=played, info={"games_used": games_used})
+                    np.concatenate(ply).astype(np.int64), games_played=games)
+
+
+def concatenate(parts: list[ValueSet]) -> ValueSet:
+    """The parts one after another (chunks in game order): positions, dropped and played games add up."""
+    return ValueSet(np.concatenate([p.planes for p in parts]), np.concatenate([p.z for p in parts]),
+                    np.concatenate([p.game for p in parts]), np.concatenate([p.ply for p in parts]),
+                    dropped=sum(p.dropped for p in parts), games_played=sum(p.games_played for p in parts))
+
+
+def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
+    """The first ``n_positions`` positions in game order: whole games, the last one cut short.
+
+    The all-positions set is played in fixed chunks planned ahead; cutting by
+    game order (never by which chunk finished first) keeps it the same set on
+    any executor. ``games_used`` counts the games that contribute a position.
+    """
+    if len(s) < n_positions:
+        raise ValueError(f"{len(s)} positions, {n_positions} needed: play more games")
+    cut = s.subset(np.arange(n_positions))
+    return ValueSet(cut.planes, cut.z, cut.game, cut.ply, games_played=s.games_played,
+                    info={"games_used": int(len(np.unique(cut.game)))})
 
 
 def _stack(planes: list, board_size: int, bins: int) -> np.ndarray:
