@@ -2,7 +2,7 @@
 
 Reads ``go_rl`` from params.yaml and p_sigma from data/go/sl/sl_policy.pt
 (board size from the checkpoint, komi from ``go_expert_data``). p_rho starts
-at sigma; each iteration plays ``games`` games at once through TorchRL
+at sigma; each iteration plays ``games`` games in chunks played at once through TorchRL
 (``env.rollout`` of the batched ``GoSelfPlayEnv``; see ``pglab.go.selfplay``
 for why not a Collector) against an opponent drawn uniformly from the pool of
 snapshots (one added every ``snapshot_every`` iterations) and takes one
@@ -11,31 +11,26 @@ rate of p_rho vs p_sigma on fresh games (Wilson 95% CIs) is measured every
 ``eval_every`` iterations and, for the headline, on ``final_eval_games``
 games at the end. Metrics go to MLflow per iteration.
 
-After every iteration the whole training state (rho, optimizer, pool,
-iteration, history) is written atomically to data/go/rl/train_state.pt, so a
-killed run resumes where it stopped; every iteration's randomness is seeded
-by (seed, iteration), so the resumed run ends with the same metrics. The
-state is only resumed if the params and p_sigma's file are the same.
+The self-play and evaluation chunks, and each iteration's update, are units
+of work (``pglab.go.rl_stage``) stored as they finish: a killed run walks the
+stored chain and resumes where it stopped, with the same metrics (every
+chunk is seeded by (seed, iteration, chunk)). After a successful run the
+per-iteration units are dropped; only the final evaluation's stay.
 
-Writes data/go/rl/{rl_policy.pt, train_state.pt}, metrics/go_rl.json,
+Writes data/go/rl/rl_policy.pt, metrics/go_rl.json,
 plots/go_rl/{winrate.csv, training.csv}.
 """
 
 from __future__ import annotations
 
-import hashlib
-import io
 import sys
 import time
 
-import torch
-from tqdm import tqdm
-
 from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.rl import ReinforceTrainer, RLConfig
-from pglab.io import atomic_write_bytes
+from pglab.go.rl_stage import SelfPlayTraining, headline, results_of, rl_config, train, winrate_rows
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
+from pglab.units import Unit, kind_of
 
 STAGE = "go_rl"
 SL = ("data", "go", "sl", "sl_policy.pt")
@@ -43,32 +38,6 @@ OUT = ("data", "go", "rl")
 PAPER = {"rl_vs_sl_winrate": 0.80, "rl_vs_pachi_winrate": 0.85, "iterations": 10000, "games_per_iteration": 128,
          "snapshot_every": 500, "source": "Silver et al. 2016 (19x19; 50 GPUs for one day)"}
 """AlphaGo's phase-2 anchors: p_rho won 80% of its games against p_sigma (and 85% vs Pachi, no search)."""
-
-
-def file_sha(path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def save_state(path, trainer: ReinforceTrainer, key: dict) -> None:
-    buf = io.BytesIO()
-    torch.save({"key": key, "trainer": trainer.state_dict()}, buf)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def try_resume(path, trainer: ReinforceTrainer, key: dict) -> bool:
-    """Load a saved state made with the same params and p_sigma; False (start afresh) otherwise."""
-    if not path.is_file():
-        return False
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # a damaged file: start again rather than fail
-        print(f"{STAGE}: ignoring unreadable {path}: {err}", file=sys.stderr)
-        return False
-    if state.get("key") != key:
-        print(f"{STAGE}: {path} is from other params or another p_sigma; starting afresh", file=sys.stderr)
-        return False
-    trainer.load_state_dict(state["trainer"])
-    return True
 
 
 def iteration_metrics(rec: dict) -> dict:
@@ -82,7 +51,7 @@ def eval_metrics(rec: dict) -> dict:
 
 
 def body(ctx: StageContext) -> None:
-    p = ctx.section
+    section = ctx.section
     sl_path = ctx.root.joinpath(*SL)
     sigma = load_model(sl_path, "policy")
     board_size = sigma.config["board_size"]
@@ -91,75 +60,44 @@ def body(ctx: StageContext) -> None:
         raise ValueError(f"{sl_path} is a {board_size}x{board_size} net but go_expert_data.board_size is "
                          f"{expert['board_size']}: re-run go_sl")
     komi = expert["komi"]
-    cfg = RLConfig(**{k: v for k, v in p.items() if k != "final_eval_games"}, seed=ctx.seed)
-    trainer = ReinforceTrainer(sigma, cfg, board_size, komi)
-
-    out = ctx.root.joinpath(*OUT)
-    state_path = out / "train_state.pt"
-    key = {"params_hash": ctx.tracker.tags["pglab.params_hash"], "sl_sha256": file_sha(sl_path)}
-    resumed = try_resume(state_path, trainer, key)
-    start_iteration = trainer.iteration
+    training = SelfPlayTraining(sigma, rl_config(section, ctx.seed), board_size, komi, sl_path,
+                                section["final_eval_games"])
     run = ctx.tracker.parent
-    # a resumed run re-logs the curves of the iterations done before the kill
-    for rec in trainer.history:
-        run.log_metrics(iteration_metrics(rec), step=rec["iteration"])
-    for rec in trainer.evals:
-        run.log_metrics(eval_metrics(rec), step=rec["iteration"])
+    counts = {"played": 0, "resumed_updates": 0}
 
-    started, started_cpu = time.perf_counter(), time.process_time()
-    games_played = 0
-    if trainer.due_for_evaluation():
-        run.log_metrics(eval_metrics(trainer.evaluate()), step=trainer.iteration)
-        games_played += cfg.eval_games
-    with tqdm(total=cfg.iterations, initial=trainer.iteration, desc=STAGE, unit="it", file=sys.stderr) as bar:
-        while not trainer.done():
-            rec = trainer.step()
-            games_played += cfg.games
-            run.log_metrics(iteration_metrics(rec), step=rec["iteration"])
-            if trainer.due_for_evaluation():
-                ev = trainer.evaluate()
-                games_played += cfg.eval_games
-                run.log_metrics(eval_metrics(ev), step=ev["iteration"])
-                bar.set_postfix_str(f"vs sl {ev['winrate']:.2f}")
-            save_state(state_path, trainer, key)
-            bar.update(1)
-    final = trainer.final_evaluation(p["final_eval_games"])
-    games_played += p["final_eval_games"]
-    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - started_cpu
+    def arrived(unit: Unit, result: dict, resumed: bool) -> None:
+        if kind_of(unit.key) == "update":
+            counts["resumed_updates"] += resumed
+        elif not resumed:
+            counts["played"] += result["games"]
 
-    meta = {"stage": STAGE, "seed": ctx.seed, "iterations": trainer.iteration, "initialised_from": "/".join(SL),
+    started = time.perf_counter()
+    final = train(training, lambda units, desc: ctx.run_units(units, arrived, desc=f"{STAGE} {desc}", what="unit"),
+                  ctx.executor.share, on_iteration=lambda rec: run.log_metrics(iteration_metrics(rec),
+                                                                               step=rec["iteration"]),
+                  on_evaluation=lambda rec: run.log_metrics(eval_metrics(rec), step=rec["iteration"]))
+    seconds = time.perf_counter() - started
+
+    meta = {"stage": STAGE, "seed": ctx.seed, "iterations": training.iteration, "initialised_from": "/".join(SL),
             "komi": komi, "features": "pglab.go.features.encode_batch(bins=4): the same planes as p_sigma",
             "winrate_vs_sl": final["winrate"]}
-    path = save_checkpoint(out / "rl_policy.pt", trainer.rho, meta=meta)
+    path = save_checkpoint(ctx.root.joinpath(*OUT) / "rl_policy.pt", training.policy(), meta=meta)
     load_checkpoint(path, "policy")  # what go_eval will load
     run.log_artifact(path, "checkpoint")
 
-    headline = {
-        "rl_vs_sl_winrate": final["winrate"], "rl_vs_sl_ci_low": final["ci_low"], "rl_vs_sl_ci_high": final["ci_high"],
-        "rl_vs_sl_games": final["games"],
-        "entropy_rho": final["entropy_rho"], "entropy_sigma": final["entropy_sigma"],
-        "initial_vs_sl_winrate": trainer.evals[0]["winrate"] if trainer.evals and trainer.evals[0]["iteration"] == 0
-        else None,
-        "iterations": trainer.iteration, "games_per_iteration": cfg.games,
-        "training_games": trainer.iteration * cfg.games, "pool_size": len(trainer.pool),
-        "snapshot_every": cfg.snapshot_every, "board_size": board_size, "komi": komi,
-        "paper": PAPER,
-        "ci": "Wilson 95% score intervals (a draw counts 1/2); colors split evenly; both players sample",
-    }
-    results = {"history": trainer.history, "evaluations": trainer.evals, "final": final,
-               "pool_iterations": list(trainer.pool.iterations)}
-    write_series(ctx.root, STAGE, "winrate", [{k: e[k] for k in ("iteration", "winrate", "ci_low", "ci_high", "games")}
-                                              for e in trainer.evals])
-    write_series(ctx.root, STAGE, "training", trainer.history)
+    write_series(ctx.root, STAGE, "winrate", winrate_rows(training))
+    write_series(ctx.root, STAGE, "training", training.history)
     run.log_metrics({"go/rl_vs_sl_winrate": final["winrate"], "go/rl_vs_sl_ci_low": final["ci_low"],
-                     "go/rl_vs_sl_ci_high": final["ci_high"]}, step=trainer.iteration)
+                     "go/rl_vs_sl_ci_high": final["ci_high"]}, step=training.iteration)
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
-    write_stage_metrics(ctx.root, STAGE, headline, results,
+    write_stage_metrics(ctx.root, STAGE, headline(training, final, PAPER), results_of(training, final),
                         ctx.run_info(cpu_time_s=round(time.process_time(), 3),
-                                     resumed=resumed, resumed_at_iteration=start_iteration if resumed else None,
-                                     selfplay_games=games_played, selfplay_seconds=round(seconds, 3),
-                                     selfplay_games_per_second=round(games_played / seconds, 3),
-                                     selfplay_games_per_cpu_second=round(games_played / cpu_seconds, 3)))
+                                     resumed=counts["resumed_updates"] > 0,
+                                     resumed_at_iteration=counts["resumed_updates"] or None,
+                                     selfplay_games=counts["played"], selfplay_seconds=round(seconds, 3),
+                                     selfplay_games_per_second=round(counts["played"] / seconds, 3)))
+    # the per-iteration chain only serves to resume a killed run: a finished one keeps its final evaluation
+    ctx.store.prune(training.final_keys)
 
 
 if __name__ == "__main__":

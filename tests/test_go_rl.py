@@ -13,7 +13,8 @@ from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.features import num_planes
 from pglab.go.networks import PolicyNet, ValueNet
 from pglab.go.pool import OpponentPool
-from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
+from pglab.go.rl import RLConfig, play_match, reinforce_loss, score
+from pglab.go.rl_stage import SelfPlayTraining, train
 from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
 from pglab.go.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
 from stage_driver import metrics, run_driver, save_params
@@ -48,10 +49,27 @@ def test_pool_samples_uniformly_and_keeps_copies():
         OpponentPool().sample(rng)
 
 
-def test_trainer_adds_a_snapshot_every_k_iterations():
-    tr = ReinforceTrainer(tiny_net(), RLConfig(iterations=4, games=2, snapshot_every=2, eval_games=2), N, KOMI)
-    sizes = [tr.step()["pool_size"] for _ in range(4)]
-    assert sizes == [1, 2, 2, 3] and tr.pool.iterations == [0, 2, 4]
+def run_serially(units, desc):
+    from pglab.executor.serial import SerialExecutor
+    from pglab.units import run_units
+
+    return run_units(units, SerialExecutor(), None)
+
+
+def test_training_adds_a_snapshot_every_k_iterations(tmp_path):
+    sl_path = save_checkpoint(tmp_path / "sl.pt", tiny_net(), meta={})
+    cfg = RLConfig(iterations=4, games=2, snapshot_every=2, eval_every=4, eval_games=2)
+    tr = SelfPlayTraining(tiny_net(), cfg, N, KOMI, sl_path, final_games=2)
+    from pglab.executor import Executor
+
+    records, evals = [], []
+    final = train(tr, run_serially, Executor(1).share, records.append, evals.append)
+    assert [r["pool_size"] for r in records] == [1, 2, 2, 3] and tr.pool.iterations == [0, 2, 4]
+    assert [e["iteration"] for e in evals] == [0, 4] and final["games"] == 2
+    assert all(r["opponent"] in (0, 2) for r in records) and records[0]["opponent"] == 0
+    # rho moved away from sigma, and the snapshot at 2 is rho_2, not a later one
+    assert not np.array_equal(tr.rho["point_bias"], tiny_net().state_dict()["point_bias"].numpy())
+    assert not np.array_equal(tr.pool.snapshots[1]["point_bias"], tr.rho["point_bias"])
 
 
 # --------------------------------------------------- self-play and REINFORCE
@@ -238,24 +256,28 @@ def test_value_stage_logs_a_child_run_per_dataset(stages):
 def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkeypatch):
     write_params(tmp_path)
     calls = {"n": 0}
-    real_step = ReinforceTrainer.step
+    real_apply = SelfPlayTraining.apply_update
 
-    def killed_after_two(self):
+    def killed_after_two(self, update):
         if calls["n"] == 2:
-            raise KeyboardInterrupt("simulated kill")
+            raise KeyboardInterrupt("simulated kill")   # update/0002 is stored, not yet applied
         calls["n"] += 1
-        return real_step(self)
+        return real_apply(self, update)
 
-    monkeypatch.setattr(ReinforceTrainer, "step", killed_after_two)
+    monkeypatch.setattr(SelfPlayTraining, "apply_update", killed_after_two)
     with pytest.raises(KeyboardInterrupt):
         run_driver("go_rl", tmp_path)
-    assert (tmp_path / "data" / "go" / "rl" / "train_state.pt").is_file()
+    units = tmp_path / "data" / "go_rl" / "units"
+    assert any(p.name.startswith("update_0002") for p in units.iterdir())
     assert not (tmp_path / "metrics" / "go_rl.json").exists()
-    monkeypatch.setattr(ReinforceTrainer, "step", real_step)
+    monkeypatch.setattr(SelfPlayTraining, "apply_update", real_apply)
     assert run_driver("go_rl", tmp_path) == 0
     resumed, clean = metrics(tmp_path, "go_rl"), metrics(stages, "go_rl")
-    assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 2
+    assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 3
+    assert resumed["run"]["units"]["computed_by_kind"]["update"] == 1      # only update/0003 was left
     assert resumed["headline"] == clean["headline"] and resumed["results"] == clean["results"]
+    # a finished run drops the per-iteration chain and keeps the final evaluation
+    assert units.is_dir() and all(p.name.startswith("eval_final_") for p in units.iterdir())
 
 
 def test_bad_rl_param_fails_naming_the_key(tmp_path, capsys):

@@ -26,7 +26,11 @@ class OpponentPool:
 
     def add(self, net: nn.Module, iteration: int) -> None:
         """Store a copy of ``net``'s parameters (taken at ``iteration``)."""
-        self.snapshots.append({k: v.detach().clone() for k, v in net.state_dict().items()})
+        self.add_weights({k: v.detach().clone() for k, v in net.state_dict().items()}, iteration)
+
+    def add_weights(self, weights: dict, iteration: int) -> None:
+        """Store ``weights`` (a state dict the caller no longer changes) as the snapshot of ``iteration``."""
+        self.snapshots.append(weights)
         self.iterations.append(int(iteration))
 
     def sample(self, rng: np.random.Generator) -> int:

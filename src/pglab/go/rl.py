@@ -1,8 +1,8 @@
 """AlphaGo's RL policy network p_rho: REINFORCE by self-play against a pool (Silver et al. 2016).
 
 p_rho has the architecture of p_sigma and starts at rho = sigma. Iteration i
-plays ``games`` games at once (``selfplay.play``), p_rho as Black in the first
-half and as White in the second, against one opponent p_rho- drawn uniformly
+plays ``games`` games in chunks played at once (``selfplay.play``), p_rho as Black in the first
+half of each chunk and as White in the second, against one opponent p_rho- drawn uniformly
 from the ``OpponentPool``; then one gradient step of REINFORCE (lecture: the
 likelihood-ratio policy gradient, Williams 1992; AlphaGo's Eq. 2 without the
 baseline):
@@ -16,13 +16,12 @@ TorchRL's ``ReinforceLoss`` with a frozen all-zero critic and ``advantage = z``
 i.e. AlphaGo's (1/n) sum_i sum_t up to the constant mean game length.
 Every ``snapshot_every`` iterations (AlphaGo: 500) the current rho joins the pool.
 
-Randomness is drawn from generators seeded by (seed, iteration, purpose), so
-an iteration replays identically after a resume; ``state_dict`` holds rho,
-the optimizer, the pool, the iteration and the history.
+Randomness is drawn from generators seeded by (seed, iteration, purpose,
+chunk), so an iteration replays identically after a resume; the games, the
+updates and the loop over iterations are units of work in ``rl_stage``.
 """
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,9 +33,7 @@ from torchrl.modules import MaskedCategorical, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ReinforceLoss
 
 from .board import BLACK, WHITE
-from .match import wilson_interval
-from .pool import OpponentPool
-from .selfplay import HistoryGoEnv, MixedPolicy, game_results, live_steps, outcome_for_mover, play
+from .selfplay import HistoryGoEnv, MixedPolicy, game_results, play
 
 OPTIMIZERS = ("sgd", "adam")
 
@@ -76,7 +73,8 @@ class RLConfig:
             raise ValueError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
 
 
-def _seed(*parts: int) -> int:
+def stream_seed(*parts: int) -> int:
+    """A seed that depends on ``parts`` only (seed, iteration, purpose, chunk): one random stream per use."""
     return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
 
 
@@ -131,113 +129,32 @@ def score(color: torch.Tensor, winner: torch.Tensor) -> float:
     return float(((winner == color).float() + 0.5 * (winner == 0).float()).sum())
 
 
-def winrate(a: nn.Module, b: nn.Module, games: int, board_size: int, komi: float, seed: int,
-            bins: int = 4) -> dict:
-    """Win rate of ``a`` vs ``b`` over fresh sampled games, with a Wilson 95% interval."""
-    _, color, winner = play_match(a, b, games, board_size, komi, seed, bins)
-    wins = score(color, winner)
-    lo, hi = wilson_interval(wins, games)
-    return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins}
-
-
-def mean_entropy(net: nn.Module, planes: torch.Tensor, mask: torch.Tensor, batch: int = 1024) -> float:
-    """Mean entropy (nats) of softmax(logits) over the sensible moves, over the given positions."""
+def entropy_sum(net: nn.Module, planes: torch.Tensor, mask: torch.Tensor, batch: int = 1024) -> float:
+    """Sum over the positions of the entropy (nats) of softmax(logits) over the sensible moves."""
     total = 0.0
     with torch.inference_mode():
         for i in range(0, len(planes), batch):
             logp = torch.log_softmax(net(planes[i:i + batch].float()).masked_fill(~mask[i:i + batch], float("-inf")), 1)
             total += float(-(logp.exp() * logp.nan_to_num(0.0, 0.0, 0.0)).sum())
-    return total / max(1, len(planes))
+    return total
 
 
-class ReinforceTrainer:
-    """p_rho trained by self-play REINFORCE against the pool; ``step()`` runs one iteration."""
+def make_optimizer(net: nn.Module, name: str, lr: float) -> torch.optim.Optimizer:
+    """``RLConfig.optimizer`` over the net's parameters."""
+    params = list(net.parameters())
+    return torch.optim.Adam(params, lr=lr) if name == "adam" else torch.optim.SGD(params, lr=lr)
 
-    def __init__(self, sl_net: nn.Module, config: RLConfig, board_size: int, komi: float):
-        self.cfg, self.board_size, self.komi = config, board_size, komi
-        self.sigma = copy.deepcopy(sl_net).eval()
-        for p in self.sigma.parameters():
-            p.requires_grad_(False)
-        self.rho = copy.deepcopy(sl_net)
-        self.opponent = copy.deepcopy(self.sigma)
-        self.loss = reinforce_loss(self.rho)
-        params = list(self.rho.parameters())
-        self.optimizer = (torch.optim.Adam(params, lr=config.lr) if config.optimizer == "adam"
-                          else torch.optim.SGD(params, lr=config.lr))
-        self.pool = OpponentPool()
-        self.pool.add(self.rho, 0)   # rho_0 = sigma
-        self.iteration = 0
-        self.history: list[dict] = []
-        self.evals: list[dict] = []
 
-    def step(self) -> dict:
-        """One iteration: n games vs a pool opponent, one REINFORCE step, maybe a snapshot."""
-        cfg, it = self.cfg, self.iteration
-        opp = self.pool.sample(np.random.default_rng(_seed(cfg.seed, it, PURPOSE_POOL)))
-        self.pool.load_into(opp, self.opponent)
-        self.rho.eval()
-        td, color, winner = play_match(self.rho, self.opponent, cfg.games, self.board_size, self.komi,
-                                       _seed(cfg.seed, it, PURPOSE_TRAIN), cfg.bins)
-        z = outcome_for_mover(td, winner)
-        own = live_steps(td) & (td["actor"] == 0)          # p_rho's moves only
-        batch = TensorDict({"planes": td["planes"][own], "mask": td["mask"][own], "action": td["action"][own],
-                            "advantage": z[own].unsqueeze(-1), "value_target": z[own].unsqueeze(-1)},
-                           batch_size=[int(own.sum())])
-        self.rho.train()
-        self.optimizer.zero_grad()
-        loss = self.loss(batch)["loss_actor"]
-        loss.backward()
-        self.optimizer.step()
-        self.rho.eval()
-        self.iteration += 1
-        if self.iteration % cfg.snapshot_every == 0:
-            self.pool.add(self.rho, self.iteration)
-        _, length = game_results(td)
-        rec = {"iteration": self.iteration, "opponent": self.pool.iterations[opp],
-               "train_winrate": score(color, winner) / cfg.games, "loss": float(loss.detach()),
-               "moves": int(own.sum()), "mean_length": float(length.float().mean()), "pool_size": len(self.pool)}
-        self.history.append(rec)
-        return rec
+def reinforce_step(net: nn.Module, optimizer: torch.optim.Optimizer, batch: TensorDict) -> float:
+    """One REINFORCE step on p_rho's moves of one iteration's games; returns the loss.
 
-    def evaluate(self) -> dict:
-        """Win rate of p_rho vs p_sigma on ``eval_games`` fresh games (seeded by the iteration), kept in ``evals``."""
-        rec = {"iteration": self.iteration,
-               **winrate(self.rho, self.sigma, self.cfg.eval_games, self.board_size, self.komi,
-                         _seed(self.cfg.seed, self.iteration, PURPOSE_EVAL), self.cfg.bins)}
-        self.evals.append(rec)
-        return rec
-
-    def final_evaluation(self, games: int) -> dict:
-        """The headline win rate of the final p_rho vs p_sigma on ``games`` fresh games, and both
-        policies' mean entropy on the positions of those games (a win rate bought by collapsing to
-        near-deterministic play would show as a much lower entropy of p_rho)."""
-        td, color, winner = play_match(self.rho, self.sigma, games, self.board_size, self.komi,
-                                       _seed(self.cfg.seed, self.iteration, PURPOSE_FINAL), self.cfg.bins)
-        wins = score(color, winner)
-        lo, hi = wilson_interval(wins, games)
-        live = live_steps(td)
-        planes, mask = td["planes"][live], td["mask"][live]
-        return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins,
-                "entropy_rho": mean_entropy(self.rho, planes, mask),
-                "entropy_sigma": mean_entropy(self.sigma, planes, mask)}
-
-    def due_for_evaluation(self) -> bool:
-        """At iteration 0 (p_rho = p_sigma), every ``eval_every`` iterations and at the end."""
-        done = {e["iteration"] for e in self.evals}
-        due = self.iteration % self.cfg.eval_every == 0 or self.iteration == self.cfg.iterations
-        return due and self.iteration not in done
-
-    def done(self) -> bool:
-        return self.iteration >= self.cfg.iterations
-
-    def state_dict(self) -> dict:
-        return {"iteration": self.iteration, "rho": self.rho.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "pool": self.pool.state_dict(), "history": list(self.history), "evals": list(self.evals)}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.rho.load_state_dict(state["rho"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.pool.load_state_dict(state["pool"])
-        self.iteration = int(state["iteration"])
-        self.history = [dict(r) for r in state["history"]]
-        self.evals = [dict(r) for r in state["evals"]]
+    ``batch`` holds planes, mask, action and the advantage z (= value_target:
+    the zero critic's loss is zero), one row per move.
+    """
+    net.train()
+    optimizer.zero_grad()
+    loss = reinforce_loss(net)(batch)["loss_actor"]
+    loss.backward()
+    optimizer.step()
+    net.eval()
+    return float(loss.detach())
