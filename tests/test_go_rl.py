@@ -301,3 +301,91 @@ def test_report_section_renders_from_tracked_outputs(stages):
     assert "80%" in section.figures[0].caption and "0.226" in section.figures[1].caption
     head = metrics(stages, "go_rl")["headline"]
     assert f"{head['rl_vs_sl_winrate']:.1%}" in section.intro
+
+
+# ------------------------------------------------- executors and planned work
+def _run_both_stages(directory: Path, monkeypatch, backend: str, workers: str) -> dict:
+    import pglab.go.rl_stage as rl_stage
+
+    path = write_params(directory)
+    params = yaml.safe_load(path.read_text())
+    params["go_value"]["batch"] = 25                        # 4 one-per-game chunks of the tiny 100 games
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    monkeypatch.setattr(rl_stage, "GAMES_PER_CHUNK", 2)     # several chunks per iteration (planned in this process)
+    monkeypatch.setenv("PGLAB_EXECUTOR", backend)
+    monkeypatch.setenv("PGLAB_WORKERS", workers)
+    assert run_driver("go_rl", directory) == 0
+    assert run_driver("go_value", directory) == 0
+    return {stage: metrics(directory, stage) for stage in ("go_rl", "go_value")}
+
+
+@pytest.mark.slow
+def test_serial_and_two_processes_give_the_same_metrics(tmp_path, monkeypatch):
+    serial = _run_both_stages(tmp_path / "serial", monkeypatch, "serial", "1")
+    pooled = _run_both_stages(tmp_path / "processes", monkeypatch, "processes", "2")
+    for stage in ("go_rl", "go_value"):
+        assert serial[stage]["run"]["executor"] == "serial" and pooled[stage]["run"]["executor"] == "processes"
+        assert serial[stage]["headline"] == pooled[stage]["headline"], stage
+        assert serial[stage]["results"] == pooled[stage]["results"], stage
+    units = serial["go_rl"]["run"]["units"]["computed_by_kind"]
+    assert units["selfplay"] == 4 * 3 and units["update"] == 4        # 6 games a iteration in chunks of 2
+    assert serial["go_value"]["run"]["units"]["computed_by_kind"]["one_per_game"] == 4
+    # a rerun of go_value with the same params and checkpoints recomputes nothing
+    assert run_driver("go_value", tmp_path / "processes") == 0
+    again = metrics(tmp_path / "processes", "go_value")
+    assert again["run"]["units"]["computed"] == 0 and again["headline"] == pooled["go_value"]["headline"]
+
+
+def test_work_counts_the_units_the_stages_plan(tmp_path):
+    from pglab.go import rl_stage, value_stage
+
+    write_params(tmp_path)
+    params = load_params(tmp_path / "params.yaml")
+    rl = rl_stage.work(params)
+    cfg = rl_stage.rl_config(params["go_rl"], params["seed"])
+    training = SelfPlayTraining(tiny_net(), cfg, N, KOMI, tmp_path / "sl.pt", params["go_rl"]["final_eval_games"])
+    from pglab.executor import Executor
+
+    share = Executor(1).share
+    first_wave = training.iteration_units(share)
+    training.final_units(share)
+    assert rl.units_by_kind["update"] == cfg.iterations and rl.waves == cfg.iterations + 1
+    assert rl.serial_kinds == ("update",)
+    assert rl.units_by_kind["selfplay"] == cfg.iterations * sum(u.key.startswith("selfplay/") for u in first_wave)
+    evals = len(rl_stage.evaluation_iterations(cfg))                   # 0, every eval_every, the end
+    per_eval = sum(u.key.startswith("eval/0000/") for u in first_wave)
+    assert rl.units_by_kind["eval"] == evals * per_eval + len(training.final_keys)
+
+    value = value_stage.work(params)
+    section = params["go_value"]
+    units = value_stage.generation_units(section, params["seed"], N, KOMI, tmp_path / "sl.pt", tmp_path / "rl.pt")
+    kinds = {k: sum(u.key.startswith(k + "/") for u in units) for k in ("one_per_game", "all_positions")}
+    assert value.units_by_kind == {**kinds, "fit": 2}
+    assert len({u.args[-1] for u in units}) == len(units)              # every chunk has its own seed
+
+
+def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(stages, tmp_path, monkeypatch):
+    import shutil
+
+    import pglab.go.value_stage as value_stage
+
+    write_params(tmp_path)
+    shutil.copytree(stages / "data" / "go" / "rl", tmp_path / "data" / "go" / "rl")
+    monkeypatch.setenv("PGLAB_EXECUTOR", "serial")          # the fit runs in this process, where it is patched
+    real_fit, fits = value_stage.fit_value, {"n": 0}
+
+    def killed_in_second_fit(*args, **kwargs):
+        fits["n"] += 1
+        if fits["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+        return real_fit(*args, **kwargs)
+
+    monkeypatch.setattr(value_stage, "fit_value", killed_in_second_fit)
+    with pytest.raises(KeyboardInterrupt):
+        run_driver("go_value", tmp_path)
+    monkeypatch.setattr(value_stage, "fit_value", real_fit)
+    assert run_driver("go_value", tmp_path) == 0
+    m = metrics(tmp_path, "go_value")
+    assert m["run"]["units"]["computed_by_kind"] == {"fit": 1}       # no game replayed, the first fit kept
+    clean = metrics(stages, "go_value")
+    assert m["headline"] == clean["headline"] and m["results"] == clean["results"]
