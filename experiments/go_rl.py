@@ -71,11 +71,17 @@ def body(ctx: StageContext) -> None:
         elif not resumed:
             counts["played"] += result["games"]
 
+    def run_wave(units: list[Unit], desc: str) -> dict:
+        return ctx.run_units(units, arrived, desc=f"{STAGE} {desc}", what="unit")
+
+    def log_iteration(rec: dict) -> None:
+        run.log_metrics(iteration_metrics(rec), step=rec["iteration"])
+
+    def log_evaluation(rec: dict) -> None:
+        run.log_metrics(eval_metrics(rec), step=rec["iteration"])
+
     started = time.perf_counter()
-    final = train(training, lambda units, desc: ctx.run_units(units, arrived, desc=f"{STAGE} {desc}", what="unit"),
-                  ctx.executor.share, on_iteration=lambda rec: run.log_metrics(iteration_metrics(rec),
-                                                                               step=rec["iteration"]),
-                  on_evaluation=lambda rec: run.log_metrics(eval_metrics(rec), step=rec["iteration"]))
+    final = train(training, run_wave, ctx.executor.share, log_iteration, log_evaluation)
     seconds = time.perf_counter() - started
 
     meta = {"stage": STAGE, "seed": ctx.seed, "iterations": training.iteration, "initialised_from": "/".join(SL),

@@ -41,9 +41,10 @@ from .rl import (PURPOSE_EVAL, PURPOSE_FINAL, PURPOSE_POOL, PURPOSE_TRAIN, RLCon
 from .selfplay import game_results, live_steps, outcome_for_mover
 
 GAMES_PER_CHUNK = 16
-"""Games per self-play or evaluation unit (even: half with each color). Batched play of 16 games costs
-~0.19 s per 9x9 game vs ~0.29 s for 4 and ~0.16 s for 32 (one thread), and a default iteration of 32
-games is still 2 units. A constant, never the worker count, so the games do not depend on the executor."""
+"""Games per self-play or evaluation unit (even: half with each color). Batched play costs ~0.09 s
+per 9x9 game at 16 games vs ~0.22 s at 4 and ~0.06 s at 32 (the default 64-filter net, one thread):
+16 keeps most of the batching and still cuts a default iteration of 32 games into 2 parallel units.
+A constant, never the worker count, so the games do not depend on the executor."""
 _NETS_PER_WORKER = 4
 """Policies a worker keeps built (rho_i, the opponent, a few previous): older ones are rebuilt if needed."""
 
@@ -181,7 +182,7 @@ class SelfPlayTraining:
         self.optimizer_state: dict | None = None
         self.pool = OpponentPool()
         self.pool.add_weights(self.rho, 0)
-        self._shared: dict[str, Shared] = {}
+        self._rho_shared: Shared | None = None  # rho_i as shipped for the current iteration
         self._opponent = 0                    # the pool index drawn for the current iteration
         self._selfplay: list[dict] = []       # the current iteration's self-play chunks
         self.final_keys: list[str] = []
@@ -206,7 +207,7 @@ class SelfPlayTraining:
         cfg, it = self.config, self.iteration
         self._opponent = self.pool.sample(np.random.default_rng(stream_seed(cfg.seed, it, PURPOSE_POOL)))
         rho, opponent = share(self.rho), share(self.pool.snapshots[self._opponent])
-        self._shared = {"rho": rho}
+        self._rho_shared = rho
         selfplay = [Unit(f"selfplay/{it:04d}/{c:02d}", selfplay_chunk,
                          (rho, opponent, self.net_config, games, self.board_size, self.komi,
                           stream_seed(cfg.seed, it, PURPOSE_TRAIN, c), cfg.bins), meta={"iteration": it})
@@ -228,7 +229,7 @@ class SelfPlayTraining:
         chunks = [r for k, r in results.items() if k.startswith(prefix)]
         self._selfplay = chunks
         return Unit(f"update/{self.iteration:04d}", update_step,
-                    (self._shared["rho"], self.optimizer_state, chunks, self.net_config, self.config.optimizer,
+                    (self._rho_shared, self.optimizer_state, chunks, self.net_config, self.config.optimizer,
                      self.config.lr),
                     meta={"iteration": self.iteration})
 
