@@ -60,6 +60,7 @@ def weights_of(net: torch.nn.Module) -> dict[str, np.ndarray]:
 
 
 def policy_from(config: dict, weights: dict[str, np.ndarray]) -> PolicyNet:
+    """A PolicyNet of ``config`` holding ``weights``, in eval mode."""
     net = PolicyNet(**config)
     net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in weights.items()})
     return net.eval()
@@ -76,6 +77,7 @@ def _policy(config: dict, weights: Shared) -> PolicyNet:
 
 
 def _sigma(sl_path: str) -> PolicyNet:
+    """p_sigma, loaded once per worker and checkpoint content."""
     return cached(("policy", sl_path, file_digest(sl_path)), lambda: load_model(sl_path, "policy"))
 
 
@@ -258,6 +260,7 @@ class SelfPlayTraining:
         return self._eval_units(rho) + final
 
     def final_evaluation(self, results: dict) -> dict:
+        """The headline evaluation from the last wave's ``eval/final`` chunks."""
         return final_of([r for k, r in results.items() if k.startswith("eval/final/")])
 
     def policy(self) -> PolicyNet:
@@ -303,6 +306,7 @@ def headline(training: SelfPlayTraining, final: dict, paper: dict) -> dict:
 
 
 def results_of(training: SelfPlayTraining, final: dict) -> dict:
+    """The metrics file's results: per-iteration records, evaluations, the final one, the pool."""
     return {"history": training.history, "evaluations": training.evals, "final": final,
             "pool_iterations": list(training.pool.iterations)}
 
@@ -313,6 +317,7 @@ def winrate_rows(training: SelfPlayTraining) -> list[dict]:
 
 
 def rl_config(section: dict, seed: int) -> RLConfig:
+    """The ``go_rl`` params as the library's RLConfig (``final_eval_games`` is the stage's own)."""
     return RLConfig(**{k: v for k, v in section.items() if k != "final_eval_games"}, seed=seed)
 
 
