@@ -13,9 +13,10 @@ from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.features import num_planes
 from pglab.go.networks import PolicyNet, ValueNet
 from pglab.go.pool import OpponentPool
-from pglab.go.rl import ReinforceTrainer, RLConfig, play_match, reinforce_loss, score
+from pglab.go.rl import RLConfig, play_match, reinforce_loss, score
+from pglab.go.rl_stage import SelfPlayTraining, train
 from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
-from pglab.go.value_data import all_positions, one_per_game, play_scheme_batch
+from pglab.go.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
 from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,10 +49,27 @@ def test_pool_samples_uniformly_and_keeps_copies():
         OpponentPool().sample(rng)
 
 
-def test_trainer_adds_a_snapshot_every_k_iterations():
-    tr = ReinforceTrainer(tiny_net(), RLConfig(iterations=4, games=2, snapshot_every=2, eval_games=2), N, KOMI)
-    sizes = [tr.step()["pool_size"] for _ in range(4)]
-    assert sizes == [1, 2, 2, 3] and tr.pool.iterations == [0, 2, 4]
+def run_serially(units, desc):
+    from pglab.executor.serial import SerialExecutor
+    from pglab.units import run_units
+
+    return run_units(units, SerialExecutor(), None)
+
+
+def test_training_adds_a_snapshot_every_k_iterations(tmp_path):
+    sl_path = save_checkpoint(tmp_path / "sl.pt", tiny_net(), meta={})
+    cfg = RLConfig(iterations=4, games=2, snapshot_every=2, eval_every=4, eval_games=2)
+    tr = SelfPlayTraining(tiny_net(), cfg, N, KOMI, sl_path, final_games=2)
+    from pglab.executor import Executor
+
+    records, evals = [], []
+    final = train(tr, run_serially, Executor(1).share, records.append, evals.append)
+    assert [r["pool_size"] for r in records] == [1, 2, 2, 3] and tr.pool.iterations == [0, 2, 4]
+    assert [e["iteration"] for e in evals] == [0, 4] and final["games"] == 2
+    assert all(r["opponent"] in (0, 2) for r in records) and records[0]["opponent"] == 0
+    # rho moved away from sigma, and the snapshot at 2 is rho_2, not a later one
+    assert not np.array_equal(tr.rho["point_bias"], tiny_net().state_dict()["point_bias"].numpy())
+    assert not np.array_equal(tr.pool.snapshots[1]["point_bias"], tr.rho["point_bias"])
 
 
 # --------------------------------------------------- self-play and REINFORCE
@@ -131,20 +149,28 @@ def test_value_scheme_plays_sigma_then_random_then_rho():
 
 def test_value_data_takes_exactly_one_position_per_game():
     rho, sigma = tiny_net(0), tiny_net(1)
-    s = one_per_game(rho, sigma, 20, N, KOMI, u_max=12, seed=0, batch=8)
-    assert len(s) + s.dropped == 20
-    assert len(np.unique(s.game)) == len(s)                      # never two positions of one game
+    s = one_per_game(rho, sigma, 20, N, KOMI, u_max=12, seed=0, first_game=40)
+    assert len(s) + s.dropped == 20 and s.games_played == 20
+    assert len(np.unique(s.game)) == len(s) and np.all((s.game >= 40) & (s.game < 60))  # one position per game
     assert np.all((s.ply >= 1) & (s.ply <= 12)) and set(np.unique(s.z)) <= {-1.0, 1.0}
     # the position is s_{U+1}: U stones or fewer (captures) on the board, planes 0/1 = own/opponent stones
     stones = s.planes[:, 0].sum((1, 2)) + s.planes[:, 1].sum((1, 2))
     assert np.all(stones <= s.ply) and np.all(stones >= 1)
-    n = 2 * N * N + 2                                             # more than one game can hold
-    contrast = all_positions(rho, sigma, n, N, KOMI, u_max=12, seed=1, batch=4)
-    assert len(contrast) == n
-    games, counts = np.unique(contrast.game, return_counts=True)
-    assert 2 <= len(games) < n / 10                               # few games, all their positions
-    for g in games[:-1]:                                          # every game but the cut last one is whole
-        assert np.array_equal(np.sort(contrast.ply[contrast.game == g]), np.arange(counts[games == g][0]))
+
+
+def test_all_positions_chunks_cut_in_game_order():
+    rho, sigma = tiny_net(0), tiny_net(1)
+    chunks = [all_positions(rho, sigma, 3, N, KOMI, u_max=12, seed=c, first_game=3 * c) for c in range(2)]
+    whole = concatenate(chunks)
+    assert whole.games_played == 6 and list(np.unique(whole.game)) == list(range(6))
+    for g in range(6):                                            # every position of every game, in order
+        assert np.array_equal(whole.ply[whole.game == g], np.arange(int((whole.game == g).sum())))
+    n = int((whole.game <= 2).sum()) + 2                          # all of games 0..2, two positions of game 3
+    contrast = first_positions(whole, n)
+    assert len(contrast) == n and contrast.info["games_used"] == 4
+    assert np.array_equal(contrast.game, whole.game[:n]) and np.array_equal(contrast.planes, whole.planes[:n])
+    with pytest.raises(ValueError, match="play more games"):
+        first_positions(whole, len(whole) + 1)
     train, test = contrast.split_by_game(0.25, seed=0)
     assert set(train.game).isdisjoint(test.game) and len(train) + len(test) == n
 
@@ -230,24 +256,28 @@ def test_value_stage_logs_a_child_run_per_dataset(stages):
 def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkeypatch):
     write_params(tmp_path)
     calls = {"n": 0}
-    real_step = ReinforceTrainer.step
+    real_apply = SelfPlayTraining.apply_update
 
-    def killed_after_two(self):
+    def killed_after_two(self, update):
         if calls["n"] == 2:
-            raise KeyboardInterrupt("simulated kill")
+            raise KeyboardInterrupt("simulated kill")   # update/0002 is stored, not yet applied
         calls["n"] += 1
-        return real_step(self)
+        return real_apply(self, update)
 
-    monkeypatch.setattr(ReinforceTrainer, "step", killed_after_two)
+    monkeypatch.setattr(SelfPlayTraining, "apply_update", killed_after_two)
     with pytest.raises(KeyboardInterrupt):
         run_driver("go_rl", tmp_path)
-    assert (tmp_path / "data" / "go" / "rl" / "train_state.pt").is_file()
+    units = tmp_path / "data" / "go_rl" / "units"
+    assert any(p.name.startswith("update_0002") for p in units.iterdir())
     assert not (tmp_path / "metrics" / "go_rl.json").exists()
-    monkeypatch.setattr(ReinforceTrainer, "step", real_step)
+    monkeypatch.setattr(SelfPlayTraining, "apply_update", real_apply)
     assert run_driver("go_rl", tmp_path) == 0
     resumed, clean = metrics(tmp_path, "go_rl"), metrics(stages, "go_rl")
-    assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 2
+    assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 3
+    assert resumed["run"]["units"]["computed_by_kind"]["update"] == 1      # only update/0003 was left
     assert resumed["headline"] == clean["headline"] and resumed["results"] == clean["results"]
+    # a finished run drops the per-iteration chain and keeps the final evaluation
+    assert units.is_dir() and all(p.name.startswith("eval_final_") for p in units.iterdir())
 
 
 def test_bad_rl_param_fails_naming_the_key(tmp_path, capsys):
@@ -271,3 +301,91 @@ def test_report_section_renders_from_tracked_outputs(stages):
     assert "80%" in section.figures[0].caption and "0.226" in section.figures[1].caption
     head = metrics(stages, "go_rl")["headline"]
     assert f"{head['rl_vs_sl_winrate']:.1%}" in section.intro
+
+
+# ------------------------------------------------- executors and planned work
+def _run_both_stages(directory: Path, monkeypatch, backend: str, workers: str) -> dict:
+    import pglab.go.rl_stage as rl_stage
+
+    path = write_params(directory)
+    params = yaml.safe_load(path.read_text())
+    params["go_value"]["batch"] = 25                        # 4 one-per-game chunks of the tiny 100 games
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    monkeypatch.setattr(rl_stage, "GAMES_PER_CHUNK", 2)     # several chunks per iteration (planned in this process)
+    monkeypatch.setenv("PGLAB_EXECUTOR", backend)
+    monkeypatch.setenv("PGLAB_WORKERS", workers)
+    assert run_driver("go_rl", directory) == 0
+    assert run_driver("go_value", directory) == 0
+    return {stage: metrics(directory, stage) for stage in ("go_rl", "go_value")}
+
+
+@pytest.mark.slow
+def test_serial_and_two_processes_give_the_same_metrics(tmp_path, monkeypatch):
+    serial = _run_both_stages(tmp_path / "serial", monkeypatch, "serial", "1")
+    pooled = _run_both_stages(tmp_path / "processes", monkeypatch, "processes", "2")
+    for stage in ("go_rl", "go_value"):
+        assert serial[stage]["run"]["executor"] == "serial" and pooled[stage]["run"]["executor"] == "processes"
+        assert serial[stage]["headline"] == pooled[stage]["headline"], stage
+        assert serial[stage]["results"] == pooled[stage]["results"], stage
+    units = serial["go_rl"]["run"]["units"]["computed_by_kind"]
+    assert units["selfplay"] == 4 * 3 and units["update"] == 4        # 6 games a iteration in chunks of 2
+    assert serial["go_value"]["run"]["units"]["computed_by_kind"]["one_per_game"] == 4
+    # a rerun of go_value with the same params and checkpoints recomputes nothing
+    assert run_driver("go_value", tmp_path / "processes") == 0
+    again = metrics(tmp_path / "processes", "go_value")
+    assert again["run"]["units"]["computed"] == 0 and again["headline"] == pooled["go_value"]["headline"]
+
+
+def test_work_counts_the_units_the_stages_plan(tmp_path):
+    from pglab.go import rl_stage, value_stage
+
+    write_params(tmp_path)
+    params = load_params(tmp_path / "params.yaml")
+    rl = rl_stage.work(params)
+    cfg = rl_stage.rl_config(params["go_rl"], params["seed"])
+    training = SelfPlayTraining(tiny_net(), cfg, N, KOMI, tmp_path / "sl.pt", params["go_rl"]["final_eval_games"])
+    from pglab.executor import Executor
+
+    share = Executor(1).share
+    first_wave = training.iteration_units(share)
+    training.final_units(share)
+    assert rl.units_by_kind["update"] == cfg.iterations and rl.waves == cfg.iterations + 1
+    assert rl.serial_kinds == ("update",)
+    assert rl.units_by_kind["selfplay"] == cfg.iterations * sum(u.key.startswith("selfplay/") for u in first_wave)
+    evals = len(rl_stage.evaluation_iterations(cfg))                   # 0, every eval_every, the end
+    per_eval = sum(u.key.startswith("eval/0000/") for u in first_wave)
+    assert rl.units_by_kind["eval"] == evals * per_eval + len(training.final_keys)
+
+    value = value_stage.work(params)
+    section = params["go_value"]
+    units = value_stage.generation_units(section, params["seed"], N, KOMI, tmp_path / "sl.pt", tmp_path / "rl.pt")
+    kinds = {k: sum(u.key.startswith(k + "/") for u in units) for k in ("one_per_game", "all_positions")}
+    assert value.units_by_kind == {**kinds, "fit": 2}
+    assert len({u.args[-1] for u in units}) == len(units)              # every chunk has its own seed
+
+
+def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(stages, tmp_path, monkeypatch):
+    import shutil
+
+    import pglab.go.value_stage as value_stage
+
+    write_params(tmp_path)
+    shutil.copytree(stages / "data" / "go" / "rl", tmp_path / "data" / "go" / "rl")
+    monkeypatch.setenv("PGLAB_EXECUTOR", "serial")          # the fit runs in this process, where it is patched
+    real_fit, fits = value_stage.fit_value, {"n": 0}
+
+    def killed_in_second_fit(*args, **kwargs):
+        fits["n"] += 1
+        if fits["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+        return real_fit(*args, **kwargs)
+
+    monkeypatch.setattr(value_stage, "fit_value", killed_in_second_fit)
+    with pytest.raises(KeyboardInterrupt):
+        run_driver("go_value", tmp_path)
+    monkeypatch.setattr(value_stage, "fit_value", real_fit)
+    assert run_driver("go_value", tmp_path) == 0
+    m = metrics(tmp_path, "go_value")
+    assert m["run"]["units"]["computed_by_kind"] == {"fit": 1}       # no game replayed, the first fit kept
+    clean = metrics(stages, "go_value")
+    assert m["headline"] == clean["headline"] and m["results"] == clean["results"]
