@@ -257,7 +257,7 @@ stages:
       - experiments/profiles/paper.yaml:
           - go_rl
     outs:
-      # rl_policy.pt (p_rho, loaded by go_eval), train_state.pt (resume after a kill)
+      # rl_policy.pt (p_rho, loaded by go_eval); units/ (the final evaluation; a killed run's iterations)
       - data/go/rl:
           persist: true
     metrics:
@@ -297,7 +297,7 @@ stages:
           - go_value
     outs:
       # value_net.pt (v_theta on one position per game, loaded by go_eval), value_net_all_positions.pt,
-      # datasets.npz (the generated positions, reused after a kill during training)
+      # units/ (the self-play chunks and both fits: a killed run resumes from them)
       - data/go/value:
           persist: true
     metrics:

@@ -60,6 +60,7 @@ def body(ctx: StageContext) -> None:
         raise ValueError(f"{sl_path} is a {board_size}x{board_size} net but go_expert_data.board_size is "
                          f"{expert['board_size']}: re-run go_sl")
     komi = expert["komi"]
+    ctx.data_dir = ctx.root.joinpath(*OUT)  # units/ inside the stage's DVC out
     training = SelfPlayTraining(sigma, rl_config(section, ctx.seed), board_size, komi, sl_path,
                                 section["final_eval_games"])
     run = ctx.tracker.parent
@@ -103,7 +104,7 @@ def body(ctx: StageContext) -> None:
                                      selfplay_games=counts["played"], selfplay_seconds=round(seconds, 3),
                                      selfplay_games_per_second=round(counts["played"] / seconds, 3)))
     # the per-iteration chain only serves to resume a killed run: a finished one keeps its final evaluation
-    ctx.store.prune(training.final_keys)
+    ctx.keep_only(training.final_keys)
 
 
 if __name__ == "__main__":

@@ -54,6 +54,7 @@ def body(ctx: StageContext) -> None:
     board_size = sigma.config["board_size"]
     komi = ctx.params["go_expert_data"]["komi"]
     out = ctx.root.joinpath(*OUT)
+    ctx.data_dir = out  # units/ inside the stage's DVC out
 
     started = time.perf_counter()
     sets = value_sets(section, ctx.seed, board_size, komi, sl_path, rl_path,

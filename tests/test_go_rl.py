@@ -267,7 +267,7 @@ def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkey
     monkeypatch.setattr(SelfPlayTraining, "apply_update", killed_after_two)
     with pytest.raises(KeyboardInterrupt):
         run_driver("go_rl", tmp_path)
-    units = tmp_path / "data" / "go_rl" / "units"
+    units = tmp_path / "data" / "go" / "rl" / "units"
     assert any(p.name.startswith("update_0002") for p in units.iterdir())
     assert not (tmp_path / "metrics" / "go_rl.json").exists()
     monkeypatch.setattr(SelfPlayTraining, "apply_update", real_apply)

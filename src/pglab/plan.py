@@ -28,8 +28,8 @@ WORK = {
     "learning": "pglab.learning.plan:work",
     "gait": "pglab.gait.plan:work",
     "go_expert_data": "pglab.go.selfplay_data:work",
-    "go_rl": "pglab.go.rl_units:work",
-    "go_value": "pglab.go.value_units:work",
+    "go_rl": "pglab.go.rl_stage:work",
+    "go_value": "pglab.go.value_stage:work",
     "go_eval": "pglab.go.tournament:work",
 }
 """The stages cut into units, and where each one says how many its params make."""

@@ -71,6 +71,12 @@ class StageContext:
         """Forget stored units the stage did not plan this time (its params changed)."""
         return self.store.prune(self._planned)
 
+    def keep_only(self, keys) -> None:
+        """After a successful run, keep only these stored units (go_rl's chain of iterations serves
+        only to resume a killed run); run_stage's own prune then keeps the same set."""
+        self._planned = set(keys)
+        self.store.prune(self._planned)
+
     def close(self) -> None:
         if self._executor is not None:
             self._executor.close()

@@ -6,6 +6,7 @@ import hashlib
 import pickle
 import time
 import traceback
+from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -35,6 +36,9 @@ class Call:
 
 
 _WORKER_CACHE: dict[Any, Any] = {}
+_SHARED: OrderedDict[str, Any] = OrderedDict()
+SHARED_KEEP = 8
+"""Shared objects a worker keeps (least recently used first out): go_rl ships new weights every iteration."""
 _THREADS_SET = False
 
 
@@ -60,6 +64,7 @@ def clear_cache() -> None:
             except Exception:  # a dying engine must not hide the error that stopped the stage
                 pass
     _WORKER_CACHE.clear()
+    _SHARED.clear()
 
 
 def invoke(call: Call) -> tuple[str, bool, Any, float]:
@@ -103,7 +108,13 @@ class Shared:
     def get(self) -> Any:
         if self._kind == "object":
             return self._payload
-        return cached(("shared", self.digest), self._fetch)
+        if self.digest in _SHARED:
+            _SHARED.move_to_end(self.digest)
+        else:
+            _SHARED[self.digest] = self._fetch()
+            while len(_SHARED) > SHARED_KEEP:
+                _SHARED.popitem(last=False)
+        return _SHARED[self.digest]
 
     def _fetch(self) -> Any:
         if self._kind == "file":
