@@ -1,6 +1,7 @@
 """AlphaGo on a small board (Silver et al. 2016, "Mastering the game of Go with
 deep neural networks and tree search", Nature 529): phase 1 = expert data from
-GNU Go, the SL policy network p_sigma, the fast rollout policy p_pi, and GTP.
+GNU Go, the SL policy network p_sigma, the fast rollout policy p_pi; phase 2 =
+self-play RL p_rho; phase 3 = the value net v_theta and MCTS; and GTP.
 
 Modules (one job each):
     board         pyspiel game/state helpers, coordinates GTP <-> action <-> SGF, ASCII boards
@@ -8,6 +9,7 @@ Modules (one job each):
     sgf           SGF read/write with sgfmill (I/O)
     gtp_client    a supervised GTP engine process (GNU Go or any argv)
     gtp_engine    serve any agent over GTP on stdin/stdout (``pglab go gtp``)
+    gtp_state     the GTP engine's immutable position (validate, then apply)
     match         the GTP/agent match referee and win-rate statistics
     selfplay_data GNU Go self-play expert games as units of work -> position tables (I/O)
     dataset       the position table (load, split, feature tensors)
@@ -21,6 +23,18 @@ Modules (one job each):
     agents        random / rollout / SL agents: ``select_action(state) -> action``
     env           a batched TorchRL self-play environment over pyspiel states
     measure       accuracies, microseconds per move, win rates with CIs
+    selfplay      B self-play games at once through TorchRL (two networks, batched inference)
+    pool          the opponent pool of p_rho snapshots
+    rl            REINFORCE on self-play games (TorchRL ReinforceLoss, z = +-1)
+    rl_stage      stage go_rl as units: self-play chunks per iteration, the update chain
+    value_data    AlphaGo's one-position-per-game sets and the all-positions contrast
+    train_value   the value net's MSE regression and its game-clustered CI
+    value_stage   stage go_value as units: self-play chunks and the two fits
+    evaluators    priors and leaf values for the search ((1 - lambda) v + lambda z)
+    mcts          PUCT search with batched leaf evaluation (``MCTSAgent``)
+    elo           Bradley-Terry ratings with bootstrap CIs
+    tournament    the round robin as one unit per game (GNU Go through GTP)
+    tournament_reduce  games -> Elo, pair tables, win rates (stage go_eval)
 
 Importing this package has no side effects (no engine is started, nothing is read).
 """
