@@ -34,6 +34,9 @@ WORK = {
 }
 """The stages cut into units, and where each one says how many its params make."""
 
+SERIAL_FLOOR = {"go_sl": lambda params: float(params["go_sl"]["sl"]["max_seconds"])}
+"""Driver-only stages whose params bound their time from below (p_sigma trains until its time cap)."""
+
 
 def _work_fn(stage: str):
     module, _, name = WORK[stage].partition(":")
@@ -98,6 +101,8 @@ def plan_stage(stage: str, params: dict, root: Path, params_file: Path) -> Stage
     out.measured = f"last run ({measured_profile} profile)"
     # the driver's own part: the stage's wall time less its units' share of it
     out.serial_seconds = max(0.0, wall - sum(seconds.values()) / workers)
+    if stage in SERIAL_FLOOR:
+        out.serial_seconds = max(out.serial_seconds, SERIAL_FLOOR[stage](params))
     if work is None:
         return out
     sizes_then: dict[str, float] = {}

@@ -67,7 +67,10 @@ def plan(section: dict[str, Any], seed: int) -> list[Unit]:
 def work(params: dict[str, Any]) -> StageWork:
     """Units per kind that ``params`` (the full merged params) would plan: methods x seeds searches."""
     section = params["gait"]
-    return StageWork({SEARCH: len(section["methods"]) * section["seeds"]})
+    # simulated seconds: every traversal of the search and of the final measurement
+    traversals = section["evaluations"] + 2 * section["search"]["final_repeats"]
+    return StageWork({SEARCH: len(section["methods"]) * section["seeds"]},
+                     size_by_kind={SEARCH: traversals * section["evaluation"]["duration"]})
 
 
 def rollout_threads(requested: int) -> int:

@@ -326,9 +326,14 @@ def work(params: dict) -> StageWork:
     section = params["go_rl"]
     cfg = rl_config(section, params["seed"])
     evals = len(evaluation_iterations(cfg))
+    net = params["go_sl"]["sl"]
+    # the policy net's multiply-adds per position grow with filters^2 x layers x points
+    per_position = net["filters"] ** 2 * net["layers"] * params["go_expert_data"]["board_size"] ** 2
     return StageWork({"selfplay": cfg.iterations * len(chunk_sizes(cfg.games)),
                       "eval": evals * len(chunk_sizes(cfg.eval_games))
                       + len(chunk_sizes(int(section["final_eval_games"]))),
                       "update": cfg.iterations},
-                     waves=cfg.iterations + 1, serial_kinds=("update",))
+                     waves=cfg.iterations + 1, serial_kinds=("update",),
+                     size_by_kind={"selfplay": per_position, "eval": per_position,
+                                   "update": per_position * cfg.games})
 

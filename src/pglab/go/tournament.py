@@ -286,7 +286,13 @@ def work(params: dict) -> StageWork:
     from pglab.config.go_eval_schema import entrant_names
 
     p = params["go_eval"]
-    return StageWork({"game": len(schedule(entrant_names(p), p["games_per_pair"], params["seed"], p["skip_pairs"]))})
+    names = entrant_names(p)
+    jobs = schedule(names, p["games_per_pair"], params["seed"], p["skip_pairs"])
+    # a game's cost: MCTS simulations per move for each searching player, ~1 for the others
+    mcts = {n for n in names if n.startswith("mcts_lambda_")}
+    per_game = [sum(p["mcts"]["simulations"] if name in mcts else 1 for name in (job.black, job.white))
+                for job in jobs]
+    return StageWork({"game": len(jobs)}, size_by_kind={"game": sum(per_game) / max(1, len(jobs))})
 
 
 def sgf_name(job: Job) -> str:

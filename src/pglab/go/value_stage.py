@@ -209,6 +209,11 @@ def work(params: dict) -> StageWork:
     """Units per kind that ``params`` plan (the all-positions chunks as first planned; a shortfall adds some)."""
     section = params["go_value"]
     board_size = int(params["go_expert_data"]["board_size"])
+    policy, value = params["go_sl"]["sl"], section["net"]
+    # multiply-adds per position: filters^2 x layers x points (self-play runs the policy nets, a fit the value net)
+    play = policy["filters"] ** 2 * policy["layers"] * board_size ** 2
+    fit = value["filters"] ** 2 * value["layers"] * board_size ** 2 * section["train"]["epochs"] * section["games"]
     return StageWork({"one_per_game": math.ceil(int(section["games"]) / int(section["batch"])),
                       "all_positions": all_positions_chunks_for(int(section["games"]), section, board_size),
-                      "fit": len(DATASETS)})
+                      "fit": len(DATASETS)},
+                     size_by_kind={"one_per_game": play * section["batch"], "all_positions": play, "fit": fit})

@@ -63,10 +63,19 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
 def work(params: dict[str, Any]) -> StageWork:
     """How many units of each kind ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
     section = params["learning"]
-    envs = len(section["curves"]["envs"])
+    curves, sb, aliased, pennies = (section[k] for k in ("curves", "sutton_barto", "aliased", "pennies"))
+    envs = len(curves["envs"])
+    # a unit's cost grows with the episodes (or iterations, env steps) it simulates
+    sizes = {
+        "curve": curves["seeds"] * curves["updates"] * curves["episodes"],
+        "sutton_barto": sb["runs"] * sb["episodes"] * (len(sb["alphas"]) + 1),
+        "aliased": aliased.get("runs", 1) * (aliased["softmax"]["episodes"] + aliased["q_learning"]["episodes"]),
+        "pennies": pennies.get("runs", 1) * pennies["iterations"],
+        "pendulum": section["pendulum"]["max_env_steps"],
+    }
     return StageWork({
         "optimum": envs,
-        "curve": envs * len(section["curves"]["estimators"]),
+        "curve": envs * len(curves["estimators"]),
         "sutton_barto": 1, "aliased": 1, "pennies": 1,
         "pendulum": len(section["pendulum"]["methods"]) * section["pendulum"]["seeds"],
-    })
+    }, size_by_kind=sizes)

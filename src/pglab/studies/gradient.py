@@ -92,7 +92,11 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
 
 def work(params: dict[str, Any]) -> StageWork:
     """How many cells ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
-    return StageWork({"cell": len(plan(params["gradient_study"]))})
+    section = params["gradient_study"]
+    cells = plan(section)
+    # a cell's cost grows with the episodes it samples: K estimates of N episodes each
+    episodes = sum(section["repetitions"] * budget for _, _, _, budget in cells)
+    return StageWork({"cell": len(cells)}, size_by_kind={"cell": episodes / max(1, len(cells))})
 
 
 def cell_seed(seed: int, *parts: Any) -> int:
