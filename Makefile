@@ -14,7 +14,7 @@ PORT ?= 5000
 # Debian packages: gnugo (the Go expert/opponent), poppler-utils (pdftoppm checks the PDF report).
 APT_PACKAGES := gnugo poppler-utils
 
-.PHONY: help setup system repro test report ui clean-venv
+.PHONY: help setup system repro test test-fast report ui clean-venv
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/'
@@ -44,6 +44,9 @@ test: setup  ## run the test suite (includes a tiny-profile dvc repro in a tempo
 	@# pytest exits 5 when it collects no test: a suite that tests nothing must fail loudly.
 	@rc=0; $(PY) -m pytest $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+test-fast: setup  ## the quick loop: every test not marked slow (no pipeline runs)
+	@$(MAKE) --no-print-directory test PYTEST_ARGS='-m "not slow" $(PYTEST_ARGS)'
 
 report: setup  ## rebuild the reports from what is tracked (never re-runs an experiment stage)
 	dvc repro --single-item report
