@@ -1,9 +1,10 @@
 """Build reports/index.html and reports/report.pdf from the tracked metrics and series.
 
 The report never re-runs an experiment: it reads ``metrics/*.json`` and
-``plots/<stage>/*.csv``, renders the sections of :mod:`pglab.report.sections`
-with Jinja2 (figures inline as SVG, so the HTML renders offline) and prints
-the same HTML to PDF with WeasyPrint.
+``plots/<stage>/*.csv``, renders the claims summary and the sections of
+:mod:`pglab.report.sections` with Jinja2 (figures inline as SVG, so the HTML
+renders offline) and prints the same HTML to PDF with WeasyPrint.  Every
+table is also written as reports/tables/<name>.csv, which the HTML links.
 """
 
 from __future__ import annotations
@@ -17,8 +18,12 @@ import jinja2
 import pandas as pd
 import yaml
 
-from pglab.io import atomic_write_bytes, atomic_write_text, read_json
-from pglab.report.sections import SECTIONS, Section, Tracked
+from markupsafe import Markup
+
+from pglab.io import atomic_write_bytes, atomic_write_text, read_json, write_csv
+from pglab.report.base import Section, Table, Tracked
+from pglab.report.claims import claims_json
+from pglab.report.sections import SECTIONS, SUMMARY
 
 TEMPLATES = Path(__file__).parent / "templates"
 
@@ -66,16 +71,49 @@ def footer(root: Path, tracked: Tracked, params: dict[str, Any], commit: str, di
     }
 
 
-def render_html(title: str, sections: list[Section], foot: dict[str, Any]) -> str:
+def number_tables(summary: Section | None, sections: list[Section]) -> list[Table]:
+    """Name every table by its number (claims, 3-1, A-2) and return the appendix tables in order."""
+    if summary is not None:
+        for i, table in enumerate(summary.tables):
+            table.name = "claims" if i == 0 else f"claims-{i + 1}"
+    appendix = []
+    for si, section in enumerate(sections, start=1):
+        for ti, table in enumerate(section.tables, start=1):
+            table.name = f"{si}-{ti}"
+        for table in section.appendix:
+            appendix.append(table)
+            table.name = f"A-{len(appendix)}"
+            table.source = section
+    return appendix
+
+
+def _plain(value) -> str:
+    return value.striptags() if isinstance(value, Markup) else str(value)
+
+
+def write_tables(out_dir: Path, tables: list[Table]) -> list[Path]:
+    """reports/tables/table-<name>.csv for every table (stale ones of an earlier build removed first)."""
+    directory = out_dir / "tables"
+    for old in directory.glob("table-*.csv"):
+        old.unlink()
+    return [write_csv(directory / f"table-{t.name}.csv",
+                      [dict(zip(t.columns, (_plain(v) for v in row))) for row in t.rows], columns=t.columns)
+            for t in tables]
+
+
+def render_html(title: str, summary: Section | None, sections: list[Section], appendix: list[Table],
+                foot: dict[str, Any]) -> str:
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=jinja2.select_autoescape(["html", "j2"])
     )
-    return env.get_template("report.html.j2").render(title=title, sections=sections, footer=foot)
+    return env.get_template("report.html.j2").render(title=title, summary=summary, sections=sections,
+                                                     appendix=appendix, footer=foot)
 
 
 def build(root: Path, stages: list[str], params: dict[str, Any], title: str, commit: str, dirty: bool,
-          out_dir: Path | None = None) -> dict[str, Path]:
-    """Write index.html and report.pdf; return their paths, the sections' ids and the figures' SVGs."""
+          out_dir: Path | None = None, pdf: bool = True) -> dict[str, Any]:
+    """Write index.html, report.pdf and tables/*.csv; return their paths, the sections' ids, the figures'
+    SVGs and the claims' verdicts (what metrics/claims.json holds)."""
     from weasyprint import HTML
 
     out_dir = out_dir or root / "reports"
@@ -83,8 +121,15 @@ def build(root: Path, stages: list[str], params: dict[str, Any], title: str, com
     sections = [s for s in (build_section(tracked) for build_section in SECTIONS) if s is not None]
     if not sections:
         raise ValueError(f"no tracked results under {root / 'metrics'}: run the experiment stages first")
-    html = render_html(title, sections, footer(root, tracked, params, commit, dirty))
+    summary = SUMMARY(tracked)
+    appendix = number_tables(summary, sections)
+    tables = (summary.tables if summary else []) + [t for s in sections for t in s.tables] + appendix
+    csvs = write_tables(out_dir, tables)
+    html = render_html(title, summary, sections, appendix, footer(root, tracked, params, commit, dirty))
     index = atomic_write_text(out_dir / "index.html", html)
-    pdf = atomic_write_bytes(out_dir / "report.pdf", HTML(string=html, base_url=str(out_dir)).write_pdf())
-    figs = {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)}
-    return {"html": index, "pdf": pdf, "sections": [s.id for s in sections], "figures": figs}
+    out = {"html": index, "sections": [s.id for s in sections], "tables": csvs,
+           "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
+           "claims": claims_json(tracked.metrics)}
+    if pdf:
+        out["pdf"] = atomic_write_bytes(out_dir / "report.pdf", HTML(string=html, base_url=str(out_dir)).write_pdf())
+    return out

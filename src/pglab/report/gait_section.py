@@ -11,18 +11,15 @@ from __future__ import annotations
 
 import base64
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
-METHOD_COLORS = {"kohl_stone": "#d62728", "central": "#1f77b4", "lstsq_joint": "#2ca02c", "hill_climb": "#9467bd"}
 METHOD_LABELS = {
     "kohl_stone": "Kohl & Stone (t = 15, η = 2)",
     "central": "central differences (24 policies)",
@@ -78,9 +75,6 @@ def _bound_note(res: dict) -> tuple[str, dict[str, str]]:
 
 
 def gait_section(t: Tracked) -> Section | None:
-    # Imported here: sections.py lists this builder in SECTIONS, so a module-level import would be circular.
-    from pglab.report.sections import Figure, Section, Table, ci, fmt
-
     if not t.has("gait") or "curves" not in t.series.get("gait", {}):
         return None
     m = t.metrics["gait"]
@@ -102,7 +96,7 @@ def gait_section(t: Tracked) -> Section | None:
              "points": [(paper["traversals"], paper["learned_mm_s"] / paper["start_mm_s"], "Aibo (paper)")]},
             {"y": "fall_rate", "ylabel": "fall rate of the iteration", "ylim": (0.0, None)},
         ],
-        xlabel="traversals used", colors=METHOD_COLORS,
+        xlabel="traversals used",
     )
     ks = "kohl_stone" if "kohl_stone" in methods else methods[0]
     best = max(methods, key=lambda k: head["learned_speed_mm_s"][k]["value"])

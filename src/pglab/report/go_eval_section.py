@@ -9,14 +9,11 @@ of a sample game against GNU Go from the stored move record.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import matplotlib.pyplot as plt
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 LABELS = {"random": "uniform random (no search)", "rollout": "rollout policy p_π (no search)",
           "sl": "SL policy p_σ (no search)", "rl": "RL policy p_ρ (no search)"}
@@ -70,8 +67,6 @@ def _lambda_figure(elo_rows, paper: dict, ours_to_paper: dict) -> str:
 
 
 def go_eval_section(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("go_eval") or "elo" not in t.series.get("go_eval", {}):
         return None
     m = t.metrics["go_eval"]

@@ -9,15 +9,12 @@ tabulates the final numbers beside AlphaGo's anchors.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import matplotlib.pyplot as plt
 from matplotlib.ticker import MaxNLocator
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 DATASET_LABELS = {"one_per_game": "one position per game (AlphaGo's scheme)",
                   "all_positions": "all positions of fewer games"}
@@ -73,8 +70,6 @@ def _mse(iv: dict) -> str:
 
 
 def go_rl_section(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("go_rl") or "winrate" not in t.series.get("go_rl", {}):
         return None
     rl = t.metrics["go_rl"]

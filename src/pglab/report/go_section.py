@@ -11,16 +11,13 @@ against GNU Go from the move records the stages wrote into their metrics.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import matplotlib.pyplot as plt
 import pandas as pd
 from matplotlib.ticker import MaxNLocator
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 POLICY_LABELS = {"sl": "SL policy p_σ (CNN)", "rollout": "rollout policy p_π (3×3 patterns)"}
 POLICY_COLORS = {"sl": "#1f77b4", "rollout": "#ff7f0e"}
@@ -59,9 +56,6 @@ def _wilson(head: dict, policy: str) -> str:
 
 
 def go_phase1_section(t: Tracked) -> Section | None:
-    # Imported here: sections.py lists this builder in SECTIONS, so a module-level import would be circular.
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("go_sl") or "accuracy" not in t.series.get("go_sl", {}):
         return None
     m = t.metrics["go_sl"]

@@ -5,34 +5,21 @@ unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_
 One section per comparison: all estimators (MSE vs budget, cosine vs samples,
 unbiasedness table), compatible vs generic critic, FD vs score function as d
 grows, critic variants, and the gamma^t-dropping variant.  The baseline-vs-none
-section stays in :mod:`pglab.report.sections`.
+section is :mod:`pglab.report.baseline_section`.
 """
 
 from __future__ import annotations
-
-from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked, ci_g
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 STAGE = "gradient_study"
-figures.COLORS.update({
-    "reinforce_optimal_baseline": "#17becf", "reinforce_no_discount_weight": "#8c564b",
-    "ac_q": "#ff7f0e", "ac_advantage": "#bcbd22", "ac_td": "#9467bd", "ac_compatible": "#2ca02c",
-    "ac_generic": "#e377c2", "fd_forward": "#7f7f7f", "fd_central": "#393b79", "fd_lstsq": "#637939",
-    "fd_lstsq_joint": "#8c6d31", "fd_kohl_stone": "#843c39",
-})
 RATIO_CI = "CIs of ratios: jackknife on the log ratio (the percentile bootstrap under-covers on heavy-tailed returns)"
-
-
-def _ci(iv: dict, digits: int = 2) -> str:
-    return f"{iv['value']:.{digits}g} [{iv['lo']:.{digits}g}, {iv['hi']:.{digits}g}]"
 
 
 def _loaded(t: Tracked) -> tuple[dict, pd.DataFrame] | None:
@@ -61,7 +48,7 @@ def _bars(df: pd.DataFrame, columns: list[tuple[str, str, bool]], group: str = "
             val = sub[col].to_numpy(float)
             err = np.stack([val - sub[f"{col}_lo"].to_numpy(float), sub[f"{col}_hi"].to_numpy(float) - val]).clip(0)
             ax.bar(pos, val, yerr=err, capsize=2,
-                   color=[figures.color(str(n)) or "#1f77b4" for n in sub[group]])
+                   color=[palette.color(str(n), i) for i, n in enumerate(sub[group])])
             ax.set_xticks(pos, [str(n).replace("reinforce", "rf").replace("_", " ") for n in sub[group]],
                           rotation=60, ha="right", fontsize=6)
             if logy and (val > 0).all():
@@ -72,11 +59,24 @@ def _bars(df: pd.DataFrame, columns: list[tuple[str, str, bool]], group: str = "
     return figures.to_svg(fig)
 
 
+def _pvalue_figure(unb: dict) -> str:
+    """The Hotelling p-values as an estimator × env heatmap, claimed-unbiased cells marked."""
+    cells = [{"env": env, "estimator": est, "p": r["p_value"], "claimed": bool(r["claimed_unbiased"])}
+             for env, by_est in unb.items() for est, r in by_est.items()]
+    df = pd.DataFrame(cells)
+    order_env = list(dict.fromkeys(df["env"]))
+    order_est = list(dict.fromkeys(df["estimator"]))
+    p = df.pivot(index="estimator", columns="env", values="p").reindex(index=order_est, columns=order_env)
+    claimed = df.pivot(index="estimator", columns="env", values="claimed").reindex(
+        index=order_est, columns=order_env).fillna(False)
+    return figures.pvalue_heatmap(p, claimed)
+
+
 def _ratio_vs_d(fd: pd.DataFrame) -> str:
     fig, ax = plt.subplots(figsize=(4.2, 3.0))
     for name, g in fd.groupby("estimator", sort=False):
         g = g.sort_values("d")
-        c = figures.color(str(name))
+        c = palette.color(str(name))
         ax.plot(g["d"], g["value"], marker="o", ms=3, color=c, label=str(name))
         ax.fill_between(g["d"], g["lo"], g["hi"], alpha=0.2, color=c)
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
@@ -90,8 +90,6 @@ def _ratio_vs_d(fd: pd.DataFrame) -> str:
 
 
 def all_estimators(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     loaded = _loaded(t)
     if loaded is None:
         return None
@@ -115,31 +113,41 @@ def all_estimators(t: Tracked) -> Section | None:
     verdict = (f"none of the {claimed} (env, estimator) pairs claimed unbiased is rejected at p < 0.001"
                if not rejected else f"rejected at p < 0.001: {', '.join(rejected)}")
     opt = m["headline"].get("optimal_baseline_variance_ratio", {})
-    opt_txt = "; ".join(f"{env} {_ci(iv)}× (N = {iv['budget']})" for env, iv in opt.items())
+    opt_txt = "; ".join(f"{env} {ci_g(iv)}× (N = {iv['budget']})" for env, iv in opt.items())
     cost = t.series[STAGE].get("cost")
     figs = [
         Figure(fig_mse, f"Relative MSE vs episodes per estimate (log-log, 95% bootstrap bands), every estimator that "
-               f"applies, K = {K} estimates per point. FD estimators spend their budget on d + 1 … 2d rollout "
-               "groups, so their first points sit at the budget they round up to."),
+               f"applies, one row per estimator family, K = {K} estimates per point. FD estimators spend their "
+               "budget on d + 1 … 2d rollout groups, so their first points sit at the budget they round up to."),
         Figure(fig_cos, "Mean cosine between ĝ and the exact ∇J vs episodes per estimate (cf. Ilyas et al. 2020, "
                "Fig. 1–2, but against the exact gradient): the direction of a small-budget estimate is unreliable."),
+        Figure(_pvalue_figure(unb), "Unbiasedness test per env and estimator at its largest budget: Hotelling's T² "
+               "p-value of H₀: E[ĝ] = ∇J on the subspace the estimates span, uncorrected (dark = rejected; blank = "
+               "not run). Outlined: claimed unbiased (REINFORCE ± baselines); " + verdict + ". Critic-based and "
+               "FD estimators are biased by construction (finite critic data, δ > 0): small p expected. Every "
+               "number: the appendix."),
     ]
-    tables = [Table(
-        "Unbiasedness test per env and estimator at its largest budget: Hotelling's T² of H₀: E[ĝ] = ∇J on the "
-        f"subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; {verdict}. "
-        "Critic-based and FD estimators are biased by construction (finite critic data, δ > 0): small p expected.",
-        ["env", "estimator", "claimed unbiased", "N", "T²", "r", "p"], rows)]
+    tables = []
     if opt_txt:
         tables.append(Table(
             f"Variance ratio reinforce / reinforce_optimal_baseline (exact b*(s)): {opt_txt}. {RATIO_CI}.",
-            ["env", "N", "ratio [95% CI]"], [[env, iv["budget"], _ci(iv)] for env, iv in opt.items()]))
+            ["env", "N", "ratio [95% CI]"], [[env, iv["budget"], ci_g(iv)] for env, iv in opt.items()]))
+    appendix = [Table(
+        "Unbiasedness test per env and estimator at its largest budget: Hotelling's T² of H₀: E[ĝ] = ∇J on the "
+        f"subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; {verdict}.",
+        ["env", "estimator", "claimed unbiased", "N", "T²", "r", "p"], rows)]
     if cost is not None and len(cost):
         top = cost.loc[cost.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
-        tables.append(Table(
+        top = top.assign(ms_per_estimate=1000 * top["seconds_per_estimate"])
+        figs.append(Figure(
+            figures.cost_bars(top[top["env"].isin(envs)], "ms_per_estimate", "ms per estimate"),
+            "Wall time per estimate at each env's largest budget (K estimates share one Collector batch; wall time "
+            "divided by K). Env steps and the d-sweep garnets: the appendix."))
+        appendix.append(Table(
             "Cost per estimate at each env's largest budget: env steps (complete episodes) and wall time "
             "(K estimates share one Collector batch; wall time divided by K).",
             ["env", "estimator", "N", "env steps", "ms / estimate"],
-            [[r.env, r.estimator, int(r.budget), f"{r.env_steps:.4g}", f"{1000 * r.seconds_per_estimate:.3g}"]
+            [[r.env, r.estimator, int(r.budget), f"{r.env_steps:.4g}", f"{r.ms_per_estimate:.3g}"]
              for r in top.itertuples()]))
     return Section(
         id="all-estimators", title="Every estimator against the exact gradient", lecture="§9.2–9.4",
@@ -147,12 +155,10 @@ def all_estimators(t: Tracked) -> Section | None:
                "episodes through TorchRL's Collector, against the exact ∇J. Envs: the short corridor, the aliased "
                "grid world, a garnet MDP (d = 8, γ = 0.9) and an LQR with a linear Gaussian policy (exact gradient "
                "by the moment recursion, Fazel et al. 2018)."),
-        figures=figs, tables=tables)
+        figures=figs, tables=tables, appendix=appendix)
 
 
 def compatible_vs_generic(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     loaded = _loaded(t)
     if loaded is None:
         return None
@@ -165,9 +171,9 @@ def compatible_vs_generic(t: Tracked) -> Section | None:
         sub[col.replace("bias", "rel_bias")] = sub[col] / sub["grad_norm"]
     fig = figures.lines_with_bands(sub, "rel_bias", "estimator", "env", logy=False, ylabel="bias / ‖∇J‖", hline=0.0)
     comp, gen, ng = h["compatible_rel_bias"], h["generic_rel_bias"], h["natural_gradient_cosine"]
-    claims = "; ".join(f"{env}: compatible {_ci(comp[env])}, generic {_ci(gen[env])}" for env in comp if env in gen)
-    rows = [[env, comp[env]["budget"], _ci(comp[env]), _ci(gen[env]) if env in gen else "–",
-             _ci(ng[env]) if env in ng else "–"] for env in comp]
+    claims = "; ".join(f"{env}: compatible {ci_g(comp[env])}, generic {ci_g(gen[env])}" for env in comp if env in gen)
+    rows = [[env, comp[env]["budget"], ci_g(comp[env]), ci_g(gen[env]) if env in gen else "–",
+             ci_g(ng[env]) if env in ng else "–"] for env in comp]
     return Section(
         id="compatible-vs-generic", title="Compatible vs generic critic (Theorem 9.2)", lecture="§9.4, Theorem 9.2",
         intro=("Both critics are fitted by γᵗ-weighted least squares of the Monte-Carlo return on the other half of "
@@ -183,8 +189,6 @@ def compatible_vs_generic(t: Tracked) -> Section | None:
 
 
 def fd_vs_score_function(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     loaded = _loaded(t)
     if loaded is None:
         return None
@@ -194,8 +198,8 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
         return None
     h = m["headline"]["fd_over_sf_mse_per_step"]
     central = {d: r["fd_central"] for d, r in h.items() if "fd_central" in r}
-    claim = ", ".join(f"d = {d}: {_ci(iv)}×" for d, iv in sorted(central.items(), key=lambda kv: int(kv[0])))
-    rows = [[int(r.d), r.estimator, int(r.budget), _ci({"value": r.value, "lo": r.lo, "hi": r.hi})]
+    claim = ", ".join(f"d = {d}: {ci_g(iv)}×" for d, iv in sorted(central.items(), key=lambda kv: int(kv[0])))
+    rows = [[int(r.d), r.estimator, int(r.budget), ci_g({"value": r.value, "lo": r.lo, "hi": r.hi})]
             for r in fd.sort_values(["d", "estimator"]).itertuples()]
     return Section(
         id="fd-vs-score-function", title="Finite differences vs score function as d grows", lecture="§9.2.1, §9.3",
@@ -210,8 +214,6 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
 
 
 def critic_variants(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     loaded = _loaded(t)
     if loaded is None:
         return None
@@ -239,8 +241,6 @@ def critic_variants(t: Tracked) -> Section | None:
 
 
 def discount_weight(t: Tracked) -> Section | None:
-    from pglab.report.sections import Figure, Section, Table
-
     loaded = _loaded(t)
     if loaded is None:
         return None
@@ -254,9 +254,9 @@ def discount_weight(t: Tracked) -> Section | None:
     curve = sub[sub["env"].isin(_curve_envs(q))]
     fig = figures.lines_with_bands(curve, "rel_bias", "estimator", "env", logy=False, ylabel="bias / ‖∇J‖", hline=0.0)
     unb = m["results"]["unbiasedness"]
-    rows = [[env, iv["budget"], _ci(iv), f"{unb[env]['reinforce_no_discount_weight']['p_value']:.3g}",
+    rows = [[env, iv["budget"], ci_g(iv), f"{unb[env]['reinforce_no_discount_weight']['p_value']:.3g}",
              f"{unb[env]['reinforce']['p_value']:.3g}"] for env, iv in nd.items()]
-    claim = "; ".join(f"{env}: {_ci(iv)}" for env, iv in nd.items())
+    claim = "; ".join(f"{env}: {ci_g(iv)}" for env, iv in nd.items())
     top = sub.loc[sub.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
     ref = top[top["estimator"] == "reinforce"]
     ref_txt = "; ".join(f"{r.env}: {r.rel_bias:.2g} [{r.rel_bias_lo:.2g}, {r.rel_bias_hi:.2g}]" for r in ref.itertuples())

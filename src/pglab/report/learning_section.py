@@ -6,16 +6,14 @@ Reads metrics/learning.json and plots/learning/*.csv only.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-from pglab.report import figures
+from pglab.learning.pennies import vector_field
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked, iv_or_point
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 plt = figures.plt
 POLICY_LABELS = {
@@ -74,20 +72,8 @@ def _pennies_figure(pn: pd.DataFrame, field) -> str:
     return figures.to_svg(fig)
 
 
-def _iv(x) -> str:
-    from pglab.report.sections import ci
-
-    if isinstance(x, dict):
-        if x.get("lo") is None or x["lo"] != x["lo"]:
-            return f"{x['value']:.3f} (n = {x.get('n', 1)}, no CI)"
-        return ci(x, 3)
-    return f"{x:.3f}"
-
-
 def stochastic_section(t: Tracked) -> Section | None:
     """§9.1: the aliased grid world and matching pennies."""
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("learning") or "aliased" not in t.series.get("learning", {}):
         return None
     h, r = t.metrics["learning"]["headline"], t.metrics["learning"]["results"]
@@ -97,18 +83,18 @@ def stochastic_section(t: Tracked) -> Section | None:
     cap1 = (
         f"Aliased grid world, horizon {T}: success = reaching the gold within {T} steps from a uniform top cell "
         f"(exact, by first-passage recursion, per policy; learned policies averaged over {h['aliased_stochastic_success_rate']['n']} seeds). "
-        f"The learned softmax policy succeeds with probability {_iv(h['aliased_stochastic_success_rate'])}, "
+        f"The learned softmax policy succeeds with probability {iv_or_point(h['aliased_stochastic_success_rate'])}, "
         f"the best of all {det['n_policies']} deterministic observation→action maps only {det['success_rate']:.3f} "
         f"({det['n_policies_at_best_rate']} maps tie; each is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver "
         f"at the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
-        f"{_iv(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
+        f"{iv_or_point(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
     )
     rows = []
     for name in ("best_deterministic", "q_learning_epsilon_greedy", "q_learning_greedy", "softmax", "uniform"):
         x = al[name]
         steps = ", ".join("–" if s is None or s != s else f"{s:.1f}" for s in x["steps_by_cell"])
         succ = ", ".join(f"{s:.2f}" for s in x["success_by_cell"])
-        rows.append([POLICY_LABELS.get(name, "greedy Q-learning (ε = 0)"), _iv(x["success_rate"]), succ, steps])
+        rows.append([POLICY_LABELS.get(name, "greedy Q-learning (ε = 0)"), iv_or_point(x["success_rate"]), succ, steps])
     table1 = Table(
         "Success rate (mean [95% t CI] over seeds where learned) and, per start cell c0…c4, success probability "
         "and mean steps to the gold given success. Published: the lecture's claim that any deterministic policy "
@@ -117,15 +103,13 @@ def stochastic_section(t: Tracked) -> Section | None:
         ["policy", "success rate", "success by cell", "steps by cell"], rows,
     )
     ex, sa = pn["exact"], pn["sampled"]
-    from pglab.learning.pennies import vector_field
-
     s = t.series["learning"]
     cap2 = (
         "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps "
         f"η = {pn['eta']}, {pn['iterations']} iterations from the same start. The last iterate cycles and "
         f"spirals out: its distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and "
-        f"{_iv(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time "
-        f"average ends at {ex['average_dist']:.3f} / {_iv(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) "
+        f"{iv_or_point(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time "
+        f"average ends at {ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) "
         f"picture. NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average {ex['nash_conv_average']:.3f}."
     )
     rows2 = [[k, f"{v:.3f}"] for k, v in pn["exploitability"].items()]
@@ -158,8 +142,6 @@ def _seed_bands(df: pd.DataFrame, x: str, y: str, group: str, grid: int = 40) ->
 
 def gaussian_section(t: Tracked) -> Section | None:
     """§9.2: Gaussian policies on InvertedPendulum-v5."""
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("learning") or "pendulum" not in t.series.get("learning", {}):
         return None
     h = t.metrics["learning"]["headline"]
@@ -176,13 +158,13 @@ def gaussian_section(t: Tracked) -> Section | None:
         "in-process vector env), linear Gaussian policy u ~ N(−Kx, σ²) from K = 0, mean over seeds with 95% t bands. "
         "Training episodes are cut at the params' horizon (so the curve saturates there); the final score runs "
         "the mean action for the task's 1000 steps. Final return (max 1000): "
-        + "; ".join(f"{k} {_iv(v)}" for k, v in final.items())
+        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in final.items())
         + f". Best: {best}; within 5% of the maximum: {', '.join(solved) or 'none'}. A stabilising linear feedback "
         "exists; the actor-critic scores actions with a one-step TD error from a linear critic in [x, x², 1] (biased "
         "where the critic is wrong), the REINFORCE variants with Monte-Carlo returns (unbiased)."
     )
     table = Table("Final return (mean-action episodes) vs the task's maximum.",
-                  ["method", "final return", "maximum"], [[k, _iv(v), "1000"] for k, v in final.items()])
+                  ["method", "final return", "maximum"], [[k, iv_or_point(v), "1000"] for k, v in final.items()])
     return Section(id="gaussian-policies", title="Gaussian policies on a MuJoCo task", lecture="§9.2",
                    intro="Continuous actions: the score of a Gaussian policy is (a − μ(s))φ(s)/σ².",
                    figures=[Figure(fig, cap)], tables=[table])
@@ -190,8 +172,6 @@ def gaussian_section(t: Tracked) -> Section | None:
 
 def learning_curves_section(t: Tracked) -> Section | None:
     """§9.4: J vs episodes for every estimator, and Sutton & Barto Figs. 13.1/13.2."""
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("learning") or "curves" not in t.series.get("learning", {}):
         return None
     m = t.metrics["learning"]
@@ -199,24 +179,21 @@ def learning_curves_section(t: Tracked) -> Section | None:
     s = t.series["learning"]
     cur = s["curves"]
     envs = list(dict.fromkeys(cur["env"]))
-    svg = []
-    for env in envs:
-        sub = cur[cur["env"] == env]
-        svg.append(figures.panels_with_bands(
-            sub, "episodes", "estimator",
-            [{"y": "J", "ylabel": f"exact J (mean, 95% t band) — {env}", "hline": float(sub["J_star"].iloc[0])}],
-            xlabel="episodes per learner",
-        ))
+    optimum = {env: float(cur.loc[cur["env"] == env, "J_star"].iloc[0]) for env in envs}
+    curves_svg = figures.lines_with_bands(cur, "J", "estimator", "env", x="episodes", logx=False, logy=False,
+                                          ylabel="exact J (mean, 95% t band)", hline=optimum,
+                                          xlabel="episodes per learner")
     sc = h["short_corridor_final_value"]
     n = next(iter(sc.values()))["n"] if sc else 0
     best = max(sc, key=lambda k: sc[k]["value"]) if sc else "–"
     agg = r["aggregate_iqm_normalised"]
     cap = (
-        f"J vs episodes, gradient ascent with each estimator, {n} seeds (dashed: the exact optimum of the log-linear "
-        f"class at the same horizon). Short corridor final J: best {best} {_iv(sc.get(best, {'value': float('nan')}))} vs "
+        f"J vs episodes, gradient ascent with each estimator (one row per estimator family, one column per env), "
+        f"{n} seeds (dashed: the exact optimum of the log-linear "
+        f"class at the same horizon). Short corridor final J: best {best} {iv_or_point(sc.get(best, {'value': float('nan')}))} vs "
         f"optimum {h['short_corridor_optimum']:.3f}. Aggregate IQM of the normalised final score "
         "((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
-        + "; ".join(f"{k} {_iv(v)}" for k, v in agg.items()) + "."
+        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items()) + "."
     )
     sb = s["sutton_barto"]
     sbfig = figures.panels_with_bands(
@@ -230,15 +207,14 @@ def learning_curves_section(t: Tracked) -> Section | None:
         f"Sutton & Barto Figs. 13.1/13.2 reproduced: per-step REINFORCE on the short corridor, {sbr['runs']} runs "
         f"(the book: 100), {sbr['episodes']} episodes, Pr[right] = 0.05 at the start, probabilities floored at 0.05 "
         "as in the book's code. Mean return of the last episodes: "
-        + "; ".join(f"{c['label']} {_iv(c['final_return'])}" for c in sbr["configs"])
+        + "; ".join(f"{c['label']} {iv_or_point(c['final_return'])}" for c in sbr["configs"])
         + f" (v* = {h['short_corridor_optimum']:.3f}, dashed)."
     )
-    rows = [[k, _iv(v), f"{h['short_corridor_optimum']:.3f}"] for k, v in sc.items()]
-    rows += [[f"S&B {c['figure']}: {c['label']}", _iv(c["final_value"]), f"{h['short_corridor_optimum']:.3f} "
+    rows = [[k, iv_or_point(v), f"{h['short_corridor_optimum']:.3f}"] for k, v in sc.items()]
+    rows += [[f"S&B {c['figure']}: {c['label']}", iv_or_point(c["final_value"]), f"{h['short_corridor_optimum']:.3f} "
               "(figure: approaches v* within 1000 episodes)"] for c in sbr["configs"]]
     table = Table("Short corridor: exact value of the final policy (mean [95% t CI] over seeds) beside the "
                   "published optimum v* = −11.657 (S&B Example 13.1).", ["learner", "final J", "published"], rows)
     return Section(id="learning-curves", title="Learning with the estimators", lecture="§9.4, S&B Figs. 13.1–13.2",
                    intro="What bias and variance of §9.3–9.4 mean for learning: J of the iterate vs episodes.",
-                   figures=[Figure(svg[i], cap if i == 0 else f"The same for {envs[i]}.") for i in range(len(svg))]
-                   + [Figure(sbfig, cap_sb)], tables=[table])
+                   figures=[Figure(curves_svg, cap), Figure(sbfig, cap_sb)], tables=[table])

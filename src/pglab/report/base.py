@@ -1,0 +1,83 @@
+"""What every report section builds and reads: Section, Figure, Table, Tracked and the number formats.
+
+A section builder takes the loaded :class:`Tracked` results and returns a
+:class:`Section`, or None when its stage has not produced anything yet.
+Captions state the claim and the measured number with its CI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import pandas as pd
+
+
+@dataclass
+class Figure:
+    svg: str
+    caption: str
+
+
+@dataclass
+class Table:
+    """A table of the report; ``name`` (set by the build) names its CSV under reports/tables/."""
+
+    caption: str
+    columns: list[str]
+    rows: list[list[Any]]
+    name: str = ""
+    source: Any = None  # the Section an appendix table belongs to
+
+
+@dataclass
+class Section:
+    """One part of the report.  ``appendix`` tables are printed whole after the last section.
+
+    ``html`` is trusted markup placed between the intro and the figures (the claims table uses it).
+    """
+
+    id: str
+    title: str
+    lecture: str
+    intro: str
+    figures: list[Figure] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    appendix: list[Table] = field(default_factory=list)
+    html: str = ""
+
+
+@dataclass
+class Tracked:
+    """What the report reads: metrics/<stage>.json and plots/<stage>/<series>.csv."""
+
+    metrics: dict[str, dict[str, Any]]
+    series: dict[str, dict[str, pd.DataFrame]]
+
+    def has(self, stage: str) -> bool:
+        return stage in self.metrics
+
+
+def ci(iv: dict[str, float], digits: int = 2) -> str:
+    """'3.58 [2.70, 4.79]' (fixed decimals)."""
+    return f"{iv['value']:.{digits}f} [{iv['lo']:.{digits}f}, {iv['hi']:.{digits}f}]"
+
+
+def ci_g(iv: dict, digits: int = 2) -> str:
+    """'2.4 [1.8, 3.3]' (significant digits: for numbers spanning orders of magnitude)."""
+    return f"{iv['value']:.{digits}g} [{iv['lo']:.{digits}g}, {iv['hi']:.{digits}g}]"
+
+
+def iv_or_point(x: Any, digits: int = 3) -> str:
+    """An interval dict as 'v [lo, hi]', a single seed's one as 'v (n = 1, no CI)', a number as 'v'."""
+    if isinstance(x, dict):
+        if x.get("lo") is None or x["lo"] != x["lo"]:
+            return f"{x['value']:.{digits}f} (n = {x.get('n', 1)}, no CI)"
+        return ci(x, digits)
+    return f"{x:.{digits}f}"
+
+
+def fmt(x: Any, digits: int = 3) -> str:
+    if isinstance(x, float):
+        return f"{x:.{digits}g}"
+    return str(x)

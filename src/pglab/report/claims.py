@@ -1,0 +1,227 @@
+"""The lecture's claims that a stage measures, and the rule that turns a measured CI into a verdict.
+
+Each :class:`Claim` names where its number sits in the tracked metrics (a path
+of keys into metrics/<stage>.json; ``"*"`` takes every key of that level and
+keeps the entry least favourable to the claim), the null it is tested against,
+the claimed direction and, where the lecture or a paper gives one, the
+published anchor.  The verdict is :func:`verdict` of those numbers and nothing
+else: no verdict is typed in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+Path = tuple[Any, ...]
+
+REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED = (
+    "reproduced", "in direction only", "not reproduced", "not measured")
+RULE = (
+    "Verdict rule: reproduced = the whole 95% CI lies on the claimed side of the null and, where the anchor "
+    "column gives a checked value ± tolerance, the CI overlaps that range; in direction only = the point "
+    "estimate is on the claimed side but the CI reaches the null or misses the checked anchor; not reproduced = "
+    "the point estimate is not on the claimed side; not measured = the stage's metrics are missing. A number "
+    "without a CI (exact computations, or a statistic that is its own test) is its own interval.")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim: ``value`` is a path to {value, lo, hi} or to a number (then ``lo``/``hi`` may give its CI).
+
+    ``null`` is a number, a path, or a list of paths (then the strongest competitor: the largest for
+    a '>' claim, the smallest for '<').  ``anchor`` is the published number's text; ``check`` =
+    (value, tolerance) makes the verdict also require consistency with it.
+    """
+
+    key: str
+    text: str
+    section: str
+    value: Path
+    null: float | Path | list[Path]
+    direction: str  # ">" or "<": the side of the null the claim puts the value on
+    anchor: str
+    null_text: str
+    lo: Path | None = None
+    hi: Path | None = None
+    check: tuple[float, float] | None = None
+    exclude: tuple[str, ...] = ()  # keys a "*" level skips
+
+
+def verdict(value: float | None, lo: float | None, hi: float | None, null: float | None, direction: str,
+            check: tuple[float, float] | None = None) -> str:
+    """The verdict of :data:`RULE` for a point estimate ``value`` with 95% CI [lo, hi] against ``null``.
+
+    ``lo``/``hi`` None: the value is its own interval.  ``check`` = (anchor, tolerance).
+    """
+    if value is None or null is None or value != value:
+        return NOT_MEASURED
+    lo = value if lo is None or lo != lo else lo
+    hi = value if hi is None or hi != hi else hi
+    if direction not in (">", "<"):
+        raise ValueError(f"direction must be '>' or '<', not {direction!r}")
+    above = direction == ">"
+    point_on_side = value > null if above else value < null
+    if not point_on_side:
+        return NOT_REPRODUCED
+    ci_on_side = lo > null if above else hi < null
+    consistent = check is None or (lo <= check[0] + check[1] and hi >= check[0] - check[1])
+    return REPRODUCED if ci_on_side and consistent else DIRECTION_ONLY
+
+
+GS, LN = "gradient_study", "learning"
+CLAIMS: list[Claim] = [
+    Claim("stochastic_beats_deterministic_aliased", "Under aliasing a stochastic policy beats every deterministic "
+          "one (success rate, aliased grid world)", "stochastic-policies",
+          (LN, "headline", "aliased_stochastic_success_rate"),
+          (LN, "headline", "aliased_best_deterministic_success_rate"), ">",
+          "lecture §9.1: every deterministic map gets stuck from some start", "best deterministic map (exact)"),
+    Claim("iga_last_iterate_cycles", "Matching pennies: the last iterate of gradient play stays away from Nash "
+          "while the time average converges (distance to (½, ½), sampled gradients)", "stochastic-policies",
+          (LN, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
+          (LN, "headline", "pennies_sampled_average_dist_to_nash", "value"), ">",
+          "Singh, Kearns & Mansour 2000", "time average's distance"),
+    Claim("pgt_equals_autograd", "Policy-gradient theorem = autograd of the exact J (largest |difference| "
+          "over the tabular envs; the LQR's gradient is checked against finite differences instead)", "ground-truth",
+          (GS, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"), 1e-8, "<",
+          "Theorem 9.1 (exact)", "1e-8 (float64 round-off)", exclude=("lqr",)),
+    Claim("reinforce_unbiased", "REINFORCE is unbiased (smallest Hotelling p of H₀: E ĝ = ∇J over envs)",
+          "all-estimators", (GS, "results", "unbiasedness", "*", "reinforce", "p_value"), 0.001, ">",
+          "Williams 1992", "p = 0.001"),
+    *[Claim(f"baseline_cuts_variance_{env}", f"A baseline b(s) cuts the variance ({env}, variance ratio "
+            "none / baseline)", "baseline-vs-none", (GS, "headline", "baseline_variance_ratio", env), 1.0, ">",
+            "lecture §9.4: helps where returns vary by state", "ratio 1")
+      for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr")],
+    *[Claim(f"generic_critic_biased_{env}", f"The generic critic is biased where the compatible one is not "
+            f"({env}, bias/‖∇J‖ of generic vs compatible)", "compatible-vs-generic",
+            (GS, "headline", "generic_rel_bias", env), (GS, "headline", "compatible_rel_bias", env, "value"), ">",
+            "Theorem 9.2 (compatible: unbiased in the limit)", "compatible critic's bias")
+      for env in ("short_corridor", "aliased_gridworld", "garnet_d8")],
+    Claim("compatible_w_natural_gradient", "The compatible critic's w points along F⁻¹∇J (cosine, least "
+          "favourable env)", "compatible-vs-generic", (GS, "headline", "natural_gradient_cosine", "*"), 0.0, ">",
+          "Theorem 9.2: w = F⁻¹∇J (cosine 1 ± 0.1)", "cosine 0", check=(1.0, 0.1)),
+    Claim("fd_cost_grows_with_d", "Finite differences' cost-adjusted error grows with d (FD central / score "
+          "function at the largest d vs the smallest)", "fd-vs-score-function",
+          (GS, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
+          (GS, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"), ">",
+          "lecture §9.2.1: d + 1 rollout groups per estimate", "ratio at the smallest d"),
+    Claim("dropping_discount_biases", "Dropping γᵗ biases REINFORCE (bias/‖∇J‖, garnet d = 8, γ = 0.9)",
+          "discount-weight", (GS, "headline", "no_discount_weight_rel_bias", "garnet_d8"), 0.0, ">",
+          "Thomas 2014; Nota & Thomas 2020", "no bias"),
+    Claim("sutton_barto_fig_13_1", "S&B Fig. 13.1: REINFORCE (α = 2⁻¹³) approaches v* within 1000 episodes "
+          "(exact J of the final policy)", "learning-curves",
+          (LN, "headline", "sutton_barto_final_value", "alpha=2^-13"),
+          (LN, "results", "sutton_barto", "configs", 1, "first_return", "value"), ">",
+          "S&B Fig. 13.1: v* = −11.657 (± 1)", "the start policy's return", check=(-11.657, 1.0)),
+    Claim("sutton_barto_fig_13_2", "S&B Fig. 13.2: REINFORCE with baseline approaches v* within 1000 episodes",
+          "learning-curves",
+          (LN, "headline", "sutton_barto_final_value", "baseline alpha_theta=2^-9, alpha_w=2^-6"),
+          (LN, "results", "sutton_barto", "configs", 3, "first_return", "value"), ">",
+          "S&B Fig. 13.2: v* = −11.657 (± 1)", "the start policy's return", check=(-11.657, 1.0)),
+    Claim("aibo_gait_faster", "Kohl & Stone's policy gradient makes the gait faster (learned / start speed)",
+          "aibo-gait", ("gait", "headline", "improvement_ratio", "kohl_stone"), 1.0, ">",
+          "Kohl & Stone 2004: ×1.94 on the Aibo (a simulation here: not checked)", "ratio 1"),
+    Claim("sl_more_accurate_than_rollout", "AlphaGo's SL policy p_σ predicts expert moves better than the "
+          "rollout policy p_π (test accuracy)", "alphago-phase1", ("go_sl", "headline", "sl_test_accuracy"),
+          ("go_sl", "headline", "rollout_test_accuracy"), ">", "Silver et al. 2016: 55.7% vs 24.2% (19×19)",
+          "p_π's accuracy"),
+    Claim("rollout_faster_than_sl", "The rollout policy p_π is much faster than p_σ (time per move p_σ / p_π)",
+          "alphago-phase1", ("go_sl", "run", "sl_over_rollout_time"), 1.0, ">",
+          "Silver et al. 2016: 3 ms vs 2 µs (1500×)", "ratio 1"),
+    Claim("rl_beats_sl", "The RL policy p_ρ beats the SL policy p_σ (win rate)", "alphago-phase2-3",
+          ("go_rl", "headline", "rl_vs_sl_winrate"), 0.5, ">", "Silver et al. 2016: 80%", "win rate ½",
+          lo=("go_rl", "headline", "rl_vs_sl_ci_low"), hi=("go_rl", "headline", "rl_vs_sl_ci_high")),
+    Claim("one_position_per_game_generalises", "One position per game stops the value net overfitting (test MSE "
+          "of all positions vs one per game, same number of positions)", "alphago-phase2-3",
+          ("go_value", "headline", "value_mse_test_all_positions"),
+          ("go_value", "headline", "value_mse_test_one_per_game"), ">",
+          "Silver et al. 2016: test MSE 0.37 vs 0.234", "one-per-game test MSE",
+          lo=("go_value", "headline", "value_mse_ci", "all_positions", "test", 0),
+          hi=("go_value", "headline", "value_mse_ci", "all_positions", "test", 1)),
+    Claim("lambda_half_best", "Mixing value net and rollouts (λ = 0.5) beats either alone (Elo)", "alphago-search",
+          ("go_eval", "headline", "mcts_lambda_0.5_elo"),
+          [("go_eval", "headline", "mcts_lambda_0_elo", "value"), ("go_eval", "headline", "mcts_lambda_1_elo", "value")],
+          ">", "Silver et al. 2016: rvp 2890 > rp 2416, vp 2177", "best of λ = 0, 1"),
+    Claim("search_beats_networks", "Search (MCTS, λ = 0.5) beats the networks alone (Elo)", "alphago-search",
+          ("go_eval", "headline", "mcts_lambda_0.5_elo"),
+          [("go_eval", "headline", "elo", "sl", "value"), ("go_eval", "headline", "elo", "rl", "value")], ">",
+          "Silver et al. 2016: MCTS-AlphaGo 494/495 wins vs programs", "best of p_σ, p_ρ"),
+]
+
+
+def _numeric(key: Any) -> float:
+    try:
+        return float(key)
+    except (TypeError, ValueError):
+        return float("inf")
+
+
+def lookup(metrics: dict[str, Any], path: Sequence[Any], direction: str = ">",
+           exclude: tuple[str, ...] = ()) -> tuple[Any, str | None]:
+    """The entry at ``path`` (or None if missing) and the key a ``"*"`` level settled on.
+
+    ``"*"`` keeps the entry least favourable to a claim in ``direction`` (smallest value for '>',
+    largest for '<') among the keys not in ``exclude``; ``"@max"``/``"@min"`` take the numerically
+    largest/smallest key.
+    """
+    node: Any = metrics
+    chosen: str | None = None
+    for i, key in enumerate(path):
+        if key == "*" and isinstance(node, dict) and node:
+            rest = path[i + 1 :]
+            found = {k: lookup(v, rest, direction)[0] for k, v in node.items() if k not in exclude}
+            found = {k: v for k, v in found.items() if _point(v) is not None}
+            if not found:
+                return None, None
+            pick = min if direction == ">" else max
+            chosen = pick(found, key=lambda k: _point(found[k]))
+            return found[chosen], str(chosen)
+        if key in ("@max", "@min") and isinstance(node, dict) and node:
+            key = (max if key == "@max" else min)(node, key=_numeric)
+        try:
+            node = node[key]
+        except (KeyError, IndexError, TypeError):
+            return None, None
+    return node, chosen
+
+
+def _point(x: Any) -> float | None:
+    if isinstance(x, dict):
+        x = x.get("value")
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
+
+
+def _bound(x: Any, side: str) -> float | None:
+    return float(x[side]) if isinstance(x, dict) and isinstance(x.get(side), (int, float)) else None
+
+
+def evaluate(claim: Claim, metrics: dict[str, Any]) -> dict[str, Any]:
+    """The claim's measured value, CI, null and verdict from the tracked metrics (stage -> metrics dict)."""
+    entry, where = lookup(metrics, claim.value, claim.direction, claim.exclude)
+    value = _point(entry)
+    lo = _bound(entry, "lo") if claim.lo is None else _point(lookup(metrics, claim.lo)[0])
+    hi = _bound(entry, "hi") if claim.hi is None else _point(lookup(metrics, claim.hi)[0])
+    if isinstance(claim.null, (int, float)):
+        null = float(claim.null)
+    elif isinstance(claim.null, list):
+        nulls = [_point(lookup(metrics, p)[0]) for p in claim.null]
+        nulls = [n for n in nulls if n is not None]
+        null = (max if claim.direction == ">" else min)(nulls) if nulls else None
+    else:
+        null = _point(lookup(metrics, claim.null)[0])
+    return {"value": value, "lo": lo, "hi": hi, "null": null, "direction": claim.direction, "where": where,
+            "verdict": verdict(value, lo, hi, null, claim.direction, claim.check)}
+
+
+def evaluate_all(metrics: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Every claim's evaluation, keyed by the claim's key, in :data:`CLAIMS` order."""
+    return {c.key: evaluate(c, metrics) for c in CLAIMS}
+
+
+def claims_json(metrics: dict[str, Any]) -> dict[str, Any]:
+    """metrics/claims.json: one entry per claim with stable keys, and the count of each verdict."""
+    out = {key: {k: r[k] for k in ("value", "lo", "hi", "null", "verdict")} for key, r in evaluate_all(metrics).items()}
+    counts = {v.replace(" ", "_"): sum(r["verdict"] == v for r in out.values())
+              for v in (REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED)}
+    return {"claims": out, "verdicts": counts, "rule": RULE}

@@ -1,0 +1,59 @@
+"""The summary printed right after the title: each claim of the lecture, our number, the anchor and the verdict.
+
+Every verdict is :func:`pglab.report.claims.verdict` of the tracked numbers;
+each claim links to the section that shows its evidence.
+"""
+
+from __future__ import annotations
+
+from markupsafe import Markup
+
+from pglab.report.base import Section, Table, Tracked
+from pglab.report.claims import CLAIMS, RULE, evaluate_all
+
+
+def number(x: float | None) -> str:
+    """Three significant digits, scientific notation only for very small or large magnitudes."""
+    if x is None:
+        return "–"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e5):
+        return f"{x:.2g}"
+    return f"{x:.3g}"
+
+
+def measured(r: dict) -> str:
+    if r["value"] is None:
+        return "–"
+    if r["lo"] is None or r["hi"] is None:
+        return f"{number(r['value'])} (no CI)"
+    return f"{number(r['value'])} [{number(r['lo'])}, {number(r['hi'])}]"
+
+
+def claims_section(t: Tracked) -> Section | None:
+    """The claims table, or None when no stage has run (then there is no report at all)."""
+    if not t.metrics:
+        return None
+    results = evaluate_all(t.metrics)
+    rows = []
+    for claim in CLAIMS:
+        r = results[claim.key]
+        text = claim.text + (f" — at {r['where']}" if r["where"] else "")
+        verdict = r["verdict"]
+        rows.append([
+            Markup('<a href="#{}">{}</a>').format(claim.section, text),
+            measured(r),
+            f"{claim.direction} {number(r['null'])} ({claim.null_text})" if r["null"] is not None else "–",
+            claim.anchor,
+            Markup('<span class="verdict {}">{}</span>').format(verdict.replace(" ", "-"), verdict),
+        ])
+    counts = {v: sum(r["verdict"] == v for r in results.values()) for v in
+              ("reproduced", "in direction only", "not reproduced", "not measured")}
+    summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
+    return Section(
+        id="claims", title="Claims and verdicts", lecture="summary",
+        intro=(f"{len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary}. Each claim "
+               "links to the section with its evidence; ours = point estimate [95% CI] from the tracked metrics; "
+               "the claim puts ours on the side of the null shown. " + RULE),
+        tables=[Table("The lecture's claims, our numbers and their verdicts (also in metrics/claims.json).",
+                      ["claim", "ours [95% CI]", "claimed vs null", "published anchor", "verdict"], rows)],
+    )
