@@ -1,6 +1,8 @@
-"""DVC stage ``report``: reports/index.html and reports/report.pdf from the tracked metrics and series.
+"""DVC stage ``report``: reports/index.html, reports/report.pdf and metrics/claims.json from the tracked metrics.
 
-Never re-runs an experiment.  Its figures are also logged as MLflow artifacts.
+Never re-runs an experiment.  Its figures are also logged as MLflow artifacts;
+metrics/claims.json (a DVC metric) holds each claim's number, CI and verdict,
+so ``dvc metrics diff`` shows a verdict changing.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from pglab.io import write_json
 from pglab.report.build import build
 from pglab.stage import StageContext, run_stage
 
@@ -25,7 +28,9 @@ def body(ctx: StageContext) -> None:
         commit=ctx.tracker.tags["pglab.git_commit"],
         dirty=ctx.tracker.tags["pglab.git_dirty"] == "true",
     )
+    claims = write_json(ctx.root / "metrics" / "claims.json", out["claims"])
     ctx.tracker.parent.log_artifact(out["html"])
+    ctx.tracker.parent.log_artifact(claims)
     ctx.tracker.parent.log_artifact(out["pdf"])
     with tempfile.TemporaryDirectory() as tmp:
         for name, svg in out["figures"].items():

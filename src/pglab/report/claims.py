@@ -72,37 +72,35 @@ def verdict(value: float | None, lo: float | None, hi: float | None, null: float
 
 GS, LN = "gradient_study", "learning"
 CLAIMS: list[Claim] = [
-    Claim("stochastic_beats_deterministic_aliased", "Under aliasing a stochastic policy beats every deterministic "
-          "one (success rate, aliased grid world)", "stochastic-policies",
+    Claim("stochastic_beats_deterministic_aliased", "Under aliasing a stochastic policy beats every deterministic one "
+          "(success rate, aliased grid world)", "stochastic-policies",
           (LN, "headline", "aliased_stochastic_success_rate"),
           (LN, "headline", "aliased_best_deterministic_success_rate"), ">",
           "lecture §9.1: every deterministic map gets stuck from some start", "best deterministic map (exact)"),
-    Claim("iga_last_iterate_cycles", "Matching pennies: the last iterate of gradient play stays away from Nash "
-          "while the time average converges (distance to (½, ½), sampled gradients)", "stochastic-policies",
+    Claim("iga_last_iterate_cycles", "Matching pennies: gradient play's last iterate cycles away from Nash, "
+          "its time average converges (distance to (½, ½))", "stochastic-policies",
           (LN, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
           (LN, "headline", "pennies_sampled_average_dist_to_nash", "value"), ">",
           "Singh, Kearns & Mansour 2000", "time average's distance"),
-    Claim("pgt_equals_autograd", "Policy-gradient theorem = autograd of the exact J (largest |difference| "
-          "over the tabular envs; the LQR's gradient is checked against finite differences instead)", "ground-truth",
+    Claim("pgt_equals_autograd", "Policy-gradient theorem = autograd of the exact J (largest |difference|, "
+          "tabular envs)", "ground-truth",
           (GS, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"), 1e-8, "<",
           "Theorem 9.1 (exact)", "1e-8 (float64 round-off)", exclude=("lqr",)),
-    Claim("reinforce_unbiased", "REINFORCE is unbiased (smallest Hotelling p of H₀: E ĝ = ∇J over envs)",
+    Claim("reinforce_unbiased", "REINFORCE is unbiased (Hotelling p of H₀: E ĝ = ∇J)",
           "all-estimators", (GS, "results", "unbiasedness", "*", "reinforce", "p_value"), 0.001, ">",
           "Williams 1992", "p = 0.001"),
-    *[Claim(f"baseline_cuts_variance_{env}", f"A baseline b(s) cuts the variance ({env}, variance ratio "
-            "none / baseline)", "baseline-vs-none", (GS, "headline", "baseline_variance_ratio", env), 1.0, ">",
+    *[Claim(f"baseline_cuts_variance_{env}", f"A baseline b(s) cuts the variance (var none / var baseline, {env})", "baseline-vs-none", (GS, "headline", "baseline_variance_ratio", env), 1.0, ">",
             "lecture §9.4: helps where returns vary by state", "ratio 1")
       for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr")],
-    *[Claim(f"generic_critic_biased_{env}", f"The generic critic is biased where the compatible one is not "
-            f"({env}, bias/‖∇J‖ of generic vs compatible)", "compatible-vs-generic",
+    *[Claim(f"generic_critic_biased_{env}", f"A generic critic is biased where the compatible one is not "
+            f"(bias/‖∇J‖, {env})", "compatible-vs-generic",
             (GS, "headline", "generic_rel_bias", env), (GS, "headline", "compatible_rel_bias", env, "value"), ">",
             "Theorem 9.2 (compatible: unbiased in the limit)", "compatible critic's bias")
       for env in ("short_corridor", "aliased_gridworld", "garnet_d8")],
-    Claim("compatible_w_natural_gradient", "The compatible critic's w points along F⁻¹∇J (cosine, least "
-          "favourable env)", "compatible-vs-generic", (GS, "headline", "natural_gradient_cosine", "*"), 0.0, ">",
+    Claim("compatible_w_natural_gradient", "The compatible critic's w points along F⁻¹∇J (cosine)", "compatible-vs-generic", (GS, "headline", "natural_gradient_cosine", "*"), 0.0, ">",
           "Theorem 9.2: w = F⁻¹∇J (cosine 1 ± 0.1)", "cosine 0", check=(1.0, 0.1)),
-    Claim("fd_cost_grows_with_d", "Finite differences' cost-adjusted error grows with d (FD central / score "
-          "function at the largest d vs the smallest)", "fd-vs-score-function",
+    Claim("fd_cost_grows_with_d", "Finite differences' cost grows with d ((MSE × steps) FD central / "
+          "score function at the largest d)", "fd-vs-score-function",
           (GS, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
           (GS, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"), ">",
           "lecture §9.2.1: d + 1 rollout groups per estimate", "ratio at the smallest d"),
@@ -219,9 +217,14 @@ def evaluate_all(metrics: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return {c.key: evaluate(c, metrics) for c in CLAIMS}
 
 
+VERDICTS = (REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED)
+# A number per verdict (3 = reproduced … 0 = not measured), so numeric-only metric diffs show a verdict changing.
+VERDICT_RANK = {REPRODUCED: 3, DIRECTION_ONLY: 2, NOT_REPRODUCED: 1, NOT_MEASURED: 0}
+
+
 def claims_json(metrics: dict[str, Any]) -> dict[str, Any]:
-    """metrics/claims.json: one entry per claim with stable keys, and the count of each verdict."""
-    out = {key: {k: r[k] for k in ("value", "lo", "hi", "null", "verdict")} for key, r in evaluate_all(metrics).items()}
-    counts = {v.replace(" ", "_"): sum(r["verdict"] == v for r in out.values())
-              for v in (REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED)}
-    return {"claims": out, "verdicts": counts, "rule": RULE}
+    """metrics/claims.json: per claim value, lo, hi, null, verdict and verdict_rank; the count of each verdict."""
+    out = {key: {**{k: r[k] for k in ("value", "lo", "hi", "null", "verdict")},
+                 "verdict_rank": VERDICT_RANK[r["verdict"]]} for key, r in evaluate_all(metrics).items()}
+    counts = {v.replace(" ", "_"): sum(r["verdict"] == v for r in out.values()) for v in VERDICTS}
+    return {"claims": out, "verdicts": counts}

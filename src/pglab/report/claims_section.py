@@ -37,12 +37,12 @@ def claims_section(t: Tracked) -> Section | None:
     rows = []
     for claim in CLAIMS:
         r = results[claim.key]
-        text = claim.text + (f" — at {r['where']}" if r["where"] else "")
+        text = claim.text + (f"; least favourable: {r['where']}" if r["where"] else "")
         verdict = r["verdict"]
         rows.append([
             Markup('<a href="#{}">{}</a>').format(claim.section, text),
             measured(r),
-            f"{claim.direction} {number(r['null'])} ({claim.null_text})" if r["null"] is not None else "–",
+            f"{claim.direction} {number(r['null'])}: {claim.null_text}" if r["null"] is not None else "–",
             claim.anchor,
             Markup('<span class="verdict {}">{}</span>').format(verdict.replace(" ", "-"), verdict),
         ])
@@ -51,9 +51,9 @@ def claims_section(t: Tracked) -> Section | None:
     summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
     return Section(
         id="claims", title="Claims and verdicts", lecture="summary",
-        intro=(f"{len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary}. Each claim "
-               "links to the section with its evidence; ours = point estimate [95% CI] from the tracked metrics; "
-               "the claim puts ours on the side of the null shown. " + RULE),
-        tables=[Table("The lecture's claims, our numbers and their verdicts (also in metrics/claims.json).",
+        intro=("Each claim links to the section with its evidence; ours = point estimate [95% CI] from the tracked "
+               "metrics; the claim puts ours on the side of the null shown. " + RULE),
+        tables=[Table(f"The {len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary} "
+                      "(also in metrics/claims.json).",
                       ["claim", "ours [95% CI]", "claimed vs null", "published anchor", "verdict"], rows)],
     )
