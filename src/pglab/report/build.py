@@ -87,6 +87,14 @@ def number_tables(summary: Section | None, sections: list[Section]) -> list[Tabl
     return appendix
 
 
+def _label(table: Table) -> str:
+    """The label the template prints before a table's caption."""
+    if table.name.startswith("claims"):
+        return "Claims."
+    label = "Table " + table.name.replace("-", ".")
+    return f"{label} ({table.source.title})." if table.source is not None else f"{label}."
+
+
 def _plain(value) -> str:
     return value.striptags() if isinstance(value, Markup) else str(value)
 
@@ -128,6 +136,9 @@ def build(root: Path, stages: list[str], params: dict[str, Any], title: str, com
     html = render_html(title, summary, sections, appendix, footer(root, tracked, params, commit, dirty))
     index = atomic_write_text(out_dir / "index.html", html)
     out = {"html": index, "sections": [s.id for s in sections], "tables": csvs,
+           "headings": [f"{i}. {s.title}" for i, s in enumerate(sections, start=1)]
+           + (["Appendix: full tables"] if appendix else []) + ["Reproducibility"],
+           "table_heads": {_label(t): (t.caption, t.columns) for t in tables},
            "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
            "claims": claims_json(tracked.metrics)}
     if pdf:
