@@ -102,6 +102,11 @@ def lines_with_bands(
     for r, (fam, names) in enumerate(rows):
         for ax, key in zip(axes[r], keys):
             sub = df[(df[panels] == key) & df[group].astype(str).isin(names)]
+            if sub.empty:
+                ax.set_axis_off()
+                ax.text(0.5, 0.5, f"{fam or group} not run on {key}", ha="center", va="center", fontsize=7,
+                        color=palette.NEUTRAL, transform=ax.transAxes)
+                continue
             for i, (name, g) in enumerate(sub.groupby(group, sort=False)):
                 g = g.sort_values(x)
                 c = palette.color(str(name), i)

@@ -65,7 +65,9 @@ def _pvalue_figure(unb: dict) -> str:
              for env, by_est in unb.items() for est, r in by_est.items()]
     df = pd.DataFrame(cells)
     order_env = list(dict.fromkeys(df["env"]))
-    order_est = list(dict.fromkeys(df["estimator"]))
+    family_order = [n for names in palette.FAMILIES.values() for n in names]
+    order_est = sorted(dict.fromkeys(df["estimator"]),
+                       key=lambda n: family_order.index(n) if n in family_order else len(family_order))
     p = df.pivot(index="estimator", columns="env", values="p").reindex(index=order_est, columns=order_env)
     claimed = df.pivot(index="estimator", columns="env", values="claimed").reindex(
         index=order_est, columns=order_env).fillna(False)
