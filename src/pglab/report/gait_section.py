@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from pglab.report import figures, palette
+from pglab.report import figures
 from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 
 

@@ -46,7 +46,7 @@ def _lambda_figure(elo_rows, paper: dict, ours_to_paper: dict) -> str:
     ax = axes[0][0]
     lam = mcts["lam"].astype(float)
     ax.errorbar(lam, mcts["elo"], yerr=[mcts["elo"] - mcts["lo"], mcts["hi"] - mcts["elo"]], fmt="o-",
-                color="#1f77b4", capsize=3)
+                color=palette.OKABE_ITO["blue"], capsize=3)
     ax.set_xlabel("mixing constant λ (0 = value net only, 1 = rollouts only)")
     ax.set_ylabel("Elo (GNU Go anchor), 95% CI")
     ax.set_title("pglab, 9×9", fontsize=8)

@@ -23,8 +23,8 @@ DATASET_LABELS = {"one_per_game": "one position per game (AlphaGo's scheme)",
 def _winrate_figure(curve, paper: dict) -> str:
     fig, ax = plt.subplots(figsize=(4.6, 2.8))
     g = curve.sort_values("iteration")
-    ax.fill_between(g["iteration"], g["ci_low"], g["ci_high"], color="#1f77b4", alpha=0.2, lw=0)
-    ax.plot(g["iteration"], g["winrate"], marker="o", ms=3, color="#1f77b4", label="p_ρ vs p_σ (ours)")
+    ax.fill_between(g["iteration"], g["ci_low"], g["ci_high"], color=palette.color("rl"), alpha=0.2, lw=0)
+    ax.plot(g["iteration"], g["winrate"], marker="o", ms=3, color=palette.color("rl"), label="p_ρ vs p_σ (ours)")
     ax.axhline(0.5, color="black", lw=0.6, ls="-.")
     ax.axhline(paper["rl_vs_sl_winrate"], color="grey", lw=0.8, ls="--")
     ax.annotate(f"AlphaGo {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations",
@@ -41,7 +41,8 @@ def _winrate_figure(curve, paper: dict) -> str:
 
 def _mse_figure(curves, paper: dict) -> str:
     fig, axes = plt.subplots(1, 2, figsize=(6.8, 2.8), squeeze=False, sharey=True)
-    for ax, name, c in zip(axes[0], ("one_per_game", "all_positions"), ("#2ca02c", "#d62728")):
+    for ax, name in zip(axes[0], ("one_per_game", "all_positions")):
+        c = palette.color(name)
         g = curves[curves["dataset"] == name].sort_values("epoch")
         ax.plot(g["epoch"], g["test_mse"], marker="o", ms=3, color=c, label="test (held-out games)")
         ax.plot(g["epoch"], g["train_mse"], marker="o", ms=3, color=c, ls=":", label="train")
@@ -53,8 +54,8 @@ def _mse_figure(curves, paper: dict) -> str:
         ax.set_title(DATASET_LABELS[name], fontsize=8)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("epoch")
+        ax.legend(frameon=False, fontsize=7)
     axes[0][0].set_ylabel("MSE of v_θ(s) vs z")
-    axes[0][0].legend(frameon=False, fontsize=7)
     fig.tight_layout()
     return figures.to_svg(fig)
 

@@ -20,7 +20,6 @@ from pglab.report.base import Figure, Section, Table, Tracked
 
 
 POLICY_LABELS = {"sl": "SL policy p_σ (CNN)", "rollout": "rollout policy p_π (3×3 patterns)"}
-POLICY_COLORS = {"sl": "#1f77b4", "rollout": "#ff7f0e"}
 
 
 def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
@@ -32,7 +31,7 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
         if g.empty:
             ax.set_axis_off()
             continue
-        c = POLICY_COLORS[policy]
+        c = palette.color(policy)
         ax.plot(g["epoch"], g["test_accuracy"], marker="o", ms=3, color=c, label="test (held-out games)")
         ax.plot(g["epoch"], g["train_accuracy"], marker="o", ms=3, color=c, ls=":", label="train (augmented)")
         for y, label in anchors[policy]:
@@ -45,7 +44,7 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("epoch")
         ax.set_ylabel("top-1 move-prediction accuracy")
-    axes[0][0].legend(frameon=False, fontsize=7, loc="center right")
+        ax.legend(frameon=False, fontsize=7, loc="center right")
     fig.tight_layout()
     return figures.to_svg(fig)
 

@@ -38,7 +38,7 @@ def _grid_figure(al: pd.DataFrame) -> str:
                 pr = float(row[a])
                 if pr > 0.02:
                     ax.arrow(c + 0.5, 0.5, 0.38 * pr * dx, 0.38 * pr * dy, width=0.02, head_width=0.08,
-                             length_includes_head=True, color="#1f77b4")
+                             length_includes_head=True, color=palette.OKABE_ITO["blue"])
             ax.text(c + 0.5, 0.08, f"{row['success']:.2f}", ha="center", fontsize=7, color="#444")
         for c, (label, colour) in zip((0, 2, 4), (("skull", "#d62728"), ("gold", "#bcbd22"), ("skull", "#d62728"))):
             ax.add_patch(plt.Rectangle((c, -1), 1, 1, color=colour, alpha=0.35))
@@ -58,8 +58,8 @@ def _pennies_figure(pn: pd.DataFrame, field) -> str:
     for ax, mode in zip(axes, ("exact", "sampled")):
         sub = pn[pn["mode"] == mode]
         ax.quiver(P, Q, dP, dQ, color="#bbbbbb", angles="xy", width=0.004)
-        ax.plot(sub["p"], sub["q"], lw=0.6, color="#1f77b4", label="last iterate")
-        ax.plot(sub["p_avg"], sub["q_avg"], lw=1.4, color="#d62728", label="time average")
+        ax.plot(sub["p"], sub["q"], lw=0.6, color=palette.OKABE_ITO["blue"], label="last iterate")
+        ax.plot(sub["p_avg"], sub["q_avg"], lw=1.4, color=palette.OKABE_ITO["vermillion"], label="time average")
         ax.plot([0.5], [0.5], marker="*", ms=10, color="black", ls="none", label="Nash (½, ½)")
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1)
