@@ -42,7 +42,8 @@ def claims_section(t: Tracked) -> Section | None:
         rows.append([
             Markup('<a href="#{}">{}</a>').format(claim.section, text),
             measured(r),
-            f"{claim.direction} {number(r['null'])}: {claim.null_text}" if r["null"] is not None else "–",
+            (f"{claim.direction} {number(r['null'])}" + (f": {claim.null_text}" if claim.null_text else ""))
+            if r["null"] is not None else "–",
             claim.anchor,
             Markup('<span class="verdict {}">{}</span>').format(verdict.replace(" ", "-"), verdict),
         ])

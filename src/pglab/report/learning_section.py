@@ -27,9 +27,12 @@ POLICY_LABELS = {
 def _grid_figure(al: pd.DataFrame) -> str:
     """The aliased grid (top row + skull/gold/skull) with each policy's action probabilities as arrows."""
     names = [n for n in POLICY_LABELS if n in set(al["policy"])]
-    fig, axes = plt.subplots(len(names), 1, figsize=(6.0, 1.7 * len(names)), squeeze=False)
+    rows = -(-len(names) // 2)
+    fig, axes = plt.subplots(rows, 2, figsize=(7.6, 1.6 * rows), squeeze=False)
+    for ax in axes.flat[len(names):]:
+        ax.set_axis_off()
     arrows = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
-    for ax, name in zip(axes[:, 0], names):
+    for ax, name in zip(axes.flat, names):
         sub = al[al["policy"] == name].reset_index(drop=True)
         for c in range(5):
             ax.add_patch(plt.Rectangle((c, 0), 1, 1, fill=False, lw=0.8))
@@ -47,7 +50,7 @@ def _grid_figure(al: pd.DataFrame) -> str:
         ax.set_ylim(-1.05, 1.05)
         ax.set_aspect("equal")
         ax.axis("off")
-        ax.set_title(POLICY_LABELS[name] + " (arrows: Pr[a], mean over seeds; number: success from the cell)", fontsize=8)
+        ax.set_title(POLICY_LABELS[name], fontsize=8)
     fig.tight_layout()
     return figures.to_svg(fig)
 
@@ -81,7 +84,8 @@ def stochastic_section(t: Tracked) -> Section | None:
     det = al["best_deterministic"]
     T = h["aliased_horizon"]
     cap1 = (
-        f"Aliased grid world, horizon {T}: success = reaching the gold within {T} steps from a uniform top cell "
+        "Each policy on the aliased grid world (arrows: Pr[a] per cell, mean over seeds; number: success from "
+        f"the cell). Horizon {T}: success = reaching the gold within {T} steps from a uniform top cell "
         f"(exact, by first-passage recursion, per policy; learned policies averaged over {h['aliased_stochastic_success_rate']['n']} seeds). "
         f"The learned softmax policy succeeds with probability {iv_or_point(h['aliased_stochastic_success_rate'])}, "
         f"the best of all {det['n_policies']} deterministic observation→action maps only {det['success_rate']:.3f} "
@@ -196,10 +200,15 @@ def learning_curves_section(t: Tracked) -> Section | None:
         + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items()) + "."
     )
     sb = s["sutton_barto"]
+    # With 10 runs instead of the book's 100 the per-episode mean is noisy: a 20-episode moving average
+    # (of the mean and of its band) lets the four curves be told apart.
+    smooth = sb.copy()  # rows are in episode order within each config
+    for col in ("return", "return_lo", "return_hi"):
+        smooth[col] = smooth.groupby("config", sort=False)[col].transform(lambda s: s.rolling(20, min_periods=1).mean())
     sbfig = figures.panels_with_bands(
-        sb.assign(**{"return": sb["return"].rolling(1).mean()}), "episode", "config",
-        [{"y": "return", "ylabel": "total reward on episode (mean over runs)", "hline": h["short_corridor_optimum"],
-          "ylim": (-100, 0)}],
+        smooth, "episode", "config",
+        [{"y": "return", "ylabel": "total reward on episode\n(mean over runs, 20-episode moving average)",
+          "hline": h["short_corridor_optimum"], "ylim": (-100, 0)}],
         xlabel="episode",
     )
     sbr = r["sutton_barto"]
