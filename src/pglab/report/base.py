@@ -21,21 +21,18 @@ class Figure:
 
 @dataclass
 class Table:
-    """A table of the report; ``name`` (set by the build) names its CSV under reports/tables/."""
+    """A table of the report; the build sets ``name`` (its CSV: reports/tables/table-<name>.csv) and ``label``."""
 
     caption: str
     columns: list[str]
     rows: list[list[Any]]
     name: str = ""
-    source: Any = None  # the Section an appendix table belongs to
+    label: str = ""
 
 
 @dataclass
 class Section:
-    """One part of the report.  ``appendix`` tables are printed whole after the last section.
-
-    ``html`` is trusted markup placed between the intro and the figures (the claims table uses it).
-    """
+    """One part of the report.  ``appendix`` tables are printed whole after the last section."""
 
     id: str
     title: str
@@ -44,7 +41,6 @@ class Section:
     figures: list[Figure] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
     appendix: list[Table] = field(default_factory=list)
-    html: str = ""
 
 
 @dataclass

@@ -72,27 +72,20 @@ def footer(root: Path, tracked: Tracked, params: dict[str, Any], commit: str, di
 
 
 def number_tables(summary: Section | None, sections: list[Section]) -> list[Table]:
-    """Name every table by its number (claims, 3-1, A-2) and return the appendix tables in order."""
+    """Name and label every table by its number (claims, 3-1, A-2); return the appendix tables in order."""
     if summary is not None:
         for i, table in enumerate(summary.tables):
             table.name = "claims" if i == 0 else f"claims-{i + 1}"
+            table.label = "Claims"
     appendix = []
     for si, section in enumerate(sections, start=1):
         for ti, table in enumerate(section.tables, start=1):
-            table.name = f"{si}-{ti}"
+            table.name, table.label = f"{si}-{ti}", f"Table {si}.{ti}"
         for table in section.appendix:
             appendix.append(table)
             table.name = f"A-{len(appendix)}"
-            table.source = section
+            table.label = f"Table A.{len(appendix)} ({section.title})"
     return appendix
-
-
-def _label(table: Table) -> str:
-    """The label the template prints before a table's caption."""
-    if table.name.startswith("claims"):
-        return "Claims."
-    label = "Table " + table.name.replace("-", ".")
-    return f"{label} ({table.source.title})." if table.source is not None else f"{label}."
 
 
 def _plain(value) -> str:
@@ -138,7 +131,7 @@ def build(root: Path, stages: list[str], params: dict[str, Any], title: str, com
     out = {"html": index, "sections": [s.id for s in sections], "tables": csvs,
            "headings": [f"{i}. {s.title}" for i, s in enumerate(sections, start=1)]
            + (["Appendix: full tables"] if appendix else []) + ["Reproducibility"],
-           "table_heads": {_label(t): (t.caption, t.columns) for t in tables},
+           "table_heads": {f"{t.label}.": (t.caption, t.columns) for t in tables},
            "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
            "claims": claims_json(tracked.metrics)}
     if pdf:

@@ -110,7 +110,7 @@ def lines_with_bands(
             for i, (name, g) in enumerate(sub.groupby(group, sort=False)):
                 g = g.sort_values(x)
                 c = palette.color(str(name), i)
-                ax.plot(g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=c)
+                ax.plot(g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=c, ls=palette.linestyle(str(name)))
                 ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=c, lw=0)
             level = hline.get(key) if isinstance(hline, dict) else hline
             if level is not None:
@@ -119,7 +119,8 @@ def lines_with_bands(
                 ax.set_xscale("log", base=2)
             if logy and (sub[y] > 0).all() and len(sub):
                 ax.set_yscale("log")
-            ax.set_title(f"{key}" + (f" — {fam}" if fam else ""), fontsize=8)
+            ax.set_title(f"{key}" + (f" — {fam}" if fam else ""), fontsize=8,
+                         color=palette.FAMILY_COLORS[fam] if fam else "black")
             if r == len(rows) - 1:
                 ax.set_xlabel(xlabel)
             if ax is axes[r][0]:
@@ -220,6 +221,8 @@ def pvalue_heatmap(p: pd.DataFrame, claimed: pd.DataFrame, title: str = "") -> s
                                            edgecolor=palette.OKABE_ITO["vermillion"]))
     ax.set_xticks(range(p.shape[1]), list(p.columns), rotation=45, ha="right", fontsize=7)
     ax.set_yticks(range(p.shape[0]), list(p.index), fontsize=7)
+    for label in ax.get_yticklabels():  # the row's estimator family, in the family's colour
+        label.set_color(palette.FAMILY_COLORS[palette.family(label.get_text())])
     for side in ax.spines.values():
         side.set_visible(False)
     ax.set_title(title, fontsize=8)

@@ -2,8 +2,9 @@
 
 Reads metrics/gradient_study.json (headline numbers with CIs, per-estimator
 unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_sf}.csv.
-One section per comparison: all estimators (MSE vs budget, cosine vs samples,
-unbiasedness table), compatible vs generic critic, FD vs score function as d
+One section per comparison: all estimators (MSE and cosine vs budget in one row
+per estimator family, the unbiasedness p-values as a heatmap, cost per estimate
+as bars; the full tables go to the appendix), compatible vs generic critic, FD vs score function as d
 grows, critic variants, and the gamma^t-dropping variant.  The baseline-vs-none
 section is :mod:`pglab.report.baseline_section`.
 """

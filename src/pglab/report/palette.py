@@ -55,7 +55,7 @@ FAMILIES = {
 }
 FAMILY_COLORS = {"score function": OKABE_ITO["blue"], "critic": OKABE_ITO["orange"],
                  "finite differences": OKABE_ITO["green"], "other": NEUTRAL}
-FAMILY_STYLES = {"score function": "-", "critic": "--", "finite differences": ":", "other": "-."}
+FAMILY_STYLES = {"score function": "-", "critic": "--", "finite differences": ":", "other": "-"}
 # Fallback cycle for series without a fixed colour (e.g. step sizes): distinct, safe, in this order.
 CYCLE = [OKABE_ITO[k] for k in ("blue", "vermillion", "green", "orange", "purple", "sky", "black")]
 
