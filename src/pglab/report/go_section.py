@@ -11,19 +11,15 @@ against GNU Go from the move records the stages wrote into their metrics.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import matplotlib.pyplot as plt
 import pandas as pd
 from matplotlib.ticker import MaxNLocator
 
-from pglab.report import figures
+from pglab.report import figures, palette
+from pglab.report.base import Figure, Section, Table, Tracked
 
-if TYPE_CHECKING:
-    from pglab.report.sections import Section, Tracked
 
 POLICY_LABELS = {"sl": "SL policy p_σ (CNN)", "rollout": "rollout policy p_π (3×3 patterns)"}
-POLICY_COLORS = {"sl": "#1f77b4", "rollout": "#ff7f0e"}
 
 
 def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
@@ -35,7 +31,7 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
         if g.empty:
             ax.set_axis_off()
             continue
-        c = POLICY_COLORS[policy]
+        c = palette.color(policy)
         ax.plot(g["epoch"], g["test_accuracy"], marker="o", ms=3, color=c, label="test (held-out games)")
         ax.plot(g["epoch"], g["train_accuracy"], marker="o", ms=3, color=c, ls=":", label="train (augmented)")
         for y, label in anchors[policy]:
@@ -48,7 +44,7 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("epoch")
         ax.set_ylabel("top-1 move-prediction accuracy")
-    axes[0][0].legend(frameon=False, fontsize=7, loc="center right")
+        ax.legend(frameon=False, fontsize=7, loc="center right")
     fig.tight_layout()
     return figures.to_svg(fig)
 
@@ -59,9 +55,6 @@ def _wilson(head: dict, policy: str) -> str:
 
 
 def go_phase1_section(t: Tracked) -> Section | None:
-    # Imported here: sections.py lists this builder in SECTIONS, so a module-level import would be circular.
-    from pglab.report.sections import Figure, Section, Table
-
     if not t.has("go_sl") or "accuracy" not in t.series.get("go_sl", {}):
         return None
     m = t.metrics["go_sl"]
