@@ -392,3 +392,9 @@ stages:
           persist: true
       - reports/report.pdf:
           persist: true
+      - reports/tables:
+          persist: true
+    metrics:
+      - metrics/claims.json:
+          cache: false
+          persist: true
