@@ -13,16 +13,22 @@
   ``log_metric`` costs ~5 ms on this store.
 - A run never stays RUNNING: errors and SIGTERM end it FAILED / KILLED, and a
   new execution of a stage marks RUNNING runs of dead processes KILLED.
-- sqlite "database is locked" (two experiments at once) is retried.
+- sqlite "database is locked" (two experiments at once) is retried, and a new
+  store's tables are created by one process at a time.
+- A tracking server (``MLFLOW_TRACKING_URI=http://...``) that stops answering
+  ends the stage after ~10 s (bounded retries, :data:`HTTP_DEFAULTS`) with one
+  :class:`TrackingError` naming the URI; the stage's files and stored units stay.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import time
 from collections.abc import Callable, Mapping
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -65,6 +71,97 @@ def _retry(fn: Callable[[], T], attempts: int = 8) -> T:
             time.sleep(delay)
             delay *= 2
     raise AssertionError("unreachable")
+
+
+HTTP_DEFAULTS = {
+    "MLFLOW_HTTP_REQUEST_MAX_RETRIES": "3",
+    "MLFLOW_HTTP_REQUEST_BACKOFF_FACTOR": "1",
+    "MLFLOW_HTTP_REQUEST_TIMEOUT": "30",
+}
+"""How long a stage waits for a tracking server that does not answer, unless these variables are set.
+
+MLflow's own defaults (7 retries, backoff factor 2, 120 s a request) keep a
+stage waiting ~4 minutes per call; with these, urllib3 sleeps 0, 2 and 4 s
+(+ up to 1 s jitter each) between 4 tries, so a server gone away stops the
+stage after ~10 s with one error (:func:`_server_gone`).
+"""
+
+
+def _is_server(uri: str) -> bool:
+    return uri.startswith(("http://", "https://"))
+
+
+def _shown(uri: str) -> str:
+    """The URI without user:password (never print credentials in an error)."""
+    return re.sub(r"//[^/@]*@", "//", uri)
+
+
+def _unreachable(error: BaseException) -> bool:
+    """The server did not answer: connection refused or reset, timeouts, 5xx answers after every retry.
+
+    MLflow's REST client reports all of them as ``API request to <url> failed
+    with (timeout) exception ...`` (an MlflowException); an answer the server
+    gave (a refused request, a missing run) is another message, and a bug.
+    """
+    import requests
+
+    seen: BaseException | None = error
+    while seen is not None:
+        if isinstance(seen, (requests.exceptions.ConnectionError, requests.exceptions.Timeout)):
+            return True
+        if str(seen).startswith("API request to "):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+REASONS = (("refused", "connection refused"), ("reset", "connection reset"), ("timed out", "timed out"),
+           ("timeout", "timed out"), ("Name or service not known", "unknown host"),
+           ("Remote end closed", "the server closed the connection"), ("too many 5", "server errors"),
+           ("Max retries exceeded", "no answer"))
+
+
+def _server_gone(uri: str, error: BaseException) -> "TrackingError":
+    text = str(error)
+    reason = next((short for pattern, short in REASONS if pattern in text), type(error).__name__)
+    tries = int(os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES", HTTP_DEFAULTS["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])) + 1
+    return TrackingError(
+        f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} tries): the stage stopped. "
+        "Its local outputs are kept (every file is written whole, metrics last) and the units finished so far stay "
+        "in its unit store: rerun it when the server is back, or with MLFLOW_TRACKING_URI unset (the local store), "
+        "and it reuses them.")
+
+
+def _send(uri: str, fn: Callable[[], T]) -> T:
+    """An MLflow call: sqlite locks retried, a tracking server that stopped answering as one TrackingError."""
+    try:
+        return _retry(fn)
+    except TrackingError:
+        raise
+    except Exception as e:
+        if _is_server(uri) and _unreachable(e):
+            raise _server_gone(uri, e) from None  # the error says it all: no chained traceback of retries
+        raise
+
+
+@contextmanager
+def _environ(values: Mapping[str, str], override: bool):
+    """Set environment variables (only the unset ones unless ``override``) for the block; restore them after.
+
+    MLflow reads its ``MLFLOW_HTTP_*`` variables on every request.
+    """
+    saved = {name: os.environ.get(name) for name in values}
+    for name, value in values.items():
+        if override or saved[name] is None:
+            os.environ[name] = value
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _artifact_location(uri: str, experiment: str) -> str | None:
@@ -113,6 +210,31 @@ def _damaged(uri: str, error: Exception) -> TrackingError:
            "are lost, metrics/, plots/ and data/ are not." if db else "Is the tracking server up?"))
 
 
+@contextmanager
+def _creation_lock(uri: str):
+    """Hold an exclusive lock beside a local store while its tables (and the stage's experiment) are created.
+
+    MLflow creates a new sqlite store's tables on first use, and two processes
+    doing it at once (``dvc queue start -j 2`` on a fresh checkout) collide:
+    one fails with "duplicate column name". The lock (``<db>-pglab.lock``,
+    ignored like ``mlflow.db-*``) makes the second wait for the first; a
+    server does its own creation.
+    """
+    db = _store_file(uri)
+    if db is None:
+        yield
+        return
+    import fcntl
+
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with open(db.with_name(db.name + "-pglab.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 def _pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -126,9 +248,10 @@ def _pid_alive(pid: int) -> bool:
 class Run:
     """One MLflow run with buffered metrics; end it with :meth:`end`."""
 
-    def __init__(self, client, run_id: str):
+    def __init__(self, client, run_id: str, uri: str = ""):
         self.client = client
         self.run_id = run_id
+        self.uri = uri  # where the run lives, named in the error if a tracking server stops answering
         self._metrics: list = []
 
     def log_params(self, params: Mapping[str, Any]) -> None:
@@ -136,7 +259,7 @@ class Run:
 
         items = [Param(str(k), str(v)[:6000]) for k, v in params.items()]
         for i in range(0, len(items), 100):
-            _retry(lambda: self.client.log_batch(self.run_id, params=items[i : i + 100]))
+            _send(self.uri, lambda: self.client.log_batch(self.run_id, params=items[i : i + 100]))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
         """Buffer metrics (NaN/None are skipped: MLflow's UI cannot compare them)."""
@@ -154,19 +277,19 @@ class Run:
         from mlflow.entities import RunTag
 
         items = [RunTag(str(k), str(v)) for k, v in tags.items()]
-        _retry(lambda: self.client.log_batch(self.run_id, tags=items))
+        _send(self.uri, lambda: self.client.log_batch(self.run_id, tags=items))
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
-        _retry(lambda: self.client.log_artifact(self.run_id, str(path), artifact_path))
+        _send(self.uri, lambda: self.client.log_artifact(self.run_id, str(path), artifact_path))
 
     def flush(self) -> None:
         while self._metrics:
             batch, self._metrics = self._metrics[:MAX_BATCH], self._metrics[MAX_BATCH:]
-            _retry(lambda: self.client.log_batch(self.run_id, metrics=batch))
+            _send(self.uri, lambda: self.client.log_batch(self.run_id, metrics=batch))
 
     def end(self, status: str = "FINISHED") -> None:
         self.flush()
-        _retry(lambda: self.client.set_terminated(self.run_id, status=status))
+        _send(self.uri, lambda: self.client.set_terminated(self.run_id, status=status))
 
 
 class StageTracker:
@@ -211,54 +334,78 @@ class StageTracker:
     def __enter__(self) -> "StageTracker":
         from mlflow.tracking import MlflowClient
 
+        self._scope = ExitStack()
+        if _is_server(self.uri):
+            self._scope.enter_context(_environ(HTTP_DEFAULTS, override=False))
         try:
-            self.client = MlflowClient(tracking_uri=self.uri)
-            self.experiment_id = self._experiment_id()
+            self._open_parent(MlflowClient)
+        except BaseException:
+            self._scope.close()
+            raise
+        self._previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+        return self
+
+    def _open_parent(self, client_class) -> None:
+        try:
+            with _creation_lock(self.uri):  # the client opens the store, which creates a new one's tables
+                self.client = client_class(tracking_uri=self.uri)
+                self.experiment_id = self._experiment_id()
             self._sweep_stale_runs()
         except TrackingError:
             raise
         except Exception as e:  # sqlite "database disk image is malformed", "file is not a database", ...
             raise _damaged(self.uri, e) from e
-        run = _retry(
-            lambda: self.client.create_run(
+        run = _send(
+            self.uri, lambda: self.client.create_run(
                 self.experiment_id, run_name=f"{self.stage}", tags={**self.tags, "pglab.role": "parent"}
             )
         )
-        self.parent = Run(self.client, run.info.run_id)
+        self.parent = Run(self.client, run.info.run_id, self.uri)
         self.parent.log_params(_flatten(self.params))
-        self._previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-        return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         signal.signal(signal.SIGTERM, self._previous_sigterm or signal.SIG_DFL)
         status = "FINISHED" if exc_type is None else ("KILLED" if exc_type is KeyboardInterrupt else "FAILED")
-        for run in reversed(self._open):
-            run.end(status)
-        self._open.clear()
-        if self.parent is not None:
-            self.parent.end(status)
+        try:
+            with ExitStack() as scope:
+                if isinstance(exc, TrackingError):  # the server is gone: one try each, not another ~10 s
+                    scope.enter_context(_environ({"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "0"}, override=True))
+                for run in reversed(self._open):
+                    run.end(status)
+                if self.parent is not None:
+                    self.parent.end(status)
+        except Exception:
+            if exc_type is None:
+                raise
+            # The stage's own error is the one to report. Runs left RUNNING are
+            # marked KILLED by the stage's next execution (_sweep_stale_runs).
+        finally:
+            self._open.clear()
+            self._scope.close()
 
     def _experiment_id(self) -> str:
-        exp = _retry(lambda: self.client.get_experiment_by_name(self.experiment))
+        exp = _send(self.uri, lambda: self.client.get_experiment_by_name(self.experiment))
         if exp is None:
             location = _artifact_location(self.uri, self.experiment)
             try:
-                experiment_id = _retry(lambda: self.client.create_experiment(
+                experiment_id = _send(self.uri, lambda: self.client.create_experiment(
                     self.experiment, artifact_location=location, tags=dict([EXPERIMENT_KIND])))
                 return experiment_id
+            except TrackingError:
+                raise
             except Exception:
                 # Another process created it first.
-                exp = _retry(lambda: self.client.get_experiment_by_name(self.experiment))
+                exp = _send(self.uri, lambda: self.client.get_experiment_by_name(self.experiment))
         _check_artifact_location(self.uri, self.experiment, exp.artifact_location)
         if exp.tags.get(EXPERIMENT_KIND[0]) != EXPERIMENT_KIND[1]:  # a store made before the tag existed
-            _retry(lambda: self.client.set_experiment_tag(exp.experiment_id, *EXPERIMENT_KIND))
+            _send(self.uri, lambda: self.client.set_experiment_tag(exp.experiment_id, *EXPERIMENT_KIND))
         return exp.experiment_id
 
     def _sweep_stale_runs(self) -> None:
         """Mark KILLED the RUNNING runs of this stage whose process is gone (kill -9, power loss)."""
         host = socket.gethostname()
-        runs = _retry(
-            lambda: self.client.search_runs(
+        runs = _send(
+            self.uri, lambda: self.client.search_runs(
                 [self.experiment_id], filter_string="attributes.status = 'RUNNING'", max_results=5000
             )
         )
@@ -268,15 +415,15 @@ class StageTracker:
                 continue
             pid = int(tags.get(TAG_PID, "0") or 0)
             if pid and pid != os.getpid() and not _pid_alive(pid):
-                _retry(lambda: self.client.set_terminated(run.info.run_id, status="KILLED"))
+                _send(self.uri, lambda: self.client.set_terminated(run.info.run_id, status="KILLED"))
 
     def child(self, name: str, tags: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Run:
         """Open a child run of the parent (end it with ``run.end()``)."""
         all_tags = {**self.tags, **{k: str(v) for k, v in tags.items()}}
         all_tags["mlflow.parentRunId"] = self.parent.run_id
         all_tags["pglab.role"] = "child"
-        info = _retry(lambda: self.client.create_run(self.experiment_id, run_name=name, tags=all_tags))
-        run = Run(self.client, info.info.run_id)
+        info = _send(self.uri, lambda: self.client.create_run(self.experiment_id, run_name=name, tags=all_tags))
+        run = Run(self.client, info.info.run_id, self.uri)
         if params:
             run.log_params(params)
         self._open.append(run)
