@@ -126,7 +126,7 @@ def _server_gone(uri: str, error: BaseException) -> "TrackingError":
     reason = next((short for pattern, short in REASONS if pattern in text), type(error).__name__)
     tries = int(os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES", HTTP_DEFAULTS["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])) + 1
     return TrackingError(
-        f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} tries): the stage stopped. "
+        f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
         "Its local outputs are kept (every file is written whole, metrics last) and the units finished so far stay "
         "in its unit store: rerun it when the server is back, or with MLFLOW_TRACKING_URI unset (the local store), "
         "and it reuses them.")
