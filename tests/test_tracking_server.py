@@ -5,6 +5,8 @@ a temporary directory) receives every run, tag, metric and artifact of the
 tiny profile's gradient_study and gait stages; checked through its REST API.
 A server killed while a stage runs stops the stage with one line naming the
 URI; the stage's files are whole, and a rerun resumes from the unit store.
+The tests with a server are slow (~3-5 min on 2 cores); two fast ones check
+the tracker's error handling without one.
 """
 
 from __future__ import annotations
@@ -132,6 +134,30 @@ def test_no_server_at_the_uri_is_one_tracking_error_naming_it(monkeypatch, tmp_p
     assert "connection refused, 1 try)" in message and "unit store" in message
     assert error.value.__cause__ is None  # one error, not a chain of retries
     assert os.environ["MLFLOW_HTTP_REQUEST_MAX_RETRIES"] == "0" and "MLFLOW_HTTP_REQUEST_TIMEOUT" not in os.environ
+
+
+def test_a_failed_end_of_the_runs_never_hides_the_stage_error(monkeypatch, tmp_path):
+    """The stage's own error is the one raised when ending its runs fails too; without one, the end's error is."""
+    from pglab.tracking import StageTracker, TrackingError
+
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{tmp_path / 'mlflow.db'}")
+    retries = os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES")
+
+    def gone(*args, **kwargs):
+        raise TrackingError("the MLflow tracking server at http://127.0.0.1:1 does not answer")
+
+    for stage_error in (TrackingError("the server is gone"), ValueError("a bug in the stage"), None):
+        tracker = StageTracker(tmp_path, "gradient_study", "gradient_study", {"a": 1}, "hash", "tiny")
+        with pytest.raises(type(stage_error) if stage_error else TrackingError) as raised:
+            with tracker:
+                child = tracker.child("cell", tags={})
+                monkeypatch.setattr(child, "end", gone)
+                monkeypatch.setattr(tracker.parent, "end", gone)
+                if stage_error is not None:
+                    raise stage_error
+        assert raised.value is stage_error or (stage_error is None and "does not answer" in str(raised.value))
+        assert raised.value.__context__ is None or stage_error is None  # no second error chained on
+        assert os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES") == retries  # the one-try setting was undone
 
 
 @pytest.fixture(scope="module")
