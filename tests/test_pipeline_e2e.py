@@ -17,7 +17,7 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 
-from repo_copy import BIN, run, tiny_copy
+from repo_copy import BIN, ROOT, run, tiny_copy
 
 pytestmark = pytest.mark.slow
 
@@ -213,3 +213,14 @@ def test_results_travel_through_a_dvc_remote_without_recomputing(repo, tmp_path)
     assert (clone / "reports" / "report.pdf").read_bytes().startswith(b"%PDF")
     assert (clone / "reports" / "index.html").stat().st_size > 0
     assert (clone / "data" / "go" / "sl" / "sl_policy.pt").is_file()
+
+
+def test_the_readme_query_comparing_two_estimators_finds_their_child_runs(repo, capsys):
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    code = next(block for block in re.findall(r"```python\n(.*?)```", text, re.S) if "search_runs" in block)
+    code = code.replace("sqlite:///mlflow.db", f"sqlite:///{repo['path'] / 'mlflow.db'}")
+    exec(compile(code, "README.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and {line.split()[0] for line in lines} == {"reinforce", "reinforce_baseline"}
