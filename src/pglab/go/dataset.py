@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import io
 import os
-import zipfile
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
+from pglab.errors import UserError, corrupt
 from pglab.io import atomic_write_bytes
 from .board import board_from_state, make_game, to_play
 from .features import encode_batch
@@ -130,19 +130,52 @@ def save_table(path: str | os.PathLike, table: PositionTable) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
+TABLE_FIX = "delete it and run go_expert_data again (dvc repro go_expert_data, or python experiments/go_expert_data.py)"
+"""What to do about a missing or damaged table: the stage go_expert_data writes them."""
+
+
+def _check_table(table: PositionTable) -> str | None:
+    """Why ``table``'s arrays cannot be a table ``save_table`` wrote (None if they can).
+
+    The zip's CRC-32s already caught flipped bytes in the data; this catches
+    a table of another shape (another board size, a partial write by other code).
+    """
+    n, size = len(table), table.board_size
+    if not 2 <= size <= 25:
+        return f"board size {size} is not a Go board's"
+    if any(getattr(table, f.name).shape[:1] != (n,) for f in fields(table) if f.name not in ("board_size", "komi")):
+        return "arrays of different lengths"
+    shapes = {"boards": (n, size, size), "history": (n, table.history.shape[1] if table.history.ndim == 2 else -1),
+              "legal": (n, size * size + 1)}
+    for name, shape in shapes.items():
+        if getattr(table, name).shape != shape:
+            return f"{name} has shape {getattr(table, name).shape}, expected {shape} for a {size}x{size} board"
+    if n and not (np.isin(table.to_play, (-1, 1)).all() and ((table.moves >= 0) & (table.moves <= size * size)).all()):
+        return "colours or moves out of range"
+    return None
+
+
 def load_table(path: str | os.PathLike) -> PositionTable:
-    """Read a table written by ``save_table``; ValueError naming the file if corrupt."""
+    """Read a table written by ``save_table``; UserError naming the file if missing or corrupt.
+
+    ``np.load`` reads the compressed zip members through ``zipfile``, whose
+    CRC-32 check catches a bit flip in any array's data; a truncated file
+    loses its central directory (BadZipFile).  Every exception of the read is
+    the file's fault, never a result: a damaged table is never half-read.
+    """
     path = Path(path)
+    if not path.is_file():
+        raise UserError(f"position table {path} does not exist", path, TABLE_FIX.removeprefix("delete it and "))
     try:
         with np.load(path, allow_pickle=False) as data:
             kwargs = {f.name: data[f.name] for f in fields(PositionTable)}
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as err:
-        raise ValueError(f"corrupt position table {path}: {err}") from err
-    kwargs["board_size"] = int(kwargs["board_size"])
-    kwargs["komi"] = float(kwargs["komi"])
+        kwargs["board_size"] = int(kwargs["board_size"])
+        kwargs["komi"] = float(kwargs["komi"])
+    except Exception as err:  # BadZipFile, zlib.error, KeyError, ValueError, EOFError, OSError...
+        name = type(err).__name__ if type(err).__name__ != "error" else f"{type(err).__module__}.error"  # zlib.error
+        raise corrupt("position table", path, f"{name}: {err}", TABLE_FIX) from None
     table = PositionTable(**kwargs)
-    n = len(table)
-    if any(getattr(table, f.name).shape[0] != n for f in fields(table)
-           if f.name not in ("board_size", "komi")):
-        raise ValueError(f"corrupt position table {path}: arrays of different lengths")
+    why = _check_table(table)
+    if why is not None:
+        raise corrupt("position table", path, why, TABLE_FIX)
     return table
