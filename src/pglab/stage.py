@@ -8,6 +8,9 @@ executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``),
 reusing the stored results of finished units, with a progress bar; the
 driver tracks each result as it arrives.  A unit or executor failure ends the
 stage with one line naming the unit (exit 1); the finished units stay stored.
+A missing or damaged input file (``pglab.errors.UserError``, raised by the
+loaders, also inside a unit) ends it with one line naming the file and what
+to do (exit 1), without a traceback.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from typing import Any
 from tqdm import tqdm
 
 from pglab.config import ParamsError, load_params, params_hash
+from pglab.errors import UserError, one_line
 from pglab.executor import Executor, ExecutorError, UnitFailed, from_env
 from pglab.tracking import StageTracker, TrackingError, repo_root
 from pglab.units import RunSummary, Unit, UnitStore, run_units
@@ -161,8 +165,12 @@ def run_stage(stage: str, body: Callable[[StageContext], None], description: str
         return 1
     except (UnitFailed, ExecutorError) as e:
         # the unit's own traceback, then one line that names it
-        if isinstance(e, UnitFailed) and e.details:
+        if isinstance(e, UnitFailed) and e.details and not e.error.startswith(f"{UserError.__name__}: "):
             print(e.details, file=sys.stderr)
         print(f"error: {stage}: {e}", file=sys.stderr)
+        return 1
+    except (UserError, FileNotFoundError) as e:
+        # an expected error in what the user gave (a damaged or missing file): one line naming it, no traceback
+        print(f"error: {stage}: {one_line(e, 1000).removeprefix(f'{stage}: ')}", file=sys.stderr)
         return 1
     return 0

@@ -116,8 +116,19 @@ def _file_name(key: str) -> str:
     return f"{safe}-{hashlib.sha256(key.encode()).hexdigest()[:10]}.pkl"
 
 
+_MAGIC = b"PGLABSHA"
+_DIGEST = 32
+_TRAILER = len(_MAGIC) + _DIGEST
+
+
 class UnitStore:
-    """Finished units' results, one atomic pickle per unit, each under its fingerprint."""
+    """Finished units' results, one atomic pickle per unit, each under its fingerprint.
+
+    Each file is the pickle followed by ``PGLABSHA`` and the SHA-256 of the
+    pickle's bytes: ``pickle`` has no checksum, and a flipped byte in a stored
+    float loads without complaint.  A file whose trailer does not match is
+    recomputed with a warning, like one that does not unpickle.
+    """
 
     def __init__(self, directory: str | Path):
         self.dir = Path(directory)
@@ -131,8 +142,13 @@ class UnitStore:
         if not path.is_file():
             return _MISSING
         try:
-            with path.open("rb") as f:
-                saved = pickle.load(f)
+            data = path.read_bytes()
+            if data[-_TRAILER:-_DIGEST] == _MAGIC and hashlib.sha256(data[:-_TRAILER]).digest() != data[-_DIGEST:]:
+                # a flipped byte that pickle still loads (another float) would otherwise be reused
+                print(f"warning: recomputing unit {key!r}: its stored result {path} is damaged "
+                      "(its content does not match its SHA-256)", file=sys.stderr)
+                return _MISSING
+            saved = pickle.loads(data)  # stops at the pickle's end, before the trailer
         except Exception as e:  # a damaged file is recomputed, never trusted
             print(f"warning: recomputing unit {key!r}: its stored result {path} is unreadable ({e})", file=sys.stderr)
             return _MISSING
@@ -141,8 +157,8 @@ class UnitStore:
         return saved["result"]
 
     def save(self, key: str, fp: str, result: Any) -> None:
-        atomic_write_bytes(self.path(key), pickle.dumps({"key": key, "fingerprint": fp, "result": result},
-                                                        protocol=5))
+        body = pickle.dumps({"key": key, "fingerprint": fp, "result": result}, protocol=5)
+        atomic_write_bytes(self.path(key), body + _MAGIC + hashlib.sha256(body).digest())
 
     def prune(self, keys: Iterable[str]) -> int:
         """Remove stored units not in ``keys`` (a plan that changed); returns how many."""

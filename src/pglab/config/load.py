@@ -20,16 +20,34 @@ from pglab.config.validate import ParamsError
 
 
 def read_yaml(path: Path) -> dict:
-    """A YAML mapping from ``path``; a missing or corrupt file is an error naming it."""
+    """A YAML mapping from ``path``; a missing, binary or corrupt file is one line naming it."""
+    restore = f"fix it, or restore it (git checkout -- {path})"
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParamsError(f"{path}: file not found") from None
+    except UnicodeDecodeError as e:  # a binary or bit-flipped file
+        raise ParamsError(f"{path}: not a UTF-8 text file (byte 0x{e.object[e.start]:02x} at offset {e.start}): "
+                          f"damaged or binary; {restore}") from None
+    except OSError as e:  # a directory, no permission
+        raise ParamsError(f"{path}: cannot read it ({e.strerror or e})") from None
     except yaml.YAMLError as e:
-        raise ParamsError(f"{path}: not valid YAML: {e}") from None
+        raise ParamsError(f"{path}: not valid YAML{_where(e)}: {_yaml_problem(e)}; {restore}") from None
     if not isinstance(data, dict):
         raise ParamsError(f"{path}: must hold a mapping at the top level, got {type(data).__name__}")
     return data
+
+
+def _where(error: yaml.YAMLError) -> str:
+    mark = getattr(error, "problem_mark", None)
+    return f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's reason without its multi-line excerpt of the file."""
+    problem = getattr(error, "problem", None)
+    text = problem if problem else str(error)
+    return " ".join(text.split())[:200]
 
 
 def deep_merge(base: dict, override: dict) -> dict:
