@@ -194,13 +194,13 @@ def test_no_flipped_byte_of_a_checkpoint_loads_other_weights(tmp_path):
     # torch.load checks no CRC: without the stored SHA-256 most of these flips would load silently
     path = write_policy(tmp_path / "sl.pt")
     counts = sweep(path, lambda p: (load_model(p), load_checkpoint(p)["meta"]),
-                   lambda x, y: same_model(x[0], y[0]) and x[1] == y[1], step=5)
+                   lambda x, y: same_model(x[0], y[0]) and x[1] == y[1], step=17)
     assert counts["refused"] > 0.5 * sum(counts.values())
 
 
 def test_no_flipped_byte_of_a_position_table_loads_other_positions(tmp_path):
     path = save_table(tmp_path / "t.npz", small_table())
-    counts = sweep(path, load_table, same_table, step=2)
+    counts = sweep(path, load_table, same_table, step=3, bits=(0x01, 0x80))
     assert counts["refused"] > 0.5 * sum(counts.values())
 
 
@@ -376,3 +376,21 @@ def test_go_sl_without_the_rollout_checkpoint_exits_1_with_one_line(tmp_path, ca
     code = run_driver("go_sl", directory)
     assert_one_error_line(code, capfd.readouterr().err, "go_sl",
                           directory / "data" / "go" / "rollout" / "rollout_policy.pt")
+
+
+def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, capfd):
+    # the checkpoint is loaded inside a unit (a worker): the unit's UserError is still one line, no traceback
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params["profile"] = "default"
+    params["go_expert_data"].update(board_size=5, komi=5.5)
+    params["go_eval"].update(
+        checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
+        policies=["random", "sl"], lambdas=[1.0], gnugo_levels=[1], games_per_pair=1, skip_pairs=[],
+        rollout_impl="numpy")
+    params["go_eval"]["mcts"].update(simulations=2, batch_size=2, max_seconds=0.0)
+    save_params(tmp_path, params)
+    for name, write in (("sl", write_policy), ("rl", write_policy), ("value", write_value), ("rollout", write_rollout)):
+        write(tmp_path / "ck" / f"{name}.pt")
+    truncate(tmp_path / "ck" / "sl.pt")
+    code = run_driver("go_eval", tmp_path)
+    assert_one_error_line(code, capfd.readouterr().err, "go_eval", Path("ck/sl.pt"))

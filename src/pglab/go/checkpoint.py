@@ -30,10 +30,12 @@ PRODUCERS = {"policy": "go_sl or go_rl", "value": "go_value", "rollout": "go_rol
 
 
 def _fix(kind: str | None) -> str:
-    stage = PRODUCERS.get(kind or "", "")
-    how = f"run its stage again ({stage}: dvc repro, or python experiments/<stage>.py)" if stage else \
-        "write it again with the stage that made it"
-    return f"delete the file and {how}"
+    """What to do about a damaged checkpoint of ``kind``: rerun the stage that writes it."""
+    stage = PRODUCERS.get(kind or "")
+    if stage is None:
+        return "delete it and write it again with the stage that made it (dvc repro)"
+    return f"delete it and run {stage} again (dvc repro {stage.split(' or ')[0]}" + \
+        (", or the other)" if " or " in stage else ")")
 
 
 def payload_digest(payload: dict) -> str:
@@ -99,7 +101,8 @@ def load_checkpoint(path: str | os.PathLike, kind: str | None = None) -> dict:
     """The checkpoint dict; UserError naming the file if missing, corrupt or of another kind."""
     path = Path(path)
     if not path.is_file():
-        raise UserError(f"checkpoint file {path} does not exist", path, _fix(kind).replace("delete the file and ", ""))
+        raise UserError(f"checkpoint file {path} does not exist", path,
+                        "check the path, or " + _fix(kind).replace("delete it and ", ""))
     try:
         with warnings.catch_warnings():  # a damaged file adds torch's warnings to its error
             warnings.simplefilter("ignore")
