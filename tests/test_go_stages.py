@@ -122,13 +122,16 @@ def test_sl_stage_measures_go_rollouts_checkpoint(stages):
     assert sl["results"]["rollout_history"] == ro["results"]["history"]
 
 
-def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp_path, stages):
+def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp_path, stages, capfd):
+    import re
     import shutil
 
     write_params(tmp_path)
     shutil.copytree(stages / "data" / "go" / "expert", tmp_path / "data" / "go" / "expert")
-    with pytest.raises(FileNotFoundError, match=r"data/go/rollout/rollout_policy\.pt.*run go_rollout first"):
-        run_driver("go_sl", tmp_path)
+    capfd.readouterr()
+    assert run_driver("go_sl", tmp_path) == 1  # one line, no traceback: a missing input is the user's to fix
+    errors = [line for line in capfd.readouterr().err.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and re.search(r"data/go/rollout/rollout_policy\.pt.*run go_rollout first", errors[0])
     assert not (tmp_path / "data" / "go" / "sl").exists() and not (tmp_path / "metrics").exists()
 
 
