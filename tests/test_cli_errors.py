@@ -120,6 +120,7 @@ def test_a_bad_env_argument_is_one_line(command, env, case, capsys):
     (["exact", "--env", "short_corridor", "--theta", "1", "-1e3"], "never ends an episode"),
     (["exact", "--env", "lqr", "--theta", "1e200", "0", "0", "0", "0", "0"], "J overflows"),
     (["exact", "--env", "lqr", "--set", "sigma=-1"], "sigma >= 0"),
+    (["exact", "--env", "lqr", "--set", "horizon=null"], "needs an integer, got None"),
     (["estimate", "--env", "lqr", "--estimator", "nope"], "unknown estimator 'nope'"),
     (["estimate", "--env", "lqr", "--estimator", "reinforce", "--episodes", "0"], "integer >= 1"),
     (["estimate", "--env", "lqr", "--estimator", "reinforce", "--set", "sigma=0"], "sigma must be > 0"),

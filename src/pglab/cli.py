@@ -66,11 +66,9 @@ def _check_builder_args(env: str, builder, kwargs: dict) -> None:
         if key not in params:
             raise UserError(f"--set {key}: {env} has no argument {key!r}; its arguments: {', '.join(params)}")
         default = params[key].default
-        if key == "horizon" and value is None:
-            continue
-        if isinstance(default, bool) or default is None and key != "horizon":
-            continue
-        if isinstance(default, int) or key == "horizon":
+        if key == "horizon" and value is None and "None" in str(params[key].annotation):
+            continue  # no time limit (the builder checks that episodes still end)
+        if key == "horizon" or isinstance(default, int) and not isinstance(default, bool):
             if not isinstance(value, int) or isinstance(value, bool):
                 raise UserError(f"--set {key}: {env} needs an integer, got {value!r}")
             if key != "seed" and value < 1:
