@@ -12,6 +12,7 @@ drivers run in-process on a damaged input and exit 1 with one ``error:`` line.
 from __future__ import annotations
 
 import pickle
+import re
 import shutil
 import struct
 import zipfile
@@ -394,3 +395,22 @@ def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, cap
     truncate(tmp_path / "ck" / "sl.pt")
     code = run_driver("go_eval", tmp_path)
     assert_one_error_line(code, capfd.readouterr().err, "go_eval", Path("ck/sl.pt"))
+
+
+def test_a_table_of_another_layout_is_refused_naming_what_is_wrong(tmp_path):
+    # a readable .npz that save_table did not write: wrong shapes, a member missing, values out of range
+    table = small_table()
+    arrays = {name: getattr(table, name) for name in ("board_size", "komi", "boards", "to_play", "moves", "game_id",
+                                                       "result", "history", "legal")}
+    cases = {"scalar_moves": ({"moves": np.int16(3)}, "moves has 0 dimensions"),
+             "short_legal": ({"legal": table.legal[:, :5]}, "legal has shape (40, 5), expected (40, 26)"),
+             "huge_board": ({"board_size": 99}, "board size 99"),
+             "off_board_move": ({"moves": table.moves + 100}, "moves out of range"),
+             "no_komi": ({"komi": None}, "komi is not a file in the archive")}
+    for name, (override, words) in cases.items():
+        content = {k: v for k, v in {**arrays, **override}.items() if v is not None}
+        path = tmp_path / f"{name}.npz"
+        np.savez_compressed(path, **content)
+        with pytest.raises(UserError, match=re.escape(words)) as caught:
+            load_table(path)
+        assert_one_line_naming(caught.value, path, "run go_expert_data again")

@@ -134,20 +134,25 @@ TABLE_FIX = "delete it and run go_expert_data again (dvc repro go_expert_data, o
 """What to do about a missing or damaged table: the stage go_expert_data writes them."""
 
 
+ARRAY_DIMS = {"boards": 3, "to_play": 1, "moves": 1, "game_id": 1, "result": 1, "history": 2, "legal": 2}
+
+
 def _check_table(table: PositionTable) -> str | None:
     """Why ``table``'s arrays cannot be a table ``save_table`` wrote (None if they can).
 
     The zip's CRC-32s already caught flipped bytes in the data; this catches
-    a table of another shape (another board size, a partial write by other code).
+    a table of another layout (another board size, a write by other code).
     """
-    n, size = len(table), table.board_size
+    size = table.board_size
     if not 2 <= size <= 25:
         return f"board size {size} is not a Go board's"
-    if any(getattr(table, f.name).shape[:1] != (n,) for f in fields(table) if f.name not in ("board_size", "komi")):
+    for name, dims in ARRAY_DIMS.items():
+        if getattr(table, name).ndim != dims:
+            return f"{name} has {getattr(table, name).ndim} dimensions, expected {dims}"
+    n = len(table)
+    if any(getattr(table, name).shape[0] != n for name in ARRAY_DIMS):
         return "arrays of different lengths"
-    shapes = {"boards": (n, size, size), "history": (n, table.history.shape[1] if table.history.ndim == 2 else -1),
-              "legal": (n, size * size + 1)}
-    for name, shape in shapes.items():
+    for name, shape in {"boards": (n, size, size), "legal": (n, size * size + 1)}.items():
         if getattr(table, name).shape != shape:
             return f"{name} has shape {getattr(table, name).shape}, expected {shape} for a {size}x{size} board"
     if n and not (np.isin(table.to_play, (-1, 1)).all() and ((table.moves >= 0) & (table.moves <= size * size)).all()):
