@@ -19,9 +19,15 @@ MAX_DETAIL = 200
 
 
 def one_line(text: object, limit: int = MAX_DETAIL) -> str:
-    """``text`` as a single short line: the first non-empty line, shortened to ``limit`` characters."""
+    """``text`` as a single short line: its first non-empty line, shortened to ``limit`` characters.
+
+    A first line that only announces the next ("Error(s) in loading state_dict
+    for PolicyNet:") is joined with it.
+    """
     lines = [line.strip() for line in str(text).splitlines() if line.strip()]
     first = lines[0] if lines else type(text).__name__ if isinstance(text, BaseException) else ""
+    if first.endswith(":") and len(lines) > 1:
+        first = f"{first} {lines[1]}"
     return first if len(first) <= limit else first[: limit - 3] + "..."
 
 

@@ -16,6 +16,7 @@ import hashlib
 import io
 import os
 import warnings
+import zipfile
 from pathlib import Path
 
 import torch
@@ -88,8 +89,10 @@ def _check_payload(path: Path, payload: object, kind: str | None) -> dict:
     return payload
 
 
-def _torch_reason(err: Exception) -> str:
+def _torch_reason(path: Path, err: Exception) -> str:
     """Why ``torch.load`` refused a file, in a few words (its own messages run to pages)."""
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip, whose directory is at the end
+        return "it is cut short or not a torch file (no zip directory at its end)"
     text = one_line(err, 100)
     if text.startswith("Weights only load failed"):
         # its advice (weights_only=False) would run arbitrary pickled code from a damaged file
@@ -108,7 +111,7 @@ def load_checkpoint(path: str | os.PathLike, kind: str | None = None) -> dict:
             warnings.simplefilter("ignore")
             payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises many types (RuntimeError, UnpicklingError, EOFError...) for a damaged file
-        raise corrupt("checkpoint file", path, _torch_reason(err), _fix(kind)) from None
+        raise corrupt("checkpoint file", path, _torch_reason(path, err), _fix(kind)) from None
     return _check_payload(path, payload, kind)
 
 
