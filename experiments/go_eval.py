@@ -28,6 +28,7 @@ from pglab.config.go_eval_schema import entrant_names
 from pglab.go.sgf import write_sgf
 from pglab.go.tournament import needed_checkpoints, plan_games, schedule, setup_from_params, sgf_name, unit_key
 from pglab.go.tournament_reduce import elo_rows, timing, tournament_metrics
+from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
@@ -39,8 +40,8 @@ def check_checkpoints(ctx: StageContext) -> None:
     """Every checkpoint some entrant loads must exist before any game (the error names the file)."""
     for key, path in needed_checkpoints(ctx.section).items():
         if not (ctx.root / path).is_file():
-            raise SystemExit(f"{STAGE}: checkpoint go_eval.checkpoints.{key} = {path} does not exist "
-                             "(run its stage first)")
+            raise UserError(f"checkpoint go_eval.checkpoints.{key} = {path} does not exist", ctx.root / path,
+                            "run its stage first (dvc repro)")
 
 
 def body(ctx: StageContext) -> None:

@@ -32,6 +32,7 @@ from pglab.go.measure import epoch_metrics, phase1_metrics, untimed
 from pglab.go.networks import PolicyNet
 from pglab.go.sgf import write_sgf
 from pglab.go.train_sl import SLConfig, fit_sl
+from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
@@ -79,8 +80,8 @@ def load_rollout(ctx: StageContext, board_size: int):
                                 "(dvc repro go_rollout, or python experiments/go_rollout.py)")
     meta = load_checkpoint(path, kind="rollout").get("meta", {})
     if meta.get("board_size", board_size) != board_size:
-        raise ValueError(f"{STAGE}: {path} was trained on {meta['board_size']}x{meta['board_size']}, the expert "
-                         f"data are {board_size}x{board_size}: run go_rollout again")
+        raise UserError(f"{path} was trained on {meta['board_size']}x{meta['board_size']}, the expert data are "
+                        f"{board_size}x{board_size}", path, "run go_rollout again (dvc repro go_rollout)")
     return load_model(path, kind="rollout"), meta
 
 

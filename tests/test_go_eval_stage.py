@@ -139,10 +139,12 @@ def test_bad_params_name_the_key(tmp_path):
         load_params(write_params(tmp_path / "c", bad))
 
 
-def test_missing_checkpoint_stops_before_any_game(tmp_path):
+def test_missing_checkpoint_stops_before_any_game(tmp_path, capsys):
     write_params(tmp_path)
-    with pytest.raises(SystemExit, match="go_eval.checkpoints.sl"):
-        run_driver(tmp_path)
+    assert run_driver(tmp_path) == 1
+    err = capsys.readouterr().err
+    assert "error: go_eval: " in err and "checkpoint go_eval.checkpoints.sl = ck/sl.pt does not exist" in err
+    assert "Traceback" not in err
     assert not (tmp_path / "data" / "go" / "eval").exists()
 
 

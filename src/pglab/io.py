@@ -63,8 +63,10 @@ def read_json(path: str | Path) -> Any:
         return json.loads(path.read_text())
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: file not found (has its DVC stage run?)") from None
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: corrupt JSON: {e}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        from pglab.errors import UserError
+
+        raise UserError(f"corrupt JSON file {path}: {e}", path, "rerun the stage that writes it (dvc repro)") from None
 
 
 def write_csv(path: str | Path, rows: Iterable[Mapping[str, Any]], columns: list[str] | None = None) -> Path:

@@ -79,9 +79,10 @@ def _measured_run(root: Path, stage: str) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        return json.loads(path.read_text()).get("run")
-    except (OSError, json.JSONDecodeError):
+        run = json.loads(path.read_text()).get("run")
+    except (OSError, ValueError, AttributeError):  # unreadable, not JSON, or not a JSON object
         return None
+    return run if isinstance(run, dict) else None
 
 
 def plan_stage(stage: str, params: dict, root: Path, params_file: Path) -> StagePlan:
