@@ -12,6 +12,7 @@ go_sl).  Right after the kill no output may be truncated; the rerun must then
 * reuse every unit the killed run stored and compute only the others
   (docs/DESIGN.md, "Units of work": a kill loses at most the units in flight);
 * leave no MLflow run of the stage RUNNING (the killed one is swept KILLED);
+* ignore what a write cut short by the kill left (a hidden temp file);
 * leave ``dvc status`` clean but for the report: every output but the
   wall-clock numbers is byte-identical to before, so no later stage sees a
   changed dependency.
@@ -247,6 +248,18 @@ def check_no_partial_output(root: Path, stage: str) -> list[Path]:
     return temps
 
 
+def cut_short_write(target: Path) -> Path:
+    """What a kill during ``atomic_write_bytes(target, ...)`` leaves: a hidden temp holding part of the data.
+
+    The kills above rarely land inside a write (a write takes milliseconds, a
+    unit seconds), so each test leaves one such file on purpose.
+    """
+    data = target.read_bytes()
+    temp = target.parent / f".{target.name}.killed.tmp"
+    temp.write_bytes(data[: len(data) // 2])
+    return temp
+
+
 def runs_of(root: Path, stage: str) -> list:
     from mlflow.tracking import MlflowClient
 
@@ -296,6 +309,7 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     ready, target = ready_signal(point, store, planned)
     killed = kill_when(root, env, stage, ready, killable["logs"] / f"{point.name}.killed.log")
     temps = check_no_partial_output(root, stage)
+    cut_short_write(stage_outputs(root, stage)[0])  # in a DVC out: .dvcignore keeps it out of the out's hash
 
     run_checked([DVC, "repro", "-f", "-s", stage], root, env, timeout=1200)
     metrics = json.loads((root / "metrics" / f"{stage}.json").read_text())
