@@ -164,7 +164,6 @@ def processes_in(root: Path) -> list[str]:
 class Killed:
     seconds: float  # from start to the kill
     stored: int  # units in the store right after the kill
-    log: str
 
 
 def kill_when(root: Path, env: dict, stage: str, ready: Callable[[str], bool], log_path: Path) -> Killed:
@@ -194,7 +193,7 @@ def kill_when(root: Path, env: dict, stage: str, ready: Callable[[str], bool], l
     # GNU Go engines run in their own sessions: they must still end once their worker is gone
     assert not left, "processes outlived the kill:\n" + "\n".join(left)
     store = UNIT_STORES.get(stage)
-    return Killed(seconds, stored_units(root / store) if store else 0, log_path.read_text(errors="replace"))
+    return Killed(seconds, stored_units(root / store) if store else 0)
 
 
 # ------------------------------------------------------------------ what a kill must never leave
@@ -309,7 +308,7 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     ready, target = ready_signal(point, store, planned)
     killed = kill_when(root, env, stage, ready, killable["logs"] / f"{point.name}.killed.log")
     temps = check_no_partial_output(root, stage)
-    cut_short_write(stage_outputs(root, stage)[0])  # in a DVC out: .dvcignore keeps it out of the out's hash
+    planted = cut_short_write(stage_outputs(root, stage)[0])  # in a DVC out: .dvcignore keeps it out of its hash
 
     run_checked([DVC, "repro", "-f", "-s", stage], root, env, timeout=1200)
     metrics = json.loads((root / "metrics" / f"{stage}.json").read_text())
@@ -330,6 +329,7 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
 
     stale = stale_stages(root, env)
     assert stale <= {"report"}, f"dvc status after {stage}'s rerun: {sorted(stale)} changed"
+    planted.unlink()  # later tests count only the temp files their own kills leave
     killable["rows"].append(
         f"{point.name:24s} killed after {killed.seconds:5.1f} s with {killed.stored:3d}/{planned:<3d} units stored "
         f"(target {target}); rerun resumed {units['resumed']:3d}, computed {units['computed']:3d}; "
