@@ -1,7 +1,8 @@
 """A temporary copy of this repository as a fresh git repo on the tiny profile, for end-to-end tests.
 
-Imported by the tests that run the real pipeline with ``dvc`` (test_pipeline_e2e,
-test_concurrent_experiments, test_tracking_server).
+Imported by the tests that run the real pipeline with ``dvc`` (the session fixture
+``tiny_pipeline`` in conftest.py, test_pipeline_e2e, test_concurrent_experiments,
+test_tracking_server, test_kill_anywhere).
 """
 
 from __future__ import annotations
@@ -26,7 +27,11 @@ def run(cmd, cwd, env, timeout=600, check=True):
 
 
 def tiny_copy(dst: Path, executor: dict[str, str]) -> tuple[Path, dict]:
-    """A copy of the work tree (tracked + untracked, not ignored files) as a fresh git repo, tiny profile."""
+    """A copy of the work tree (tracked + untracked, not ignored files) as a fresh git repo, tiny profile.
+
+    Its stages import the copy's own ``src`` (PYTHONPATH), so the code they run is the code DVC
+    tracks there, whatever editable install the test's interpreter has.
+    """
     files = subprocess.run(
         ["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT, capture_output=True, check=True
     ).stdout.decode().split("\0")
@@ -39,7 +44,8 @@ def tiny_copy(dst: Path, executor: dict[str, str]) -> tuple[Path, dict]:
     params["profile"] = "tiny"
     (dst / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     env = {k: v for k, v in os.environ.items() if not k.startswith(("MLFLOW_", "PGLAB_", "RAY_"))}
-    env.update(PATH=f"{BIN}:{env.get('PATH', '')}:/usr/games", DVC_NO_ANALYTICS="1", MPLBACKEND="Agg", **executor)
+    env.update(PATH=f"{BIN}:{env.get('PATH', '')}:/usr/games", DVC_NO_ANALYTICS="1", MPLBACKEND="Agg",
+               PYTHONPATH=str(dst / "src"), **executor)
     for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
                 ["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "copy"]):
         run(cmd, dst, env)

@@ -36,7 +36,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import BIN, TINY_EXECUTOR, run_checked
+from conftest import TINY_EXECUTOR
+from repo_copy import BIN
+from repo_copy import run as run_checked
 
 pytestmark = pytest.mark.slow
 

@@ -30,12 +30,9 @@ BACKENDS = {
 
 
 @pytest.fixture(scope="module")
-def repo(tmp_path_factory):
-    """The tiny pipeline, run once with `dvc repro` on the processes backend (2 workers)."""
-    dst, env = tiny_copy(tmp_path_factory.mktemp("pglab") / "repo", BACKENDS["processes"])
-    start = time.perf_counter()
-    first = run([str(BIN / "dvc"), "repro"], dst, env, timeout=900)
-    return {"path": dst, "env": env, "first": first, "seconds": time.perf_counter() - start}
+def repo(tiny_pipeline):
+    """The tiny pipeline, run once per session with `dvc repro` on the processes backend (2 workers)."""
+    return tiny_pipeline
 
 
 def test_tiny_repro_runs_every_stage_within_budget(repo):

@@ -66,7 +66,7 @@ def read_json(path: str | Path) -> Any:
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         from pglab.errors import UserError
 
-        raise UserError(f"corrupt JSON file {path}: {e}", path, "rerun the stage that writes it (dvc repro)") from None
+        raise UserError(f"{path}: corrupt JSON: {e}", path, "rerun the stage that writes it (dvc repro)") from None
 
 
 def write_csv(path: str | Path, rows: Iterable[Mapping[str, Any]], columns: list[str] | None = None) -> Path:

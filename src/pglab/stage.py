@@ -81,6 +81,15 @@ class StageContext:
         self._planned = set(keys)
         self.store.prune(self._planned)
 
+    def remove_stale_temporaries(self) -> int:
+        """Delete the hidden ``.<name>.*.tmp`` files a kill during an atomic write left in the stage's data
+        folder (DVC ignores them, see .dvcignore; once the body has finished nothing writes there)."""
+        folder = self.data_dir or self.root / "data" / self.stage
+        stale = list(folder.rglob(".*.tmp")) if folder.is_dir() else []
+        for path in stale:
+            path.unlink(missing_ok=True)
+        return len(stale)
+
     def close(self) -> None:
         if self._executor is not None:
             self._executor.close()
@@ -163,6 +172,7 @@ def run_stage(stage: str, body: Callable[[StageContext], None], description: str
             try:
                 body(ctx)
                 ctx.prune_units()
+                ctx.remove_stale_temporaries()
             finally:
                 ctx.close()
             log_headline(ctx)
