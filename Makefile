@@ -52,7 +52,8 @@ report: setup  ## rebuild the reports from what is tracked (never re-runs an exp
 	dvc repro --single-item report
 
 ui: setup  ## MLflow UI over the project's store on 127.0.0.1:5000
-	@echo "open http://$(HOST):$(PORT)/#/experiments (training runs are under each experiment's 'Runs' tab)"
+	@# MLflow 3.18 opens on its GenAI view unless told the workflow type (the experiments' kind tag is not enough)
+	@echo "open http://$(HOST):$(PORT)/#/experiments?workflowType=machine_learning (each stage's runs)"
 	mlflow ui --backend-store-uri "$${MLFLOW_TRACKING_URI:-sqlite:///$(CURDIR)/mlflow.db}" --host $(HOST) --port $(PORT) --workers 1
 
 clean-venv:  ## remove the virtual environment
