@@ -8,7 +8,8 @@ import numpy as np
 
 def test_readme_python_example_runs():
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1).replace("print(", "_shown = (")
+    api = next(block for block in re.findall(r"```python\n(.*?)```", text, re.S) if "pglab.estimate(" in block)
+    code = api.replace("print(", "_shown = (")
     scope: dict = {}
     exec(compile(code, "README.md", "exec"), scope)
     est, g = scope["est"], scope["g"].numpy()
