@@ -195,6 +195,7 @@ def test_results_travel_through_a_dvc_remote_without_recomputing(repo, tmp_path)
     path, env = repo["path"], repo["env"]
     dvc = str(BIN / "dvc")
     remote = tmp_path / "remote"
+    run([dvc, "repro"], path, env)  # other tests rerun stages: bring every output up to date first
     run([dvc, "remote", "add", "-d", "shared", str(remote)], path, env)
     run(["git", "add", "-A"], path, env)
     run(["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "a run and its remote"], path, env)
