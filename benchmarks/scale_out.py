@@ -8,7 +8,8 @@ In one run, on this machine:
 3. likewise a slice of go_eval's tournament games (needs the Go checkpoints of a `dvc repro`).
 
 Each timing includes handing the units out and collecting their results, not starting the pool
-or the Ray instance (measured once and printed separately: a stage pays it once).
+or the Ray instance, nor the workers' first imports of torch and pglab (both printed separately:
+a stage pays them once per worker).
 
     python benchmarks/scale_out.py [--workers 2] [--games 12] [--cells 0]
 """
@@ -39,12 +40,18 @@ def _executors(workers: int):
     return out, started
 
 
-def _warm(executor, workers: int) -> None:
-    """Start every worker (spawned processes import torch once) before anything is timed."""
-    from pglab.executor import Call
-    from pglab.executor.probes import where
+WARM_MODULES = ("pglab.studies.gradient", "pglab.go.tournament", "pglab.go.mcts", "pglab.go.fast_rollout")
+"""What the timed units import: loaded in every worker first (a stage pays it once per worker: it is printed)."""
 
-    list(executor.run([Call(f"warm/{i}", where, (i, 0.2)) for i in range(2 * workers)]))
+
+def _warm(executor, workers: int) -> float:
+    """Start every worker and import what the units need before anything is timed; returns the seconds."""
+    from pglab.executor import Call
+    from pglab.executor.probes import warm
+
+    t0 = time.perf_counter()
+    list(executor.run([Call(f"warm/{i}", warm, (i, WARM_MODULES, 0.5)) for i in range(2 * workers)]))
+    return time.perf_counter() - t0
 
 
 def _time(executor, units) -> tuple[float, dict]:
@@ -138,10 +145,10 @@ def main() -> int:
 
     torch.set_num_threads(1)
     executors, started = _executors(args.workers)
-    for executor in executors.values():
-        _warm(executor, args.workers)
+    warmed = {name: _warm(executor, args.workers) for name, executor in executors.items()}
     print(f"scale_out: {args.workers} workers on {len(os.sched_getaffinity(0))} cores; executor start "
-          + ", ".join(f"{k} {v:.2f} s" for k, v in started.items()))
+          + ", ".join(f"{k} {v:.2f} s" for k, v in started.items())
+          + "; workers' first imports " + ", ".join(f"{k} {v:.2f} s" for k, v in warmed.items()))
     costs = empty_unit_costs(executors, args.empty)
     print("cost per empty unit: " + ", ".join(f"{k} {v * 1000:.3f} ms" for k, v in costs.items())
           + " (goal <= 5 ms for processes and ray)")

@@ -46,3 +46,14 @@ def fail(index: int) -> int:
 def sum_shared(handle, offset: float) -> float:
     """The sum of a shared {"w": array} plus ``offset`` (tests that a Shared reaches every worker)."""
     return float(handle.get()["w"].sum()) + offset
+
+
+def warm(index: int, modules: tuple[str, ...], seconds: float = 0.2) -> int:
+    """Import ``modules`` in this worker, then hold it ``seconds`` so every worker gets one (benchmarks warm a
+    pool this way: a stage pays the imports once per worker, a throughput measurement should not)."""
+    import importlib
+
+    for name in modules:
+        importlib.import_module(name)
+    time.sleep(seconds)
+    return index
