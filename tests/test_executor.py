@@ -63,13 +63,17 @@ def test_processes_use_both_workers():
 
 
 def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
+    import psutil
+
     ex = ProcessExecutor(2, stall_seconds=2.0)
-    started = time.perf_counter()
     with pytest.raises(ExecutorError, match="no unit finished within 2 s"):
         list(ex.run([Call("sleep/a", time.sleep, (60.0,)), Call("sleep/b", time.sleep, (60.0,))]))
     ex.close()
-    # watchdog only: waiting for the sleeping workers would take the full 60 s
-    assert time.perf_counter() - started < 50
+    # the sleeping workers were stopped, not waited for: none of them is left
+    workers = [c for c in psutil.Process().children(recursive=True)
+               if "spawn_main" in " ".join(c.cmdline() if c.is_running() else [])]
+    gone, alive = psutil.wait_procs(workers, timeout=30)
+    assert not alive
 
 
 def test_a_dead_pool_worker_is_an_error_naming_what_to_do(tmp_path):
