@@ -228,10 +228,16 @@ from pglab.executor.ray_backend import RayExecutor
 ex = RayExecutor(2)
 out = [r for _, r, _ in ex.run([Call(f"where/{i}", where, (i, 0.5)) for i in range(8)])]
 import ray
-print(json.dumps({"workers": ex.workers, "nodes": sorted({r["node"] for r in out}),
-                  "cluster_nodes": len(ray.nodes()), "indices": sorted(r["index"] for r in out)}))
+report = {"workers": ex.workers, "nodes": sorted({r["node"] for r in out}), "cluster_nodes": len(ray.nodes()),
+          "indices": sorted(r["index"] for r in out)}
+ray.shutdown()
+# without RAY_ADDRESS a stage starts an instance of its own, even while another cluster runs on the machine
+del os.environ["RAY_ADDRESS"]
+local = RayExecutor(1)
+report["local_nodes"] = [n["NodeID"] for n in ray.nodes()]
 ray.shutdown()
 cluster.shutdown()
+print(json.dumps(report))
 """
 
 
@@ -250,3 +256,4 @@ def test_work_lands_on_both_nodes_of_a_two_node_cluster(tmp_path):
     assert report["cluster_nodes"] == 2 and report["workers"] == 2
     assert len(report["nodes"]) == 2, report  # both nodes ran units
     assert report["indices"] == list(range(8))
+    assert len(report["local_nodes"]) == 1 and report["local_nodes"][0] not in report["nodes"]

@@ -66,7 +66,10 @@ def init_ray(workers: int) -> dict[str, Any]:
 
         ray.init(address=address, runtime_env={"py_modules": [str(Path(pglab.__file__).parent)]}, **common)
     else:
-        ray.init(num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES, _node_ip_address=LOOPBACK, **common)
+        # address="local": a new instance of our own, never a cluster some other program started here
+        # (without it, ray.init joins the machine's most recent `ray start` cluster)
+        ray.init(address="local", num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES,
+                 _node_ip_address=LOOPBACK, **common)
     return {"address": address or "local", "reused": False}
 
 
