@@ -331,7 +331,8 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
 
     stale = stale_stages(root, env)
     assert stale <= {"report"}, f"dvc status after {stage}'s rerun: {sorted(stale)} changed"
-    planted.unlink()  # later tests count only the temp files their own kills leave
+    # a finished stage removes the temporaries left in its data folder; later tests count only their own
+    planted.unlink(missing_ok=True)
     killable["rows"].append(
         f"{point.name:24s} killed after {killed.seconds:5.1f} s with {killed.stored:3d}/{planned:<3d} units stored "
         f"(target {target}); rerun resumed {units['resumed']:3d}, computed {units['computed']:3d}; "
