@@ -3,7 +3,7 @@
 Both sides simulate the same model, the same batch of start states and the
 same control sequences on the same number of threads; the evaluation path
 additionally builds the gait (IK), draws the noise, sets per-traversal
-friction/gains and scores the traversals.  The goal (SPEC §11) is a ratio
+friction/gains and scores the traversals.  The goal is a ratio
 >= 0.7.  A third line times a full Kohl-Stone run of --evaluations
 traversals.
 

@@ -1,4 +1,4 @@
-"""Self-play throughput of the RL / value-data pipeline on 9x9, printed side by side (SPEC section 11).
+"""Self-play throughput of the RL / value-data pipeline on 9x9, printed side by side.
 
   * games/s of p_rho vs an opponent (two networks) through ``pglab.go.selfplay``
     (TorchRL ``env.rollout`` of the batched env, batched inference) at several

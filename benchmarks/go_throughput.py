@@ -1,4 +1,4 @@
-"""Go throughput on 9x9 (SPEC section 11), printed side by side:
+"""Go throughput on 9x9, printed side by side:
 
   * raw pyspiel uniform-random playouts/s (anchor: ≈ 4,000 games/s from Python),
   * rollout-policy p_pi playouts/s: compiled (``fast_rollout.FastRollout``,

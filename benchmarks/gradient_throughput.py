@@ -1,4 +1,4 @@
-"""Episodes per second of the TorchRL estimator path vs a hand-written pure-torch loop (SPEC §11).
+"""Episodes per second of the TorchRL estimator path vs a hand-written pure-torch loop.
 
 Every estimator is timed against a pure-torch loop that computes *the same
 estimator* from the same K*N episodes of T steps, sampled in one batch:

@@ -1,4 +1,4 @@
-"""The TorchRL env and policy agree with the exact solver (SPEC §2–3)."""
+"""The TorchRL env and policy agree with the exact solver (lecture §9.3)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The exact core (SPEC §2): Theorem 9.1 == autograd == central differences; published numbers."""
+"""The exact core (lecture §9.3): Theorem 9.1 == autograd == central differences; published numbers."""
 
 import math
 

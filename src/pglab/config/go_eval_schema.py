@@ -1,4 +1,4 @@
-"""The ``go_eval`` section of params.yaml: MCTS settings and the tournament (SPEC section 8, go_mcts + go_eval).
+"""The ``go_eval`` section of params.yaml: MCTS settings and the tournament (lecture §9.5.2, AlphaGo phase 3).
 
 Unknown keys are errors naming them; the ``mcts`` block is also checked by
 building the library's own ``MCTSConfig``, and the entrant names used in

@@ -1,4 +1,4 @@
-"""The ``go_rl`` and ``go_value`` sections of params.yaml (SPEC section 8, AlphaGo phases 2 and 3).
+"""The ``go_rl`` and ``go_value`` sections of params.yaml (lecture §9.5.2, AlphaGo phases 2 and 3).
 
 Every key is known (a typo is an error naming it); the ``go_rl`` block is also
 checked by constructing the library's ``RLConfig`` and the ``go_value`` net and

@@ -1,4 +1,4 @@
-"""The ``go_expert_data``, ``go_rollout`` and ``go_sl`` sections of params.yaml (SPEC section 8, AlphaGo phase 1).
+"""The ``go_expert_data``, ``go_rollout`` and ``go_sl`` sections of params.yaml (lecture §9.5.2, AlphaGo phase 1).
 
 Every key is known (a typo is an error naming it), and the ``go_sl.sl`` block
 and the ``go_rollout`` section are also checked by constructing the library's own ``SLConfig`` /

@@ -1,4 +1,4 @@
-"""The ``learning`` section of params.yaml (stage ``learning``, SPEC §6, lecture §9.1-9.4).
+"""The ``learning`` section of params.yaml (stage ``learning``, lecture §9.1-9.4).
 
 Every key is known, estimator names come from the registry, MDP names from
 the library, pendulum methods from :data:`pglab.learning.pendulum.METHODS`,
