@@ -144,7 +144,7 @@ go_expert_data:
   test_fraction: 0.2   # share of *games* held out (positions of one game never straddle the split)
 
 go_rollout:
-  # The fast rollout policy p_pi (pglab.go.rollout.RolloutConfig): a linear softmax over local 3x3
+  # The fast rollout policy p_pi (pglab.go.models.rollout_numpy.RolloutConfig): a linear softmax over local 3x3
   # patterns around each candidate move plus simple features, trained on go_expert_data.
   epochs: 6
   batch_size: 512
@@ -155,7 +155,7 @@ go_rollout:
 go_sl:
   # The SL policy network p_sigma, trained on go_expert_data, then timed at batch 1 beside
   # go_rollout's p_pi and both played against GNU Go without search.
-  sl:                  # pglab.go.train_sl.SLConfig (AlphaGo: 13 layers x 192 filters on 19x19)
+  sl:                  # pglab.go.training.sl.SLConfig (AlphaGo: 13 layers x 192 filters on 19x19)
     filters: 64
     layers: 6          # including the 1x1 output convolution
     first_kernel: 3    # 5x5: -1.6 points at the same epochs (underfits), 14% more time
@@ -169,7 +169,7 @@ go_sl:
     games: 20          # per policy against GNU Go, colors alternating; Wilson 95% CIs
     level: 1           # GNU Go level of the opponent
     timing_states: 200 # random mid-game positions timed at batch 1
-    compiled_rollout: true  # p_pi on the compiled board (pglab.go.fast_rollout) for games and timings
+    compiled_rollout: true  # p_pi on the compiled board (pglab.go.models.rollout_compiled) for games and timings
 
 go_rl:
   # AlphaGo phase 2 (Silver et al. 2016): p_rho starts at p_sigma and plays n games per iteration
@@ -190,12 +190,12 @@ go_value:
   u_max: 50            # 9x9 games last ~55 moves here (AlphaGo: 450 on 19x19)
   batch: 64            # games played at once (batched inference)
   test_fraction: 0.25  # split by game
-  net:                 # pglab.go.networks.ValueNet (AlphaGo: 13 layers x 192 filters + 256 fc)
+  net:                 # pglab.go.models.networks.ValueNet (AlphaGo: 13 layers x 192 filters + 256 fc)
     filters: 32
     layers: 4
     first_kernel: 5
     hidden: 64
-  train:               # pglab.go.train_value.ValueConfig, the same for both datasets
+  train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
     epochs: 20
     batch_size: 128
     lr: 0.001
@@ -213,7 +213,7 @@ go_eval:
     value: data/go/value/value_net.pt
   policies: [random, rollout, sl, rl]   # without search; p_sigma / p_rho sample their moves
   lambdas: [0.0, 0.5, 1.0]              # one MCTS entrant per mixing constant
-  mcts:                # pglab.go.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
+  mcts:                # pglab.go.search.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
     simulations: 32    # per move (compiled p_pi rollouts: 46 games took 24 s at 16 simulations)
     c_puct: 5.0
     batch_size: 16     # leaves per network call and rollout batch, with virtual loss
@@ -229,7 +229,7 @@ go_eval:
     - [rollout, mcts_lambda_0.5]
     - [rollout, mcts_lambda_1]
   policy_sampling: true
-  rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.fast_rollout); numpy: rollout.playout_batch
+  rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.models.rollout_compiled); numpy: rollout.playout_batch
   elo:
     anchor_rating: 0.0 # GNU Go at the lowest level
     bootstrap: 1000

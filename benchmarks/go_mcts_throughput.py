@@ -31,24 +31,24 @@ def main() -> None:
     ap.add_argument("--game-lambda", type=float, default=0.0)
     ap.add_argument("--game-batch", type=int, default=16)
     ap.add_argument("--rollouts", nargs="+", choices=("fast", "numpy"), default=["fast", "numpy"],
-                    help="p_pi playouts: compiled (pglab.go.fast_rollout, the stage default) and/or numpy")
+                    help="p_pi playouts: compiled (pglab.go.models.rollout_compiled, the stage default) and/or numpy")
     args = ap.parse_args()
     torch.set_num_threads(1)
 
     from pathlib import Path
 
-    from pglab.go.checkpoint import load_model
-    from pglab.go.gtp_client import GtpClient
-    from pglab.go.match import AgentPlayer, GtpPlayer, play_game
-    from pglab.go.measure import sample_states
-    from pglab.go.mcts import MCTSAgent, MCTSConfig, build_mcts
-    from pglab.go.networks import ValueNet
+    from pglab.go.models.checkpoint import load_model
+    from pglab.go.play.gtp_client import GtpClient
+    from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game
+    from pglab.go.play.measure import sample_states
+    from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
+    from pglab.go.models.networks import ValueNet
 
     def playouts(impl: str):
         """build_mcts kwargs for the rollout implementation ``impl``."""
         if impl == "numpy":
             return {}
-        from pglab.go.fast_rollout import FastRollout
+        from pglab.go.models.rollout_compiled import FastRollout
 
         return {"playout_many": FastRollout.from_checkpoint(args.rollout, komi=7.5).playout_many}
 

@@ -1,6 +1,6 @@
 """Self-play throughput of the RL / value-data pipeline on 9x9, printed side by side.
 
-  * games/s of p_rho vs an opponent (two networks) through ``pglab.go.selfplay``
+  * games/s of p_rho vs an opponent (two networks) through ``pglab.go.training.rl_selfplay``
     (TorchRL ``env.rollout`` of the batched env, batched inference) at several
     batch sizes B, and the ratio to B = 1;
   * the same games one at a time through ``match.play_game`` with two
@@ -19,11 +19,11 @@ import time
 
 import torch
 
-from pglab.go.agents import SLAgent
-from pglab.go.checkpoint import load_model
-from pglab.go.match import AgentPlayer, play_game
-from pglab.go.networks import PolicyNet
-from pglab.go.rl import ReinforceTrainer, RLConfig, play_match
+from pglab.go.play.agents import SLAgent
+from pglab.go.models.checkpoint import load_model
+from pglab.go.play.match import AgentPlayer, play_game
+from pglab.go.models.networks import PolicyNet
+from pglab.go.training.rl import ReinforceTrainer, RLConfig, play_match
 
 
 def clock(fn) -> tuple[float, float]:

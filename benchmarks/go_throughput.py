@@ -25,16 +25,16 @@ import time
 import numpy as np
 import torch
 
-from pglab.go.agents import RolloutAgent, SLAgent
-from pglab.go.board import board_from_state, make_game, to_play
-from pglab.go.checkpoint import load_model
-from pglab.go.fast_rollout import FastRollout
-from pglab.go.features import encode_batch, num_planes
-from pglab.go.gtp_client import GtpClient, gnugo_available
-from pglab.go.measure import sample_states, us_per_move
-from pglab.go.networks import PolicyNet
-from pglab.go.rollout import RolloutPolicy, playout_batch
-from pglab.go.selfplay_data import game_seed, play_expert_game
+from pglab.go.play.agents import RolloutAgent, SLAgent
+from pglab.go.rules.board import board_from_state, make_game, to_play
+from pglab.go.models.checkpoint import load_model
+from pglab.go.models.rollout_compiled import FastRollout
+from pglab.go.models.features import encode_batch, num_planes
+from pglab.go.play.gtp_client import GtpClient, gnugo_available
+from pglab.go.play.measure import sample_states, us_per_move
+from pglab.go.models.networks import PolicyNet
+from pglab.go.models.rollout_numpy import RolloutPolicy, playout_batch
+from pglab.go.training.expert_games import game_seed, play_expert_game
 
 
 def timed(fn, seconds: float) -> tuple[int, float, float]:
@@ -131,7 +131,7 @@ def main() -> None:
     moves, dt, cpu = timed(sl_selfplay, args.seconds)
     rows.append(("p_sigma self-play moves/s (64 games, batched inference)", moves / dt, moves / cpu))
 
-    from pglab.go.env import GoSelfPlayEnv  # TorchRL import is slow: only here
+    from pglab.go.training.selfplay_env import GoSelfPlayEnv  # TorchRL import is slow: only here
 
     env = GoSelfPlayEnv(num_envs=64, board_size=n, komi=komi)
     env.rollout(2, break_when_any_done=False)

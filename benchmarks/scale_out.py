@@ -40,7 +40,7 @@ def _executors(workers: int):
     return out, started
 
 
-WARM_MODULES = ("pglab.studies.gradient", "pglab.go.tournament", "pglab.go.mcts", "pglab.go.fast_rollout")
+WARM_MODULES = ("pglab.studies.gradient", "pglab.go.play.tournament", "pglab.go.search.mcts", "pglab.go.models.rollout_compiled")
 """What the timed units import: loaded in every worker first (a stage pays it once per worker: it is printed)."""
 
 
@@ -84,7 +84,7 @@ def gradient_cells(limit: int):
 
 def tournament_games(games: int):
     from pglab.config import load_params
-    from pglab.go import tournament
+    from pglab.go.play import tournament
 
     params = load_params(ROOT / "params.yaml", profile="default")
     p, expert = params["go_eval"], params["go_expert_data"]

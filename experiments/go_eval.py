@@ -6,11 +6,11 @@ search (uniform random, p_pi, p_sigma, p_rho: each samples its moves, as
 AlphaGo evaluated its policy networks), PUCT MCTS with p_sigma priors and
 leaf value (1 - λ) v_theta + λ z for each λ in ``lambdas``, and GNU Go at
 ``gnugo_levels`` through GTP. Round robin, ``games_per_pair`` games per pair
-with colours alternating, one unit of work per game (``pglab.go.tournament``)
+with colours alternating, one unit of work per game (``pglab.go.play.tournament``)
 on the executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``);
 every game is saved as SGF under data/go/eval/sgf/ as it arrives, and kept in
 the unit store (data/go/eval/units/), so a rerun after a kill plays only the
-games that were in flight. Elo and win rates: ``pglab.go.tournament_reduce``
+games that were in flight. Elo and win rates: ``pglab.go.play.tournament_reduce``
 (Bradley-Terry with bootstrap CIs, GNU Go at the lowest level anchored at
 ``elo.anchor_rating``).
 
@@ -25,9 +25,9 @@ from __future__ import annotations
 import sys
 
 from pglab.config.go_eval_schema import entrant_names
-from pglab.go.sgf import write_sgf
-from pglab.go.tournament import needed_checkpoints, plan_games, schedule, setup_from_params, sgf_name, unit_key
-from pglab.go.tournament_reduce import elo_rows, timing, tournament_metrics
+from pglab.go.rules.sgf import write_sgf
+from pglab.go.play.tournament import needed_checkpoints, plan_games, schedule, setup_from_params, sgf_name, unit_key
+from pglab.go.play.tournament_reduce import elo_rows, timing, tournament_metrics
 from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics

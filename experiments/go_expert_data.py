@@ -1,7 +1,7 @@
 """DVC stage ``go_expert_data``: GNU Go self-play games as AlphaGo's "human expert" data (SPEC section 8).
 
 Reads ``go_expert_data`` from params.yaml and plays ``n_games`` GNU Go
-self-play games, one unit of work per game (``pglab.go.selfplay_data``), on
+self-play games, one unit of work per game (``pglab.go.training.expert_games``), on
 the executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``).
 Each game's SGF is written as it arrives; finished games are kept in the unit
 store (data/go/expert/units/), so a re-run after a kill plays only the games
@@ -17,8 +17,8 @@ import os
 import sys
 import time
 
-from pglab.go.selfplay_data import expert_metrics, plan_games, save_tables, sgf_path
-from pglab.go.sgf import write_sgf
+from pglab.go.training.expert_games import expert_metrics, plan_games, save_tables, sgf_path
+from pglab.go.rules.sgf import write_sgf
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_stage_metrics
 

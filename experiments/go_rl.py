@@ -3,16 +3,16 @@
 Reads ``go_rl`` from params.yaml and p_sigma from data/go/sl/sl_policy.pt
 (board size from the checkpoint, komi from ``go_expert_data``). p_rho starts
 at sigma; each iteration plays ``games`` games in chunks played at once through TorchRL
-(``env.rollout`` of the batched ``GoSelfPlayEnv``; see ``pglab.go.selfplay``
+(``env.rollout`` of the batched ``GoSelfPlayEnv``; see ``pglab.go.training.rl_selfplay``
 for why not a Collector) against an opponent drawn uniformly from the pool of
 snapshots (one added every ``snapshot_every`` iterations) and takes one
-``ReinforceLoss`` step with the terminal z = ±1 (``pglab.go.rl``). The win
+``ReinforceLoss`` step with the terminal z = ±1 (``pglab.go.training.rl``). The win
 rate of p_rho vs p_sigma on fresh games (Wilson 95% CIs) is measured every
 ``eval_every`` iterations and, for the headline, on ``final_eval_games``
 games at the end. Metrics go to MLflow per iteration.
 
 The self-play and evaluation chunks, and each iteration's update, are units
-of work (``pglab.go.rl_stage``) stored as they finish: a killed run walks the
+of work (``pglab.go.training.rl_units``) stored as they finish: a killed run walks the
 stored chain and resumes where it stopped, with the same metrics (every
 chunk is seeded by (seed, iteration, chunk)). After a successful run the
 per-iteration units are dropped; only the final evaluation's stay.
@@ -26,8 +26,8 @@ from __future__ import annotations
 import sys
 import time
 
-from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.rl_stage import SelfPlayTraining, headline, results_of, rl_config, train, winrate_rows
+from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.training.rl_units import SelfPlayTraining, headline, results_of, rl_config, train, winrate_rows
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 from pglab.units import Unit, kind_of
@@ -86,7 +86,7 @@ def body(ctx: StageContext) -> None:
     seconds = time.perf_counter() - started
 
     meta = {"stage": STAGE, "seed": ctx.seed, "iterations": training.iteration, "initialised_from": "/".join(SL),
-            "komi": komi, "features": "pglab.go.features.encode_batch(bins=4): the same planes as p_sigma",
+            "komi": komi, "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma",
             "winrate_vs_sl": final["winrate"]}
     path = save_checkpoint(ctx.root.joinpath(*OUT) / "rl_policy.pt", training.policy(), meta=meta)
     load_checkpoint(path, "policy")  # what go_eval will load

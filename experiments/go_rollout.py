@@ -1,10 +1,10 @@
 """DVC stage ``go_rollout``: AlphaGo's fast rollout policy p_pi (SPEC section 8, issue #6 item 5).
 
-Reads ``go_rollout`` from params.yaml (``pglab.go.rollout.RolloutConfig``: a
+Reads ``go_rollout`` from params.yaml (``pglab.go.models.rollout_numpy.RolloutConfig``: a
 linear softmax over local 3x3 patterns around each candidate move plus simple
 features) and the train/test tables of go_expert_data (split by game), the
 same data p_sigma learns from.  Trains p_pi with
-``pglab.go.rollout.fit_rollout`` as one MLflow child run ``rollout`` with the
+``pglab.go.models.rollout_numpy.fit_rollout`` as one MLflow child run ``rollout`` with the
 per-epoch metric names go_sl's ``sl`` child uses (``go/train_accuracy``,
 ``go/test_accuracy``, ``go/loss``, ``go/test_loss``).
 
@@ -22,10 +22,10 @@ import sys
 import torch
 from tqdm import tqdm
 
-from pglab.go.checkpoint import save_checkpoint
-from pglab.go.dataset import load_table
-from pglab.go.measure import epoch_metrics, untimed
-from pglab.go.rollout import RolloutConfig, RolloutPolicy, fit_rollout
+from pglab.go.models.checkpoint import save_checkpoint
+from pglab.go.training.positions import load_table
+from pglab.go.play.measure import epoch_metrics, untimed
+from pglab.go.models.rollout_numpy import RolloutConfig, RolloutPolicy, fit_rollout
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 

@@ -4,11 +4,11 @@ Reads ``go_sl`` from params.yaml, the train/test tables of go_expert_data
 (split by game) and the fast rollout policy p_pi that stage ``go_rollout``
 wrote to data/go/rollout/rollout_policy.pt (checked first: a missing file
 stops the stage before any training).  Trains p_sigma
-(``pglab.go.train_sl.fit_sl``, 8-fold symmetry augmentation, a wall-clock
+(``pglab.go.training.sl.fit_sl``, 8-fold symmetry augmentation, a wall-clock
 cap) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
 ``rollout`` child uses (``go/train_accuracy``, ``go/test_accuracy``,
 ``go/loss``, ``go/test_loss``), then measures both policies side by side with
-``pglab.go.measure.phase1_metrics``: test accuracy, microseconds per move at
+``pglab.go.play.measure.phase1_metrics``: test accuracy, microseconds per move at
 batch 1 and win rates against GNU Go without search (Wilson 95% CIs).
 
 Writes data/go/sl/{sl_policy.pt, games_vs_gnugo/*.sgf}, metrics/go_sl.json
@@ -25,13 +25,13 @@ import sys
 import torch
 from tqdm import tqdm
 
-from pglab.go.board import board_from_state, board_to_ascii, make_game, state_from_moves
-from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.dataset import load_table
-from pglab.go.measure import epoch_metrics, phase1_metrics, untimed
-from pglab.go.networks import PolicyNet
-from pglab.go.sgf import write_sgf
-from pglab.go.train_sl import SLConfig, fit_sl
+from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
+from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.training.positions import load_table
+from pglab.go.play.measure import epoch_metrics, phase1_metrics, untimed
+from pglab.go.models.networks import PolicyNet
+from pglab.go.rules.sgf import write_sgf
+from pglab.go.training.sl import SLConfig, fit_sl
 from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics

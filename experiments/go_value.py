@@ -1,7 +1,7 @@
 """DVC stage ``go_value``: AlphaGo's value network v_theta and why it needs one position per game (SPEC 8, phase 3).
 
 Reads ``go_value`` from params.yaml, p_sigma (data/go/sl/sl_policy.pt) and p_rho
-(data/go/rl/rl_policy.pt). Generates (``pglab.go.value_data``):
+(data/go/rl/rl_policy.pt). Generates (``pglab.go.training.value_data``):
 
 * one_per_game: ``games`` self-play games of the AlphaGo scheme (p_sigma before
   move U ~ unif{1..u_max}, a uniform random move at U, p_rho after), keeping
@@ -10,7 +10,7 @@ Reads ``go_value`` from params.yaml, p_sigma (data/go/sl/sl_policy.pt) and p_rho
   the same number of positions.
 
 Both are split train/test by game and fit by a ValueNet of the same config and
-training schedule (``pglab.go.train_value``); train/test MSE per epoch go to
+training schedule (``pglab.go.training.value_fit``); train/test MSE per epoch go to
 one MLflow child run per dataset. The gap test - train is the result
 (AlphaGo: 0.19 / 0.37 on all KGS positions vs 0.226 / 0.234 on one per game).
 95% CIs of the final MSEs are clustered by game (positions of one game are
@@ -19,7 +19,7 @@ not independent).
 The one-per-game net is data/go/value/value_net.pt (v in [-1, 1] = expected
 outcome for the player to move; the input planes are p_sigma's); the other is
 data/go/value/value_net_all_positions.pt. The games are units of work in
-fixed-size chunks and each fit is a unit (``pglab.go.value_stage``), stored as
+fixed-size chunks and each fit is a unit (``pglab.go.training.value_units``), stored as
 they finish: a run killed during training replays no game, and one killed
 after the first fit keeps it.
 
@@ -31,8 +31,8 @@ from __future__ import annotations
 import sys
 import time
 
-from pglab.go.checkpoint import load_model, save_checkpoint
-from pglab.go.value_stage import (DATASETS, PERSPECTIVE, dataset_summary, fit_units, headline, mse_rows, net_from,
+from pglab.go.models.checkpoint import load_model, save_checkpoint
+from pglab.go.training.value_units import (DATASETS, PERSPECTIVE, dataset_summary, fit_units, headline, mse_rows, net_from,
                                   split_sets, value_sets)
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
@@ -67,7 +67,7 @@ def body(ctx: StageContext) -> None:
         path = save_checkpoint(out / CHECKPOINT[name], net_from(fit), meta={
             "stage": STAGE, "seed": ctx.seed, "dataset": name, "perspective": PERSPECTIVE,
             "output": "tanh in [-1, 1]: expected outcome z for the player to move in the position",
-            "features": "pglab.go.features.encode_batch(bins=4): the same planes as p_sigma", "komi": komi,
+            "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma", "komi": komi,
             "mse_train": fit["mse_train"]["value"], "mse_test": fit["mse_test"]["value"]})
         run = ctx.tracker.child(name, tags={"dataset": name, "kind": "v_theta"},
                                 params={f"train.{k}": v for k, v in section["train"].items()})

@@ -19,7 +19,7 @@ import torch
 
 import pglab
 from pglab.cli import ENVS, lqr_fisher, main
-from pglab.go.agents import AGENT_KINDS
+from pglab.go.play.agents import AGENT_KINDS
 from pglab.mdp import library, lqr
 
 ROOT = Path(__file__).resolve().parents[1]

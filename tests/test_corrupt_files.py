@@ -26,12 +26,12 @@ import yaml
 from pglab.config import ParamsError, load_params
 from pglab.errors import UserError
 from pglab.executor.serial import SerialExecutor
-from pglab.go.checkpoint import load_checkpoint, load_model, payload_digest, save_checkpoint
-from pglab.go.dataset import PositionTable, load_table, save_table
-from pglab.go.networks import PolicyNet, ValueNet
-from pglab.go.record import GameRecord
-from pglab.go.rollout import RolloutPolicy
-from pglab.go.sgf import read_sgf, write_sgf
+from pglab.go.models.checkpoint import load_checkpoint, load_model, payload_digest, save_checkpoint
+from pglab.go.training.positions import PositionTable, load_table, save_table
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.rules.record import GameRecord
+from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.rules.sgf import read_sgf, write_sgf
 from pglab.units import MISSING, RunSummary, Unit, UnitStore, fingerprint, run_units
 from stage_driver import run_driver, save_params
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from pglab.go.board import (BLACK, WHITE, action_to_gtp, action_to_point, area_score, board_from_ascii,
+from pglab.go.rules.board import (BLACK, WHITE, action_to_gtp, action_to_point, area_score, board_from_ascii,
                             board_from_state, board_to_ascii, gtp_to_action, make_game, parse_result,
                             point_to_action, result_string, state_from_moves, to_play)
 

@@ -4,7 +4,7 @@ errors, finiteness for unbeaten players, anchoring and bootstrap intervals."""
 import numpy as np
 import pytest
 
-from pglab.go.elo import ELO_PER_NAT, bootstrap_elo, expected_score, fit_elo
+from pglab.go.play.elo import ELO_PER_NAT, bootstrap_elo, expected_score, fit_elo
 
 
 def test_two_players_three_to_one_is_400_log10_3():

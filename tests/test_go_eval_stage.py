@@ -10,10 +10,10 @@ import torch
 import yaml
 
 from pglab.config import ParamsError, load_params
-from pglab.go.checkpoint import save_checkpoint
-from pglab.go.gtp_client import gnugo_available
-from pglab.go.networks import PolicyNet, ValueNet
-from pglab.go.rollout import RolloutPolicy
+from pglab.go.models.checkpoint import save_checkpoint
+from pglab.go.play.gtp_client import gnugo_available
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.models.rollout_numpy import RolloutPolicy
 from stage_driver import metrics as stage_metrics
 from stage_driver import run_driver as run_stage_driver
 from stage_driver import save_params
@@ -149,14 +149,14 @@ def test_missing_checkpoint_stops_before_any_game(tmp_path, capsys):
 
 
 def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
-    # rollout_impl 'fast' takes pglab.go.fast_rollout.FastRollout (branch gofast): a stand-in module here.
+    # rollout_impl 'fast' takes pglab.go.models.rollout_compiled.FastRollout (branch gofast): a stand-in module here.
     import sys
     import types
 
     import numpy as np
 
     from pglab.executor.serial import SerialExecutor
-    from pglab.go.tournament import Setup, plan_games, schedule
+    from pglab.go.play.tournament import Setup, plan_games, schedule
     from pglab.units import run_units
 
     calls = []
@@ -171,7 +171,7 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
             calls.append(("playout", len(states)))
             return np.ones(len(states))  # Black wins every playout
 
-    monkeypatch.setitem(sys.modules, "pglab.go.fast_rollout", types.SimpleNamespace(FastRollout=FakeFastRollout))
+    monkeypatch.setitem(sys.modules, "pglab.go.models.rollout_compiled", types.SimpleNamespace(FastRollout=FakeFastRollout))
     torch.manual_seed(0)
     ck = {"sl": save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2)),
           "rollout": save_checkpoint(tmp_path / "ro.pt", RolloutPolicy())}
@@ -188,7 +188,7 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
 def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_path):
     # A game stored before its networks were retrained must not be taken for a game of the new ones;
     # a game without networks keeps its stored result.
-    from pglab.go.tournament import Setup, plan_games, schedule
+    from pglab.go.play.tournament import Setup, plan_games, schedule
     from pglab.units import fingerprint
 
     torch.manual_seed(0)
@@ -211,7 +211,7 @@ def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_p
 
 
 def test_work_counts_the_games_the_stage_plans(stage):
-    from pglab.go.tournament import work
+    from pglab.go.play.tournament import work
 
     planned = work(load_params(stage / "params.yaml"))
     assert planned.units_by_kind == {"game": metrics(stage)["run"]["units"]["planned"]}

@@ -3,12 +3,12 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.go.agents import legal_mask
-from pglab.go.board import area_score, board_from_state, make_game, to_play
-from pglab.go.fast_board import FastBoard
-from pglab.go.fast_rollout import FastRollout
-from pglab.go.measure import sample_states
-from pglab.go.rollout import RolloutPolicy
+from pglab.go.play.agents import legal_mask
+from pglab.go.rules.board import area_score, board_from_state, make_game, to_play
+from pglab.go.rules.fast_board import FastBoard
+from pglab.go.models.rollout_compiled import FastRollout
+from pglab.go.play.measure import sample_states
+from pglab.go.models.rollout_numpy import RolloutPolicy
 
 
 def random_policy(seed: int = 0) -> RolloutPolicy:
@@ -133,7 +133,7 @@ def test_playouts_are_seeded_and_leave_the_state_alone():
 
 
 def test_from_checkpoint_and_bad_inputs(tmp_path):
-    from pglab.go.checkpoint import save_checkpoint
+    from pglab.go.models.checkpoint import save_checkpoint
 
     policy = random_policy(5)
     path = save_checkpoint(tmp_path / "rollout.pt", policy)
@@ -152,7 +152,7 @@ def test_from_checkpoint_and_bad_inputs(tmp_path):
 
 def test_rollout_agent_fast_path_plays_the_numpy_moves():
     """Same logits and mask, same random stream: the compiled agent picks the numpy agent's moves."""
-    from pglab.go.agents import RolloutAgent
+    from pglab.go.play.agents import RolloutAgent
 
     policy = random_policy(6)
     states = sample_states(40, 9, 7.5, seed=8)

@@ -3,8 +3,8 @@ and the tactical arrays against brute force through OpenSpiel."""
 import numpy as np
 import pytest
 
-from pglab.go.board import BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game, to_play
-from pglab.go.features import encode, encode_batch, num_planes, plane_names, tactics
+from pglab.go.rules.board import BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game, to_play
+from pglab.go.models.features import encode, encode_batch, num_planes, plane_names, tactics
 
 POSITION = """
     .X.O.

@@ -5,8 +5,8 @@ import signal
 
 import pytest
 
-from pglab.go.board import BLACK, WHITE, area_score, board_from_state, make_game, parse_result
-from pglab.go.gtp_client import (GnuGoNotFound, GtpClient, GtpError, GtpTimeout, find_gnugo, gnugo_argv,
+from pglab.go.rules.board import BLACK, WHITE, area_score, board_from_state, make_game, parse_result
+from pglab.go.play.gtp_client import (GnuGoNotFound, GtpClient, GtpError, GtpTimeout, find_gnugo, gnugo_argv,
                                  gnugo_available)
 
 needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")

@@ -8,16 +8,16 @@ from pathlib import Path
 import pytest
 
 import pglab.go
-from pglab.go.agents import AGENT_KINDS, RandomAgent, SLAgent
-from pglab.go.board import BLACK, WHITE
-from pglab.go.checkpoint import save_checkpoint
-from pglab.go.features import num_planes
-from pglab.go.gtp_client import GtpClient, gnugo_available
-from pglab.go.gtp_engine import (MAX_LINE_BYTES, Clock, GtpEngine, build_engine, build_parser, main,
+from pglab.go.play.agents import AGENT_KINDS, RandomAgent, SLAgent
+from pglab.go.rules.board import BLACK, WHITE
+from pglab.go.models.checkpoint import save_checkpoint
+from pglab.go.models.features import num_planes
+from pglab.go.play.gtp_client import GtpClient, gnugo_available
+from pglab.go.play.gtp_engine import (MAX_LINE_BYTES, Clock, GtpEngine, build_engine, build_parser, main,
                                   move_budget, playable_sizes)
-from pglab.go.match import AgentPlayer, GtpPlayer, play_game
-from pglab.go.mcts import MCTSAgent, MCTSConfig, build_mcts
-from pglab.go.networks import PolicyNet, ValueNet
+from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game
+from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
+from pglab.go.models.networks import PolicyNet, ValueNet
 
 needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
 
@@ -26,7 +26,7 @@ def _engine_client(args, name):
     env = dict(os.environ)
     src = str(Path(pglab.go.__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
-    return GtpClient([sys.executable, "-m", "pglab.go.gtp_engine", *args], timeout=60, name=name, env=env)
+    return GtpClient([sys.executable, "-m", "pglab.go.play.gtp_engine", *args], timeout=60, name=name, env=env)
 
 
 def _answers(engine, text):
@@ -349,7 +349,7 @@ def test_referee_scores_two_passes_by_tromp_taylor():
 
 
 def test_wilson_interval():
-    from pglab.go.match import wilson_interval
+    from pglab.go.play.match import wilson_interval
 
     lo, hi = wilson_interval(10, 20)
     assert lo == pytest.approx(0.299, abs=1e-3) and hi == pytest.approx(0.701, abs=1e-3)

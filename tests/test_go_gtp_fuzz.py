@@ -29,9 +29,9 @@ import numpy as np
 import pytest
 
 import pglab.go
-from pglab.go.agents import RandomAgent
-from pglab.go.board import BLACK, GTP_COLUMNS, WHITE, board_from_state, make_game, state_from_moves
-from pglab.go.gtp_engine import MAX_LINE_BYTES, Clock, GtpEngine
+from pglab.go.play.agents import RandomAgent
+from pglab.go.rules.board import BLACK, GTP_COLUMNS, WHITE, board_from_state, make_game, state_from_moves
+from pglab.go.play.gtp_engine import MAX_LINE_BYTES, Clock, GtpEngine
 
 SEEDS = tuple(range(8))
 COMMANDS_PER_SEED = 1000

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.go.board import (BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game,
+from pglab.go.rules.board import (BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game,
                             pass_action)
-from pglab.go.evaluators import (MixEvaluator, PolicyPrior, Positions, RolloutEvaluator, UniformPrior,
+from pglab.go.search.evaluators import (MixEvaluator, PolicyPrior, Positions, RolloutEvaluator, UniformPrior,
                                  ValueNetEvaluator)
-from pglab.go.features import encode_batch
-from pglab.go.mcts import MCTS, MCTSAgent, MCTSConfig, build_mcts
-from pglab.go.networks import PolicyNet, ValueNet
+from pglab.go.models.features import encode_batch
+from pglab.go.search.mcts import MCTS, MCTSAgent, MCTSConfig, build_mcts
+from pglab.go.models.networks import PolicyNet, ValueNet
 
 
 def state_from_board(text: str, to_play: int, komi: float = 0.5):
@@ -208,9 +208,9 @@ def test_mix_evaluator_skips_the_unused_part_and_rejects_bad_lambda():
 
 
 def test_mcts_agent_plays_a_whole_tiny_game_with_networks():
-    from pglab.go.agents import RandomAgent
-    from pglab.go.match import AgentPlayer, play_game
-    from pglab.go.rollout import RolloutPolicy
+    from pglab.go.play.agents import RandomAgent
+    from pglab.go.play.match import AgentPlayer, play_game
+    from pglab.go.models.rollout_numpy import RolloutPolicy
 
     torch.manual_seed(0)
     prior = PolicyNet(board_size=5, filters=8, layers=3).eval()

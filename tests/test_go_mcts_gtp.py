@@ -4,12 +4,12 @@ import io
 import pytest
 import torch
 
-from pglab.go.agents import make_agent
-from pglab.go.checkpoint import save_checkpoint
-from pglab.go.gtp_engine import GtpEngine, main
-from pglab.go.mcts import MCTSAgent
-from pglab.go.networks import PolicyNet, ValueNet
-from pglab.go.rollout import RolloutPolicy
+from pglab.go.play.agents import make_agent
+from pglab.go.models.checkpoint import save_checkpoint
+from pglab.go.play.gtp_engine import GtpEngine, main
+from pglab.go.search.mcts import MCTSAgent
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.models.rollout_numpy import RolloutPolicy
 
 
 @pytest.fixture()

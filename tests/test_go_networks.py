@@ -2,12 +2,12 @@
 import pytest
 import torch
 
-from pglab.go.board import BLACK, board_from_ascii
-from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.features import encode, num_planes
-from pglab.go.networks import PolicyNet, ValueNet
-from pglab.go.rollout import RolloutPolicy
-from pglab.go.train_sl import apply_symmetry, augment, symmetry_permutations
+from pglab.go.rules.board import BLACK, board_from_ascii
+from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.models.features import encode, num_planes
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.training.sl import apply_symmetry, augment, symmetry_permutations
 
 
 def test_policy_and_value_shapes():
@@ -73,7 +73,7 @@ def test_checkpoint_round_trip_and_corrupt_file(tmp_path):
 def test_batched_selfplay_env_specs_and_rewards():
     from torchrl.envs.utils import check_env_specs
 
-    from pglab.go.env import GoSelfPlayEnv
+    from pglab.go.training.selfplay_env import GoSelfPlayEnv
 
     env = GoSelfPlayEnv(num_envs=4, board_size=3, komi=0.5)
     check_env_specs(env)
@@ -91,8 +91,8 @@ def test_batched_selfplay_env_specs_and_rewards():
 
 
 def test_rollout_features_and_playouts():
-    from pglab.go.board import gtp_to_action, make_game
-    from pglab.go.rollout import DENSE_FEATURES, pattern_classes, playout_batch, rollout_features_batch
+    from pglab.go.rules.board import gtp_to_action, make_game
+    from pglab.go.models.rollout_numpy import DENSE_FEATURES, pattern_classes, playout_batch, rollout_features_batch
     import numpy as np
 
     board = board_from_ascii("""
@@ -122,7 +122,7 @@ def test_rollout_features_and_playouts():
 def test_training_is_reproducible_and_validates_inputs():
     import numpy as np
 
-    from pglab.go.train_sl import SLConfig, train_sl
+    from pglab.go.training.sl import SLConfig, train_sl
 
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)

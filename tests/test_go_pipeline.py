@@ -4,18 +4,18 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.go.agents import RolloutAgent
-from pglab.go.board import make_game, state_from_moves
-from pglab.go.dataset import load_table, positions_from_records, save_table, split_by_game
-from pglab.go.gtp_client import GtpClient, gnugo_available
-from pglab.go.measure import phase1_metrics, rollout_accuracy, sl_accuracy, winrate_vs_gnugo
-from pglab.go.rollout import RolloutConfig, train_rollout
+from pglab.go.play.agents import RolloutAgent
+from pglab.go.rules.board import make_game, state_from_moves
+from pglab.go.training.positions import load_table, positions_from_records, save_table, split_by_game
+from pglab.go.play.gtp_client import GtpClient, gnugo_available
+from pglab.go.play.measure import phase1_metrics, rollout_accuracy, sl_accuracy, winrate_vs_gnugo
+from pglab.go.models.rollout_numpy import RolloutConfig, train_rollout
 from pglab.executor.serial import SerialExecutor
-from pglab.go.selfplay_data import game_seed, plan_games, play_expert_game, play_game_unit, save_tables, sgf_path
-from pglab.go.record import GameRecord
-from pglab.go.sgf import read_sgf, write_sgf
+from pglab.go.training.expert_games import game_seed, plan_games, play_expert_game, play_game_unit, save_tables, sgf_path
+from pglab.go.rules.record import GameRecord
+from pglab.go.rules.sgf import read_sgf, write_sgf
 from pglab.units import run_units
-from pglab.go.train_sl import SLConfig, train_sl
+from pglab.go.training.sl import SLConfig, train_sl
 
 needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
 

@@ -9,14 +9,14 @@ import yaml
 
 from pglab.config import ParamsError, load_params
 from pglab.config.load import deep_merge
-from pglab.go.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.features import num_planes
-from pglab.go.networks import PolicyNet, ValueNet
-from pglab.go.pool import OpponentPool
-from pglab.go.rl import RLConfig, play_match, reinforce_loss, score
-from pglab.go.rl_stage import SelfPlayTraining, train
-from pglab.go.selfplay import RANDOM, game_results, live_steps, outcome_for_mover
-from pglab.go.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
+from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.models.features import num_planes
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.training.opponent_pool import OpponentPool
+from pglab.go.training.rl import RLConfig, play_match, reinforce_loss, score
+from pglab.go.training.rl_units import SelfPlayTraining, train
+from pglab.go.training.rl_selfplay import RANDOM, game_results, live_steps, outcome_for_mover
+from pglab.go.training.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
 from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,9 +93,9 @@ def test_selfplay_games_finish_and_z_is_for_the_player_to_move():
 
 def test_selfplay_planes_equal_the_sl_agents_planes():
     """Mover-view boards with to_play = BLACK give p_sigma's planes of the true board and color (go_eval relies on it)."""
-    from pglab.go.board import board_from_state, make_game, to_play
-    from pglab.go.features import encode_batch
-    from pglab.go.selfplay import planes_of
+    from pglab.go.rules.board import board_from_state, make_game, to_play
+    from pglab.go.models.features import encode_batch
+    from pglab.go.training.rl_selfplay import planes_of
 
     game, rng, checked = make_game(N, KOMI), np.random.default_rng(0), 0
     for _ in range(40):
@@ -305,7 +305,7 @@ def test_report_section_renders_from_tracked_outputs(stages):
 
 # ------------------------------------------------- executors and planned work
 def _run_both_stages(directory: Path, monkeypatch, backend: str, workers: str) -> dict:
-    import pglab.go.rl_stage as rl_stage
+    import pglab.go.training.rl_units as rl_stage
 
     path = write_params(directory)
     params = yaml.safe_load(path.read_text())
@@ -337,7 +337,7 @@ def test_serial_and_two_processes_give_the_same_metrics(tmp_path, monkeypatch):
 
 
 def test_work_counts_the_units_the_stages_plan(tmp_path):
-    from pglab.go import rl_stage, value_stage
+    from pglab.go.training import rl_units as rl_stage, value_units as value_stage
 
     write_params(tmp_path)
     params = load_params(tmp_path / "params.yaml")
@@ -367,7 +367,7 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
 def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(stages, tmp_path, monkeypatch):
     import shutil
 
-    import pglab.go.value_stage as value_stage
+    import pglab.go.training.value_units as value_stage
 
     write_params(tmp_path)
     shutil.copytree(stages / "data" / "go" / "rl", tmp_path / "data" / "go" / "rl")

@@ -1,8 +1,8 @@
 """SGF round trip through sgfmill, and clear errors for corrupt files."""
 import pytest
 
-from pglab.go.record import GameRecord
-from pglab.go.sgf import read_sgf, record_to_sgf, sgf_to_record, write_sgf
+from pglab.go.rules.record import GameRecord
+from pglab.go.rules.sgf import read_sgf, record_to_sgf, sgf_to_record, write_sgf
 
 
 def test_sgf_round_trip(tmp_path):

@@ -91,7 +91,7 @@ def test_expert_data_is_the_same_serial_and_over_two_processes(tmp_path, monkeyp
 
 
 def test_expert_data_work_is_one_unit_per_game(tmp_path):
-    from pglab.go.selfplay_data import work
+    from pglab.go.training.expert_games import work
 
     assert work(load_params(write_params(tmp_path))).units_by_kind == {"game": EXPERT["n_games"]}
     bigger = {**EXPERT, "n_games": 40}
@@ -99,7 +99,7 @@ def test_expert_data_work_is_one_unit_per_game(tmp_path):
 
 
 def test_rollout_stage_metrics_checkpoint_and_curve(stages):
-    from pglab.go.checkpoint import load_checkpoint
+    from pglab.go.models.checkpoint import load_checkpoint
 
     m = metrics(stages, "go_rollout")
     head = m["headline"]

@@ -221,7 +221,7 @@ def check_whole(path: Path) -> None:
 
         torch.load(path, map_location="cpu", weights_only=False)
     elif suffix == ".sgf":
-        from pglab.go.sgf import read_sgf
+        from pglab.go.rules.sgf import read_sgf
 
         read_sgf(path)
     elif suffix == ".png":

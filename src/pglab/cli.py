@@ -302,7 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("go", help="the AlphaGo phases on 9x9: `pglab go gtp --help`")
     go = p.add_subparsers(dest="go_command", metavar="{gtp}", required=True)
-    # the names of pglab.go.agents.AGENT_KINDS, spelled out: importing it would load torch for every command
+    # the names of pglab.go.play.agents.AGENT_KINDS, spelled out: importing it would load torch for every command
     go.add_parser("gtp", help="serve an agent (random, rollout, sl, mcts) as a GTP engine on stdin/stdout "
                   "(see `pglab go gtp --help`)")
     return parser
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:2] == ["go", "gtp"]:
         # The GTP engine owns its options (argparse cannot forward "--flags" through a subparser).
-        from pglab.go import gtp_engine
+        from pglab.go.play import gtp_engine
 
         return gtp_engine.main(argv[2:])
     args = build_parser().parse_args(argv)

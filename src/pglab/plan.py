@@ -27,10 +27,10 @@ WORK = {
     "gradient_study": "pglab.studies.gradient:work",
     "learning": "pglab.learning.plan:work",
     "gait": "pglab.gait.plan:work",
-    "go_expert_data": "pglab.go.selfplay_data:work",
-    "go_rl": "pglab.go.rl_stage:work",
-    "go_value": "pglab.go.value_stage:work",
-    "go_eval": "pglab.go.tournament:work",
+    "go_expert_data": "pglab.go.training.expert_games:work",
+    "go_rl": "pglab.go.training.rl_units:work",
+    "go_value": "pglab.go.training.value_units:work",
+    "go_eval": "pglab.go.play.tournament:work",
 }
 """The stages cut into units, and where each one says how many its params make."""
 

@@ -26,7 +26,7 @@ def _check_mcts(value: Any, path: str) -> dict:
         "reuse_tree": Bool(),
     }).check(value, path)
     try:
-        from pglab.go.mcts import MCTSConfig
+        from pglab.go.search.mcts import MCTSConfig
 
         MCTSConfig(**out)
     except (TypeError, ValueError) as e:
@@ -55,14 +55,14 @@ _FIELDS = Dict({
     "games_per_pair": Int(min=1),
     "skip_pairs": List(List(Str(), min_len=2)),
     "policy_sampling": Bool(),
-    "rollout_impl": Str(choices=("numpy", "fast")),  # fast = pglab.go.fast_rollout (compiled p_pi playouts)
+    "rollout_impl": Str(choices=("numpy", "fast")),  # fast = pglab.go.models.rollout_compiled (compiled p_pi playouts)
     "elo": ELO,
 })
 
 
 def entrant_names(section: dict) -> list[str]:
     """The tournament's entrants in a fixed order (the names used in skip_pairs and the metrics)."""
-    from pglab.go.tournament import mcts_name
+    from pglab.go.play.tournament import mcts_name
 
     return (list(section["policies"]) + [mcts_name(lam) for lam in section["lambdas"]]
             + [f"gnugo_l{level}" for level in sorted(section["gnugo_levels"])])

@@ -37,7 +37,7 @@ def _library(node: Dict, build):
 
 
 def _rl(out: dict) -> None:
-    from pglab.go.rl import RLConfig
+    from pglab.go.training.rl import RLConfig
 
     RLConfig(**{k: v for k, v in out.items() if k != "final_eval_games"})
 
@@ -61,13 +61,13 @@ GO_RL = _library(
 
 
 def _net(out: dict) -> None:
-    from pglab.go.networks import ValueNet
+    from pglab.go.models.networks import ValueNet
 
     ValueNet(board_size=MIN_BOARD, **out)
 
 
 def _train(out: dict) -> None:
-    from pglab.go.train_value import ValueConfig
+    from pglab.go.training.value_fit import ValueConfig
 
     ValueConfig(**out)
 

@@ -44,14 +44,14 @@ def _library_check(node: Dict, build: str):
         out = node.check(value, path)
         try:
             if build == "sl":
-                from pglab.go.networks import PolicyNet
-                from pglab.go.train_sl import SLConfig
+                from pglab.go.models.networks import PolicyNet
+                from pglab.go.training.sl import SLConfig
 
                 SLConfig(**out)
                 PolicyNet(board_size=MIN_BOARD, filters=out["filters"], layers=out["layers"],
                           first_kernel=out["first_kernel"])
             else:
-                from pglab.go.rollout import RolloutConfig
+                from pglab.go.models.rollout_numpy import RolloutConfig
 
                 RolloutConfig(**out)
         except (TypeError, ValueError) as e:

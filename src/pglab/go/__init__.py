@@ -3,38 +3,49 @@ deep neural networks and tree search", Nature 529): phase 1 = expert data from
 GNU Go, the SL policy network p_sigma, the fast rollout policy p_pi; phase 2 =
 self-play RL p_rho; phase 3 = the value net v_theta and MCTS; and GTP.
 
-Modules (one job each):
-    board         pyspiel game/state helpers, coordinates GTP <-> action <-> SGF, ASCII boards
-    record        the GameRecord dataclass shared by sgf, match and selfplay_data
-    sgf           SGF read/write with sgfmill (I/O)
-    gtp_client    a supervised GTP engine process (GNU Go or any argv)
-    gtp_engine    serve any agent over GTP on stdin/stdout (``pglab go gtp``)
-    gtp_state     the GTP engine's immutable position (validate, then apply)
-    match         the GTP/agent match referee and win-rate statistics
-    selfplay_data GNU Go self-play expert games as units of work -> position tables (I/O)
-    dataset       the position table (load, split, feature tensors)
-    features      AlphaGo-style input planes, vectorised numpy
-    networks      the policy CNN p_sigma (and p_rho) and a value net v_theta trunk
-    checkpoint    state_dict checkpoints (I/O, ``torch.load(weights_only=True)``)
-    train_sl      supervised training of p_sigma with 8-fold symmetry augmentation
-    rollout       the fast rollout policy p_pi (linear softmax over 3x3 patterns)
-    fast_board    an incremental Go board in numba with pyspiel's rules (strings, ko, superko, score)
-    fast_rollout  p_pi playouts on the compiled board (``FastRollout``: µs per move, for MCTS)
-    agents        random / rollout / SL agents: ``select_action(state) -> action``
-    env           a batched TorchRL self-play environment over pyspiel states
-    measure       accuracies, microseconds per move, win rates with CIs
-    selfplay      B self-play games at once through TorchRL (two networks, batched inference)
-    pool          the opponent pool of p_rho snapshots
-    rl            REINFORCE on self-play games (TorchRL ReinforceLoss, z = +-1)
-    rl_stage      stage go_rl as units: self-play chunks per iteration, the update chain
-    value_data    AlphaGo's one-position-per-game sets and the all-positions contrast
-    train_value   the value net's MSE regression and its game-clustered CI
-    value_stage   stage go_value as units: self-play chunks and the two fits
-    evaluators    priors and leaf values for the search ((1 - lambda) v + lambda z)
-    mcts          PUCT search with batched leaf evaluation (``MCTSAgent``)
-    elo           Bradley-Terry ratings with bootstrap CIs
-    tournament    the round robin as one unit per game (GNU Go through GTP)
-    tournament_reduce  games -> Elo, pair tables, win rates (stage go_eval)
+Sub-packages and their modules (one job each):
+
+rules/      the game itself
+    board             pyspiel game/state helpers, coordinates GTP <-> action <-> SGF, ASCII boards
+    fast_board        an incremental Go board in numba with pyspiel's rules (strings, ko, superko, score)
+    record            the GameRecord dataclass shared by sgf, match and expert_games
+    sgf               SGF read/write with sgfmill (I/O)
+
+models/     what is learned, and how it is stored
+    features          AlphaGo-style input planes, vectorised numpy
+    networks          the policy CNN p_sigma (and p_rho) and the value net v_theta
+    rollout_numpy     the fast rollout policy p_pi (linear softmax over 3x3 patterns): features, training,
+                      numpy playouts
+    rollout_compiled  the same p_pi played on the compiled board (``FastRollout``: µs per move, for MCTS)
+    checkpoint        state_dict checkpoints with a SHA-256 (I/O, ``torch.load(weights_only=True)``)
+
+search/     AlphaGo's tree search
+    evaluators        priors and leaf values for the search ((1 - lambda) v + lambda z)
+    mcts              PUCT search with batched leaf evaluation (``MCTSAgent``)
+
+play/       agents, engines, matches and the ladder
+    agents            random / rollout / SL agents: ``select_action(state) -> action``
+    gtp_client        a supervised GTP engine process (GNU Go or any argv)
+    gtp_engine        serve any agent over GTP on stdin/stdout (``pglab go gtp``)
+    gtp_state         the GTP engine's immutable position (validate, then apply)
+    match             the GTP/agent match referee and win-rate statistics
+    measure           accuracies, microseconds per move, win rates with CIs
+    elo               Bradley-Terry ratings with bootstrap CIs
+    tournament        the round robin as one unit per game (GNU Go through GTP), stage go_eval
+    tournament_reduce games -> Elo, pair tables, win rates (stage go_eval)
+
+training/   the data and the learning of the three phases
+    expert_games      GNU Go self-play "expert" games as units of work -> position tables (stage go_expert_data)
+    positions         the expert position table (load, split, feature tensors)
+    sl                supervised training of p_sigma with 8-fold symmetry augmentation
+    selfplay_env      a batched TorchRL self-play environment over pyspiel states
+    rl_selfplay       B RL self-play games at once through TorchRL (two networks, batched inference)
+    opponent_pool     the opponent pool of p_rho snapshots
+    rl                REINFORCE on self-play games (TorchRL ReinforceLoss, z = +-1)
+    rl_units          stage go_rl as units: self-play chunks per iteration, the update chain
+    value_data        AlphaGo's one-position-per-game sets and the all-positions contrast
+    value_fit         the value net's MSE regression and its game-clustered CI
+    value_units       stage go_value as units: self-play chunks and the two fits
 
 Importing this package has no side effects (no engine is started, nothing is read).
 """

@@ -1,0 +1,1 @@
+"""What is learned: input features, the policy and value networks, the rollout policy p_pi, checkpoints."""

@@ -1,0 +1,1 @@
+"""Agents, GTP client and engine, matches, the tournament and its Elo ladder."""

@@ -1,0 +1,310 @@
+"""A round-robin tournament of Go agents and GNU Go levels, one unit of work per game.
+
+AlphaGo's evaluation (Silver et al. 2016, Methods "Evaluation"; Extended
+Data Table 7) rated its variants and other programs by a Bradley-Terry fit
+to tournament games. Here every pair of entrants plays ``games_per_pair``
+games with colours alternating (game k of a pair: the first-named entrant is
+Black for even k); GNU Go plays through GTP with its random seed set per game,
+so its games differ.
+
+* plan (:func:`plan_games`): one unit per game, key
+  ``game/<index:05d>/<black>-vs-<white>``; its arguments are the game's own
+  :class:`Setup` (its two entrants and the checkpoints they load, which the
+  unit also ``reads``), so the unit fingerprint covers everything that
+  decides the game, the networks' weights included;
+* unit (:func:`play_tournament_game`): a pure function of the setup and the
+  job; the seed comes from (seed, game index) alone, models and GNU Go
+  engines are per-worker caches (engines reset and reseeded every game), so a
+  game never depends on the worker or on the games played before it;
+* reduce: :mod:`pglab.go.play.tournament_reduce` (Elo, win rates, tables).
+
+Entrants are plain dicts: ``{"kind": random | rollout | sl | rl | mcts |
+gnugo, ...}`` with ``level`` for GNU Go and ``lam`` / ``prior`` (``sl`` or
+``uniform``) / ``simulations`` for MCTS. Finished games are scored by GNU
+Go's ``final_score`` (dead stones removed) on a separate scorer engine.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pglab.executor import cached
+from pglab.units import StageWork, Unit, file_digest
+
+from pglab.go.rules.record import GameRecord
+
+AGENT_KINDS = ("random", "rollout", "sl", "rl", "mcts", "gnugo")
+
+
+def mcts_name(lam: float) -> str:
+    """'mcts_lambda_0', 'mcts_lambda_0.5', 'mcts_lambda_1' (the metric names of the issue)."""
+    return f"mcts_lambda_{float(lam):g}"
+
+
+@dataclass(frozen=True)
+class Job:
+    index: int
+    black: str
+    white: str
+    seed: int
+
+
+@dataclass
+class Setup:
+    """What a game needs to build its players (picklable; a unit's argument, so its fingerprint)."""
+
+    entrants: dict[str, dict]
+    checkpoints: dict[str, str]
+    board_size: int = 9
+    komi: float = 7.5
+    mcts: dict = field(default_factory=dict)      # MCTSConfig kwargs shared by all MCTS entrants
+    policy_sampling: bool = True                  # p_sigma / p_rho sample their moves (AlphaGo's evaluation)
+    scorer_level: int = 1
+    rollout_impl: str = "numpy"                   # "numpy": rollout.playout_batch; "fast": fast_rollout.FastRollout
+    gtp_timeout: float = 60.0
+
+    def for_game(self, job: Job) -> Setup:
+        """Only what decides ``job``: its two entrants, the checkpoints they load, MCTS settings if searched.
+
+        A unit's fingerprint then changes when something its game uses
+        changes, not when another entrant is added or retrained.
+        """
+        names = (job.black, job.white)
+        used = set().union(*(models_of(self.entrants[n]) for n in names))
+        searched = any(self.entrants[n]["kind"] == "mcts" for n in names)
+        return dataclasses.replace(self, entrants={n: self.entrants[n] for n in names},
+                                   checkpoints={k: v for k, v in self.checkpoints.items() if k in used},
+                                   mcts=dict(self.mcts) if searched else {})
+
+
+def models_of(entrant: dict) -> set[str]:
+    """The checkpoints (keys of go_eval.checkpoints) an entrant loads."""
+    kind = entrant["kind"]
+    if kind in ("rollout", "sl", "rl"):
+        return {kind}
+    if kind != "mcts":
+        return set()
+    lam = float(entrant.get("lam", 0.5))
+    return (({"sl"} if entrant.get("prior", "sl") == "sl" else set()) | ({"value"} if lam < 1 else set())
+            | ({"rollout"} if lam > 0 else set()))
+
+
+def entrants(p: dict) -> dict[str, dict]:
+    """The entrants of the go_eval section ``p``: the policies, one MCTS per λ, GNU Go per level."""
+    out = {name: {"kind": name} for name in p["policies"]}
+    for lam in p["lambdas"]:
+        out[mcts_name(lam)] = {"kind": "mcts", "lam": float(lam), "prior": "sl"}
+    for level in sorted(p["gnugo_levels"]):
+        out[f"gnugo_l{level}"] = {"kind": "gnugo", "level": int(level)}
+    return out
+
+
+def needed_checkpoints(p: dict) -> dict[str, str]:
+    """Only the checkpoints some entrant loads (the driver checks they exist before any game)."""
+    use = set().union(*(models_of(e) for e in entrants(p).values()))
+    return {k: v for k, v in p["checkpoints"].items() if k in use}
+
+
+def setup_from_params(p: dict, board_size: int, komi: float, root: str | Path = ".") -> Setup:
+    """The tournament's Setup: checkpoint paths resolved under ``root``, GNU Go's lowest level scores."""
+    return Setup(entrants=entrants(p), checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
+                 board_size=board_size, komi=komi, mcts=dict(p["mcts"]), policy_sampling=p["policy_sampling"],
+                 scorer_level=min(p["gnugo_levels"]), rollout_impl=p["rollout_impl"])
+
+
+def schedule(names: Sequence[str], games_per_pair: int, seed: int,
+             skip: Sequence[Sequence[str]] = ()) -> list[Job]:
+    """Round robin: every unordered pair (minus ``skip``) plays ``games_per_pair`` games, colours alternating."""
+    from pglab.go.training.expert_games import game_seed
+
+    if games_per_pair < 1:
+        raise ValueError(f"games_per_pair must be >= 1, got {games_per_pair}")
+    skipped = {frozenset(p) for p in skip}
+    jobs = []
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            if frozenset((names[a], names[b])) in skipped:
+                continue
+            for k in range(games_per_pair):
+                black, white = (names[a], names[b]) if k % 2 == 0 else (names[b], names[a])
+                index = len(jobs)
+                jobs.append(Job(index, black, white, game_seed(seed, index)))
+    return jobs
+
+
+def cost(setup: Setup, job: Job) -> float:
+    """A rough relative cost: the plan puts the slow (MCTS) games first, so no worker idles at the end."""
+    def one(name):
+        e = setup.entrants[name]
+        if e["kind"] != "mcts":
+            return 1.0
+        sims = e.get("simulations", setup.mcts.get("simulations", 1))
+        return 1.0 + sims * (5.0 if e.get("lam", 0.5) > 0 else 1.0)
+    return one(job.black) + one(job.white)
+
+
+# ---------------------------------------------------------- in the workers
+def _model(setup: Setup, key: str):
+    """The network of checkpoint ``key``, loaded once per worker and content (a retrained file reloads)."""
+    from pglab.go.models.checkpoint import load_model
+
+    path = setup.checkpoints.get(key)
+    if not path:
+        raise ValueError(f"no checkpoint given for {key!r}")
+    return cached(("model", path, file_digest(path)), lambda: load_model(path))
+
+
+def _engine(setup: Setup, level: int, role: str):
+    """This worker's GNU Go at ``level`` for ``role`` ("player" or "scorer"), reset for a new game.
+
+    GNU Go reseeds its generator before every move, so after ``new_game``
+    and ``set_random_seed`` its moves depend on the position and the seed
+    only, not on the games the engine played before.
+    """
+    from pglab.go.play.gtp_client import GtpClient
+
+    key = ("gnugo", int(level), setup.board_size, float(setup.komi), setup.gtp_timeout, role)
+    client = cached(key, lambda: GtpClient.gnugo(level=level, board_size=setup.board_size, komi=setup.komi,
+                                                 timeout=setup.gtp_timeout))
+    client.new_game(setup.board_size, setup.komi)
+    return client
+
+
+def _playout_many(setup: Setup):
+    """The batched playout of p_pi used by the MCTS rollouts (None: the numpy ``playout_batch``)."""
+    if setup.rollout_impl == "numpy":
+        return None
+    from pglab.go.models.rollout_compiled import FastRollout  # the compiled rollout of branch gofast
+
+    path = setup.checkpoints["rollout"]
+    fast = cached(("fast_rollout", path, file_digest(path), float(setup.komi)),
+                  lambda: FastRollout.from_checkpoint(path, komi=setup.komi))
+    return fast.playout_many
+
+
+def make_player(setup: Setup, name: str, seed: int):
+    """The Player for entrant ``name`` in this worker (a fresh agent per game, cached models and engines)."""
+    from pglab.go.play.agents import RandomAgent, RolloutAgent, SLAgent
+    from pglab.go.play.match import AgentPlayer, GtpPlayer
+    from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
+
+    e = setup.entrants[name]
+    kind = e["kind"]
+    if kind == "gnugo":
+        client = _engine(setup, int(e["level"]), "player")
+        client.set_random_seed(seed)
+        return GtpPlayer(client, name)
+    if kind == "random":
+        agent = RandomAgent(seed)
+    elif kind == "rollout":
+        agent = RolloutAgent(_model(setup, "rollout"), seed)
+    elif kind in ("sl", "rl"):
+        agent = SLAgent(_model(setup, kind), seed, greedy=not setup.policy_sampling, name=name)
+    elif kind == "mcts":
+        cfg = MCTSConfig(**{**setup.mcts, **({"simulations": e["simulations"]} if "simulations" in e else {})})
+        lam = float(e.get("lam", 0.5))
+        prior = _model(setup, "sl") if e.get("prior", "sl") == "sl" else None
+        fast = _playout_many(setup) if lam > 0 else None
+        agent = MCTSAgent(build_mcts(prior, _model(setup, "value") if lam < 1 else None,
+                                     _model(setup, "rollout") if lam > 0 and fast is None else None, lam, cfg, seed,
+                                     playout_many=fast), name=name)
+    else:
+        raise ValueError(f"unknown entrant kind {kind!r}: expected one of {', '.join(AGENT_KINDS)}")
+    player = AgentPlayer(agent)
+    player.name = name
+    return player
+
+
+class _Timed:
+    """A Player wrapper that adds up the seconds spent choosing moves (and MCTS simulations)."""
+
+    def __init__(self, player):
+        self.player, self.name, self.seconds, self.cpu_seconds = player, player.name, 0.0, 0.0
+
+    def new_game(self, board_size, komi):
+        self.player.new_game(board_size, komi)
+
+    def genmove(self, color):
+        t, c = time.perf_counter(), time.process_time()  # CPU time: this process only (not GNU Go's)
+        try:
+            return self.player.genmove(color)
+        finally:
+            self.seconds += time.perf_counter() - t
+            self.cpu_seconds += time.process_time() - c
+
+    def play(self, color, action):
+        self.player.play(color, action)
+
+    @property
+    def simulations(self) -> int:
+        mcts = getattr(getattr(self.player, "agent", None), "mcts", None)
+        return mcts.simulations_run if mcts is not None else 0
+
+
+def play_tournament_game(setup: Setup, job: Job) -> GameRecord:
+    """The unit of go_eval: play ``job``; the record's info holds seed, times and simulations."""
+    from pglab.go.play.match import play_game
+
+    start = time.perf_counter()
+    black = _Timed(make_player(setup, job.black, job.seed))
+    white = _Timed(make_player(setup, job.white, job.seed + 1))
+    scorer = _engine(setup, setup.scorer_level, "scorer")
+    scorer.set_random_seed(job.seed)
+    record = play_game(black, white, setup.board_size, setup.komi, scorer=scorer)
+    record.info.update(index=job.index, seed=job.seed, seconds=round(time.perf_counter() - start, 3),
+                       black_seconds=round(black.seconds, 3), white_seconds=round(white.seconds, 3),
+                       black_cpu_seconds=round(black.cpu_seconds, 3), white_cpu_seconds=round(white.cpu_seconds, 3),
+                       black_sims=black.simulations, white_sims=white.simulations,
+                       black_moves=(len(record.moves) + 1) // 2, white_moves=len(record.moves) // 2)
+    return record
+
+
+# ---------------------------------------------------------------- the plan
+def unit_key(job: Job) -> str:
+    return f"game/{job.index:05d}/{job.black}-vs-{job.white}"
+
+
+def plan_games(setup: Setup, jobs: Sequence[Job]) -> list[Unit]:
+    """One unit per game, the slow (MCTS) games first; each reads the checkpoints its players load."""
+    from pglab.go.play.gtp_client import find_gnugo
+
+    find_gnugo()  # fail before any game with the install hint
+    units = []
+    for job in sorted(jobs, key=lambda j: -cost(setup, j)):
+        game_setup = setup.for_game(job)
+        units.append(Unit(unit_key(job), play_tournament_game, (game_setup, job),
+                          reads=tuple(sorted(game_setup.checkpoints.values())),
+                          meta={"index": job.index, "black": job.black, "white": job.white}))
+    return units
+
+
+def work(params: dict) -> StageWork:
+    """The units go_eval plans for ``params`` (the full merged params): one per scheduled game."""
+    from pglab.config.go_eval_schema import entrant_names
+
+    p = params["go_eval"]
+    names = entrant_names(p)
+    jobs = schedule(names, p["games_per_pair"], params["seed"], p["skip_pairs"])
+    # a game's cost: MCTS simulations per move for each searching player, ~1 for the others
+    mcts = {n for n in names if n.startswith("mcts_lambda_")}
+    per_game = [sum(p["mcts"]["simulations"] if name in mcts else 1 for name in (job.black, job.white))
+                for job in jobs]
+    return StageWork({"game": len(jobs)}, size_by_kind={"game": sum(per_game) / max(1, len(jobs))})
+
+
+def sgf_name(job: Job) -> str:
+    return f"game_{job.index:04d}_{job.black}_vs_{job.white}.sgf"
+
+
+def score_of(record: GameRecord, name: str) -> float:
+    """1 if ``name`` won the game, 0 if it lost, ½ for a draw or no result."""
+    from pglab.go.rules.board import BLACK, WHITE
+
+    color = BLACK if record.black == name else WHITE if record.white == name else None
+    if color is None:
+        raise ValueError(f"{name} did not play this game")
+    w = record.winner
+    return 0.5 if w == 0 else float(w == color)

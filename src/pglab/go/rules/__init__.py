@@ -1,0 +1,1 @@
+"""The rules of Go: pyspiel helpers, the compiled board, game records and SGF (see ``pglab.go``)."""

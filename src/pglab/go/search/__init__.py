@@ -1,0 +1,1 @@
+"""AlphaGo's search: PUCT MCTS and its priors and leaf evaluators."""

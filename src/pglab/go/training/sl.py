@@ -1,0 +1,151 @@
+"""Supervised learning of the SL policy network p_sigma (Silver et al. 2016, Methods).
+
+Stochastic gradient ascent on the log likelihood of the expert move,
+    Δσ ∝ ∂ log p_σ(a | s) / ∂σ,
+with each minibatch position transformed by one of the 8 symmetries of the
+board (AlphaGo augmented its KGS data with all 8 reflections and rotations).
+Adam with a one-cycle learning-rate schedule replaces AlphaGo's plain SGD (it
+reaches the same accuracy in far fewer steps on a CPU budget). Pure: no
+logging or file I/O; per-epoch metrics are yielded to the caller.
+
+Data: ``x`` uint8 (n, C, N, N) planes from ``features.encode_batch`` and
+``y`` int (n,) actions (pass = N*N).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import torch
+from torch import nn
+
+from pglab.go.models.networks import PolicyNet
+
+
+@dataclass
+class SLConfig:
+    filters: int = 64
+    """convolution filters per layer (AlphaGo: 192)"""
+    layers: int = 6
+    """convolution layers including the 1x1 output (AlphaGo: 13)"""
+    first_kernel: int = 5
+    epochs: int = 4
+    batch_size: int = 256
+    lr: float = 3e-3
+    """peak learning rate of the one-cycle schedule"""
+    weight_decay: float = 1e-4
+    symmetries: bool = True
+    """augment each minibatch with a random one of the 8 board symmetries"""
+    max_seconds: float | None = None
+    """stop at the end of the batch that passes this wall time (None: no limit)"""
+    seed: int = 0
+
+
+@lru_cache(maxsize=32)
+def symmetry_permutations(board_size: int) -> np.ndarray:
+    """(8, N*N + 1) action maps: perm[k][a] is action a under symmetry k (pass fixed).
+
+    Symmetry k applies ``torch.rot90(x, k % 4, dims=(-2, -1))`` then, for k >= 4,
+    a flip of the last axis, matching ``apply_symmetry``.
+    """
+    n = board_size
+    grid = torch.arange(n * n).reshape(1, 1, n, n)
+    perms = np.empty((8, n * n + 1), dtype=np.int64)
+    for k in range(8):
+        moved = apply_symmetry(grid, k).reshape(-1).numpy()  # moved[new] = old
+        perms[k, moved] = np.arange(n * n)
+        perms[k, n * n] = n * n
+    return perms
+
+
+def apply_symmetry(x: torch.Tensor, k: int) -> torch.Tensor:
+    """Symmetry k in 0..7 of planes (..., N, N)."""
+    y = torch.rot90(x, k % 4, dims=(-2, -1))
+    return torch.flip(y, dims=(-1,)) if k >= 4 else y
+
+
+def augment(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each example of the batch under its own random symmetry."""
+    perms = torch.from_numpy(symmetry_permutations(x.shape[-1]))
+    ks = torch.randint(0, 8, (x.shape[0],), generator=generator)
+    x_out, y_out = torch.empty_like(x), torch.empty_like(y)
+    for k in range(8):
+        idx = (ks == k).nonzero().squeeze(1)
+        if len(idx):
+            x_out[idx] = apply_symmetry(x[idx], k)
+            y_out[idx] = perms[k][y[idx]]
+    return x_out, y_out
+
+
+def evaluate(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int = 1024) -> tuple[float, float]:
+    """(top-1 accuracy, mean cross-entropy) of ``net`` on planes x and moves y."""
+    net.eval()
+    correct, loss = 0, 0.0
+    with torch.inference_mode():
+        for i in range(0, len(y), batch_size):
+            xb = torch.from_numpy(x[i:i + batch_size]).float()
+            yb = torch.from_numpy(np.asarray(y[i:i + batch_size], dtype=np.int64))
+            z = net(xb)
+            loss += float(nn.functional.cross_entropy(z, yb, reduction="sum"))
+            correct += int((z.argmax(1) == yb).sum())
+    return correct / max(1, len(y)), loss / max(1, len(y))
+
+
+def fit_sl(net: nn.Module, x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
+           config: SLConfig) -> Iterator[dict]:
+    """Train ``net`` in place; yield {epoch, train_loss, train_accuracy, test_loss,
+    test_accuracy, seconds, examples} after every epoch."""
+    if len(y_train) == 0 or len(y_test) == 0:
+        raise ValueError("need non-empty train and test sets")
+    if x_train.shape[0] != len(y_train) or x_test.shape[0] != len(y_test):
+        raise ValueError("x and y must have the same number of positions")
+    if config.epochs < 1 or config.batch_size < 1 or config.lr <= 0:
+        raise ValueError(f"invalid SLConfig {config}: epochs, batch_size >= 1 and lr > 0 needed")
+    gen = torch.Generator().manual_seed(config.seed)
+    xt = torch.from_numpy(np.ascontiguousarray(x_train))
+    yt = torch.from_numpy(np.asarray(y_train, dtype=np.int64))
+    steps = config.epochs * ((len(yt) + config.batch_size - 1) // config.batch_size)
+    opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=config.lr, total_steps=steps)
+    start, seen = time.perf_counter(), 0
+    for epoch in range(1, config.epochs + 1):
+        net.train()
+        total, correct, count = 0.0, 0, 0
+        out_of_time = False
+        for idx in torch.randperm(len(yt), generator=gen).split(config.batch_size):
+            xb, yb = xt[idx].float(), yt[idx]
+            if config.symmetries:
+                xb, yb = augment(xb, yb, gen)
+            z = net(xb)
+            loss = nn.functional.cross_entropy(z, yb)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            total += loss.item() * len(yb)
+            correct += int((z.argmax(1) == yb).sum())
+            count += len(yb)
+            if config.max_seconds is not None and time.perf_counter() - start > config.max_seconds:
+                out_of_time = True
+                break
+        seen += count
+        test_acc, test_loss = evaluate(net, x_test, y_test)
+        yield {"epoch": epoch, "train_loss": total / count, "train_accuracy": correct / count,
+               "test_loss": test_loss, "test_accuracy": test_acc,
+               "seconds": time.perf_counter() - start, "examples": seen}
+        if out_of_time:
+            return
+
+
+def train_sl(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
+             config: SLConfig | None = None) -> tuple[PolicyNet, list[dict]]:
+    """A new p_sigma trained on the expert moves; returns it and the per-epoch metrics."""
+    config = config or SLConfig()
+    torch.manual_seed(config.seed)
+    net = PolicyNet(board_size=x_train.shape[-1], in_planes=x_train.shape[1], filters=config.filters,
+                    layers=config.layers, first_kernel=config.first_kernel)
+    history = list(fit_sl(net, x_train, y_train, x_test, y_test, config))
+    return net.eval(), history

@@ -1,0 +1,151 @@
+"""Training data for the value network v_theta (Silver et al. 2016, Methods "Reinforcement learning of value networks").
+
+AlphaGo's scheme, one position per game: draw U ~ unif{1, ..., U_max}; moves
+1 .. U-1 are sampled from p_sigma, move U is a uniform random legal move,
+moves U+1 .. end are sampled from p_rho; the single training pair is
+(s_{U+1}, z_{U+1}), the position after the random move and the final outcome
+z = ±1 from the view of **the player to move in s_{U+1}** (Tromp-Taylor area
+score with komi, OpenSpiel's result). Successive positions of one game differ
+by one stone and share the outcome, so training on all of them lets the
+network memorise games (AlphaGo: MSE 0.19 train / 0.37 test on all KGS
+positions vs 0.226 / 0.234 on one position per self-play game).
+
+The contrast set keeps *all* positions of fewer games of the same generator,
+cut to the same number of positions (the first ones in game order). Both sets are split train/test by game.
+A game that ends before move U (both players passed) yields no position and is
+counted in ``dropped``.
+
+In plies from 0: plies < U-1 by p_sigma, ply U-1 random, plies >= U by p_rho;
+the sample is the observation at ply U (``ply`` key of the env).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from pglab.go.training.rl_selfplay import RANDOM, HistoryGoEnv, MixedPolicy, game_results, live_steps, outcome_for_mover, play
+
+
+@dataclass
+class ValueSet:
+    """Positions (planes uint8 (M, C, N, N)), outcomes z (M,) for the player to move, the game of each."""
+
+    planes: np.ndarray
+    z: np.ndarray
+    game: np.ndarray
+    ply: np.ndarray
+    dropped: int = 0
+    games_played: int = 0
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.z)
+
+    def subset(self, rows: np.ndarray) -> "ValueSet":
+        return ValueSet(self.planes[rows], self.z[rows], self.game[rows], self.ply[rows])
+
+    def split_by_game(self, test_fraction: float, seed: int) -> tuple["ValueSet", "ValueSet"]:
+        """Train/test by game (no game straddles the split); about ``test_fraction`` of the positions in test."""
+        games = np.unique(self.game)
+        if len(games) < 2:
+            raise ValueError(f"a split by game needs at least 2 games, got {len(games)}: play more games")
+        rng = np.random.default_rng(seed)
+        rng.shuffle(games)
+        counts = {g: int(c) for g, c in zip(*np.unique(self.game, return_counts=True))}
+        test, n_test = set(), 0
+        for g in games:
+            if n_test >= test_fraction * len(self) or len(test) == len(games) - 1:
+                break
+            test.add(int(g))
+            n_test += counts[int(g)]
+        is_test = np.isin(self.game, list(test))
+        return self.subset(np.flatnonzero(~is_test)), self.subset(np.flatnonzero(is_test))
+
+
+def _assign_scheme(u: torch.Tensor):
+    """Network per game at each step: 1 (p_sigma) before ply U-1, random at U-1, 0 (p_rho) after."""
+    def assign(td):
+        ply = td["ply"][:, 0]
+        return torch.where(ply < u - 1, 1, torch.where(ply == u - 1, RANDOM, 0)).to(torch.int64)
+    return assign
+
+
+def play_scheme_batch(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
+                      seed: int, bins: int = 4):
+    """``games`` games of the AlphaGo scheme at once: (rollout td, U (B,), z (B, T) for the mover)."""
+    gen = torch.Generator().manual_seed(seed)
+    u = torch.randint(1, u_max + 1, (games,), generator=gen)
+    env = HistoryGoEnv(games, board_size, komi, history=bins)
+    td = play(env, MixedPolicy(env, [rho, sigma], _assign_scheme(u), gen, bins))
+    winner, _ = game_results(td)
+    return td, u, outcome_for_mover(td, winner)
+
+
+def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
+                 seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+    """One position s_{U+1} per game of ``games`` games played at once (fewer if some end before U).
+
+    Games are numbered ``first_game``, ``first_game + 1``, ... (their index in the whole set).
+    """
+    planes, z, game, ply, dropped = [], [], [], [], 0
+    td, u, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(td)
+    for i in range(games):
+        t = int(u[i])
+        if t >= td.shape[1] or not bool(live[i, t]):
+            dropped += 1
+            continue
+        planes.append(td["planes"][i, t].numpy())
+        z.append(float(zt[i, t]))
+        game.append(first_game + i)
+        ply.append(t)
+    return ValueSet(_stack(planes, board_size, bins), np.asarray(z, np.float32), np.asarray(game, np.int64),
+                    np.asarray(ply, np.int64), dropped=dropped, games_played=games)
+
+
+def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
+                  seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+    """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
+    planes, z, game, ply = [], [], [], []
+    td, _, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(td)
+    for i in range(games):
+        steps = np.flatnonzero(live[i].numpy())
+        planes.append(td["planes"][i, steps].numpy())
+        z.append(zt[i, steps].numpy())
+        game.append(np.full(steps.size, first_game + i, dtype=np.int64))
+        ply.append(steps)
+    return ValueSet(np.concatenate(planes), np.concatenate(z).astype(np.float32), np.concatenate(game),
+                    np.concatenate(ply).astype(np.int64), games_played=games)
+
+
+def concatenate(parts: list[ValueSet]) -> ValueSet:
+    """The parts one after another (chunks in game order): positions, dropped and played games add up."""
+    return ValueSet(np.concatenate([p.planes for p in parts]), np.concatenate([p.z for p in parts]),
+                    np.concatenate([p.game for p in parts]), np.concatenate([p.ply for p in parts]),
+                    dropped=sum(p.dropped for p in parts), games_played=sum(p.games_played for p in parts))
+
+
+def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
+    """The first ``n_positions`` positions in game order: whole games, the last one cut short.
+
+    The all-positions set is played in fixed chunks planned ahead; cutting by
+    game order (never by which chunk finished first) keeps it the same set on
+    any executor. ``games_used`` counts the games that contribute a position.
+    """
+    if len(s) < n_positions:
+        raise ValueError(f"{len(s)} positions, {n_positions} needed: play more games")
+    cut = s.subset(np.arange(n_positions))
+    return ValueSet(cut.planes, cut.z, cut.game, cut.ply, games_played=s.games_played,
+                    info={"games_used": int(len(np.unique(cut.game)))})
+
+
+def _stack(planes: list, board_size: int, bins: int) -> np.ndarray:
+    from pglab.go.models.features import num_planes
+
+    if planes:
+        return np.stack(planes)
+    return np.zeros((0, num_planes(bins), board_size, board_size), dtype=np.uint8)

@@ -1,0 +1,105 @@
+"""Regression of the value network v_theta(s) on self-play outcomes (Silver et al. 2016, Eq. 3).
+
+    Delta theta  ∝  (z - v_theta(s)) grad_theta v_theta(s),
+
+i.e. minimising the mean squared error between v_theta(s) in [-1, 1] (tanh)
+and the outcome z = ±1 for the player to move in s. AdamW with weight decay,
+minibatches under a random one of the 8 board symmetries (as for p_sigma).
+Train and test MSE are measured on the whole sets after every epoch, in eval
+mode, so the per-epoch curves show the overfitting gap.  The final MSEs get
+95% intervals from a standard error clustered by game (``clustered_mse``).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from pglab.go.training.sl import apply_symmetry
+
+
+@dataclass
+class ValueConfig:
+    """The training schedule (the net's size is ``networks.ValueNet``'s)."""
+
+    epochs: int = 8
+    """passes over the training positions (no early stopping: the curves show the overfitting)"""
+    batch_size: int = 128
+    lr: float = 1e-3
+    """AdamW step size"""
+    weight_decay: float = 1e-4
+    symmetries: bool = True
+    """a random one of the 8 board symmetries per position and batch"""
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0 or self.weight_decay < 0:
+            raise ValueError(f"invalid ValueConfig {self}: epochs, batch_size >= 1, lr > 0, weight_decay >= 0 needed")
+
+
+def mse(net: nn.Module, x: np.ndarray, z: np.ndarray, batch_size: int = 1024) -> float:
+    """Mean of (z - v(s))^2 over the set."""
+    net.eval()
+    total = 0.0
+    with torch.inference_mode():
+        for i in range(0, len(z), batch_size):
+            v = net(torch.from_numpy(x[i:i + batch_size]).float())
+            total += float(((torch.from_numpy(z[i:i + batch_size]) - v) ** 2).sum())
+    return total / max(1, len(z))
+
+
+def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    ks = torch.randint(0, 8, (x.shape[0],), generator=generator)
+    out = torch.empty_like(x)
+    for k in range(8):
+        idx = (ks == k).nonzero().squeeze(1)
+        if len(idx):
+            out[idx] = apply_symmetry(x[idx], k)
+    return out
+
+
+def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: np.ndarray, z_test: np.ndarray,
+              config: ValueConfig) -> Iterator[dict]:
+    """Train ``net`` in place; yield {epoch, train_mse, test_mse, seconds} after every epoch."""
+    if len(z_train) == 0 or len(z_test) == 0:
+        raise ValueError("need non-empty train and test sets")
+    gen = torch.Generator().manual_seed(config.seed)
+    xt, zt = torch.from_numpy(np.ascontiguousarray(x_train)), torch.from_numpy(np.asarray(z_train, np.float32))
+    opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    start = time.perf_counter()
+    for epoch in range(1, config.epochs + 1):
+        net.train()
+        for idx in torch.randperm(len(zt), generator=gen).split(config.batch_size):
+            xb = xt[idx].float()
+            if config.symmetries:
+                xb = _augment(xb, gen)
+            loss = ((zt[idx] - net(xb)) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        yield {"epoch": epoch, "train_mse": mse(net, x_train, z_train), "test_mse": mse(net, x_test, z_test),
+               "seconds": time.perf_counter() - start}
+
+
+def clustered_mse(net: nn.Module, planes: np.ndarray, z: np.ndarray, game: np.ndarray, batch_size: int = 1024) -> dict:
+    """MSE with a 95% CI from the game-clustered standard error.
+
+    Positions of one game share its outcome, so their squared errors e_j are
+    not independent; with G games, S_g the sum of e_j over game g, n_g its
+    positions and m the mean over all n positions, the cluster-robust standard
+    error of m is  sqrt(G / (G - 1) * sum_g (S_g - m n_g)^2) / n  (NaN for G = 1).
+    """
+    with torch.inference_mode():
+        v = torch.cat([net(torch.from_numpy(planes[i:i + batch_size]).float()) for i in range(0, len(z), batch_size)])
+    err = (torch.from_numpy(z) - v).numpy().astype(np.float64) ** 2
+    m = float(err.mean())
+    games, inv = np.unique(game, return_inverse=True)
+    g = len(games)
+    sums = np.bincount(inv, weights=err)
+    sizes = np.bincount(inv).astype(np.float64)
+    se = float(np.sqrt(g / max(1, g - 1) * np.sum((sums - m * sizes) ** 2)) / len(err)) if g > 1 else float("nan")
+    return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "positions": len(err), "games": g}
