@@ -7,6 +7,7 @@ rather than refused (its Fisher matrix checked against sampled scores).
 
 from __future__ import annotations
 
+import argparse
 import io
 import json
 import os
@@ -58,6 +59,24 @@ def test_the_cli_lists_every_env_and_agent():
 
     text = build_parser().format_help() + build_parser()._subparsers._group_actions[0].choices["go"].format_help()
     assert all(agent in text for agent in AGENT_KINDS)
+
+
+def _every_parser(parser):
+    """The parser and all its sub-parsers, depth first."""
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _every_parser(sub)
+
+
+def test_every_help_is_plain_text():
+    """--help is read in a terminal: no reStructuredText markup from the docstrings it is built from."""
+    from pglab.cli import build_parser
+
+    for parser in _every_parser(build_parser()):
+        text = parser.format_help()
+        assert "``" not in text and ":func:" not in text and ":class:" not in text, (parser.prog, text)
 
 
 # ---------------------------------------------------------------- exact and estimate, each env

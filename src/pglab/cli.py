@@ -1,4 +1,4 @@
-"""``pglab``: the command line of the workbench (every command has --help).
+"""pglab: the command line of the workbench (every command has --help).
 
     pglab exact     --env short_corridor --theta 0 0.5      exact J and grad J
     pglab estimate  --env short_corridor --estimator reinforce_baseline --episodes 100
@@ -7,7 +7,7 @@
     pglab plan      --profile paper --workers 2 16 128       units and wall time per stage on N workers
     pglab go gtp    --agent sl --checkpoint sl.pt            any Go agent as a GTP engine
 
-A bad argument or a damaged file is answered with one line ``error: ...`` (exit 1 or 2).
+A bad argument or a damaged file is answered with one line "error: ..." (exit 1 or 2).
 """
 
 from __future__ import annotations
