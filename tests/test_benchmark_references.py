@@ -8,17 +8,12 @@ dropped the baseline would fail here).  Fixed seeds; 4.5 sigma over the ~50
 comparisons is a false alarm with probability < 1e-3.
 """
 
-import sys
-from pathlib import Path
-
 import pytest
 import torch
 
 from pglab.estimators import estimate
+from pglab.estimators.reference import pure_torch_estimator, pure_torch_rollouts
 from pglab.mdp import library
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from gradient_throughput import pure_torch_estimator, pure_torch_rollouts  # noqa: E402
 
 K, N = 400, 8
 
