@@ -168,21 +168,3 @@ def test_driver_rejects_bad_params_before_any_simulation(tmp_path, capsys):
 
 SMALLER = {"evaluations": 32,  # kohl_stone: 2 iterations of 15; hill_climb: 2 of 16
            "search": {**GAIT["search"], "final_repeats": 4}, "filmstrip": {"frames": 1, "width": 64, "height": 48}}
-
-
-@pytest.mark.slow
-def test_serial_and_two_process_workers_write_the_same_metrics(tmp_path):
-    serial, pool = tmp_path / "serial", tmp_path / "processes"
-    for directory in (serial, pool):
-        write_params(directory, **SMALLER)
-    assert run_in_process(serial, PGLAB_EXECUTOR="serial") == 0
-    assert run_in_process(pool, PGLAB_EXECUTOR="processes", PGLAB_WORKERS="2") == 0
-    by_serial, by_pool = metrics(serial), metrics(pool)
-    assert (by_serial["run"]["executor"], by_pool["run"]["executor"], by_pool["run"]["workers"]) == \
-        ("serial", "processes", 2)
-    assert by_pool["run"]["units"]["computed"] == 4
-    assert by_serial["headline"] == by_pool["headline"]
-    assert by_serial["results"] == by_pool["results"]
-    for name in ("curves", "params"):
-        assert (serial / "plots" / "gait" / f"{name}.csv").read_text() == \
-            (pool / "plots" / "gait" / f"{name}.csv").read_text()

@@ -176,25 +176,6 @@ def _run_small_study(directory, monkeypatch, section=SMALL_STUDY, **env):
     return metrics(directory, "gradient_study")
 
 
-@pytest.mark.slow  # two spawned workers import torch: ~25 s on a busy machine
-def test_driver_writes_the_same_metrics_on_one_or_two_worker_processes(tmp_path, monkeypatch):
-    serial = _run_small_study(tmp_path / "serial", monkeypatch, PGLAB_EXECUTOR="serial")
-    pooled = _run_small_study(tmp_path / "pool", monkeypatch, PGLAB_EXECUTOR="processes", PGLAB_WORKERS="2")
-    assert pooled["run"]["executor"] == "processes" and pooled["run"]["workers"] == 2
-    assert serial["run"]["units"]["computed"] == pooled["run"]["units"]["computed"] == 6
-    assert pooled["headline"] == serial["headline"] and pooled["results"] == serial["results"]
-    assert set(serial["headline"]["baseline_variance_ratio"]) == {"short_corridor", "g"}
-    for name in ("quality", "ratios"):
-        path = f"plots/gradient_study/{name}.csv"
-        assert (tmp_path / "pool" / path).read_text() == (tmp_path / "serial" / path).read_text()
-    import numpy as np
-
-    with np.load(tmp_path / "serial" / "data/gradient_study/estimates.npz") as a, \
-            np.load(tmp_path / "pool" / "data/gradient_study/estimates.npz") as b:
-        assert sorted(a.files) == sorted(b.files) and len(a.files) == 6
-        assert all(np.array_equal(a[k], b[k]) for k in a.files)
-
-
 def test_a_rerun_reuses_every_stored_cell_and_a_new_budget_computes_only_its_cells(tmp_path, monkeypatch):
     first = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
     again = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")

@@ -6,7 +6,6 @@ metrics; one or two worker processes write the same metrics too.
 
 from pathlib import Path
 
-import pytest
 import yaml
 
 from pglab.config.learning_schema import LEARNING
@@ -90,15 +89,3 @@ def test_a_rerun_reuses_every_stored_unit_and_writes_the_same_metrics(tmp_path, 
     section["curves"]["bootstrap"] = 200
     rebooted = _run_small(tmp_path, monkeypatch, section, PGLAB_EXECUTOR="serial")
     assert rebooted["run"]["units"]["resumed"] == PLANNED and rebooted["results"]["curves"] == first["results"]["curves"]
-
-
-@pytest.mark.slow  # two spawned workers import torch, TorchRL and MuJoCo: ~30 s on a busy machine
-def test_one_or_two_worker_processes_write_the_same_metrics(tmp_path, monkeypatch):
-    serial = _run_small(tmp_path / "serial", monkeypatch, PGLAB_EXECUTOR="serial")
-    pooled = _run_small(tmp_path / "pool", monkeypatch, PGLAB_EXECUTOR="processes", PGLAB_WORKERS="2")
-    assert pooled["run"]["executor"] == "processes" and pooled["run"]["workers"] == 2
-    assert pooled["run"]["units"]["computed"] == PLANNED
-    assert pooled["headline"] == serial["headline"] and pooled["results"] == serial["results"]
-    for name in ("curves", "sutton_barto", "aliased", "pennies", "pendulum"):
-        path = f"plots/learning/{name}.csv"
-        assert (tmp_path / "pool" / path).read_text() == (tmp_path / "serial" / path).read_text(), name

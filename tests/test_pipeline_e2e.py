@@ -176,6 +176,11 @@ def _results(path: Path) -> dict:
     return out
 
 
+def _series(path: Path) -> dict:
+    """Every plot series a stage wrote, by path (also decided by params + seed alone)."""
+    return {str(csv.relative_to(path)): csv.read_text() for csv in sorted((path / "plots").rglob("*.csv"))}
+
+
 @pytest.mark.parametrize("backend", ["ray", "serial"])
 def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backend, tmp_path):
     """Same params + seed, another executor: bit-identical results (docs/DESIGN.md, *Reproducibility*)."""
@@ -186,6 +191,10 @@ def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backen
     assert set(other) == set(reference)
     for stage in reference:
         assert other[stage] == reference[stage], f"{stage}: results differ between processes and {backend}"
+    series, reference_series = _series(dst), _series(repo["path"])
+    assert set(series) == set(reference_series)
+    for name, text in reference_series.items():
+        assert series[name] == text, f"{name} differs between processes and {backend}"
     run_block = json.loads((dst / "metrics" / "gradient_study.json").read_text())["run"]
     assert run_block["executor"] == backend
 
