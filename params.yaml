@@ -29,7 +29,7 @@ gradient_study:
     garnet_d16: {mdp: garnet, n_features: 16, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
     garnet_d32: {mdp: garnet, n_features: 32, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
     garnet_d64: {mdp: garnet, n_features: 64, theta: {seed: 2, scale: 0.5}, estimators: *sweep, budgets: *sweep_budget}
-    lqr:                      # linear Gaussian policy u ~ N(-K x, sigma^2 I), theta = vec K (SPEC §6a)
+    lqr:                      # linear Gaussian policy u ~ N(-K x, sigma^2 I), theta = vec K (lecture §9.2)
       n: 3
       m: 2
       sigma: 0.5
@@ -45,7 +45,7 @@ gradient_study:
   bootstrap: 1000               # bootstrap resamples for every CI
 
 learning:
-  # SPEC section 6 (lecture 9.1-9.4): what the estimators do when they learn.
+  # docs/DESIGN.md, "Learning experiments" (lecture §9.1-9.4): what the estimators do when they learn.
   curves:
     # theta <- theta + alpha g_hat with every registry estimator; one learner per seed, all seeds in one
     # batched estimator call per update; J(theta) is exact.  Step sizes per env (alpha_overrides per estimator).

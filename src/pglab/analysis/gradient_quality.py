@@ -1,4 +1,4 @@
-"""How good are K estimates g_1..g_K of a known gradient g = grad J (SPEC §5)?
+"""How good are K estimates g_1..g_K of a known gradient g = grad J (docs/DESIGN.md, "The gradient study")?
 
     bias     = sqrt(max(0, ||mean_k g_k - g||^2 - tr S / K))   (debiased: the plug-in
                ||mean - g|| is >= sqrt(tr S / K) on average even when E[g_k] = g)

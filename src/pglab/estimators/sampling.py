@@ -1,8 +1,8 @@
 """Complete episodes from fresh resets, sampled through a TorchRL ``Collector``.
 
-Trap 1 of SPEC §4 ("cut episodes"): a Collector batch of fixed length cuts
-episodes at its boundary, and keeping only the finished ones favours short
-episodes.  Here every env of the batch starts from a fresh reset
+Trap 1, cut episodes (docs/DESIGN.md, "The two sampling traps"): a Collector
+batch of fixed length cuts episodes at its boundary, and keeping only the
+finished ones favours short episodes.  Here every env of the batch starts from a fresh reset
 (``reset_at_each_iter=True``) and runs exactly T = horizon steps
 (``frames_per_batch = envs x T``), so its *first* episode is always complete;
 whatever the env does after that first episode ends is masked out

@@ -12,8 +12,8 @@ on the episode's own actions (§9.4: sum_a b(s) grad pi(a|s) = 0).
 with the constant critic V = 0 gives the return G_t (with the exact b*(s) table,
 G_t - b*(s_t)), the learned baseline V(s_t; w) is subtracted from it afterwards,
 the ``first_episode`` mask keeps only the complete episodes' steps, and ``reduction="sum"`` with a division by N puts ĝ
-at the scale of grad J (trap 2 of SPEC §4: the default mean over collected
-steps estimates grad J / E[steps per episode] instead).
+at the scale of grad J (trap 2 of docs/DESIGN.md, "The two sampling traps": the
+default mean over collected steps estimates grad J / E[steps per episode] instead).
 
 The baseline V(s; w) = x(s)^T w is fitted by Monte-Carlo regression of G_t on
 x(s_t) (the least-squares fixed point of Delta w = alpha Gamma_t grad V(s_t; w),
@@ -79,7 +79,7 @@ def _optimal_baselines(mdp: TabularMDP, theta: torch.Tensor, repetitions: int) -
 def reinforce_loss(actor, critic, gamma: float) -> ReinforceLoss:
     """TorchRL's ReinforceLoss summed over the complete-episode mask, with Monte-Carlo returns.
 
-    The caller divides the gradient by N (trap 2 of SPEC §4).
+    The caller divides the gradient by N (trap 2 of docs/DESIGN.md, "The two sampling traps").
     """
     loss = ReinforceLoss(actor, critic, functional=False, reduction="sum")
     loss.loss_mask_key = MASK_KEY

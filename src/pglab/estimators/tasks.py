@@ -1,6 +1,6 @@
 """What the sampling estimators need from a task: its env, its actor and its theta.
 
-Two kinds of task share one estimator code path (SPEC §3, §6a):
+Two kinds of task share one estimator code path (docs/DESIGN.md, "The estimator contract"):
 
 ========= ================================= ==================================================
 kind      task                              policy (theta [K, d], one row per repetition)

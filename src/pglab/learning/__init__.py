@@ -1,4 +1,4 @@
-"""Learning with the lecture's estimators (SPEC §6): what they do when they learn.
+"""Learning with the lecture's estimators (docs/DESIGN.md, "Learning experiments"): what they do when they learn.
 
 Modules (one job each):
 

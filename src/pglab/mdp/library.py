@@ -129,7 +129,7 @@ def garnet(
 def lqr(
     n: int = 3, m: int = 2, sigma: float = 0.5, gamma: float = 0.95, horizon: int = 20, seed: int = 0
 ) -> LQR:
-    """A seeded LQR task with a linear Gaussian policy u ~ N(-K x, sigma^2 I) (SPEC §6a; theta = vec K).
+    """A seeded LQR task with a linear Gaussian policy u ~ N(-K x, sigma^2 I) (lecture §9.2; theta = vec K).
 
     Not tabular: its exact J and gradient come from :mod:`pglab.mdp.lqr`, and only
     the estimators that apply to Gaussian policies run on it.

@@ -1,4 +1,4 @@
-"""Report sections for the comparisons of stage ``gradient_study`` (SPEC §5, lecture §9.2–9.4).
+"""Report sections for the comparisons of stage ``gradient_study`` (docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
 
 Reads metrics/gradient_study.json (headline numbers with CIs, per-estimator
 unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_sf}.csv.

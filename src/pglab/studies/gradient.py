@@ -1,4 +1,4 @@
-"""The gradient study (SPEC §5): K estimates per (env, estimator, budget) against the exact grad J.
+"""The gradient study (docs/DESIGN.md, "The gradient study"): K estimates per (env, estimator, budget) against the exact grad J.
 
 Every unit of work is a pure function of (params, seed) -> results, so that it
 can move to a process pool or a Ray cluster unchanged (docs/DESIGN.md, "Units of
