@@ -1,12 +1,14 @@
-"""DVC stage ``go_eval``: AlphaGo's MCTS variants in a tournament with the policies and GNU Go (SPEC section 8).
+"""DVC stage ``go_eval``: AlphaGo's MCTS variants in a tournament with the policies and GNU Go (lecture §9.5.2).
 
 Reads ``go_eval`` from params.yaml and the checkpoints of go_sl (p_sigma),
 go_rollout (p_pi), go_rl (p_rho) and go_value (v_theta). Entrants: the policies without
 search (uniform random, p_pi, p_sigma, p_rho: each samples its moves, as
 AlphaGo evaluated its policy networks), PUCT MCTS with p_sigma priors and
 leaf value (1 - λ) v_theta + λ z for each λ in ``lambdas``, and GNU Go at
-``gnugo_levels`` through GTP. Round robin, ``games_per_pair`` games per pair
-with colours alternating, one unit of work per game (``pglab.go.play.tournament``)
+``gnugo_levels`` through GTP, each MCTS move a fixed ``mcts.simulations``.
+Round robin, ``games_per_pair`` games for every pair, and ``featured.games``
+for each of ``featured.pairs`` (the pairs the headline claims rest on),
+colours alternating, one unit of work per game (``pglab.go.play.tournament``)
 on the executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``);
 every game is saved as SGF under data/go/eval/sgf/ as it arrives, and kept in
 the unit store (data/go/eval/units/), so a rerun after a kill plays only the
@@ -14,9 +16,11 @@ games that were in flight. Elo and win rates: ``pglab.go.play.tournament_reduce`
 (Bradley-Terry with bootstrap CIs, GNU Go at the lowest level anchored at
 ``elo.anchor_rating``).
 
-Writes data/go/eval/sgf/*.sgf, metrics/go_eval.json (headline Elo of each
-MCTS λ with CIs, the best agent's win rate against each GNU Go level with a
-Wilson interval; wall-clock numbers such as simulations/s in ``run``) and
+Writes data/go/eval/sgf/*.sgf, metrics/go_eval.json (headline: MCTS λ = 0.5's
+win rate against each GNU Go level (Wilson 95 %), the search's gain over p_σ
+alone against GNU Go level 1 (Newcombe 95 %), the λ table beside AlphaGo's
+ablation, the Elo of every entrant with bootstrap CIs; wall-clock numbers
+such as simulations/s in ``run``) and
 plots/go_eval/elo.csv. One MLflow child run per entrant with its rating.
 """
 
@@ -26,7 +30,8 @@ import sys
 
 from pglab.config.go_eval_schema import entrant_names
 from pglab.go.rules.sgf import write_sgf
-from pglab.go.play.tournament import needed_checkpoints, plan_games, schedule, setup_from_params, sgf_name, unit_key
+from pglab.go.play.tournament import (needed_checkpoints, plan_games, schedule_from_params, setup_from_params, sgf_name,
+                                      unit_key)
 from pglab.go.play.tournament_reduce import elo_rows, timing, tournament_metrics
 from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
@@ -51,7 +56,7 @@ def body(ctx: StageContext) -> None:
     expert = ctx.params["go_expert_data"]
     setup = setup_from_params(p, expert["board_size"], expert["komi"], ctx.root)
     names = entrant_names(p)
-    jobs = schedule(names, p["games_per_pair"], ctx.seed, p["skip_pairs"])
+    jobs = schedule_from_params(p, ctx.seed)
     out_dir = ctx.root.joinpath(*OUT)
     ctx.data_dir = out_dir  # the unit store lives in the stage's persistent DVC output
     print(f"{STAGE}: {len(names)} entrants, {len(jobs)} games", file=sys.stderr)

@@ -1,10 +1,12 @@
-"""Stage ``go_eval`` end to end on a tiny 7x7 budget with small untrained networks: metrics, SGF games,
-resume from the unit store, the same games serial and over two processes, and bad params failing first
-with the key named."""
+"""Stage ``go_eval`` end to end on the tiny profile's tournament (7x7, small untrained networks): every
+headline key, every pair playing and the featured pairs their game counts, SGF games, resume from the
+unit store, the same games serial and over two processes, distinct games from distinct seeds, the move cap,
+and bad params failing first with the key named."""
 
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -21,16 +23,21 @@ from stage_driver import save_params
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
 
-EVAL = {
-    "checkpoints": {"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
-    "policies": ["random", "sl", "rl"], "lambdas": [0.0, 1.0],
-    "mcts": {"simulations": 4, "c_puct": 5.0, "batch_size": 4, "virtual_loss": 1.0, "max_seconds": 0.0,
-             "reuse_tree": True},
-    "gnugo_levels": [1], "games_per_pair": 1, "skip_pairs": [["random", "mcts_lambda_1"]],
-    "policy_sampling": True, "rollout_impl": "numpy",
-    "elo": {"anchor_rating": 100.0, "bootstrap": 50, "ridge": 0.001},
-}
-NAMES = ["random", "sl", "rl", "mcts_lambda_0", "mcts_lambda_1", "gnugo_l1"]
+def tiny_section() -> dict:
+    """The tiny profile's go_eval section, with the test's checkpoints and numpy rollouts."""
+    section = load_params(ROOT / "params.yaml", profile="tiny")["go_eval"]
+    section = json.loads(json.dumps(section))
+    section.update(checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
+                   rollout_impl="numpy")
+    section["elo"].update(anchor_rating=100.0, bootstrap=50)
+    return section
+
+
+EVAL = tiny_section()
+NAMES = ["random", "sl", "mcts_lambda_0", "mcts_lambda_0.5", "mcts_lambda_1", "gnugo_l1", "gnugo_l5"]
+FEATURED = {frozenset(p) for p in EVAL["featured"]["pairs"]}
+HEADLINE_KEYS = ("mcts_winrate_vs_gnugo_level1", "mcts_winrate_vs_gnugo_level5", "search_gain_over_sl",
+                 "lambda_table", "elo", "mcts_lambda_0_elo", "mcts_lambda_0.5_elo", "mcts_lambda_1_elo")
 
 
 def write_params(directory: Path, section=None) -> Path:
@@ -68,19 +75,58 @@ def stage(tmp_path_factory):
     return d
 
 
+def test_the_tiny_profile_has_the_headline_entrants():
+    assert EVAL["lambdas"] == [0.0, 0.5, 1.0] and "sl" in EVAL["policies"] and EVAL["gnugo_levels"] == [1, 5]
+    from pglab.config.go_eval_schema import entrant_names
+
+    assert NAMES == entrant_names(EVAL)
+
+
+def test_stage_writes_every_headline_key(stage):
+    head = metrics(stage)["headline"]
+    assert set(HEADLINE_KEYS) <= set(head)
+    games = EVAL["featured"]["games"]
+    for level in (1, 5):
+        wr = head[f"mcts_winrate_vs_gnugo_level{level}"]
+        assert wr["games"] == games and 0.0 <= wr["lo"] <= wr["value"] <= wr["hi"] <= 1.0
+    gain = head["search_gain_over_sl"]
+    assert gain["games"] == gain["games_search"] + gain["games_policy"] == 2 * games
+    assert -1.0 <= gain["lo"] <= gain["value"] <= gain["hi"] <= 1.0
+    assert gain["value"] == pytest.approx(head["mcts_winrate_vs_gnugo_level1"]["value"]
+                                          - head["lambda_table"]["rows"]["sl"]["winrate"]["value"])
+    table = head["lambda_table"]
+    assert {n: r["alphago"] for n, r in table["rows"].items()} == {
+        "mcts_lambda_0": "vp", "mcts_lambda_0.5": "rvp", "mcts_lambda_1": "rp", "sl": "p"}
+    assert table["alphago_order"] == ["mcts_lambda_0.5", "mcts_lambda_1", "mcts_lambda_0", "sl"]
+    assert table["rows"]["mcts_lambda_0.5"]["winrate"] == head["mcts_winrate_vs_gnugo_level1"]
+    assert table["rows"]["mcts_lambda_0"]["winrate"]["games"] == EVAL["games_per_pair"]  # not featured in tiny
+
+
+def test_every_pair_plays_and_the_featured_pairs_their_game_counts(stage):
+    m = metrics(stage)
+    pairs = m["results"]["pairs"]
+    assert len(pairs) == len(NAMES) * (len(NAMES) - 1) // 2  # every unordered pair
+    for row in pairs.values():
+        featured = frozenset((row["a"], row["b"])) in FEATURED
+        assert row["games"] == (EVAL["featured"]["games"] if featured else EVAL["games_per_pair"]), row
+    n_games = sum(row["games"] for row in pairs.values())
+    assert m["headline"]["games"] == n_games == len(m["results"]["games"])
+    assert all(g["moves"] <= EVAL["max_moves"] for g in m["results"]["games"])
+    assert any(g["end"] == "move cap" for g in m["results"]["games"])  # 40 moves do not finish every 7x7 game
+
+
 def test_stage_writes_elo_with_cis_games_and_sgf(stage):
     m = metrics(stage)
     head = m["headline"]
-    n_games = len(NAMES) * (len(NAMES) - 1) // 2 - 1  # round robin, one pair skipped
-    assert head["games"] == n_games and len(m["results"]["games"]) == n_games
+    n_games = head["games"]
     assert set(head["elo"]) == set(NAMES)
     assert head["elo"]["gnugo_l1"] == {"value": 100.0, "lo": 100.0, "hi": 100.0}  # the anchor
-    for lam in ("0", "1"):
+    for lam in ("0", "0.5", "1"):
         iv = head[f"mcts_lambda_{lam}_elo"]
-        assert iv["lo"] <= iv["value"] <= iv["hi"]
-    wr = head["best_agent_winrate_vs_gnugo_level1"]
-    assert wr["games"] == 1 and 0.0 <= wr["lo"] <= wr["value"] <= wr["hi"] <= 1.0
-    assert head["best_agent"] in NAMES and head["best_agent"] != "gnugo_l1"
+        # lo <= hi only: an entrant that lost every game has a ridge-bounded point estimate the percentile
+        # bootstrap need not contain (resamples with repeated losses sit further out)
+        assert np.isfinite(iv["value"]) and iv["lo"] <= iv["hi"] and iv == head["elo"][f"mcts_lambda_{lam}"]
+    assert head["best_agent"] in NAMES and not head["best_agent"].startswith("gnugo_")
     sgfs = sorted((stage / "data" / "go" / "eval" / "sgf").glob("game_*.sgf"))
     assert len(sgfs) == n_games
     assert all(g["result"] for g in m["results"]["games"])
@@ -109,7 +155,8 @@ def test_stage_resumes_from_its_unit_store(stage):
 @pytest.mark.slow
 def test_games_are_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
     # A game is a function of its setup and job only: cached models and GNU Go engines carry nothing over.
-    section = {**EVAL, "policies": ["sl"], "lambdas": [0.5], "games_per_pair": 2, "skip_pairs": []}
+    section = {**EVAL, "policies": ["sl"], "lambdas": [0.5], "gnugo_levels": [1], "games_per_pair": 2,
+               "featured": {"games": 2, "pairs": []}}
     out = {}
     for backend, workers in (("serial", "1"), ("processes", "2")):
         d = tmp_path / backend
@@ -126,9 +173,26 @@ def test_games_are_the_same_serial_and_over_two_processes(tmp_path, monkeypatch)
 
 def test_bad_params_name_the_key(tmp_path):
     bad = json.loads(json.dumps(EVAL))
-    bad["skip_pairs"] = [["random", "mcts_lambda_0.5"]]
-    with pytest.raises(ParamsError, match=r"go_eval.skip_pairs\[0\]\[1\]: must be one of"):
+    bad["featured"]["pairs"] = [["random", "mcts_lambda_0.25"]]
+    with pytest.raises(ParamsError, match=r"go_eval.featured.pairs\[0\]\[1\]: must be one of"):
         load_params(write_params(tmp_path / "a", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["skip_pairs"] = [["random", "mcts_lambda_0.5"]]
+    with pytest.raises(ParamsError, match=r"go_eval.skip_pairs: removed: every pair plays"):
+        load_params(write_params(tmp_path / "d", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["mcts"]["max_seconds"] = 1.0
+    with pytest.raises(ParamsError, match=r"go_eval.mcts.max_seconds: must be 0 in go_eval"):
+        load_params(write_params(tmp_path / "e", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["featured"]["games"] = 1
+    bad["games_per_pair"] = 2
+    with pytest.raises(ParamsError, match=r"go_eval.featured.games: must be >= games_per_pair"):
+        load_params(write_params(tmp_path / "f", bad))
+    bad = json.loads(json.dumps(EVAL))
+    bad["featured"]["pairs"] = [["sl", "gnugo_l1"], ["gnugo_l1", "sl"]]
+    with pytest.raises(ParamsError, match=r"go_eval.featured.pairs\[1\]: .* listed twice"):
+        load_params(write_params(tmp_path / "g", bad))
     bad = json.loads(json.dumps(EVAL))
     bad["mcts"]["simulations"] = 0
     with pytest.raises(ParamsError, match=r"go_eval.mcts.simulations: must be an integer >= 1"):
@@ -216,3 +280,53 @@ def test_work_counts_the_games_the_stage_plans(stage):
     planned = work(load_params(stage / "params.yaml"))
     assert planned.units_by_kind == {"game": metrics(stage)["run"]["units"]["planned"]}
     assert planned.units_by_kind["game"] == metrics(stage)["headline"]["games"]
+
+
+def test_schedule_every_pair_featured_counts_alternating_colours_and_distinct_seeds():
+    from pglab.go.play.tournament import schedule
+
+    names = ["sl", "mcts_lambda_0.5", "gnugo_l1", "gnugo_l5"]
+    featured = [["gnugo_l1", "mcts_lambda_0.5"], ["sl", "gnugo_l1"]]
+    jobs = schedule(names, 2, seed=7, featured_games=6, featured_pairs=featured)
+    by_pair: dict = {}
+    for j in jobs:
+        by_pair.setdefault(frozenset((j.black, j.white)), []).append(j)
+    assert len(by_pair) == 6
+    for pair, games in by_pair.items():
+        assert len(games) == (6 if pair in {frozenset(p) for p in featured} else 2)
+        first = min(pair, key=names.index)  # the entrant earlier in the tournament's order
+        assert [j.black == first for j in games] == [k % 2 == 0 for k in range(len(games))]
+    assert [j.index for j in jobs] == list(range(len(jobs)))
+    seeds = [j.seed for j in jobs] + [j.seed + 1 for j in jobs]  # Black's and White's seeds
+    assert len(set(seeds)) == len(seeds)
+    # more featured games leave the round robin's games (and their seeds) as they were
+    assert schedule(names, 2, seed=7, featured_games=8, featured_pairs=featured)[:len(jobs) - 8] == jobs[:-8]
+
+
+def test_games_of_one_colour_differ_with_distinct_seeds_and_repeat_with_one(tmp_path):
+    # p_sigma (sampling) as Black against GNU Go: games 0 and 2 of the pair have the same colours
+    from pglab.go.play.tournament import Job, Setup, play_tournament_game
+
+    torch.manual_seed(0)
+    path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
+    setup = Setup(entrants={"sl": {"kind": "sl"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
+                  checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
+    from pglab.go.play.tournament import schedule
+
+    jobs = schedule(["sl", "gnugo_l1"], 4, seed=3)
+    same_colour = [j for j in jobs if j.black == "sl"]
+    a, b = (play_tournament_game(setup, j).moves for j in same_colour)
+    assert a != b
+    again = play_tournament_game(setup, Job(99, "sl", "gnugo_l1", same_colour[0].seed)).moves
+    assert again == a
+    assert len(jobs) == 4
+
+
+def test_a_move_cap_stops_the_game_and_scores_it():
+    from pglab.go.play.agents import RandomAgent
+    from pglab.go.play.match import AgentPlayer, play_game
+
+    black, white = AgentPlayer(RandomAgent(1)), AgentPlayer(RandomAgent(2))
+    black.name, white.name = "b", "w"
+    record = play_game(black, white, board_size=7, komi=5.5, max_moves=10)
+    assert len(record.moves) == 10 and record.info["end"] == "move cap" and record.result[0] in "BW0"

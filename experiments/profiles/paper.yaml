@@ -58,8 +58,15 @@ go_value:
   train:
     epochs: 30
 go_eval:
-  mcts:
-    simulations: 200
-  games_per_pair: 10
-  gnugo_levels: [1, 5]
+  gnugo_levels: [1, 5, 10]
+  games_per_pair: 8
+  featured:
+    games: 64
+    pairs:
+      - [mcts_lambda_0.5, gnugo_l1]
+      - [sl, gnugo_l1]
+      - [mcts_lambda_0.5, gnugo_l5]
+      - [mcts_lambda_0, gnugo_l1]
+      - [mcts_lambda_1, gnugo_l1]
+      - [mcts_lambda_0.5, gnugo_l10]
 report: {}

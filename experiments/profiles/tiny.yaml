@@ -80,13 +80,16 @@ go_value:
     epochs: 3
     batch_size: 16
 go_eval:
-  policies: [random]
-  lambdas: [0.0, 1.0]
+  policies: [random, sl]
+  lambdas: [0.0, 0.5, 1.0]
   mcts:
     simulations: 2
     batch_size: 2
   games_per_pair: 1
-  skip_pairs: [[random, mcts_lambda_1]]
+  featured:
+    games: 2
+    pairs: [[mcts_lambda_0.5, gnugo_l1], [sl, gnugo_l1], [mcts_lambda_0.5, gnugo_l5]]
+  max_moves: 40
   elo:
     bootstrap: 100
 report: {}

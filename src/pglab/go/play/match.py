@@ -3,7 +3,9 @@
 OpenSpiel's state is the referee's board: every move is checked against it, so
 an illegal move, a crash or a timeout forfeits the game ('B+F' / 'W+F') with
 the record kept up to that point. The game ends at two passes, a
-resignation or OpenSpiel's length limit (2 N^2 moves). A finished game is
+resignation, OpenSpiel's length limit (2 N^2 moves) or the caller's
+``max_moves`` (a move cap: the game stops there and is scored as it stands,
+like a finished game, ``info['end'] = 'move cap'``). A finished game is
 scored by a GTP scorer's ``final_score`` (GNU Go removes dead stones first),
 or, without one, by Tromp-Taylor area on the board as it stands.
 """
@@ -83,14 +85,14 @@ def gtp_score(client: GtpClient, record: GameRecord) -> str:
 
 
 def play_game(black: Player, white: Player, board_size: int = 9, komi: float = 7.5,
-              scorer: GtpClient | None = None) -> GameRecord:
-    """Referee one game; returns the record with the result and info['end']."""
+              scorer: GtpClient | None = None, max_moves: int = 0) -> GameRecord:
+    """Referee one game (at most ``max_moves`` moves if > 0); returns the record with the result and info['end']."""
     state = make_game(board_size, komi).new_initial_state()
     record = GameRecord(board_size=board_size, komi=komi, black=black.name, white=white.name)
     players = {BLACK: black, WHITE: white}
     for p in (black, white):
         p.new_game(board_size, komi)
-    while not state.is_terminal():
+    while not state.is_terminal() and not (max_moves and len(record.moves) >= max_moves):
         color = color_of_player(state.current_player())
         mover, other = players[color], players[-color]
         loser_result = "W+F" if color == BLACK else "B+F"
@@ -115,7 +117,7 @@ def play_game(black: Player, white: Player, board_size: int = 9, komi: float = 7
             record.info["end"] = f"{other.name} rejected {action_to_gtp(action, board_size)}: {err}"
             return record
     passes = record.moves[-2:] == [board_size * board_size] * 2
-    record.info["end"] = "passes" if passes else "length limit"
+    record.info["end"] = ("passes" if passes else "length limit" if state.is_terminal() else "move cap")
     if scorer is not None:
         record.result = gtp_score(scorer, record)
         record.info["scorer"] = scorer.name

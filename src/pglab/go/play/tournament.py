@@ -3,9 +3,12 @@
 AlphaGo's evaluation (Silver et al. 2016, Methods "Evaluation"; Extended
 Data Table 7) rated its variants and other programs by a Bradley-Terry fit
 to tournament games. Here every pair of entrants plays ``games_per_pair``
-games with colours alternating (game k of a pair: the first-named entrant is
-Black for even k); GNU Go plays through GTP with its random seed set per game,
-so its games differ.
+games (the Elo round robin; no pair is left out), and the *featured* pairs,
+the ones the headline claims rest on (MCTS λ = 0.5 and p_σ against GNU Go,
+the λ ablation), play ``featured.games`` games in all. Colours alternate
+within a pair (its k-th game: the entrant named first in the tournament's
+order is Black for even k), so a featured pair with an even game count plays
+each colour equally often.
 
 * plan (:func:`plan_games`): one unit per game, key
   ``game/<index:05d>/<black>-vs-<white>``; its arguments are the game's own
@@ -13,15 +16,23 @@ so its games differ.
   unit also ``reads``), so the unit fingerprint covers everything that
   decides the game, the networks' weights included;
 * unit (:func:`play_tournament_game`): a pure function of the setup and the
-  job; the seed comes from (seed, game index) alone, models and GNU Go
-  engines are per-worker caches (engines reset and reseeded every game), so a
-  game never depends on the worker or on the games played before it;
+  job. Game ``index`` has its own seed ``game_seed(seed, index)`` (Black
+  takes it, White it + 1; GNU Go gets it by GTP ``set_random_seed`` every
+  game), so no two games share a seed: with one seed for all games, the games
+  of a pair with one colour would repeat move for move. Models and GNU Go
+  engines are per-worker caches (engines reset and reseeded every game), so
+  a game never depends on the worker or on the games played before it;
 * reduce: :mod:`pglab.go.play.tournament_reduce` (Elo, win rates, tables).
+
+The search budget is a fixed number of simulations per move, never a
+wall-clock cap, so a game is the same on any machine. ``max_moves`` (0: none
+beyond OpenSpiel's 2 N^2) caps a game's length; a capped game is scored like
+a finished one (GNU Go's ``final_score`` of the position at the cap).
 
 Entrants are plain dicts: ``{"kind": random | rollout | sl | rl | mcts |
 gnugo, ...}`` with ``level`` for GNU Go and ``lam`` / ``prior`` (``sl`` or
-``uniform``) / ``simulations`` for MCTS. Finished games are scored by GNU
-Go's ``final_score`` (dead stones removed) on a separate scorer engine.
+``uniform``) / ``simulations`` for MCTS. Games are scored by GNU Go's
+``final_score`` (dead stones removed) on a separate scorer engine.
 """
 from __future__ import annotations
 
@@ -65,6 +76,7 @@ class Setup:
     scorer_level: int = 1
     rollout_impl: str = "numpy"                   # "numpy": rollout.playout_batch; "fast": fast_rollout.FastRollout
     gtp_timeout: float = 60.0
+    max_moves: int = 0                            # 0: OpenSpiel's length limit only; else the game stops (and is scored) here
 
     def for_game(self, job: Job) -> Setup:
         """Only what decides ``job``: its two entrants, the checkpoints they load, MCTS settings if searched.
@@ -112,27 +124,45 @@ def setup_from_params(p: dict, board_size: int, komi: float, root: str | Path = 
     """The tournament's Setup: checkpoint paths resolved under ``root``, GNU Go's lowest level scores."""
     return Setup(entrants=entrants(p), checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
                  board_size=board_size, komi=komi, mcts=dict(p["mcts"]), policy_sampling=p["policy_sampling"],
-                 scorer_level=min(p["gnugo_levels"]), rollout_impl=p["rollout_impl"])
+                 scorer_level=min(p["gnugo_levels"]), rollout_impl=p["rollout_impl"], max_moves=p["max_moves"])
 
 
-def schedule(names: Sequence[str], games_per_pair: int, seed: int,
-             skip: Sequence[Sequence[str]] = ()) -> list[Job]:
-    """Round robin: every unordered pair (minus ``skip``) plays ``games_per_pair`` games, colours alternating."""
+def schedule(names: Sequence[str], games_per_pair: int, seed: int, featured_games: int = 0,
+             featured_pairs: Sequence[Sequence[str]] = ()) -> list[Job]:
+    """Every unordered pair plays ``games_per_pair`` games; each featured pair plays ``featured_games`` in all.
+
+    The round robin comes first (indices 0 .. P·games_per_pair − 1, pairs in
+    the order of ``names``), then the featured pairs' further games, in the
+    order given, so more featured games leave the round robin's games (their
+    seeds and stored units) as they were. Game k of a pair (counting its
+    round-robin games first) has the entrant earlier in ``names`` as Black
+    for even k.
+    """
     from pglab.go.training.expert_games import game_seed
 
     if games_per_pair < 1:
         raise ValueError(f"games_per_pair must be >= 1, got {games_per_pair}")
-    skipped = {frozenset(p) for p in skip}
+    order = {n: k for k, n in enumerate(names)}
+    rounds = [((names[a], names[b]), range(games_per_pair))
+              for a in range(len(names)) for b in range(a + 1, len(names))]
+    for pair in featured_pairs:
+        a, b = sorted(pair, key=order.__getitem__)
+        rounds.append(((a, b), range(games_per_pair, featured_games)))
     jobs = []
-    for a in range(len(names)):
-        for b in range(a + 1, len(names)):
-            if frozenset((names[a], names[b])) in skipped:
-                continue
-            for k in range(games_per_pair):
-                black, white = (names[a], names[b]) if k % 2 == 0 else (names[b], names[a])
-                index = len(jobs)
-                jobs.append(Job(index, black, white, game_seed(seed, index)))
+    for (a, b), ks in rounds:
+        for k in ks:
+            black, white = (a, b) if k % 2 == 0 else (b, a)
+            index = len(jobs)
+            jobs.append(Job(index, black, white, game_seed(seed, index)))
     return jobs
+
+
+def schedule_from_params(p: dict, seed: int) -> list[Job]:
+    """The games of the go_eval section ``p`` (what the driver plays and :func:`work` counts)."""
+    from pglab.config.go_eval_schema import entrant_names
+
+    featured = p["featured"]
+    return schedule(entrant_names(p), p["games_per_pair"], seed, featured["games"], featured["pairs"])
 
 
 def cost(setup: Setup, job: Job) -> float:
@@ -253,7 +283,7 @@ def play_tournament_game(setup: Setup, job: Job) -> GameRecord:
     white = _Timed(make_player(setup, job.white, job.seed + 1))
     scorer = _engine(setup, setup.scorer_level, "scorer")
     scorer.set_random_seed(job.seed)
-    record = play_game(black, white, setup.board_size, setup.komi, scorer=scorer)
+    record = play_game(black, white, setup.board_size, setup.komi, scorer=scorer, max_moves=setup.max_moves)
     record.info.update(index=job.index, seed=job.seed, seconds=round(time.perf_counter() - start, 3),
                        black_seconds=round(black.seconds, 3), white_seconds=round(white.seconds, 3),
                        black_cpu_seconds=round(black.cpu_seconds, 3), white_cpu_seconds=round(white.cpu_seconds, 3),
@@ -281,17 +311,54 @@ def plan_games(setup: Setup, jobs: Sequence[Job]) -> list[Unit]:
     return units
 
 
+MOVES_PER_GAME = {"random": 100, "policy": 70, "search": 55}
+"""Mean moves of a 9x9 game by its weaker side's kind (benchmarks/go_eval_budget.py, 2 games per pair type:
+MCTS vs random 88-103, policies 50-100, MCTS or GNU Go on both sides 43-77)."""
+POLICY_MOVE_COST = 4.0
+GNUGO_MOVE_COST = {1: 30.0, 5: 80.0, 10: 400.0}
+"""Seconds per move in units of one MCTS simulation's CPU time (~0.7 ms at batch 16, λ = 0.5, one core;
+GNU Go 20 / 58 / 290 ms per move at levels 1 / 5 / 10, a policy net ~3 ms: benchmarks/go_eval_budget.py)."""
+
+
+def _moves(setup_kinds: tuple[str, str]) -> int:
+    if "random" in setup_kinds:
+        return MOVES_PER_GAME["random"]
+    if {"rollout", "sl", "rl"} & set(setup_kinds):
+        return MOVES_PER_GAME["policy"]
+    return MOVES_PER_GAME["search"]
+
+
+def game_cost(p: dict, black: str, white: str) -> float:
+    """A game's expected work in MCTS-simulation units: Σ over both players of moves × cost per move.
+
+    An MCTS move costs ``simulations`` units, a GNU Go move
+    :data:`GNUGO_MOVE_COST` (the nearest level below), a policy move
+    :data:`POLICY_MOVE_COST`; a player makes half the
+    game's moves, :data:`MOVES_PER_GAME` by the pair's kinds. Only ratios
+    matter (``pglab plan`` scales a measured seconds-per-game by them).
+    """
+    def kind(name):
+        return "mcts" if name.startswith("mcts_lambda_") else "gnugo" if name.startswith("gnugo_l") else name
+
+    def per_move(name):
+        if kind(name) == "mcts":
+            return float(p["mcts"]["simulations"])
+        if kind(name) == "gnugo":
+            level = int(name.removeprefix("gnugo_l"))
+            return GNUGO_MOVE_COST[max([k for k in GNUGO_MOVE_COST if k <= level], default=1)]
+        return POLICY_MOVE_COST
+
+    moves = _moves((kind(black), kind(white)))
+    if p["max_moves"]:
+        moves = min(moves, p["max_moves"])
+    return moves / 2 * (per_move(black) + per_move(white))
+
+
 def work(params: dict) -> StageWork:
     """The units go_eval plans for ``params`` (the full merged params): one per scheduled game."""
-    from pglab.config.go_eval_schema import entrant_names
-
     p = params["go_eval"]
-    names = entrant_names(p)
-    jobs = schedule(names, p["games_per_pair"], params["seed"], p["skip_pairs"])
-    # a game's cost: MCTS simulations per move for each searching player, ~1 for the others
-    mcts = {n for n in names if n.startswith("mcts_lambda_")}
-    per_game = [sum(p["mcts"]["simulations"] if name in mcts else 1 for name in (job.black, job.white))
-                for job in jobs]
+    jobs = schedule_from_params(p, params["seed"])
+    per_game = [game_cost(p, job.black, job.white) for job in jobs]
     return StageWork({"game": len(jobs)}, size_by_kind={"game": sum(per_game) / max(1, len(jobs))})
 
 

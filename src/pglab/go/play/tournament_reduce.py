@@ -3,9 +3,17 @@
 Elo: a Bradley-Terry maximum-likelihood fit with a tiny ridge, P(i beats j)
 = 1 / (1 + 10^((r_j - r_i) / 400)), with 95 % percentile bootstrap CIs over
 games, GNU Go at the lowest level anchored at ``elo.anchor_rating``
-(:func:`pglab.go.play.elo.bootstrap_elo`). Win rates: Wilson 95 % intervals, a
-draw counting ½. Everything here is a function of the games in schedule
-order and the params, never of the order they finished in.
+(:func:`pglab.go.play.elo.bootstrap_elo`); the fit uses every game, the
+featured pairs' extra games included. Win rates: Wilson 95 % intervals, a
+draw counting ½; the search's gain over p_σ alone, a difference of two
+independent win rates, by Newcombe's hybrid score interval
+(:func:`newcombe_interval`). Everything here is a function of the games in
+schedule order and the params, never of the order they finished in.
+
+The headline claims (Silver et al. 2016, Fig. 4b and Extended Data Table 7:
+rollouts + value + policy > rollouts + policy > value + policy > policy
+alone) are read against GNU Go level 1: MCTS λ = 0.5 (≈ rvp), λ = 1 (≈ rp),
+λ = 0 (≈ vp) and p_σ without search (≈ p).
 """
 from __future__ import annotations
 
@@ -28,6 +36,10 @@ PAPER = {
 """AlphaGo's ablation (r = rollouts, v = value net, p = policy-net priors), λ = 0.5 best, p_rho beat Pachi 85%."""
 OURS_TO_PAPER = {0.5: "rvp", 1.0: "rp", 0.0: "vp"}
 """Our MCTS with p_sigma priors at λ = 0.5 / 1 / 0 is AlphaGo's rvp / rp / vp."""
+HEADLINE_LAMBDA = 0.5
+"""The MCTS of the headline win rates: AlphaGo's best mix (rvp)."""
+LAMBDA_TABLE_OPPONENT = "gnugo_l1"
+"""The λ table's common opponent (every featured pair of the default profile meets it)."""
 
 
 def final_board(rec: GameRecord) -> list[str]:
@@ -66,6 +78,82 @@ def winrate_vs(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int
     return {"value": score / len(recs) if recs else float("nan"), "lo": lo, "hi": hi, "games": len(recs)}
 
 
+def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int,
+                      z: float = 1.96) -> tuple[float, float]:
+    """95 % CI of p_1 − p_2 for two independent proportions: Newcombe's hybrid score interval.
+
+    Newcombe (1998), "Interval estimation for the difference between
+    independent proportions", method 10: with p̂_k = wins_k / games_k and
+    [l_k, u_k] the Wilson score interval of p̂_k,
+
+        δ̂ = p̂_1 − p̂_2,
+        L = δ̂ − √((p̂_1 − l_1)² + (u_2 − p̂_2)²),
+        U = δ̂ + √((u_1 − p̂_1)² + (p̂_2 − l_2)²).
+
+    It stays inside [−1, 1], is not degenerate at 0/n or n/n, and its
+    coverage is close to nominal at small n (Newcombe's example 56/70 − 48/80:
+    [0.0524, 0.3339]).
+    """
+    if games_1 <= 0 or games_2 <= 0:
+        return float("nan"), float("nan")
+    p1, p2 = wins_1 / games_1, wins_2 / games_2
+    l1, u1 = wilson_interval(wins_1, games_1, z)
+    l2, u2 = wilson_interval(wins_2, games_2, z)
+    d = p1 - p2
+    return float(d - np.hypot(p1 - l1, u2 - p2)), float(d + np.hypot(u1 - p1, p2 - l2))
+
+
+def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> tuple[float, int]:
+    recs = [records[j.index] for j in jobs if {j.black, j.white} == {agent, opponent}]
+    return sum(score_of(r, agent) for r in recs), len(recs)
+
+
+def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job],
+                records: dict[int, GameRecord]) -> dict:
+    """Win rate of ``searcher`` minus that of ``policy``, both against ``opponent``, with Newcombe's 95 % CI."""
+    w1, n1 = _score(searcher, opponent, jobs, records)
+    w2, n2 = _score(policy, opponent, jobs, records)
+    lo, hi = newcombe_interval(w1, n1, w2, n2)
+    value = w1 / n1 - w2 / n2 if n1 and n2 else float("nan")
+    return {"value": value, "lo": lo, "hi": hi, "games": n1 + n2, "games_search": n1, "games_policy": n2}
+
+
+def lambda_table(names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[Job],
+                 records: dict[int, GameRecord]) -> dict | None:
+    """The MCTS mixes and p_σ alone against GNU Go level 1, beside AlphaGo's ablation (Fig. 4b).
+
+    rows: entrant -> {alphago (its AlphaGo variant), alphago_elo, winrate
+    {value, lo, hi, games}}; ``order``: ours by win rate, best first;
+    ``alphago_order``: AlphaGo's ranking of the same variants.
+    """
+    if LAMBDA_TABLE_OPPONENT not in names:
+        return None
+    entrants = [(mcts_name(lam), OURS_TO_PAPER[float(lam)]) for lam in lambdas if float(lam) in OURS_TO_PAPER]
+    if "sl" in names:
+        entrants.append(("sl", "p"))
+    rows = {n: {"alphago": v, "alphago_elo": PAPER["elo"][v],
+                "winrate": winrate_vs(n, LAMBDA_TABLE_OPPONENT, jobs, records)} for n, v in entrants}
+    order = sorted(rows, key=lambda n: -rows[n]["winrate"]["value"])
+    return {"opponent": LAMBDA_TABLE_OPPONENT, "rows": rows, "order": order,
+            "alphago_order": sorted(rows, key=lambda n: -rows[n]["alphago_elo"]),
+            "same_order_as_alphago": order == sorted(rows, key=lambda n: -rows[n]["alphago_elo"])}
+
+
+def headline_winrates(p: dict, names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
+    """mcts_winrate_vs_gnugo_level<L> (MCTS λ = 0.5, each GNU Go level), search_gain_over_sl, lambda_table."""
+    mcts = mcts_name(HEADLINE_LAMBDA)
+    out: dict = {}
+    if mcts in names:
+        for level in sorted(p["gnugo_levels"]):
+            out[f"mcts_winrate_vs_gnugo_level{level}"] = winrate_vs(mcts, f"gnugo_l{level}", jobs, records)
+        if "sl" in names and LAMBDA_TABLE_OPPONENT in names:
+            out["search_gain_over_sl"] = search_gain(mcts, "sl", LAMBDA_TABLE_OPPONENT, jobs, records)
+    table = lambda_table(names, p["lambdas"], jobs, records)
+    if table:
+        out["lambda_table"] = table
+    return out
+
+
 def sample_game(best: str, anchor: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict | None:
     """The best agent's first game against the anchor GNU Go (the report's board diagram)."""
     for j in jobs:
@@ -84,24 +172,27 @@ def tournament_metrics(p: dict, setup: Setup, names: Sequence[str], jobs: Sequen
     anchor = f"gnugo_l{levels[0]}"
     elo = fit_elo(names, jobs, records, anchor, p["elo"], seed)
     best = max((n for n in names if not n.startswith("gnugo_")), key=lambda n: elo[n]["value"])
-    headline = {f"{n}_elo": elo[n] for n in names if n.startswith("mcts_lambda_")}
-    for level in levels:
-        headline[f"best_agent_winrate_vs_gnugo_level{level}"] = winrate_vs(best, f"gnugo_l{level}", jobs, records)
+    headline = headline_winrates(p, names, jobs, records)
+    headline.update({f"{n}_elo": elo[n] for n in names if n.startswith("mcts_lambda_")})
     headline.update({
         "best_agent": best,
         "elo": elo,
         "ranking": sorted(names, key=lambda n: -elo[n]["value"]),
         "anchor": {"entrant": anchor, "rating": p["elo"]["anchor_rating"]},
-        "games": len(jobs), "games_per_pair": p["games_per_pair"], "simulations": p["mcts"]["simulations"],
+        "games": len(jobs), "games_per_pair": p["games_per_pair"], "featured": p["featured"],
+        "simulations": p["mcts"]["simulations"], "max_moves": p["max_moves"],
         "board_size": setup.board_size, "komi": setup.komi,
         "paper": PAPER,
         "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
         "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "
-              "win rates: Wilson 95%% (a draw counts 1/2)" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
+              "win rates: Wilson 95%% (a draw counts 1/2); search_gain_over_sl: Newcombe's hybrid score interval "
+              "(method 10) of a difference of two independent win rates" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
     })
     results = {
         "entrants": setup.entrants,
         "pairs": pair_table(names, jobs, records),
+        "best_agent_winrates": {f"gnugo_l{level}": winrate_vs(best, f"gnugo_l{level}", jobs, records)
+                                for level in levels},
         "games": [{"index": j.index, "black": j.black, "white": j.white, "result": records[j.index].result,
                    "moves": len(records[j.index].moves), "end": records[j.index].info.get("end")} for j in jobs],
         "sample_game": sample_game(best, anchor, jobs, records),
