@@ -278,3 +278,45 @@ def go_boards(boards: list[tuple[list[str], str]], size: float = 2.6) -> str:
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
     return to_svg(fig)
+
+
+def search_gain_fig(rows: list[dict], gain: dict | None, opponent: str) -> matplotlib.figure.Figure:
+    """AlphaGo's ablation as win rates: each variant's score against ``opponent`` with its 95% CI (left), the
+    search's gain over the policy alone with its CI (right).
+
+    ``rows``: [{label, alphago, alphago_elo, value, lo, hi, games}] in the order to draw (weakest AlphaGo
+    variant first); ``gain``: {value, lo, hi} or None.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(6.8, 2.9), gridspec_kw={"width_ratios": [3.2, 1]}, squeeze=False)
+    ax = axes[0][0]
+    x = np.arange(len(rows))
+    for k, r in enumerate(rows):
+        searched = r["alphago"] != "p"
+        ax.errorbar([k], [r["value"]], yerr=[[max(0.0, r["value"] - r["lo"])], [max(0.0, r["hi"] - r["value"])]],
+                    fmt="o" if searched else "s",
+                    color=palette.OKABE_ITO["blue"] if searched else palette.NEUTRAL, capsize=3)
+        ax.annotate(f"n = {r['games']}", (k, r["hi"]), textcoords="offset points", xytext=(0, 4), ha="center",
+                    fontsize=6.5)
+    ax.axhline(0.5, color=palette.NEUTRAL, lw=0.8, ls=":")
+    ax.set_xticks(x, [f"{r['label']}\nAlphaGo {r['alphago']}: {r['alphago_elo']}" for r in rows], fontsize=7)
+    ax.set_ylim(-0.02, 1.1)
+    ax.set_ylabel(f"win rate vs {opponent}\n(Wilson 95% CI)")
+    ax.set_title("AlphaGo's ablation order (Fig. 4b), weakest left", fontsize=8)
+    ax = axes[0][1]
+    if gain is not None:
+        ax.errorbar([0], [gain["value"]], yerr=[[max(0.0, gain["value"] - gain["lo"])],
+                                                [max(0.0, gain["hi"] - gain["value"])]], fmt="D",
+                    color=palette.OKABE_ITO["vermillion"], capsize=3)
+    ax.axhline(0.0, color=palette.NEUTRAL, lw=0.8, ls=":")
+    ax.set_xticks([0], ["MCTS λ = 0.5\nminus p_σ"], fontsize=7)
+    ax.set_xlim(-0.6, 0.6)
+    ax.set_ylim(-1.0, 1.0)
+    ax.set_ylabel("win-rate gain (Newcombe 95% CI)")
+    ax.set_title("search gain", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def search_gain(rows: list[dict], gain: dict | None, opponent: str) -> str:
+    """:func:`search_gain_fig` as SVG."""
+    return to_svg(search_gain_fig(rows, gain, opponent))

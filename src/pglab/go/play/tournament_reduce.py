@@ -124,7 +124,8 @@ def lambda_table(names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[
 
     rows: entrant -> {alphago (its AlphaGo variant), alphago_elo, winrate
     {value, lo, hi, games}}; ``order``: ours by win rate, best first;
-    ``alphago_order``: AlphaGo's ranking of the same variants.
+    ``alphago_order``: AlphaGo's ranking of the same variants; ``same_order_as_alphago``: the point
+    estimates rank them as AlphaGo did, without ties (the CIs decide whether that means anything).
     """
     if LAMBDA_TABLE_OPPONENT not in names:
         return None
@@ -134,9 +135,11 @@ def lambda_table(names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[
     rows = {n: {"alphago": v, "alphago_elo": PAPER["elo"][v],
                 "winrate": winrate_vs(n, LAMBDA_TABLE_OPPONENT, jobs, records)} for n, v in entrants}
     order = sorted(rows, key=lambda n: -rows[n]["winrate"]["value"])
-    return {"opponent": LAMBDA_TABLE_OPPONENT, "rows": rows, "order": order,
-            "alphago_order": sorted(rows, key=lambda n: -rows[n]["alphago_elo"]),
-            "same_order_as_alphago": order == sorted(rows, key=lambda n: -rows[n]["alphago_elo"])}
+    alphago_order = sorted(rows, key=lambda n: -rows[n]["alphago_elo"])
+    points = [rows[n]["winrate"]["value"] for n in order]
+    strict = all(a > b for a, b in zip(points, points[1:]))  # a tie orders nothing
+    return {"opponent": LAMBDA_TABLE_OPPONENT, "rows": rows, "order": order, "alphago_order": alphago_order,
+            "same_order_as_alphago": strict and order == alphago_order}
 
 
 def headline_winrates(p: dict, names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
