@@ -330,3 +330,15 @@ def test_a_move_cap_stops_the_game_and_scores_it():
     black.name, white.name = "b", "w"
     record = play_game(black, white, board_size=7, komi=5.5, max_moves=10)
     assert len(record.moves) == 10 and record.info["end"] == "move cap" and record.result[0] in "BW0"
+
+
+def test_gnugo_against_gnugo_differs_game_to_game_through_its_seed():
+    # Neither player samples: only GNU Go's per-game set_random_seed makes games of one colour differ.
+    from pglab.go.play.tournament import Setup, play_tournament_game, schedule
+
+    setup = Setup(entrants={"gnugo_l1": {"kind": "gnugo", "level": 1}, "gnugo_l5": {"kind": "gnugo", "level": 5}},
+                  checkpoints={}, board_size=7, komi=5.5)
+    jobs = schedule(["gnugo_l1", "gnugo_l5"], 6, seed=0)
+    black_l1 = [tuple(play_tournament_game(setup, j).moves) for j in jobs if j.black == "gnugo_l1"]
+    assert len(black_l1) == 3 and len(set(black_l1)) > 1
+    assert tuple(play_tournament_game(setup, jobs[0]).moves) == black_l1[0]  # the same seed: the same game
