@@ -386,8 +386,8 @@ def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, cap
     params["go_expert_data"].update(board_size=5, komi=5.5)
     params["go_eval"].update(
         checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
-        policies=["random", "sl"], lambdas=[1.0], gnugo_levels=[1], games_per_pair=1, skip_pairs=[],
-        rollout_impl="numpy")
+        policies=["random", "sl"], lambdas=[1.0], gnugo_levels=[1], games_per_pair=1,
+        featured={"games": 1, "pairs": []}, rollout_impl="numpy")
     params["go_eval"]["mcts"].update(simulations=2, batch_size=2, max_seconds=0.0)
     save_params(tmp_path, params)
     for name, write in (("sl", write_policy), ("rl", write_policy), ("value", write_value), ("rollout", write_rollout)):
