@@ -1,4 +1,5 @@
-# The pipeline: params.yaml (+ experiments/profiles/<profile>.yaml) -> experiments/*.py -> metrics, plots -> reports.
+# The pipeline: params.yaml (+ experiments/profiles/<profile>.yaml) -> experiments/*.py -> results, metrics, plots -> reports.
+# results/<stage>.json is a stage's whole document; metrics/<stage>.json (the DVC metric) only its headline numbers.
 # Each stage lists its params by key, so changing one stage's params reruns only it and what follows.
 # Every out is `persist: true`: DVC would otherwise delete it before running the stage, and a stage that
 # then fails (bad params, a kill) would lose the last good result.  The drivers replace outs atomically.
@@ -27,7 +28,12 @@ stages:
     outs:
       - data/gradient_study:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/gradient_study.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/gradient_study.json:
           cache: false
           persist: true
@@ -81,7 +87,12 @@ stages:
       # units/ (the stored units: a rerun computes only what is missing or changed)
       - data/learning:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/learning.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/learning.json:
           cache: false
           persist: true
@@ -134,7 +145,12 @@ stages:
           persist: true
       - reports/figures/gait_filmstrip.png:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/gait.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/gait.json:
           cache: false
           persist: true
@@ -169,7 +185,12 @@ stages:
       # sgf/, train.npz, test.npz; units/ (the stored games: a killed run resumes from them)
       - data/go/expert:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_expert_data.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_expert_data.json:
           cache: false
           persist: true
@@ -194,7 +215,12 @@ stages:
       # p_pi; its meta holds the per-epoch history go_sl reports beside p_sigma
       - data/go/rollout/rollout_policy.pt:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_rollout.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_rollout.json:
           cache: false
           persist: true
@@ -226,7 +252,12 @@ stages:
       # sl_policy.pt, games_vs_gnugo/*.sgf
       - data/go/sl:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_sl.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_sl.json:
           cache: false
           persist: true
@@ -260,7 +291,12 @@ stages:
       # rl_policy.pt (p_rho, loaded by go_eval); units/ (the final evaluation; a killed run's iterations)
       - data/go/rl:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_rl.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_rl.json:
           cache: false
           persist: true
@@ -300,7 +336,12 @@ stages:
       # units/ (the self-play chunks and both fits: a killed run resumes from them)
       - data/go/value:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_value.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_value.json:
           cache: false
           persist: true
@@ -336,7 +377,12 @@ stages:
       # sgf/ (one file per game), units/ (the stored games: a killed run resumes from them)
       - data/go/eval:
           persist: true
+      # {headline, results, run}: what the report, the claims and `pglab plan` read
+      - results/go_eval.json:
+          cache: false
+          persist: true
     metrics:
+      # the metric view of the headline (pglab.tracking.metric_view)
       - metrics/go_eval.json:
           cache: false
           persist: true
@@ -352,33 +398,33 @@ stages:
     deps:
       - experiments/report.py
       - src/pglab/report
-      - metrics/gradient_study.json
+      - results/gradient_study.json
       - plots/gradient_study/quality.csv
       - plots/gradient_study/ratios.csv
       - plots/gradient_study/cost.csv
       - plots/gradient_study/optimal_ratios.csv
       - plots/gradient_study/fd_vs_sf.csv
-      - metrics/learning.json
+      - results/learning.json
       - plots/learning/curves.csv
       - plots/learning/sutton_barto.csv
       - plots/learning/aliased.csv
       - plots/learning/pennies.csv
       - plots/learning/pendulum.csv
-      - metrics/gait.json
+      - results/gait.json
       - plots/gait/curves.csv
       - plots/gait/params.csv
       - reports/figures/gait_filmstrip.png
-      - metrics/go_expert_data.json
-      - metrics/go_rollout.json
+      - results/go_expert_data.json
+      - results/go_rollout.json
       - plots/go_rollout/accuracy.csv
-      - metrics/go_sl.json
+      - results/go_sl.json
       - plots/go_sl/accuracy.csv
-      - metrics/go_rl.json
+      - results/go_rl.json
       - plots/go_rl/winrate.csv
       - plots/go_rl/training.csv
-      - metrics/go_value.json
+      - results/go_value.json
       - plots/go_value/mse.csv
-      - metrics/go_eval.json
+      - results/go_eval.json
       - plots/go_eval/elo.csv
     params:
       - profile
@@ -394,7 +440,12 @@ stages:
           persist: true
       - reports/tables:
           persist: true
+      # every claim's value, CI, null and verdict (pglab.report.claims.claims_json)
+      - results/claims.json:
+          cache: false
+          persist: true
     metrics:
+      # per claim its value and verdict_rank, the count of each verdict (claims_metric_view)
       - metrics/claims.json:
           cache: false
           persist: true

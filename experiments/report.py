@@ -1,8 +1,10 @@
-"""DVC stage ``report``: reports/index.html, reports/report.pdf and metrics/claims.json from the tracked metrics.
+"""DVC stage ``report``: reports/index.html, reports/report.pdf and the claims from the stages' results.
 
-Never re-runs an experiment.  Its figures are also logged as MLflow artifacts;
-metrics/claims.json (a DVC metric) holds each claim's number, CI and verdict,
-so ``dvc metrics diff`` shows a verdict changing.
+Never re-runs an experiment: reads results/<stage>.json and plots/.  Its figures
+are also logged as MLflow artifacts.  results/claims.json holds each claim's
+number, CI, null and verdict; metrics/claims.json (the DVC metric) its number
+and verdict_rank and the count of each verdict, so ``dvc metrics diff`` shows a
+verdict changing.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 
 from pglab.io import write_json
 from pglab.report.build import build
+from pglab.report.claims import claims_metric_view
 from pglab.stage import StageContext, run_stage
 
 STAGE = "report"
@@ -28,7 +31,9 @@ def body(ctx: StageContext) -> None:
         commit=ctx.tracker.tags["pglab.git_commit"],
         dirty=ctx.tracker.tags["pglab.git_dirty"] == "true",
     )
-    claims = write_json(ctx.root / "metrics" / "claims.json", out["claims"])
+    # the whole evaluation first, then its metric view (never newer than what it is derived from)
+    claims = write_json(ctx.root / "results" / "claims.json", out["claims"])
+    write_json(ctx.root / "metrics" / "claims.json", claims_metric_view(out["claims"]))
     ctx.tracker.parent.log_artifact(out["html"])
     ctx.tracker.parent.log_artifact(claims)
     ctx.tracker.parent.log_artifact(out["pdf"])

@@ -37,7 +37,7 @@ def tiny_copy(dst: Path, executor: dict[str, str]) -> tuple[Path, dict]:
     ).stdout.decode().split("\0")
     for f in filter(None, files):
         src = ROOT / f
-        if src.is_file() and not f.startswith(("metrics/", "plots/", "reports/", "data/")) and f != "dvc.lock":
+        if src.is_file() and not f.startswith(("metrics/", "results/", "plots/", "reports/", "data/")) and f != "dvc.lock":
             (dst / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst / f)
     params = yaml.safe_load((dst / "params.yaml").read_text())

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import pytest
+from stage_results import read_stage_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,7 +34,8 @@ def run_driver(stage: str, directory: Path) -> int:
 
 
 def metrics(directory: Path, stage: str) -> dict:
-    return json.loads((directory / "metrics" / f"{stage}.json").read_text())
+    """The stage's whole document (results/<stage>.json)."""
+    return read_stage_results(directory, stage)
 
 
 def save_params(directory: Path, params: dict) -> Path:

@@ -22,6 +22,7 @@ from mlflow.tracking import MlflowClient
 
 from repo_copy import BIN, run, tiny_copy
 from stage_driver import load_driver
+from stage_results import read_stage_results
 
 pytestmark = pytest.mark.slow
 
@@ -90,11 +91,11 @@ def wait_for_queue(repo: Path, env: dict) -> dict[str, str]:
 
 
 def experiment_metrics(repo: Path, env: dict, name: str) -> dict:
-    """metrics/<stage>.json as committed in the experiment's ref (refs/exps/<baseline>/<name>)."""
+    """results/<stage>.json as committed in the experiment's ref (refs/exps/<baseline>/<name>)."""
     refs = run(["git", "for-each-ref", "--format=%(refname)", "refs/exps"], repo, env).stdout.split()
     ref = [r for r in refs if r.rsplit("/", 1)[-1] == name]
     assert len(ref) == 1, f"{name}: experiment refs {refs}"
-    return json.loads(run(["git", "show", f"{ref[0]}:metrics/{STAGE}.json"], repo, env).stdout)
+    return json.loads(run(["git", "show", f"{ref[0]}:results/{STAGE}.json"], repo, env).stdout)
 
 
 def serial_metrics(directory: Path, seed: int) -> dict:
@@ -110,7 +111,7 @@ def serial_metrics(directory: Path, seed: int) -> dict:
         mp.delenv("DVC_EXP_NAME", raising=False)
         assert module.run_stage(STAGE, module.body, description=module.__doc__,
                                 argv=["--params", str(params_file)]) == 0
-    return json.loads((directory / "metrics" / f"{STAGE}.json").read_text())
+    return read_stage_results(directory, STAGE)
 
 
 @pytest.fixture

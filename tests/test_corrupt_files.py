@@ -360,6 +360,7 @@ def test_go_rollout_with_a_truncated_train_table_exits_1_with_one_line(tmp_path,
     assert_one_error_line(code, capfd.readouterr().err, "go_rollout", train)
     assert not (directory / "data" / "go" / "rollout" / "rollout_policy.pt").exists()
     assert not (directory / "metrics" / "go_rollout.json").exists()
+    assert not (directory / "results" / "go_rollout.json").exists()
 
 
 @pytest.mark.parametrize("damage", sorted(DAMAGE))

@@ -14,6 +14,7 @@ import yaml
 
 from pglab.config import ParamsError, load_params
 from stage_driver import run_driver, save_params
+from stage_results import read_stage_results, results_file
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "experiments" / "gait.py"
@@ -65,7 +66,7 @@ def uninterrupted(tmp_path_factory):
 
 
 def metrics(d: Path) -> dict:
-    return json.loads((d / "metrics" / "gait.json").read_text())
+    return read_stage_results(d, "gait")
 
 
 def test_stage_writes_metrics_series_and_filmstrip(uninterrupted):
@@ -122,7 +123,7 @@ def test_kill_then_rerun_gives_exactly_the_uninterrupted_metrics(uninterrupted, 
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
-    assert not (tmp_path / "metrics" / "gait.json").exists()
+    assert not results_file(tmp_path, "gait").exists() and not (tmp_path / "metrics" / "gait.json").exists()
 
     assert run_in_process(tmp_path) == 0
     resumed, full = metrics(tmp_path), metrics(uninterrupted)
@@ -162,7 +163,8 @@ def test_driver_rejects_bad_params_before_any_simulation(tmp_path, capsys):
     write_params(tmp_path, search={**GAIT["search"], "n_policies": 0})
     assert run_in_process(tmp_path) == 2
     assert "gait.search.n_policies: must be an integer >= 1, got 0" in capsys.readouterr().err
-    assert not (tmp_path / "metrics").exists() and not (tmp_path / "data").exists()
+    assert not (tmp_path / "metrics").exists() and not (tmp_path / "results").exists()
+    assert not (tmp_path / "data").exists()
     assert not (tmp_path / "mlflow.db").exists()  # failed before the tracker opened a run
 
 

@@ -39,6 +39,7 @@ import yaml
 from conftest import TINY_EXECUTOR
 from repo_copy import BIN
 from repo_copy import run as run_checked
+from stage_results import read_stage_results
 
 pytestmark = pytest.mark.slow
 
@@ -125,7 +126,7 @@ def killable(tiny_pipeline, tmp_path_factory):
     (root / "mlflow.db").unlink(missing_ok=True)
     shutil.rmtree(root / "mlartifacts", ignore_errors=True)
     env = {**tiny_pipeline["env"], "PYTHONPATH": str(root / "src")}
-    reference = {path.stem: json.loads(path.read_text()) for path in (root / "metrics").glob("*.json")}
+    reference = {path.stem: json.loads(path.read_text()) for path in (root / "results").glob("*.json")}
     assert not stale_stages(root, env), "the finished tiny pipeline is not up to date"
     rows: list[str] = []
     yield {"root": root, "env": env, "reference": reference, "logs": tmp_path_factory.mktemp("kill-logs"),
@@ -230,7 +231,7 @@ def check_whole(path: Path) -> None:
 
 
 def check_no_partial_output(root: Path, stage: str) -> list[Path]:
-    """Every visible output of ``stage`` and every metrics file reads whole; returns leftover temp files.
+    """Every visible output of ``stage`` and every results/metrics file reads whole; returns leftover temps.
 
     A write the kill cut short is a hidden ``.name.*.tmp`` beside its target
     (pglab.io.atomic_write_bytes): readers never see it and the next write of
@@ -238,7 +239,8 @@ def check_no_partial_output(root: Path, stage: str) -> list[Path]:
     file, whole.
     """
     temps = []
-    for path in [*stage_outputs(root, stage), *sorted((root / "metrics").glob("*.json"))]:
+    every_json = [*sorted((root / "results").glob("*.json")), *sorted((root / "metrics").glob("*.json"))]
+    for path in [*stage_outputs(root, stage), *every_json]:
         if path.name.startswith(".") and path.name.endswith(".tmp"):
             temps.append(path)
             continue
@@ -313,7 +315,7 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     planted = cut_short_write(stage_outputs(root, stage)[0])  # in a DVC out: .dvcignore keeps it out of its hash
 
     run_checked([DVC, "repro", "-f", "-s", stage], root, env, timeout=1200)
-    metrics = json.loads((root / "metrics" / f"{stage}.json").read_text())
+    metrics = read_stage_results(root, stage)
     assert finished(metrics) == finished(reference), f"{stage}: the rerun after a kill changed its results"
     units = metrics["run"]["units"]
     assert units["planned"] == planned

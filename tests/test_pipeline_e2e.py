@@ -18,6 +18,7 @@ import yaml
 from mlflow.tracking import MlflowClient
 
 from repo_copy import BIN, ROOT, run, tiny_copy
+from stage_results import read_stage_results, results_file
 
 pytestmark = pytest.mark.slow
 
@@ -41,17 +42,17 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
         assert f"Running stage '{stage}'" in repo["first"].stdout
     for stage, key in (("go_rollout", "rollout_test_accuracy"), ("go_sl", "rollout_test_accuracy"),
                        ("go_rl", "rl_vs_sl_winrate"), ("go_value", "value_mse_test_one_per_game")):
-        assert key in json.loads((repo["path"] / "metrics" / f"{stage}.json").read_text())["headline"], stage
-    m = json.loads((repo["path"] / "metrics" / "gradient_study.json").read_text())
+        assert key in read_stage_results(repo["path"], stage)["headline"], stage
+    m = read_stage_results(repo["path"], "gradient_study")
     for env in ("short_corridor", "aliased_gridworld"):
         iv = m["headline"]["baseline_variance_ratio"][env]
         assert iv["lo"] <= iv["value"] <= iv["hi"]
-    h = json.loads((repo["path"] / "metrics" / "learning.json").read_text())["headline"]
+    h = read_stage_results(repo["path"], "learning")["headline"]
     assert h["aliased_stochastic_success_rate"]["value"] > h["aliased_best_deterministic_success_rate"]
 
 
 def test_go_eval_writes_mcts_elo_with_cis(repo):
-    m = json.loads((repo["path"] / "metrics" / "go_eval.json").read_text())
+    m = read_stage_results(repo["path"], "go_eval")
     for lam in yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["go_eval"]["lambdas"]:
         iv = m["headline"][f"mcts_lambda_{lam:g}_elo"]
         assert iv["lo"] <= iv["value"] <= iv["hi"]
@@ -69,7 +70,7 @@ def test_mlflow_holds_tagged_runs(repo):
     exp = client.get_experiment_by_name("gradient_study")
     runs = client.search_runs([exp.experiment_id], max_results=1000)
     children = [r for r in runs if r.data.tags.get("pglab.role") == "child"]
-    m = json.loads((repo["path"] / "metrics" / "gradient_study.json").read_text())
+    m = read_stage_results(repo["path"], "gradient_study")
     assert len(children) == m["run"]["cells"] == len(m["results"]["cells"]) > 0  # one child per (env, estimator, budget)
     commit = run(["git", "rev-parse", "HEAD"], repo["path"], repo["env"]).stdout.strip()
     for r in runs:
@@ -103,7 +104,7 @@ def test_bad_params_fail_fast_naming_the_key_and_write_nothing(repo):
     good = params_file.read_text()
     params = yaml.safe_load(good)
     params["gradient_study"]["envs"]["short_corridor"]["horizon"] = 0
-    metrics = repo["path"] / "metrics" / "gradient_study.json"
+    metrics = results_file(repo["path"], "gradient_study")
     before = metrics.read_bytes()
     client = MlflowClient(tracking_uri=f"sqlite:///{repo['path'] / 'mlflow.db'}")
     exp_id = client.get_experiment_by_name("gradient_study").experiment_id
@@ -120,7 +121,7 @@ def test_bad_params_fail_fast_naming_the_key_and_write_nothing(repo):
 
 
 def test_same_params_and_seed_give_the_same_metrics(repo):
-    path = repo["path"] / "metrics" / "gradient_study.json"
+    path = results_file(repo["path"], "gradient_study")
     before = json.loads(path.read_text())
     run([str(BIN / "dvc"), "repro", "-f", "-s", "gradient_study"], repo["path"], repo["env"])
     after = json.loads(path.read_text())
@@ -170,9 +171,9 @@ def test_mlflow_server_answers_rest_api_with_the_runs(repo):
 def _results(path: Path) -> dict:
     """Every stage's ``results`` and ``headline`` (what a run's params + seed decide)."""
     out = {}
-    for metrics in sorted((path / "metrics").glob("*.json")):
-        m = json.loads(metrics.read_text())
-        out[metrics.stem] = {"headline": m.get("headline"), "results": m.get("results")}
+    for stage_file in sorted((path / "results").glob("*.json")):
+        m = json.loads(stage_file.read_text())
+        out[stage_file.stem] = {"headline": m.get("headline"), "results": m.get("results")}
     return out
 
 
@@ -186,7 +187,7 @@ def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backen
     assert set(other) == set(reference)
     for stage in reference:
         assert other[stage] == reference[stage], f"{stage}: results differ between processes and {backend}"
-    run_block = json.loads((dst / "metrics" / "gradient_study.json").read_text())["run"]
+    run_block = read_stage_results(dst, "gradient_study")["run"]
     assert run_block["executor"] == backend
 
 

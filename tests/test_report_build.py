@@ -22,11 +22,11 @@ def test_every_section_is_none_without_its_stage():
 
 
 def test_html_and_table_csvs_with_only_some_stages(tmp_path):
-    if not (ROOT / "metrics" / "gradient_study.json").exists():
-        pytest.skip("committed metrics needed")
+    if not (ROOT / "results" / "gradient_study.json").exists():
+        pytest.skip("committed results needed")
     for stage in ("gradient_study", "go_rl"):
-        (tmp_path / "metrics").mkdir(exist_ok=True)
-        shutil.copy(ROOT / "metrics" / f"{stage}.json", tmp_path / "metrics")
+        (tmp_path / "results").mkdir(exist_ok=True)
+        shutil.copy(ROOT / "results" / f"{stage}.json", tmp_path / "results")
         shutil.copytree(ROOT / "plots" / stage, tmp_path / "plots" / stage)
     out = build(tmp_path, ["gradient_study", "learning", "go_rl", "go_eval"], params={}, title="partial",
                 commit="test", dirty=False, pdf=False)

@@ -75,9 +75,9 @@ def test_claim_keys_are_unique_and_have_no_spaces():
 
 def test_every_claim_is_measured_on_the_committed_metrics():
     """Every path of every claim resolves in the committed default-profile metrics (no silent 'not measured')."""
-    metrics = {p.stem: json.loads(p.read_text()) for p in (ROOT / "metrics").glob("*.json") if p.stem != "claims"}
+    metrics = {p.stem: json.loads(p.read_text()) for p in (ROOT / "results").glob("*.json") if p.stem != "claims"}
     if len(metrics) < 9:
-        pytest.skip("the committed metrics of every stage are needed")
+        pytest.skip("the committed results of every stage are needed")
     out = claims_json(metrics)
     missing = [k for k, r in out["claims"].items() if r["verdict"] == NOT_MEASURED]
     assert not missing, missing

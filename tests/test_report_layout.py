@@ -33,8 +33,8 @@ pytestmark = [pytest.mark.slow,
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    if len(list((ROOT / "metrics").glob("*.json"))) < len(STAGES):
-        pytest.skip("the committed metrics of every stage are needed")
+    if len(list((ROOT / "results").glob("*.json"))) < len(STAGES):
+        pytest.skip("the committed results of every stage are needed")
     out_dir = tmp_path_factory.mktemp("report")
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     out = build(ROOT, STAGES, params=params, title="pglab report", commit="test", dirty=False, out_dir=out_dir)

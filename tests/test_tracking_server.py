@@ -28,6 +28,7 @@ from mlflow.tracking import MlflowClient
 from pglab.stage import headline_metrics
 from repo_copy import BIN, tiny_copy
 from stage_driver import load_driver
+from stage_results import read_stage_results
 
 STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait logs artifacts on every run
 READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
@@ -100,7 +101,7 @@ def run_in_process(stage: str, repo: Path, uri: str) -> int:
 
 
 def stage_metrics(repo: Path, stage: str) -> dict:
-    return json.loads((repo / "metrics" / f"{stage}.json").read_text())
+    return read_stage_results(repo, stage)
 
 
 def stage_runs(client: MlflowClient, stage: str) -> list:
@@ -254,10 +255,11 @@ def test_every_artifact_reaches_the_server_byte_for_byte(tracked, tmp_path):
 def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tracked, tmp_path):
     """Kill the server once gait's first search is tracked; the stage stops, its files are whole; rerun resumes."""
     repo, _ = tiny_copy(tmp_path / "repo", {})
-    # a previous complete run's metrics: still there, byte for byte, after the failed run
-    previous = tracked["repo"] / "metrics" / "gait.json"
-    (repo / "metrics").mkdir(exist_ok=True)
-    (repo / "metrics" / "gait.json").write_bytes(previous.read_bytes())
+    # a previous complete run's results and metric view: still there, byte for byte, after the failed run
+    previous = {part: (tracked["repo"] / part / "gait.json").read_bytes() for part in ("results", "metrics")}
+    for part, content in previous.items():
+        (repo / part).mkdir(exist_ok=True)
+        (repo / part / "gait.json").write_bytes(content)
     server = Server(tmp_path / "server").start()
     env = {**os.environ, "MLFLOW_TRACKING_URI": server.uri, "PGLAB_EXECUTOR": "serial", "MPLBACKEND": "Agg"}
     stage = subprocess.Popen([sys.executable, str(repo / "experiments" / "gait.py"), "--params", "params.yaml"],
@@ -275,7 +277,7 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
     lines = [line for line in stderr.splitlines() if line.startswith("error:")]
     assert len(lines) == 1 and lines[0].startswith("error: gait: ") and server.uri in lines[0], stderr[-3000:]
     assert "Traceback" not in stderr, stderr[-3000:]
-    assert (repo / "metrics" / "gait.json").read_bytes() == previous.read_bytes()
+    assert {part: (repo / part / "gait.json").read_bytes() for part in previous} == previous
     stored = list((repo / "data" / "gait" / "units").glob("*.pkl"))
     assert stored, "no finished search was stored before the kill"
     # what was written is whole: the stored units, the learned gaits of the searches tracked so far

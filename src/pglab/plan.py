@@ -3,7 +3,7 @@
 For each stage, the units its params make (``work(params)`` of the stage's
 library module, no unit built or run) times the measured cost of a unit of
 each kind (worker seconds per unit, from the ``run.units`` block of the
-stage's last tracked run in metrics/<stage>.json), scaled to the target
+stage's last tracked run in results/<stage>.json), scaled to the target
 profile by the kind's declared size where the stage declares one.  On N
 workers one wave of units takes at least max(total work / N, its costliest
 unit); waves run one after another (go_rl's iterations), and so does what the
@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pglab.tracking.dvc_outputs import results_path
 from pglab.units import StageWork
 
 STAGES = ("gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value",
@@ -75,7 +76,7 @@ class StagePlan:
 
 
 def _measured_run(root: Path, stage: str) -> dict[str, Any] | None:
-    path = root / "metrics" / f"{stage}.json"
+    path = results_path(root, stage)
     if not path.is_file():
         return None
     try:
@@ -159,7 +160,7 @@ def format_plan(plans: list[StagePlan], workers: list[int], profile: str) -> str
     lines.append("-" * len(head))
     lines.append(f"{'total':15s} {'':7s} {'':5s}  {'':34s}" + "".join(
         f"{('≥ ' if unknown[i] else '') + _duration(t):>12s}" for i, t in enumerate(totals)))
-    lines.append("Costs: worker seconds per unit from each stage's last tracked run (metrics/<stage>.json), scaled "
+    lines.append("Costs: worker seconds per unit from each stage's last tracked run (results/<stage>.json), scaled "
                  "to the profile by unit size where a stage declares it; '?' = not measured yet (run the stage once).")
     return "\n".join(lines)
 

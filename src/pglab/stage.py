@@ -141,9 +141,9 @@ def headline_metrics(headline: Any, prefix: str = "headline") -> dict[str, float
 def log_headline(ctx: StageContext) -> None:
     """The stage's headline on its parent run: the experiment list compares executions without children."""
     from pglab.io import read_json
-    from pglab.tracking import metrics_path
+    from pglab.tracking import results_path
 
-    path = metrics_path(ctx.root, ctx.stage)
+    path = results_path(ctx.root, ctx.stage)
     if path.is_file():
         ctx.tracker.parent.log_metrics(headline_metrics(read_json(path).get("headline")))
         ctx.tracker.parent.flush()

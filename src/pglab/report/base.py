@@ -45,7 +45,8 @@ class Section:
 
 @dataclass
 class Tracked:
-    """What the report reads: metrics/<stage>.json and plots/<stage>/<series>.csv."""
+    """What the report reads: ``metrics[stage]`` = results/<stage>.json ({"headline", "results", "run"}) and
+    ``series[stage][name]`` = plots/<stage>/<name>.csv."""
 
     metrics: dict[str, dict[str, Any]]
     series: dict[str, dict[str, pd.DataFrame]]

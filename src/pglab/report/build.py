@@ -1,6 +1,7 @@
 """Build reports/index.html and reports/report.pdf from the tracked metrics and series.
 
-The report never re-runs an experiment: it reads ``metrics/*.json`` and
+The report never re-runs an experiment: it reads ``results/<stage>.json`` (each
+stage's whole document; ``metrics/<stage>.json`` is only its DVC metric view) and
 ``plots/<stage>/*.csv``, renders the claims summary and the sections of
 :mod:`pglab.report.sections` with Jinja2 (figures inline as SVG, so the HTML
 renders offline) and prints the same HTML to PDF with WeasyPrint.  Every
@@ -20,23 +21,23 @@ import yaml
 
 from markupsafe import Markup
 
-from pglab.io import atomic_write_bytes, atomic_write_text, read_json, write_csv
+from pglab.io import atomic_write_bytes, atomic_write_text, write_csv
 from pglab.report.base import Section, Table, Tracked
 from pglab.report.claims import claims_json
 from pglab.report.sections import SECTIONS, SUMMARY
+from pglab.tracking.dvc_outputs import read_stage_results, results_path
 
 TEMPLATES = Path(__file__).parent / "templates"
 
 
 def load_tracked(root: Path, stages: list[str]) -> Tracked:
-    """metrics/<stage>.json and plots/<stage>/*.csv of the stages that have run."""
+    """results/<stage>.json and plots/<stage>/*.csv of the stages that have run."""
     metrics: dict[str, Any] = {}
     series: dict[str, dict[str, pd.DataFrame]] = {}
     for stage in stages:
-        path = root / "metrics" / f"{stage}.json"
-        if not path.exists():
+        if not results_path(root, stage).exists():
             continue
-        metrics[stage] = read_json(path)
+        metrics[stage] = read_stage_results(root, stage)
         series[stage] = {}
         for csv in sorted((root / "plots" / stage).glob("*.csv")):
             try:
@@ -114,14 +115,14 @@ def render_html(title: str, summary: Section | None, sections: list[Section], ap
 def build(root: Path, stages: list[str], params: dict[str, Any], title: str, commit: str, dirty: bool,
           out_dir: Path | None = None, pdf: bool = True) -> dict[str, Any]:
     """Write index.html, report.pdf and tables/*.csv; return their paths, the sections' ids, the figures'
-    SVGs and the claims' verdicts (what metrics/claims.json holds)."""
+    SVGs and the claims' verdicts (what results/claims.json holds)."""
     from weasyprint import HTML
 
     out_dir = out_dir or root / "reports"
     tracked = load_tracked(root, stages)
     sections = [s for s in (build_section(tracked) for build_section in SECTIONS) if s is not None]
     if not sections:
-        raise ValueError(f"no tracked results under {root / 'metrics'}: run the experiment stages first")
+        raise ValueError(f"no tracked results under {root / 'results'}: run the experiment stages first")
     summary = SUMMARY(tracked)
     appendix = number_tables(summary, sections)
     tables = (summary.tables if summary else []) + [t for s in sections for t in s.tables] + appendix

@@ -1,7 +1,7 @@
 """The lecture's claims that a stage measures, and the rule that turns a measured CI into a verdict.
 
 Each :class:`Claim` names where its number sits in the tracked metrics (a path
-of keys into metrics/<stage>.json; ``"*"`` takes every key of that level and
+of keys into results/<stage>.json; ``"*"`` takes every key of that level and
 keeps the entry least favourable to the claim), the null it is tested against,
 the claimed direction and, where the lecture or a paper gives one, the
 published anchor.  The verdict is :func:`verdict` of those numbers and nothing
@@ -223,8 +223,19 @@ VERDICT_RANK = {REPRODUCED: 3, DIRECTION_ONLY: 2, NOT_REPRODUCED: 1, NOT_MEASURE
 
 
 def claims_json(metrics: dict[str, Any]) -> dict[str, Any]:
-    """metrics/claims.json: per claim value, lo, hi, null, verdict and verdict_rank; the count of each verdict."""
+    """results/claims.json: per claim value, lo, hi, null, verdict and verdict_rank; the count of each verdict."""
     out = {key: {**{k: r[k] for k in ("value", "lo", "hi", "null", "verdict")},
                  "verdict_rank": VERDICT_RANK[r["verdict"]]} for key, r in evaluate_all(metrics).items()}
     counts = {v.replace(" ", "_"): sum(r["verdict"] == v for r in out.values()) for v in VERDICTS}
     return {"claims": out, "verdicts": counts}
+
+
+def claims_metric_view(claims: dict[str, Any]) -> dict[str, Any]:
+    """metrics/claims.json (the DVC metric) from :func:`claims_json`: per claim its value and verdict_rank
+    (DVC shows ``<claim>.value``, ``<claim>.verdict_rank``), and the count of each verdict (``verdicts.<v>``).
+    The CIs, nulls and verdicts' words stay in results/claims.json; a claim not measured has no value."""
+    view: dict[str, Any] = {}
+    for key, r in claims["claims"].items():
+        number = r["value"] if isinstance(r["value"], (int, float)) and r["value"] == r["value"] else None
+        view[key] = {**({"value": number} if number is not None else {}), "verdict_rank": r["verdict_rank"]}
+    return {**view, "verdicts": dict(claims["verdicts"])}
