@@ -41,28 +41,48 @@ stages:
       - plots/gradient_study/quality.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_estimator_per_env_log.json
           x: budget
           y: mse
+          title: "Gradient MSE of every estimator, per env (log-log)"
+          x_label: "budget (episodes per estimate)"
+          y_label: "MSE of the gradient estimate"
       - plots/gradient_study/ratios.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_env_log_x.json
           x: budget
           y: value
+          title: "Variance without baseline / with baseline, per env"
+          x_label: "budget (episodes per estimate)"
+          y_label: "variance ratio (> 1: the baseline helps)"
       - plots/gradient_study/cost.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_estimator_per_env_log.json
           x: budget
           y: seconds_per_estimate
+          title: "Seconds per gradient estimate, per env (log-log)"
+          x_label: "budget (episodes per estimate)"
+          y_label: "seconds per estimate"
       - plots/gradient_study/optimal_ratios.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_env_log_x.json
           x: budget
           y: value
+          title: "Variance without baseline / with the optimal baseline, per env"
+          x_label: "budget (episodes per estimate)"
+          y_label: "variance ratio"
       - plots/gradient_study/fd_vs_sf.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_estimator_log.json
           x: d
           y: value
+          title: "Finite differences over score function: MSE per env step, by parameter dimension"
+          x_label: "d (policy parameters)"
+          y_label: "FD / SF MSE per env step"
 
   learning:
     cmd: python experiments/learning.py
@@ -100,28 +120,48 @@ stages:
       - plots/learning/curves.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_estimator_per_env.json
           x: episodes
           y: J
+          title: "Learning curves: J(theta) of every learner, per env"
+          x_label: "episodes"
+          y_label: "J(theta) (mean over seeds)"
       - plots/learning/sutton_barto.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_config_per_figure.json
           x: episode
           y: return
+          title: "Sutton & Barto figures 13.1 and 13.2: return per episode"
+          x_label: "episode"
+          y_label: "return (mean over runs)"
       - plots/learning/aliased.csv:
           cache: false
           persist: true
+          template: .dvc/plots/bars_by_policy.json
           x: cell
           y: success
+          title: "Aliased gridworld: success rate from each start cell, per policy"
+          x_label: "start cell"
+          y_label: "success rate"
       - plots/learning/pennies.csv:
           cache: false
           persist: true
+          template: .dvc/plots/points_by_mode.json
           x: p
           y: q
+          title: "Matching pennies: the players' iterates (p, q), exact and sampled gradients (Nash at 0.5, 0.5)"
+          x_label: "p (player 1 heads)"
+          y_label: "q (player 2 heads)"
       - plots/learning/pendulum.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_method_per_seed.json
           x: env_steps
           y: return
+          title: "Inverted pendulum: return per episode, one line per seed"
+          x_label: "env steps"
+          y_label: "episode return"
 
   gait:
     cmd: python experiments/gait.py
@@ -158,13 +198,21 @@ stages:
       - plots/gait/curves.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_method_per_seed.json
           x: evaluations
           y: speed_mm_s
+          title: "Gait search: speed per evaluation, one line per seed"
+          x_label: "policy evaluations"
+          y_label: "speed (mm/s)"
       - plots/gait/params.csv:
           cache: false
           persist: true
+          template: .dvc/plots/bars_by_method.json
           x: param
           y: learned
+          title: "Learned gait parameters, per method (mean over seeds)"
+          x_label: "parameter"
+          y_label: "learned value"
 
   go_expert_data:
     cmd: python experiments/go_expert_data.py
@@ -228,8 +276,12 @@ stages:
       - plots/go_rollout/accuracy.csv:
           cache: false
           persist: true
+          template: linear
           x: epoch
           y: test_accuracy
+          title: "Rollout policy p_pi: test move accuracy per epoch"
+          x_label: "epoch"
+          y_label: "test accuracy (expert move)"
 
   go_sl:
     cmd: python experiments/go_sl.py
@@ -265,8 +317,12 @@ stages:
       - plots/go_sl/accuracy.csv:
           cache: false
           persist: true
+          template: linear
           x: epoch
           y: test_accuracy
+          title: "SL policy p_sigma: test move accuracy per epoch"
+          x_label: "epoch"
+          y_label: "test accuracy (expert move)"
 
   go_rl:
     cmd: python experiments/go_rl.py
@@ -304,13 +360,21 @@ stages:
       - plots/go_rl/winrate.csv:
           cache: false
           persist: true
+          template: linear
           x: iteration
           y: winrate
+          title: "RL policy p_rho: win rate against p_sigma"
+          x_label: "iteration"
+          y_label: "win rate vs SL policy"
       - plots/go_rl/training.csv:
           cache: false
           persist: true
+          template: linear
           x: iteration
           y: train_winrate
+          title: "RL self-play: win rate against the opponent pool"
+          x_label: "iteration"
+          y_label: "training win rate"
 
   go_value:
     cmd: python experiments/go_value.py
@@ -349,8 +413,12 @@ stages:
       - plots/go_value/mse.csv:
           cache: false
           persist: true
+          template: .dvc/plots/lines_by_dataset.json
           x: epoch
           y: test_mse
+          title: "Value network v_theta: test MSE per epoch, one position per game vs all positions"
+          x_label: "epoch"
+          y_label: "test MSE"
   go_eval:
     cmd: python experiments/go_eval.py
     deps:
@@ -390,8 +458,12 @@ stages:
       - plots/go_eval/elo.csv:
           cache: false
           persist: true
-          x: entrant
-          y: elo
+          template: bar_horizontal_sorted
+          x: elo
+          y: entrant
+          title: "Elo of every entrant (GNU Go level 1 = 0)"
+          x_label: "Elo"
+          y_label: "entrant"
 
   report:
     cmd: python experiments/report.py
