@@ -51,6 +51,24 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
     assert h["aliased_stochastic_success_rate"]["value"] > h["aliased_best_deterministic_success_rate"]
 
 
+def test_dvc_metrics_show_lists_only_the_headline_numbers(repo):
+    """Every stage's DVC metric is the view of its headline: numbers only, names without spaces."""
+    from pglab.tracking.dvc_outputs import stage_metric_view
+    from test_dvc_views import MAX_METRICS_PER_STAGE, is_number, leaves
+
+    (revision,) = json.loads(run([str(BIN / "dvc"), "metrics", "show", "--json"], repo["path"], repo["env"]).stdout
+                             ).values()
+    shown = {Path(path).stem: entry["data"] for path, entry in revision["data"].items()}
+    stages = [s for s in yaml.safe_load((repo["path"] / "dvc.yaml").read_text())["stages"] if s != "report"]
+    assert set(shown) == {*stages, "claims"}
+    for stage in stages:
+        assert shown[stage] == stage_metric_view(stage, read_stage_results(repo["path"], stage)["headline"]), stage
+    for name, view in shown.items():
+        names = dict(leaves(view))
+        assert all(" " not in n for n in names) and all(is_number(v) for v in names.values()), name
+        assert name == "claims" or len(names) <= MAX_METRICS_PER_STAGE, (name, len(names))
+
+
 def test_go_eval_writes_mcts_elo_with_cis(repo):
     m = read_stage_results(repo["path"], "go_eval")
     for lam in yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["go_eval"]["lambdas"]:
