@@ -1,15 +1,16 @@
-"""DVC stage ``go_sl``: AlphaGo's SL policy network p_sigma, measured beside p_pi (SPEC section 8).
+"""DVC stage ``go_sl``: AlphaGo's SL policy network p_sigma, measured beside p_pi (Silver et al. 2016, phase 1).
 
 Reads ``go_sl`` from params.yaml, the train/test tables of go_expert_data
 (split by game) and the fast rollout policy p_pi that stage ``go_rollout``
 wrote to data/go/rollout/rollout_policy.pt (checked first: a missing file
 stops the stage before any training).  Trains p_sigma
-(``pglab.go.training.sl.fit_sl``, 8-fold symmetry augmentation, a wall-clock
-cap) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
+(``pglab.go.training.sl.fit_sl``, 8-fold symmetry augmentation, a fixed
+number of epochs; ``max_seconds`` is only a safety cap the profiles never reach) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
 ``rollout`` child uses (``go/train_accuracy``, ``go/test_accuracy``,
 ``go/loss``, ``go/test_loss``), then measures both policies side by side with
 ``pglab.go.play.measure.phase1_metrics``: test accuracy, microseconds per move at
-batch 1 and win rates against GNU Go without search (Wilson 95% CIs).
+batch 1 and win rates against GNU Go without search (Wilson 95% CIs); p_sigma's
+test accuracy carries a game-clustered 95% CI (``sl.clustered_accuracy``).
 
 Writes data/go/sl/{sl_policy.pt, games_vs_gnugo/*.sgf}, metrics/go_sl.json
 and plots/go_sl/accuracy.csv (p_sigma's epochs; p_pi's are in
@@ -31,7 +32,7 @@ from pglab.go.training.positions import load_table
 from pglab.go.play.measure import epoch_metrics, phase1_metrics, untimed
 from pglab.go.models.networks import PolicyNet
 from pglab.go.rules.sgf import write_sgf
-from pglab.go.training.sl import SLConfig, fit_sl
+from pglab.go.training.sl import SLConfig, clustered_accuracy, correct_moves, fit_sl
 from pglab.errors import UserError
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
@@ -85,6 +86,11 @@ def load_rollout(ctx: StageContext, board_size: int):
     return load_model(path, kind="rollout"), meta
 
 
+def test_accuracy_ci(net, x_test, test) -> dict:
+    """p_sigma's test accuracy {value, lo, hi, n, games}, its CI clustered by game (positions of a game correlate)."""
+    return clustered_accuracy(correct_moves(net, x_test, test.moves), test.game_id)
+
+
 def body(ctx: StageContext) -> None:
     p = ctx.section
     expert = ctx.root.joinpath(*EXPERT)
@@ -111,6 +117,7 @@ def body(ctx: StageContext) -> None:
             write_sgf(games_dir / f"{name}_{i:03d}.sgf", rec)
 
     headline = {k: v for k, v in m.items() if k not in TIMING}
+    headline["sl_test_accuracy"] = test_accuracy_ci(sl_net, x_test, test)
     headline.update({
         "sl_epochs_run": len(sl_hist),
         "sl_train_accuracy": sl_hist[-1]["train_accuracy"],
@@ -120,7 +127,8 @@ def body(ctx: StageContext) -> None:
         "gnugo_level": ev["level"],
         "board_size": test.board_size,
         "paper": PAPER,
-        "ci": "win rates: Wilson 95% score intervals (a draw counts 1/2)",
+        "ci": "win rates: Wilson 95% score intervals (a draw counts 1/2); sl_test_accuracy: 95% normal "
+          "interval clustered by test game",
     })
     sample = None
     if records.get("sl"):

@@ -134,3 +134,31 @@ def test_training_is_reproducible_and_validates_inputs():
         assert {k: v for k, v in a.items() if k != "seconds"} == {k: v for k, v in b.items() if k != "seconds"}
     with pytest.raises(ValueError, match="non-empty"):
         train_sl(x[:0], y[:0], x[64:], y[64:], cfg)
+
+
+def test_clustered_accuracy_covers_the_mean_where_per_position_intervals_do_not():
+    """Games of correlated positions (a per-game hit rate p_g ~ Beta(4, 4), mean 1/2): the game-clustered
+    95% interval covers 1/2 in about 95% of 400 replicates (binomial SE 1.1 points; the normal interval with
+    50 clusters runs a point or two under), an interval that treats positions as independent far less often."""
+    import numpy as np
+
+    from pglab.go.play.match import wilson_interval
+    from pglab.go.training.sl import clustered_accuracy
+
+    rng = np.random.default_rng(7)
+    covered = {"clustered": 0, "positions": 0}
+    replicates, games, per_game = 400, 50, 40
+    for _ in range(replicates):
+        p_game = rng.beta(4, 4, size=games)
+        correct = rng.random((games, per_game)) < p_game[:, None]
+        game_id = np.repeat(np.arange(games), per_game)
+        ci = clustered_accuracy(correct.ravel(), game_id)
+        assert ci["n"] == games * per_game and ci["games"] == games and ci["lo"] <= ci["value"] <= ci["hi"]
+        covered["clustered"] += ci["lo"] <= 0.5 <= ci["hi"]
+        lo, hi = wilson_interval(float(correct.sum()), correct.size)
+        covered["positions"] += lo <= 0.5 <= hi
+    se = (0.95 * 0.05 / replicates) ** 0.5
+    assert 0.95 - 2.0 * se - 0.02 <= covered["clustered"] / replicates <= 0.95 + 3.0 * se
+    assert covered["positions"] / replicates < 0.80
+    with pytest.raises(ValueError, match="one game id per position"):
+        clustered_accuracy(np.ones(3, dtype=bool), np.zeros(2))

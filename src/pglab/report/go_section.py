@@ -63,7 +63,11 @@ def go_phase1_section(t: Tracked) -> Section | None:
     n = head["board_size"]
     expert = t.metrics.get("go_expert_data")
     games = head["winrate_games"]
-    sl_acc, ro_acc = head["sl_test_accuracy"], head["rollout_test_accuracy"]
+    sl_entry, ro_acc = head["sl_test_accuracy"], head["rollout_test_accuracy"]
+    # {value, lo, hi, n, games} (a CI clustered by test game); a bare number in go_sl metrics of before the CI
+    sl_acc = sl_entry["value"] if isinstance(sl_entry, dict) else sl_entry
+    sl_ci = (f" (95% CI {sl_entry['lo']:.1%}–{sl_entry['hi']:.1%}, clustered by game)"
+             if isinstance(sl_entry, dict) else "")
     uniform = head["uniform_test_accuracy"]
 
     # p_pi's curve comes from go_rollout; go_sl outputs of before the split carried both policies' rows.
@@ -74,7 +78,7 @@ def go_phase1_section(t: Tracked) -> Section | None:
     figs = [Figure(_accuracy_figure(curves, paper, uniform), (
         f"Move-prediction accuracy per epoch on {res['positions_test']:,} held-out positions (test games never "
         f"seen in training) and {res['positions_train']:,} training positions, {n}×{n}. p_σ reached "
-        f"{sl_acc:.1%} after {head['sl_epochs_run']} epoch(s), p_π {ro_acc:.1%}; uniform random over legal moves "
+        f"{sl_acc:.1%}{sl_ci} after {head['sl_epochs_run']} epoch(s), p_π {ro_acc:.1%}; uniform random over legal moves "
         f"scores {uniform:.1%}. AlphaGo's p_σ reached {paper['sl_test_accuracy']:.1%} on KGS 19×19 (prior art "
         f"{paper['prior_art_accuracy']:.1%}), its p_π {paper['rollout_test_accuracy']:.1%}: our data are GNU Go "
         f"level-{expert['headline']['gnugo_level'] if expert else '?'} games on a small board, so the numbers are "
@@ -98,7 +102,7 @@ def go_phase1_section(t: Tracked) -> Section | None:
     numpy_us = run.get("rollout_us_per_move_numpy")
     us = lambda v: "–" if v is None else (f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs")  # noqa: E731
     rows = [
-        ["SL policy p_σ", f"{sl_acc:.1%}", f"{paper['sl_test_accuracy']:.1%} (all features "
+        ["SL policy p_σ", f"{sl_acc:.1%}" + (f" [{sl_entry['lo']:.1%}, {sl_entry['hi']:.1%}]" if sl_ci else ""), f"{paper['sl_test_accuracy']:.1%} (all features "
          f"{paper['sl_test_accuracy_all_features']:.1%}; prior art {paper['prior_art_accuracy']:.1%})",
          us(sl_us), "3 ms (GPU)", _wilson(head, "sl") if games else "not played"],
         ["rollout policy p_π", f"{ro_acc:.1%}", f"{paper['rollout_test_accuracy']:.1%}",

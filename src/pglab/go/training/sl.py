@@ -94,6 +94,40 @@ def evaluate(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int = 102
     return correct / max(1, len(y)), loss / max(1, len(y))
 
 
+def correct_moves(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int = 1024) -> np.ndarray:
+    """bool (n,): whether ``net``'s argmax is the expert move, position by position."""
+    net.eval()
+    hits = []
+    with torch.inference_mode():
+        for i in range(0, len(y), batch_size):
+            z = net(torch.from_numpy(x[i:i + batch_size]).float())
+            hits.append((z.argmax(1) == torch.from_numpy(np.asarray(y[i:i + batch_size], dtype=np.int64))).numpy())
+    return np.concatenate(hits) if hits else np.zeros(0, dtype=bool)
+
+
+def clustered_accuracy(correct: np.ndarray, game_id: np.ndarray, z: float = 1.96) -> dict:
+    """Accuracy with a game-clustered normal interval: {value, lo, hi, n, games}.
+
+    The positions of one game are correlated (one player, one line of play),
+    so the positions are not independent draws; the games are. With c_g hits
+    out of n_g positions in game g, G games and N = Σ n_g positions, the
+    ratio estimator p = Σ c_g / N has the cluster-robust variance
+        Var(p) ≈ G / (G - 1) · Σ_g (c_g - p n_g)² / N²
+    (the sandwich estimator with games as clusters); the interval is
+    p ± z·sqrt(Var(p)), clipped to [0, 1].
+    """
+    correct = np.asarray(correct, dtype=float)
+    if correct.shape != np.shape(game_id) or len(correct) == 0:
+        raise ValueError("need one game id per position and at least one position")
+    _, cluster = np.unique(game_id, return_inverse=True)
+    hits, sizes = np.bincount(cluster, weights=correct), np.bincount(cluster).astype(float)
+    n, games = float(sizes.sum()), len(sizes)
+    p = float(hits.sum() / n)
+    var = games / max(1, games - 1) * float(np.sum((hits - p * sizes) ** 2)) / n**2
+    half = z * var ** 0.5
+    return {"value": p, "lo": max(0.0, p - half), "hi": min(1.0, p + half), "n": int(n), "games": games}
+
+
 def fit_sl(net: nn.Module, x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
            config: SLConfig) -> Iterator[dict]:
     """Train ``net`` in place; yield {epoch, train_loss, train_accuracy, test_loss,
