@@ -132,10 +132,12 @@ gait:
     height: 180
 
 go_expert_data:
-  # AlphaGo phase 1 (Silver et al. 2016; SPEC section 8): there are no offline human games, so
+  # AlphaGo phase 1 (Silver et al. 2016): there are no offline human games, so
   # the "experts" are GNU Go self-play games (--level L --chinese-rules), each seeded from
   # (seed, game index) with a few uniformly random opening moves for diversity.
-  n_games: 500         # ~0.7 s per 9x9 level-1 game per core: ~3-4 min on 2 cores
+  n_games: 800         # ~0.7 s per 9x9 level-1 game per core: ~5 min on 2 cores. p_sigma's accuracy grows
+                       # ~3.5 points per doubling of the games (go_sl, 6 epochs: 320/620/1120 train games
+                       # -> 46.7/50.1/53.5% validation); 500 games left p_sigma at 47%
   level: 1             # GNU Go level of both players (level 10 is ~17x slower per game)
   board_size: 9
   komi: 7.5
@@ -159,12 +161,15 @@ go_sl:
     filters: 64
     layers: 6          # including the 1x1 output convolution
     first_kernel: 3    # 5x5: -1.6 points at the same epochs (underfits), 14% more time
-    epochs: 6          # ~18 s per epoch on 16 k positions (9x9, 500 games) on one thread
+    epochs: 12         # ~22 s CPU per epoch on 25 k positions (9x9, 800 games) on one thread; 6 epochs on
+                       # 320 train games: 46.7% validation, 12 epochs: 49.6% (the net underfits). With
+                       # 800 games and 12 epochs: 53.2% test (95% CI 51.2-55.2%, clustered by game)
     batch_size: 256
     lr: 0.003          # peak of the one-cycle schedule (AdamW)
     weight_decay: 0.0001
     symmetries: true   # a random one of the 8 board symmetries per position and batch
-    max_seconds: 240   # a safety cap (stops at the end of the batch that passes it): ~110 s are needed unloaded
+    max_seconds: 1200  # a safety cap the profile never reaches (~270 s CPU are needed): a fixed 12 epochs,
+                       # so the result does not depend on the machine's speed
   evaluation:
     games: 20          # per policy against GNU Go, colors alternating; Wilson 95% CIs
     level: 1           # GNU Go level of the opponent

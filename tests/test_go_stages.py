@@ -144,7 +144,9 @@ def test_sl_stage_metrics_checkpoints_and_curves(stages):
         assert key in head, key
     for key in ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time"):
         assert run[key] > 0, key
-    assert head["sl_test_accuracy"] > head["uniform_test_accuracy"]
+    sl_acc = head["sl_test_accuracy"]  # a 95% interval clustered by test game
+    assert sl_acc["lo"] <= sl_acc["value"] <= sl_acc["hi"] and sl_acc["n"] == m["results"]["positions_test"]
+    assert sl_acc["value"] > head["uniform_test_accuracy"]
     assert head["rollout_test_accuracy"] > head["uniform_test_accuracy"]
     assert head["sl_winrate_ci_low"] <= head["sl_winrate_vs_gnugo"] <= head["sl_winrate_ci_high"]
     out = stages / "data" / "go" / "sl"

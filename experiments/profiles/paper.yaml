@@ -34,15 +34,19 @@ gait:
     settle: 0.6
     ramp: 0.4
 go_expert_data:
-  n_games: 4000        # ~25 min on 2 cores
+  n_games: 4000        # ~25 min on 2 cores; 3200 train games: p_sigma ~57% (AlphaGo's 55.7%), see go_sl
 go_rollout:
   epochs: 10
 go_sl:
   sl:
-    filters: 128
-    layers: 8
-    epochs: 8
-    max_seconds: 1800
+    # Sized from the default net's curve (6 epochs: 320/620/1120 train games -> 46.7/50.1/53.5% validation,
+    # ~3.5 points per doubling): 3200 train games -> ~58% validation, ~57% test at 6 epochs, more at 10.
+    # ~127 k positions x 10 epochs x 0.9 ms CPU = ~20 min on one thread.  A wider net (128 x 8) was not
+    # measured here: ~5.6x the time per step.
+    filters: 64
+    layers: 6
+    epochs: 10
+    max_seconds: 7200  # a safety cap, ~6x the time needed
   evaluation:
     games: 100
     timing_states: 500

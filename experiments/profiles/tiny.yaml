@@ -56,7 +56,7 @@ go_sl:
     filters: 16
     layers: 3
     epochs: 3
-    max_seconds: 10
+    max_seconds: 120   # a safety cap never reached (a few seconds are needed): 3 epochs whatever the load
   evaluation:
     games: 4
     timing_states: 20
