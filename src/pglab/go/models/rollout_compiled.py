@@ -20,6 +20,7 @@ gives the same playout on every machine.
 API (used by the MCTS of phase 3):
     FastRollout.from_policy(policy, board_size, komi) / .from_checkpoint(path, komi=...)
     .playout(state, seed) -> +1 / -1 / 0 for Black;  .playout_many(states, seed) -> array
+    .playout_boards(stack, count, seed) -> array (from compiled boards, ``fast_board.new_stack``)
 """
 from __future__ import annotations
 
@@ -186,6 +187,14 @@ def _playout_many(b, g, w, komi, inv_t, rs, histories, offsets, out, counts) -> 
         out[i], counts[i] = _run(b, g, w, komi, inv_t, rs, record)
 
 
+@njit(cache=True)
+def _playout_stack(stack, count, b, g, w, komi, inv_t, rs, out, moves) -> None:
+    record = np.empty(0, np.int64)
+    for i in range(count):
+        fb.load_row(stack, i, b)
+        out[i], moves[i] = _run(b, g, w, komi, inv_t, rs, record)
+
+
 def _seed_state(seed: int) -> np.ndarray:
     return np.array([int(seed) & _MASK64], dtype=np.uint64)
 
@@ -274,6 +283,21 @@ class FastRollout:
         _playout_many(self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed),
                       flat, offsets, out, counts)
         self.moves_played += int(counts.sum())
+        return out
+
+    def playout_boards(self, stack: tuple, count: int, seed: int) -> np.ndarray:
+        """Outcomes for Black of one playout from each of the first ``count`` boards of ``stack``.
+
+        ``stack`` is ``fast_board.new_stack(board_size, K)`` (the search's leaf boards): no pyspiel
+        state and no replay; the boards are not modified. One random stream seeded by ``seed``.
+        """
+        if stack[0].shape[1] != self.board_size ** 2:
+            raise ValueError(f"boards are not {self.board_size}x{self.board_size}")
+        out = np.zeros(count)
+        moves = np.zeros(count, dtype=np.int64)
+        _playout_stack(stack, count, self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed),
+                       out, moves)
+        self.moves_played += int(moves.sum())
         return out
 
     def playout_moves(self, state: pyspiel.State, seed: int) -> tuple[float, list[int]]:

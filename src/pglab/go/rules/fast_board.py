@@ -448,3 +448,66 @@ class FastBoard:
 
     def outcome(self) -> float:
         return float(outcome(self.b, self.g, self.komi))
+
+
+# ------------------------------------------------------------ copies (for the tree search)
+def new_stack(board_size: int, k: int) -> tuple:
+    """K boards in one tuple of (K, ...) arrays (row i of each array is board i), all empty."""
+    one = new_arrays(board_size)
+    return tuple(np.repeat(a[None], k, axis=0) for a in one)
+
+
+@njit(cache=True, inline="always")
+def _copy_arrays(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10) -> None:
+    # the position hashes are copied up to their count; the 3x3-code change list is
+    # marked "everything changed", so a consumer re-reads every point's weights
+    d0[:] = s0
+    d1[:] = s1
+    d2[:] = s2
+    d3[:] = s3
+    d4[:] = s4
+    d5[:] = s5
+    d6[:] = s6
+    d7[:] = s7
+    d8[:] = s8
+    d9[:s8[NHASH]] = s9[:s8[NHASH]]
+    d10[0] = d10.shape[0]
+
+
+@njit(cache=True)
+def copy_board(src, dst) -> None:
+    """dst := src (two tuples from ``new_arrays`` of one board size)."""
+    _copy_arrays(src[0], src[1], src[2], src[3], src[4], src[5], src[6], src[7], src[8], src[9],
+                 dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7], dst[8], dst[9], dst[10])
+
+
+@njit(cache=True)
+def store_row(src, stack, i) -> None:
+    """Board i of ``stack`` (``new_stack``) := the board ``src``."""
+    _copy_arrays(src[0], src[1], src[2], src[3], src[4], src[5], src[6], src[7], src[8], src[9],
+                 stack[0][i], stack[1][i], stack[2][i], stack[3][i], stack[4][i], stack[5][i], stack[6][i],
+                 stack[7][i], stack[8][i], stack[9][i], stack[10][i])
+
+
+@njit(cache=True)
+def load_row(stack, i, dst) -> None:
+    """The board ``dst`` := board i of ``stack``."""
+    _copy_arrays(stack[0][i], stack[1][i], stack[2][i], stack[3][i], stack[4][i], stack[5][i], stack[6][i],
+                 stack[7][i], stack[8][i], stack[9][i],
+                 dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7], dst[8], dst[9], dst[10])
+
+
+@njit(cache=True)
+def sensible_mask(b, g, out) -> None:
+    """out (P + 1,) bool: legal points that do not fill an own eye (``is_eye``), and pass (unless terminal).
+
+    The search's candidate moves (AlphaGo's "sensible" rule; pass always offered).
+    """
+    color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg = b
+    p = color.shape[0]
+    term = _is_terminal(info, p, g[6])
+    c = info[TO_PLAY]
+    for q in range(p):
+        out[q] = ((not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, c)
+                  and not _is_eye(color, g[0], g[2], g[3], q, c))
+    out[p] = not term

@@ -38,13 +38,39 @@ class Positions:
     """A batch of non-terminal states with lazily computed, shared arrays."""
 
     def __init__(self, states: Sequence[pyspiel.State]):
-        self.states = list(states)
-        self.n = game_board_size(self.states[0].get_game()) if self.states else 0
-        self._boards = self._legal = self._to_play = None
+        self._states = list(states)
+        self._count = len(self._states)
+        self.n = game_board_size(self._states[0].get_game()) if self._states else 0
+        self._boards = self._legal = self._to_play = self._sensible = self._history = None
+        self._make_states = None
+        self.leaves = None
+        """the compiled boards (``fast_board.new_stack``, first len(self) rows) when built by the tree search"""
         self._planes: dict[int, np.ndarray] = {}
 
+    @classmethod
+    def from_arrays(cls, n: int, boards: np.ndarray, to_play: np.ndarray, legal: np.ndarray,
+                    sensible: np.ndarray, history: np.ndarray, leaves: tuple | None = None,
+                    make_states: Callable[[], list] | None = None) -> "Positions":
+        """Positions already computed on compiled boards (the tree search's leaves).
+
+        ``boards`` (B, N, N) int8, ``to_play`` (B,), ``legal`` / ``sensible`` (B, N*N + 1) bool,
+        ``history`` (B, H) the last moves, most recent first (-1 = none); ``make_states`` builds
+        the pyspiel states on demand (for evaluators that need them).
+        """
+        pos = cls([])
+        pos.n, pos._count = int(n), len(boards)
+        pos._boards, pos._to_play, pos._legal, pos._sensible, pos._history = boards, to_play, legal, sensible, history
+        pos.leaves, pos._make_states = leaves, make_states
+        return pos
+
+    @property
+    def states(self) -> list:
+        if self._make_states is not None and not self._states:
+            self._states = list(self._make_states())
+        return self._states
+
     def __len__(self) -> int:
-        return len(self.states)
+        return self._count
 
     @property
     def boards(self) -> np.ndarray:
@@ -69,6 +95,8 @@ class Positions:
 
     def sensible(self) -> np.ndarray:
         """Legal moves that do not fill one's own eye; pass is always offered (the search weighs it)."""
+        if self._sensible is not None:
+            return self._sensible
         mask = self.legal.copy()
         p = self.n * self.n
         mask[:, :p] &= ~eyes_batch(self.boards, self.to_play)
@@ -78,12 +106,18 @@ class Positions:
     def planes(self, bins: int) -> torch.Tensor:
         """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves)."""
         if bins not in self._planes:
-            hist = np.full((len(self), bins), -1, dtype=np.int64)
-            for i, s in enumerate(self.states):
-                h = s.history()[::-1][:bins]
-                hist[i, :len(h)] = h
-            self._planes[bins] = encode_batch(self.boards, self.to_play, hist, self.legal, bins)
+            self._planes[bins] = encode_batch(self.boards, self.to_play, self.history(bins), self.legal, bins)
         return torch.from_numpy(self._planes[bins]).float()
+
+    def history(self, length: int) -> np.ndarray:
+        """(B, length) int64 the last moves, most recent first (-1 before the game's start)."""
+        if self._history is not None and self._history.shape[1] >= length:
+            return self._history[:, :length]
+        hist = np.full((len(self), length), -1, dtype=np.int64)
+        for i, s in enumerate(self.states):
+            h = s.history()[::-1][:length]
+            hist[i, :len(h)] = h
+        return hist
 
 
 def bins_of(net: torch.nn.Module) -> int:
@@ -202,6 +236,22 @@ class RolloutEvaluator:
             seeds = rng.integers(2**31 - 1, size=len(pos))
             z_black = np.array([self.playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
         return z_black * pos.to_play  # Black's outcome -> the player to move's
+
+
+class CompiledRolloutEvaluator:
+    """z_L from ``FastRollout`` (compiled p_pi): straight from the leaves' compiled boards when the
+    search gives them (``Positions.leaves``), else from the pyspiel states; one seed per batch."""
+
+    def __init__(self, fast):
+        self.fast = fast
+
+    def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
+        seed = int(rng.integers(2**31 - 1))
+        if pos.leaves is not None:
+            z_black = self.fast.playout_boards(pos.leaves, len(pos), seed)
+        else:
+            z_black = np.asarray(self.fast.playout_many(pos.states, seed), dtype=np.float64)
+        return z_black * pos.to_play
 
 
 class MixEvaluator:

@@ -21,6 +21,13 @@ the same new leaf share its evaluation (both back it up).
 
 Own-eye fills are never searched (AlphaGo's "sensible" rule); pass is
 always a candidate, so a finished position can end by two passes.
+
+The tree lives in flat arrays and its positions on the compiled board
+(``search.tree``, ``rules.fast_board``: pyspiel's rules, checked against
+pyspiel in the tests): the K descents of a batch, the expansion of the new
+leaves and the backups are compiled calls; Python only calls the networks
+and the playouts once per batch. ``search`` returns a ``NodeView`` of the
+root (``actions``, ``P``, ``N``, ``W``, ``children`` as in a tree of nodes).
 """
 from __future__ import annotations
 
@@ -31,6 +38,9 @@ from dataclasses import dataclass
 import numpy as np
 import pyspiel
 
+import pglab.go.rules.fast_board as fb
+from pglab.go.rules.board import game_board_size, game_komi
+from pglab.go.search import tree as T
 from pglab.go.search.evaluators import Evaluator, Positions, Prior
 
 
@@ -56,46 +66,66 @@ class MCTSConfig:
             raise ValueError("c_puct, virtual_loss and max_seconds must be >= 0")
 
 
-class Node:
-    """A state in the tree; its edges are arrays over its candidate actions."""
+class NodeView:
+    """A node of the flat tree seen as an object: its edges as array views over its candidate actions."""
 
-    __slots__ = ("state", "player", "terminal", "returns", "actions", "P", "N", "W", "children", "value")
+    __slots__ = ("mcts", "index")
 
-    def __init__(self, state: pyspiel.State):
-        self.state = state
-        self.terminal = state.is_terminal()
-        self.player = -1 if self.terminal else state.current_player()
-        self.returns = state.returns() if self.terminal else None
-        self.actions = None   # set on expansion
-        self.P = self.N = self.W = None
-        self.children: list[Node | None] = []
-        self.value = None     # the leaf evaluation, from self.player's view
+    def __init__(self, mcts: "MCTS", index: int):
+        self.mcts, self.index = mcts, index
+
+    def _edges(self, field: int) -> np.ndarray:
+        t = self.mcts.tree
+        return t.edges[field][t.edge_slice(self.index)]
+
+    @property
+    def terminal(self) -> bool:
+        return bool(self.mcts.tree.nodes[T.TERMINAL][self.index])
 
     @property
     def expanded(self) -> bool:
-        return self.actions is not None
+        return bool(self.mcts.tree.nodes[T.EXPANDED][self.index])
 
-    def expand(self, prior: np.ndarray, sensible: np.ndarray) -> None:
-        self.actions = np.flatnonzero(sensible)
-        p = prior[self.actions].astype(np.float64)
-        total = p.sum()
-        self.P = p / total if total > 0 else np.full(len(p), 1.0 / len(p))
-        self.N = np.zeros(len(self.actions))
-        self.W = np.zeros(len(self.actions))
-        self.children = [None] * len(self.actions)
+    @property
+    def player(self) -> int:
+        """pyspiel's player to move (0 Black, 1 White), -1 at the end of the game."""
+        return -1 if self.terminal else int(self.mcts.tree.nodes[T.PLAYER][self.index]) - 1
 
-    def select(self, c_puct: float) -> int:
-        """Index of argmax Q + u (the first visit follows the prior: √max(1, ΣN))."""
-        n = self.N
-        q = np.divide(self.W, n, out=np.zeros_like(self.W), where=n > 0)
-        u = c_puct * self.P * (math.sqrt(max(1.0, n.sum())) / (1.0 + n))
-        return int(np.argmax(q + u))
+    @property
+    def returns(self) -> list[float] | None:
+        """pyspiel's ``returns()`` of a finished game (Black, White), else None."""
+        if not self.terminal:
+            return None
+        z = float(self.mcts.tree.nodes[T.VB][self.index])
+        return [z, -z]
 
-    def value_for(self, player: int, leaf: "Node") -> float:
-        """The leaf's value from ``player``'s view."""
-        if leaf.terminal:
-            return float(leaf.returns[player])
-        return leaf.value if player == leaf.player else -leaf.value
+    @property
+    def value(self) -> float | None:
+        """The leaf evaluation from the player to move's view (None before it)."""
+        if not self.expanded:
+            return None
+        vb = float(self.mcts.tree.nodes[T.VB][self.index])
+        return vb if self.player == 0 else -vb
+
+    @property
+    def actions(self) -> np.ndarray:
+        return self._edges(T.ACTION)
+
+    @property
+    def P(self) -> np.ndarray:
+        return self._edges(T.PRIOR)
+
+    @property
+    def N(self) -> np.ndarray:
+        return self._edges(T.VISITS)
+
+    @property
+    def W(self) -> np.ndarray:
+        return self._edges(T.VALUE)
+
+    @property
+    def children(self) -> list["NodeView | None"]:
+        return [None if c < 0 else self.mcts.view(int(c)) for c in self._edges(T.CHILD)]
 
 
 class MCTS:
@@ -105,104 +135,170 @@ class MCTS:
         self.prior, self.evaluator = prior, evaluator
         self.config = config or MCTSConfig()
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-        self.root: Node | None = None
+        self.tree = T.Tree()
+        self.root: NodeView | None = None
+        self.root_history: list[int] | None = None   # the moves from the empty board to the root
+        self._root_state: pyspiel.State | None = None
+        self._views: dict[int, NodeView] = {}
+        self._board_key = None
         self.simulations_run = 0     # over the search's life (for simulations / s)
         self.evaluations = 0         # leaves sent to the evaluator
         self.network_calls = 0
 
+    def view(self, index: int) -> NodeView:
+        """The (one) NodeView of node ``index``."""
+        v = self._views.get(index)
+        if v is None:
+            v = self._views[index] = NodeView(self, index)
+        return v
+
+    # ------------------------------------------------------------ buffers
+    def _buffers(self, board_size: int, komi: float) -> None:
+        """Compiled boards and per-batch arrays for this board size and batch size."""
+        k = max(1, self.config.batch_size)
+        key = (board_size, komi, k)
+        if key == self._board_key:
+            return
+        self._board_key = key
+        self.n, self.komi, self.k = board_size, komi, k
+        p = board_size * board_size
+        self.g = fb.geometry(board_size)
+        self.root_board, self.scratch = fb.new_arrays(board_size), fb.new_arrays(board_size)
+        self.leaves = fb.new_stack(board_size, k)
+        depth = self.g[6] + 2
+        self.leaf_node = np.zeros(k, np.int64)
+        self.leaf_hist = np.full((k, T.HISTORY), -1, np.int64)
+        self.path_node = np.zeros((k, depth), np.int64)
+        self.path_edge = np.zeros((k, depth), np.int64)
+        self.path_len = np.zeros(k, np.int64)
+        self.path_leaf = np.zeros(k, np.int64)
+        self.in_boards = np.zeros((k, p), np.int8)
+        self.in_to_play = np.zeros(k, np.int8)
+        self.in_legal = np.zeros((k, p + 1), bool)
+        self.in_sensible = np.zeros((k, p + 1), bool)
+        self.root_history = None
+
     # --------------------------------------------------------------- leaves
-    def _evaluate(self, nodes: list[Node]) -> None:
-        """Expand and evaluate new non-terminal leaves in one batch."""
-        pos = Positions([n.state for n in nodes])
-        priors = self.prior(pos)
-        values = self.evaluator(pos, self.rng)
-        sensible = pos.sensible()
-        for i, node in enumerate(nodes):
-            node.expand(priors[i], sensible[i])
-            node.value = float(values[i])
-        self.evaluations += len(nodes)
+    def _leaf_moves(self, count: int, root_only: bool) -> list[list[int]]:
+        """The moves from the root to each of the ``count`` new leaves (for pyspiel states on demand)."""
+        if root_only:
+            return [[]]
+        actions = self.tree.edges[T.ACTION]
+        by_leaf = {}
+        for j in range(self._k_batch):
+            by_leaf.setdefault(int(self.path_leaf[j]), actions[self.path_edge[j, :self.path_len[j]]].tolist())
+        return [by_leaf[int(self.leaf_node[i])] for i in range(count)]
+
+    def _evaluate(self, count: int, root_only: bool = False) -> None:
+        """Expand and evaluate the ``count`` new leaves (boards in ``self.leaves``) in one batch."""
+        T.leaf_inputs(self.leaves, count, self.g, self.in_boards, self.in_to_play, self.in_legal, self.in_sensible)
+        moves = self._leaf_moves(count, root_only) if root_only or count else []
+        root_state = self._root_state
+
+        def make_states():
+            out = []
+            for path in moves:
+                s = root_state.clone()
+                for a in path:
+                    s.apply_action(int(a))
+                out.append(s)
+            return out
+
+        pos = Positions.from_arrays(self.n, self.in_boards[:count].reshape(count, self.n, self.n),
+                                    self.in_to_play[:count], self.in_legal[:count], self.in_sensible[:count],
+                                    self.leaf_hist[:count], leaves=self.leaves, make_states=make_states)
+        priors = np.ascontiguousarray(self.prior(pos), dtype=np.float64)
+        values = np.ascontiguousarray(self.evaluator(pos, self.rng), dtype=np.float64)
+        self.tree.reserve(0, count * (self.n * self.n + 1))
+        T.expand_leaves(self.tree.nodes, self.tree.edges, self.tree.used, self.leaf_node, count, priors,
+                        self.in_sensible, values)
+        self.evaluations += count
         self.network_calls += 1
 
-    def _descend(self, root: Node) -> tuple[list[tuple[Node, int]], Node]:
-        """One descent with virtual loss; returns the path and the leaf (new, pending or terminal)."""
-        c, vl = self.config.c_puct, self.config.virtual_loss
-        node, path = root, []
-        while True:
-            i = node.select(c)
-            path.append((node, i))
-            node.N[i] += vl
-            node.W[i] -= vl
-            child = node.children[i]
-            if child is None:
-                state = node.state.clone()
-                state.apply_action(int(node.actions[i]))
-                child = node.children[i] = Node(state)
-                return path, child
-            if child.terminal or not child.expanded:
-                return path, child
-            node = child
-
-    def _backup(self, path: list[tuple[Node, int]], leaf: Node) -> None:
-        vl = self.config.virtual_loss
-        for node, i in path:
-            node.N[i] += 1 - vl
-            node.W[i] += vl + node.value_for(node.player, leaf)
-
     # --------------------------------------------------------------- search
-    def _root_for(self, state: pyspiel.State) -> Node:
-        """The stored subtree for ``state`` if its history extends the last root's; else a new root."""
-        root = self.root
-        if self.config.reuse_tree and root is not None and root.expanded:
-            old, new = root.state.history(), state.history()
-            if len(new) >= len(old) and new[:len(old)] == old:
-                node = root
-                for a in new[len(old):]:
-                    hit = np.flatnonzero(node.actions == a) if node.expanded else []
-                    node = node.children[hit[0]] if len(hit) else None
-                    if node is None:
-                        break
-                if node is not None and node.expanded and not node.terminal:
-                    return node
-        return Node(state.clone())
+    def _reuse(self, history: list[int]) -> int | None:
+        """The node of the stored tree at ``history`` if it extends the last root's (expanded, not terminal)."""
+        old = self.root_history
+        if not self.config.reuse_tree or old is None or not self.tree.nodes[T.EXPANDED][0]:
+            return None
+        if len(history) < len(old) or history[:len(old)] != old:
+            return None
+        node = 0
+        for a in history[len(old):]:
+            if not self.tree.nodes[T.EXPANDED][node]:
+                return None
+            s = self.tree.edge_slice(node)
+            hit = np.flatnonzero(self.tree.edges[T.ACTION][s] == a)
+            if not len(hit):
+                return None
+            node = int(self.tree.edges[T.CHILD][s.start + hit[0]])
+            if node < 0:
+                return None
+        nodes = self.tree.nodes
+        return node if nodes[T.EXPANDED][node] and not nodes[T.TERMINAL][node] else None
 
-    def search(self, state: pyspiel.State) -> Node:
+    def _set_root(self, state: pyspiel.State) -> None:
+        history = [int(a) for a in state.history()]
+        node = self._reuse(history)
+        if node is None:
+            self.tree.new_root(1 if state.current_player() == 0 else 2)
+            self._views = {}
+        elif node != 0:
+            remap = self.tree.reroot(node)
+            views, self._views = self._views, {}
+            for old, v in views.items():
+                if remap[old] >= 0:
+                    v.index = int(remap[old])
+                    self._views[v.index] = v
+        fb.replay(self.root_board, self.g, np.asarray(history, dtype=np.int64))
+        self.root_history = history
+        self._root_state = state.clone()
+        self.root_recent = np.asarray(history[::-1][:T.HISTORY], dtype=np.int64)
+
+    def search(self, state: pyspiel.State) -> NodeView:
         """Run ``simulations`` simulations from ``state`` (not modified); returns the root."""
         if state.is_terminal():
             raise ValueError("cannot search from a terminal state")
         cfg = self.config
-        root = self._root_for(state)
-        if not root.expanded:
-            self._evaluate([root])
+        self._buffers(game_board_size(state.get_game()), game_komi(state.get_game()))
+        self._set_root(state)
+        tree = self.tree
+        if not tree.nodes[T.EXPANDED][0]:
+            fb.store_row(self.root_board, self.leaves, 0)
+            self.leaf_node[0] = 0
+            self.leaf_hist[0, :] = -1
+            self.leaf_hist[0, :len(self.root_recent)] = self.root_recent
+            self._evaluate(1, root_only=True)
         deadline = time.perf_counter() + cfg.max_seconds if cfg.max_seconds > 0 else math.inf
+        c_puct, vl = float(cfg.c_puct), float(cfg.virtual_loss)
         done = 0
         while done < cfg.simulations and (done == 0 or time.perf_counter() < deadline):
-            k = min(cfg.batch_size, cfg.simulations - done)
-            pending: list[tuple[list, Node]] = []
-            new: dict[int, Node] = {}
-            for _ in range(k):
-                path, leaf = self._descend(root)
-                if leaf.terminal:
-                    self._backup(path, leaf)   # exact value: no evaluation, no waiting
-                else:
-                    pending.append((path, leaf))
-                    new[id(leaf)] = leaf
-            if new:
-                self._evaluate(list(new.values()))
-            for path, leaf in pending:
-                self._backup(path, leaf)
+            k = min(self.k, cfg.simulations - done)
+            self._k_batch = k
+            tree.reserve(k, 0)
+            count = T.descend_batch(tree.nodes, tree.edges, tree.used, self.root_board, self.scratch, self.g,
+                                    self.komi, k, c_puct, vl, self.leaves, self.leaf_node, self.leaf_hist,
+                                    self.root_recent, self.path_node, self.path_edge, self.path_len, self.path_leaf)
+            if count:
+                self._evaluate(count)
+            T.backup_paths(tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf,
+                           k, vl)
             done += k
         self.simulations_run += done
-        self.root = root
-        return root
+        self.root = self.view(0)
+        return self.root
 
-    def best_action(self, root: Node) -> int:
+    def best_action(self, root: NodeView) -> int:
         """The most visited root action (ties: the higher Q, then the higher prior)."""
-        q = np.divide(root.W, root.N, out=np.zeros_like(root.W), where=root.N > 0)
-        order = np.lexsort((root.P, q, root.N))
+        n, w = root.N, root.W
+        q = np.divide(w, n, out=np.zeros_like(w), where=n > 0)
+        order = np.lexsort((root.P, q, n))
         return int(root.actions[order[-1]])
 
     def reset(self) -> None:
         self.root = None
+        self.root_history = None
+        self._views = {}
 
 
 class MCTSAgent:
@@ -228,17 +324,26 @@ def build_mcts(prior_net=None, value_net=None, rollout_policy=None, lam: float =
 
     ``prior_net`` None gives uniform priors (AlphaGo's "no policy network"
     variants); the rollouts use ``playout`` / ``playout_many`` if given, else
-    p_pi's batched numpy playouts, else uniformly random ones with
-    ``random_rollouts``.
+    ``rollout_policy`` (a ``FastRollout``: compiled playouts straight from the
+    tree's boards; a numpy ``RolloutPolicy``: its batched numpy playouts), else
+    uniformly random ones with ``random_rollouts``. A ``playout_many`` that is
+    a ``FastRollout``'s method runs from the tree's compiled boards as well.
     """
-    from pglab.go.search.evaluators import MixEvaluator, PolicyPrior, RolloutEvaluator, UniformPrior, ValueNetEvaluator
+    from pglab.go.models.rollout_compiled import FastRollout
+    from pglab.go.search.evaluators import (CompiledRolloutEvaluator, MixEvaluator, PolicyPrior, RolloutEvaluator,
+                                            UniformPrior, ValueNetEvaluator)
 
     prior = PolicyPrior(prior_net) if prior_net is not None else UniformPrior()
     value = ValueNetEvaluator(value_net) if value_net is not None else None
     rollout = None
     if lam > 0:
-        if playout_many is not None or playout is not None:
+        fast = getattr(playout_many, "__self__", None)
+        if isinstance(fast, FastRollout) and playout_many == fast.playout_many:
+            rollout = CompiledRolloutEvaluator(fast)
+        elif playout_many is not None or playout is not None:
             rollout = RolloutEvaluator(playout_many=playout_many, playout=playout)
+        elif isinstance(rollout_policy, FastRollout):
+            rollout = CompiledRolloutEvaluator(rollout_policy)
         elif rollout_policy is not None:
             rollout = RolloutEvaluator.policy(rollout_policy)
         elif random_rollouts:
