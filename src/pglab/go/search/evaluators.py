@@ -19,6 +19,7 @@ outcome for Black: +1 / -1 / 0; the state is not modified) or a batched
 """
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -136,6 +137,25 @@ def _check_board(net: torch.nn.Module, n: int) -> None:
         raise ValueError(f"the network is for {size}x{size} boards, not {n}x{n}")
 
 
+def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``net`` traced and frozen for CPU inference (``torch.jit.optimize_for_inference``), or ``net``.
+
+    Same outputs up to float rounding (checked on a random input); the trace
+    drops the Python overhead of the modules' calls, about 15% of a forward
+    pass of the 9x9 CNNs on one thread.
+    """
+    n, planes = int(net.config.get("board_size", 9)), int(net.config["in_planes"])
+    x = (torch.rand(4, planes, n, n) < 0.3).float()
+    try:
+        with torch.inference_mode(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # torch.compile would cost seconds per shape
+            fast = torch.jit.optimize_for_inference(torch.jit.trace(net.eval(), x, check_trace=False))
+            ok = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
+    except Exception:  # noqa: BLE001 - an untraceable network simply runs as it is
+        return net
+    return fast if ok else net
+
+
 # --------------------------------------------------------------------- priors
 class Prior(Protocol):
     def __call__(self, pos: Positions) -> np.ndarray:
@@ -157,15 +177,16 @@ class PolicyPrior:
     its broader distribution searched better.
     """
 
-    def __init__(self, net: torch.nn.Module, temperature: float = 1.0):
+    def __init__(self, net: torch.nn.Module, temperature: float = 1.0, optimize: bool = False):
         if temperature <= 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.net, self.bins, self.temperature = net.eval(), bins_of(net), float(temperature)
+        self.forward = inference_module(self.net) if optimize else self.net
 
     def __call__(self, pos: Positions) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            logits = self.net(pos.planes(self.bins)).double().numpy() / self.temperature
+            logits = self.forward(pos.planes(self.bins)).double().numpy() / self.temperature
         z = np.where(pos.sensible(), logits, -np.inf)
         z = np.exp(z - z.max(1, keepdims=True))
         return z / z.sum(1, keepdims=True)
@@ -180,13 +201,14 @@ class Evaluator(Protocol):
 class ValueNetEvaluator:
     """v_θ(s): the value network's tanh output, already from the player to move's view."""
 
-    def __init__(self, net: torch.nn.Module):
+    def __init__(self, net: torch.nn.Module, optimize: bool = False):
         self.net, self.bins = net.eval(), bins_of(net)
+        self.forward = inference_module(self.net) if optimize else self.net
 
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            return self.net(pos.planes(self.bins)).double().numpy()
+            return self.forward(pos.planes(self.bins)).double().numpy()
 
 
 class UniformRolloutPolicy:

@@ -333,8 +333,8 @@ def build_mcts(prior_net=None, value_net=None, rollout_policy=None, lam: float =
     from pglab.go.search.evaluators import (CompiledRolloutEvaluator, MixEvaluator, PolicyPrior, RolloutEvaluator,
                                             UniformPrior, ValueNetEvaluator)
 
-    prior = PolicyPrior(prior_net) if prior_net is not None else UniformPrior()
-    value = ValueNetEvaluator(value_net) if value_net is not None else None
+    prior = PolicyPrior(prior_net, optimize=True) if prior_net is not None else UniformPrior()
+    value = ValueNetEvaluator(value_net, optimize=True) if value_net is not None else None
     rollout = None
     if lam > 0:
         fast = getattr(playout_many, "__self__", None)
