@@ -132,3 +132,30 @@ def test_tree_grows_and_compacts_without_losing_statistics():
     mcts.config.simulations = 16
     assert mcts.search(state) is child and child.N.sum() == visits + 16
     assert mcts.tree.used[0] <= visits + 17
+
+
+def test_deferred_expansion_agrees_with_pyspiel_and_caches_the_value_net():
+    """AlphaGo's expansion threshold: leaves are revisited with new playouts before they get children."""
+    torch.manual_seed(0)
+    prior = PolicyNet(board_size=5, filters=8, layers=3).eval()
+    value = ValueNet(board_size=5, filters=8, layers=3, hidden=16).eval()
+    fast = compiled_rollouts(5, 0.5)
+    calls = []
+    mcts = build_mcts(prior, value, fast, 0.5, MCTSConfig(simulations=200, batch_size=8, expand_threshold=2), seed=0)
+    inner = mcts.evaluator.value
+    mcts.evaluator.value = lambda pos, rng: calls.append(len(pos)) or inner(pos, rng)
+    state = make_game(5, 0.5).new_initial_state()
+    state.apply_action(12)
+    root = mcts.search(state)
+    assert root.N.sum() == 200
+    # v_θ runs once per node (the root's included), not once per simulation
+    used = mcts.tree.used[0]
+    assert sum(calls) == used - int((mcts.tree.nodes[T.TERMINAL][:used] != 0).sum())
+    assert sum(calls) < 200
+    # a node has children only after more than 2 visits as a leaf
+    n_used = mcts.tree.used[0]
+    expanded = mcts.tree.nodes[T.EXPANDED][:n_used] != 0
+    assert (mcts.tree.nodes[T.VISITED][:n_used][expanded][1:] > 2).all()
+    check_tree_against_pyspiel(mcts, state)
+    with pytest.raises(ValueError, match="expand_threshold"):
+        MCTSConfig(expand_threshold=-1)

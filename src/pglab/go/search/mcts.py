@@ -58,12 +58,16 @@ class MCTSConfig:
     """wall-clock cap per move (0 = none; a cap makes games depend on the machine)"""
     reuse_tree: bool = True
     """keep the subtree of the moves actually played for the next search"""
+    expand_threshold: int = 0
+    """AlphaGo's n_thr: a new leaf gets v_θ and a playout but its p_sigma priors (its children) only once it
+    has been visited more than this many times; each visit until then is a new playout with the cached v_θ
+    (0 = every new leaf is expanded at once; needs a ``MixEvaluator`` when > 0)"""
 
     def __post_init__(self):
         if self.simulations < 1 or self.batch_size < 1:
             raise ValueError(f"simulations and batch_size must be >= 1, got {self.simulations}, {self.batch_size}")
-        if self.c_puct < 0 or self.virtual_loss < 0 or self.max_seconds < 0:
-            raise ValueError("c_puct, virtual_loss and max_seconds must be >= 0")
+        if self.c_puct < 0 or self.virtual_loss < 0 or self.max_seconds < 0 or self.expand_threshold < 0:
+            raise ValueError("c_puct, virtual_loss, max_seconds and expand_threshold must be >= 0")
 
 
 class NodeView:
@@ -167,6 +171,7 @@ class MCTS:
         self.leaves = fb.new_stack(board_size, k)
         depth = self.g[6] + 2
         self.leaf_node = np.zeros(k, np.int64)
+        self.leaf_kind = np.zeros(k, np.int8)
         self.leaf_hist = np.full((k, T.HISTORY), -1, np.int64)
         self.path_node = np.zeros((k, depth), np.int64)
         self.path_edge = np.zeros((k, depth), np.int64)
@@ -192,26 +197,57 @@ class MCTS:
     def _evaluate(self, count: int, root_only: bool = False) -> None:
         """Expand and evaluate the ``count`` new leaves (boards in ``self.leaves``) in one batch."""
         T.leaf_inputs(self.leaves, count, self.g, self.in_boards, self.in_to_play, self.in_legal, self.in_sensible)
-        moves = self._leaf_moves(count, root_only) if root_only or count else []
         root_state = self._root_state
 
         def make_states():
             out = []
-            for path in moves:
+            for path in self._leaf_moves(count, root_only):
                 s = root_state.clone()
                 for a in path:
                     s.apply_action(int(a))
                 out.append(s)
             return out
 
-        pos = Positions.from_arrays(self.n, self.in_boards[:count].reshape(count, self.n, self.n),
-                                    self.in_to_play[:count], self.in_legal[:count], self.in_sensible[:count],
-                                    self.leaf_hist[:count], leaves=self.leaves, make_states=make_states)
-        priors = np.ascontiguousarray(self.prior(pos), dtype=np.float64)
-        values = np.ascontiguousarray(self.evaluator(pos, self.rng), dtype=np.float64)
-        self.tree.reserve(0, count * (self.n * self.n + 1))
-        T.expand_leaves(self.tree.nodes, self.tree.edges, self.tree.used, self.leaf_node, count, priors,
-                        self.in_sensible, values)
+        kind = self.leaf_kind[:count]
+        expand = (kind == T.NEW_EXPAND) | (kind == T.REVISIT_EXPAND)
+        fresh = (kind == T.NEW_EXPAND) | (kind == T.NEW_LEAF)
+
+        def positions(rows):
+            """Positions of the leaves ``rows`` (all: with their compiled boards, for the playouts)."""
+            every = rows is None
+            rows = np.arange(count) if every else np.flatnonzero(rows)
+            return Positions.from_arrays(
+                self.n, self.in_boards[rows].reshape(len(rows), self.n, self.n), self.in_to_play[rows],
+                self.in_legal[rows], self.in_sensible[rows], self.leaf_hist[rows],
+                leaves=self.leaves if every else None,
+                make_states=(lambda: [s for i, s in enumerate(make_states()) if i in set(rows.tolist())]))
+
+        p1 = self.n * self.n + 1
+        priors = np.zeros((count, p1))
+        vnet = np.zeros(count)
+        mix = getattr(self.evaluator, "lam", None) is not None and hasattr(self.evaluator, "rollout")
+        if self.config.expand_threshold > 0 and not mix:
+            raise ValueError("expand_threshold > 0 needs a MixEvaluator (the cached v_θ and new playouts)")
+        if expand.all() and fresh.all():
+            pos = positions(None)
+            priors[:] = self.prior(pos)
+            values = np.asarray(self.evaluator(pos, self.rng), dtype=np.float64)
+        else:
+            # AlphaGo's deferred expansion: priors where expanded, v_θ where new, a playout everywhere
+            ev, lam = self.evaluator, self.evaluator.lam
+            if expand.any():
+                priors[expand] = self.prior(positions(expand))
+            cached = self.tree.nodes[T.VCACHE][self.leaf_node[:count]]
+            vnet = np.where(fresh, 0.0, cached)
+            if lam < 1 and fresh.any():
+                vnet[fresh] = ev.value(positions(fresh), self.rng)
+            values = (1 - lam) * vnet
+            if lam > 0:
+                values = values + lam * np.asarray(ev.rollout(positions(None), self.rng), dtype=np.float64)
+        self.tree.reserve(0, count * p1)
+        T.expand_leaves(self.tree.nodes, self.tree.edges, self.tree.used, self.leaf_node, count,
+                        np.ascontiguousarray(priors), self.in_sensible, np.ascontiguousarray(values), expand,
+                        np.ascontiguousarray(vnet))
         self.evaluations += count
         self.network_calls += 1
 
@@ -266,6 +302,7 @@ class MCTS:
         if not tree.nodes[T.EXPANDED][0]:
             fb.store_row(self.root_board, self.leaves, 0)
             self.leaf_node[0] = 0
+            self.leaf_kind[0] = T.NEW_EXPAND
             self.leaf_hist[0, :] = -1
             self.leaf_hist[0, :len(self.root_recent)] = self.root_recent
             self._evaluate(1, root_only=True)
@@ -278,7 +315,8 @@ class MCTS:
             tree.reserve(k, 0)
             count = T.descend_batch(tree.nodes, tree.edges, tree.used, self.root_board, self.scratch, self.g,
                                     self.komi, k, c_puct, vl, self.leaves, self.leaf_node, self.leaf_hist,
-                                    self.root_recent, self.path_node, self.path_edge, self.path_len, self.path_leaf)
+                                    self.root_recent, self.path_node, self.path_edge, self.path_len, self.path_leaf,
+                                    int(cfg.expand_threshold), self.leaf_kind)
             if count:
                 self._evaluate(count)
             T.backup_paths(tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf,

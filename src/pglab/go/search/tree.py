@@ -35,8 +35,11 @@ from numba import njit
 import pglab.go.rules.fast_board as fb
 
 # node fields, edge fields: positions in the tuples ``Tree.nodes`` / ``Tree.edges``
-FIRST, COUNT, PLAYER, TERMINAL, EXPANDED, VB, NSUM, SLOT = range(8)
+FIRST, COUNT, PLAYER, TERMINAL, EXPANDED, VB, NSUM, SLOT, VISITED, VCACHE = range(10)
 ACTION, PRIOR, VISITS, VALUE, CHILD = range(5)
+# the kinds of leaf a descent ends on: a new node expanded at once, a new node left as a leaf (priors
+# deferred: AlphaGo's expansion threshold), a leaf visited again, a leaf visited again and now expanded
+NEW_EXPAND, NEW_LEAF, REVISIT, REVISIT_EXPAND = range(4)
 HISTORY = 8
 """most recent moves kept per leaf (for the networks' "turns since" planes)"""
 
@@ -44,7 +47,7 @@ HISTORY = 8
 def new_nodes(capacity: int) -> tuple:
     return (np.zeros(capacity, np.int64), np.zeros(capacity, np.int64), np.zeros(capacity, np.int8),
             np.zeros(capacity, np.int8), np.zeros(capacity, np.int8), np.zeros(capacity), np.zeros(capacity),
-            np.full(capacity, -1, np.int64))
+            np.full(capacity, -1, np.int64), np.zeros(capacity, np.int64), np.zeros(capacity))
 
 
 def new_edges(capacity: int) -> tuple:
@@ -83,14 +86,17 @@ def _backup(nodes, edges, path_node, path_edge, depth, vb, vl) -> None:
 
 @njit(cache=True)
 def descend_batch(nodes, edges, used, root_board, scratch, g, komi, k, c_puct, vl, leaves, leaf_node, leaf_hist,
-                  root_recent, path_node, path_edge, path_len, path_leaf) -> int:
+                  root_recent, path_node, path_edge, path_len, path_leaf, threshold, leaf_kind) -> int:
     """K descents from node 0 with virtual loss; returns the number of new leaves (their boards in ``leaves``).
 
     ``used`` = [nodes used, edges used]; the caller guarantees room for K new nodes.
     Paths that end on a finished game are backed up here; the others end on a
     leaf awaiting evaluation (``path_leaf``), shared when two descents reach it.
+    With ``threshold`` m > 0 a new leaf is evaluated but not expanded; a descent
+    that ends on it again gets a new playout (``leaf_kind`` REVISIT) and expands
+    it once it has been visited more than m times (REVISIT_EXPAND).
     """
-    first, count, player, terminal, expanded, vb, nsum, slot = nodes
+    first, count, player, terminal, expanded, vb, nsum, slot, visited, vcache = nodes
     action, prior, visits, value, child = edges
     p = root_board[0].shape[0]
     hist_len = leaf_hist.shape[1]
@@ -109,16 +115,24 @@ def descend_batch(nodes, edges, used, root_board, scratch, g, komi, k, c_puct, v
             nsum[nd] += vl
             fb.play(scratch, g, action[e])
             ch = child[e]
-            if ch < 0:
-                ch = used[0]
-                used[0] += 1
-                child[e] = ch
-                first[ch] = 0
-                count[ch] = 0
-                expanded[ch] = 0
-                nsum[ch] = 0.0
-                player[ch] = scratch[8][fb.TO_PLAY]
-                if fb.is_terminal(scratch, g):
+            revisit = ch >= 0 and terminal[ch] == 0 and expanded[ch] == 0 and slot[ch] < 0
+            if ch < 0 or revisit:
+                if revisit:
+                    visited[ch] += 1
+                    kind = REVISIT_EXPAND if visited[ch] > threshold else REVISIT
+                else:
+                    ch = used[0]
+                    used[0] += 1
+                    child[e] = ch
+                    first[ch] = 0
+                    count[ch] = 0
+                    expanded[ch] = 0
+                    nsum[ch] = 0.0
+                    visited[ch] = 1
+                    vcache[ch] = 0.0
+                    player[ch] = scratch[8][fb.TO_PLAY]
+                    kind = NEW_EXPAND if threshold == 0 else NEW_LEAF
+                if not revisit and fb.is_terminal(scratch, g):
                     terminal[ch] = 1
                     vb[ch] = fb.outcome(scratch, g, komi)
                     slot[ch] = -1
@@ -128,6 +142,7 @@ def descend_batch(nodes, edges, used, root_board, scratch, g, komi, k, c_puct, v
                     slot[ch] = nleaves
                     fb.store_row(scratch, leaves, nleaves)
                     leaf_node[nleaves] = ch
+                    leaf_kind[nleaves] = kind
                     # the leaf's most recent moves: the path backwards, then the root's
                     h = 0
                     for d in range(depth - 1, -1, -1):
@@ -171,16 +186,22 @@ def leaf_inputs(leaves, count, g, boards, to_play, legal, sensible) -> None:
 
 
 @njit(cache=True)
-def expand_leaves(nodes, edges, used, leaf_node, count, priors, sensible, values) -> None:
-    """Give each new leaf its edges (the sensible moves, priors renormalised over them) and its value.
+def expand_leaves(nodes, edges, used, leaf_node, count, priors, sensible, values, expand, vnet) -> None:
+    """Give each leaf its value and, where ``expand``, its edges (the sensible moves, priors renormalised).
 
-    ``values`` are from the leaf's player to move; ``vb`` stores them for Black.
+    ``values`` are from the leaf's player to move; ``vb`` stores them for
+    Black; ``vnet`` (the value network's part, for later visits) is cached.
     """
-    first, ncount, player, terminal, expanded, vb, nsum, slot = nodes
+    first, ncount, player, terminal, expanded, vb, nsum, slot, visited, vcache = nodes
     action, prior, visits, value, child = edges
     m = priors.shape[1]
     for i in range(count):
         nd = leaf_node[i]
+        slot[nd] = -1
+        vcache[nd] = vnet[i]
+        vb[nd] = values[i] if player[nd] == 1 else -values[i]
+        if not expand[i]:
+            continue
         f = used[1]
         c = 0
         total = 0.0
@@ -199,8 +220,6 @@ def expand_leaves(nodes, edges, used, leaf_node, count, priors, sensible, values
         ncount[nd] = c
         used[1] += c
         expanded[nd] = 1
-        slot[nd] = -1
-        vb[nd] = values[i] if player[nd] == 1 else -values[i]
 
 
 @njit(cache=True)
@@ -237,6 +256,8 @@ def compact(nodes, edges, root, new_nodes_, new_edges_, used, remap) -> None:
         new_nodes_[VB][new] = nodes[VB][old]
         new_nodes_[NSUM][new] = nodes[NSUM][old]
         new_nodes_[SLOT][new] = -1
+        new_nodes_[VISITED][new] = nodes[VISITED][old]
+        new_nodes_[VCACHE][new] = nodes[VCACHE][old]
         f0 = nodes[FIRST][old]
         for i in range(nodes[COUNT][old]):
             e, d = f0 + i, ne + i
@@ -272,7 +293,7 @@ class Tree:
         self.used[:] = (1, 0)
         n = self.nodes
         n[FIRST][0] = n[COUNT][0] = n[TERMINAL][0] = n[EXPANDED][0] = 0
-        n[PLAYER][0], n[VB][0], n[NSUM][0], n[SLOT][0] = player, 0.0, 0.0, -1
+        n[PLAYER][0], n[VB][0], n[NSUM][0], n[SLOT][0], n[VISITED][0] = player, 0.0, 0.0, -1, 1
 
     def reserve(self, nodes: int, edges: int) -> None:
         """Room for ``nodes`` more nodes and ``edges`` more edges."""
