@@ -159,3 +159,16 @@ def test_deferred_expansion_agrees_with_pyspiel_and_caches_the_value_net():
     check_tree_against_pyspiel(mcts, state)
     with pytest.raises(ValueError, match="expand_threshold"):
         MCTSConfig(expand_threshold=-1)
+
+
+def test_playouts_from_compiled_boards_equal_playouts_from_pyspiel_states():
+    fast = compiled_rollouts(9, 7.5, seed=1)
+    states = sample_states(5, 9, 7.5, seed=2, max_moves=50)
+    stack = fb.new_stack(9, 8)
+    for i, s in enumerate(states):
+        board = fb.FastBoard.from_moves(s.history(), 9, 7.5)
+        fb.store_row(board.b, stack, i)
+        copy = fb.FastBoard(9, 7.5)
+        fb.load_row(stack, i, copy.b)
+        assert (copy.board() == board_from_state(s, 9)).all() and copy.to_play() == board.to_play()
+    np.testing.assert_array_equal(fast.playout_boards(stack, len(states), 11), fast.playout_many(states, 11))

@@ -21,7 +21,8 @@ models/     what is learned, and how it is stored
 
 search/     AlphaGo's tree search
     evaluators        priors and leaf values for the search ((1 - lambda) v + lambda z)
-    mcts              PUCT search with batched leaf evaluation (``MCTSAgent``)
+    mcts              PUCT search with batched leaf evaluation on the compiled board (``MCTSAgent``)
+    tree              the search tree in flat arrays: batched descents, expansion, backup in numba
 
 play/       agents, engines, matches and the ladder
     agents            random / rollout / SL agents: ``select_action(state) -> action``

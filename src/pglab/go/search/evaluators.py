@@ -269,7 +269,7 @@ class CompiledRolloutEvaluator:
 
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         seed = int(rng.integers(2**31 - 1))
-        if pos.leaves is not None:
+        if pos.leaves is not None and hasattr(self.fast, "playout_boards"):
             z_black = self.fast.playout_boards(pos.leaves, len(pos), seed)
         else:
             z_black = np.asarray(self.fast.playout_many(pos.states, seed), dtype=np.float64)
