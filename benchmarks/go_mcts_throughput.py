@@ -43,6 +43,31 @@ def time_mctsbot(game, states, sims: int, seed: int = 0) -> float:
     return sims * len(states) / (time.perf_counter() - t)
 
 
+def table(args, sl, vn, fast, build_mcts, MCTSConfig) -> None:
+    """Seconds per move (wall and CPU of this process) of a fresh search on mid-game positions."""
+    from pglab.go.play.measure import sample_states
+
+    sims_list = args.table or [400, 800, 1600]
+    states = sample_states(args.states, sl.board_size, 7.5, seed=2, max_moves=60)
+    batch = args.batches[0]
+    print(f"seconds per move on one core (torch threads = 1), batch {batch}, expand_threshold {args.threshold}, "
+          f"mean over {len(states)} mid-game positions (fresh tree each)")
+    print(f"{'lambda':>6} {'sims':>5} {'s/move':>7} {'CPU s':>7} {'sims/s':>7}")
+    for lam in args.lambdas:
+        for sims in sims_list:
+            m = build_mcts(sl, vn if lam < 1 else None, None, lam,
+                           MCTSConfig(simulations=sims, batch_size=batch, reuse_tree=False,
+                                      **({"expand_threshold": args.threshold} if args.threshold else {})),
+                           seed=0, playout_many=fast.playout_many if lam > 0 else None)
+            m.search(states[0])  # warm-up
+            t, c = time.perf_counter(), time.process_time()
+            for s in states:
+                m.reset()
+                m.search(s)
+            wall, cpu = (time.perf_counter() - t) / len(states), (time.process_time() - c) / len(states)
+            print(f"{lam:>6g} {sims:>5d} {wall:>7.3f} {cpu:>7.3f} {sims / wall:>7.0f}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sl", default="data/go/sl/sl_policy.pt")
@@ -54,6 +79,10 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each side counts")
     ap.add_argument("--batches", type=int, nargs="+", default=[16])
     ap.add_argument("--lambdas", type=float, nargs="+", default=[0.5])
+    ap.add_argument("--table", type=int, nargs="*", default=None,
+                    help="instead: seconds per move (wall, CPU) at these simulation counts (default 400 800 1600) "
+                         "for each --lambdas, from --states mid-game positions")
+    ap.add_argument("--threshold", type=int, default=0, help="MCTSConfig.expand_threshold (AlphaGo's n_thr)")
     ap.add_argument("--game", action="store_true", help="also time one game against GNU Go level 1")
     ap.add_argument("--game-lambda", type=float, default=0.5)
     ap.add_argument("--game-batch", type=int, default=16)
@@ -79,13 +108,17 @@ def main() -> None:
     states = sample_states(args.states, sl.board_size, 7.5, seed=1, max_moves=30)
     game = states[0].get_game()
     print(f"pglab from {Path(pglab.__file__).parent}")
+    if args.table is not None:
+        table(args, sl, vn, fast, build_mcts, MCTSConfig)
+        return
     print(f"{args.sims} simulations from each of {len(states)} positions, torch threads = 1, "
           f"best of {args.rounds} interleaved rounds")
     print(f"{'lambda':>6} {'batch':>5} {'pglab sims/s':>13} {'MCTSBot sims/s':>15} {'ratio':>6}")
     for lam in args.lambdas:
         for b in args.batches:
             m = build_mcts(sl, vn if lam < 1 else None, None, lam,
-                           MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False), seed=0,
+                           MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False,
+                                      **({"expand_threshold": args.threshold} if args.threshold else {})), seed=0,
                            playout_many=fast.playout_many if lam > 0 else None)
             time_pglab(m, states[:1])           # warm-up (compilation, first torch calls)
             time_mctsbot(game, states[:1], 50)

@@ -90,6 +90,7 @@ def main() -> None:
     ap.add_argument("--lam", type=float, default=0.5)
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--threshold", type=int, default=0, help="MCTSConfig.expand_threshold (AlphaGo's n_thr)")
     ap.add_argument("--seed", type=int, default=1000, help="game g uses seed + g for both sides")
     args = ap.parse_args()
     if args.games < 1 or args.sims < 1:
@@ -111,7 +112,8 @@ def main() -> None:
     n = sl.board_size
 
     def make_search(seed):
-        return build_mcts(sl, vn, fast, lam, MCTSConfig(simulations=args.sims, batch_size=args.batch), seed=seed)
+        return build_mcts(sl, vn, fast, lam, MCTSConfig(simulations=args.sims, batch_size=args.batch,
+                                                          expand_threshold=args.threshold), seed=seed)
 
     states = sample_states(4, n, komi, seed=5, max_moves=40)
     game = states[0].get_game()
@@ -149,7 +151,7 @@ def main() -> None:
         if scorer is not None:
             scorer.close()
     lo, hi = wilson_interval(wins, args.games)
-    print(f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}) vs MCTSBot (random rollouts, "
+    print(f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}, n_thr {args.threshold}) vs MCTSBot (random rollouts, "
           f"{bot_sims} sims) at equal time per move: {wins:g}/{args.games} = {wins / args.games:.2f} "
           f"(Wilson 95% CI {lo:.2f} .. {hi:.2f})")
     print(f"time per move over the games: pglab {ours_sec / max(1, ours_moves):.3f} s ({args.sims} sims), "
