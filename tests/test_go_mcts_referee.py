@@ -172,3 +172,9 @@ def test_playouts_from_compiled_boards_equal_playouts_from_pyspiel_states():
         fb.load_row(stack, i, copy.b)
         assert (copy.board() == board_from_state(s, 9)).all() and copy.to_play() == board.to_play()
     np.testing.assert_array_equal(fast.playout_boards(stack, len(states), 11), fast.playout_many(states, 11))
+
+
+def test_compiled_rollouts_for_another_komi_are_rejected():
+    mcts = MCTS(UniformPrior(), CompiledRolloutEvaluator(compiled_rollouts(5, 7.5)), MCTSConfig(simulations=4))
+    with pytest.raises(ValueError, match="komi"):
+        mcts.search(make_game(5, 0.5).new_initial_state())

@@ -163,6 +163,11 @@ class MCTS:
         key = (board_size, komi, k)
         if key == self._board_key:
             return
+        fast = getattr(getattr(self.evaluator, "rollout", self.evaluator), "fast", None)
+        if fast is not None and hasattr(fast, "playout_boards") and (
+                fast.board_size != board_size or fast.komi != komi):
+            raise ValueError(f"the compiled rollouts are for {fast.board_size}x{fast.board_size} komi {fast.komi}, "
+                             f"the game is {board_size}x{board_size} komi {komi}")
         self._board_key = key
         self.n, self.komi, self.k = board_size, komi, k
         p = board_size * board_size
