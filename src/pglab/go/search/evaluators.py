@@ -19,6 +19,7 @@ outcome for Black: +1 / -1 / 0; the state is not modified) or a batched
 """
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -38,13 +39,39 @@ class Positions:
     """A batch of non-terminal states with lazily computed, shared arrays."""
 
     def __init__(self, states: Sequence[pyspiel.State]):
-        self.states = list(states)
-        self.n = game_board_size(self.states[0].get_game()) if self.states else 0
-        self._boards = self._legal = self._to_play = None
+        self._states = list(states)
+        self._count = len(self._states)
+        self.n = game_board_size(self._states[0].get_game()) if self._states else 0
+        self._boards = self._legal = self._to_play = self._sensible = self._history = None
+        self._make_states = None
+        self.leaves = None
+        """the compiled boards (``fast_board.new_stack``, first len(self) rows) when built by the tree search"""
         self._planes: dict[int, np.ndarray] = {}
 
+    @classmethod
+    def from_arrays(cls, n: int, boards: np.ndarray, to_play: np.ndarray, legal: np.ndarray,
+                    sensible: np.ndarray, history: np.ndarray, leaves: tuple | None = None,
+                    make_states: Callable[[], list] | None = None) -> "Positions":
+        """Positions already computed on compiled boards (the tree search's leaves).
+
+        ``boards`` (B, N, N) int8, ``to_play`` (B,), ``legal`` / ``sensible`` (B, N*N + 1) bool,
+        ``history`` (B, H) the last moves, most recent first (-1 = none); ``make_states`` builds
+        the pyspiel states on demand (for evaluators that need them).
+        """
+        pos = cls([])
+        pos.n, pos._count = int(n), len(boards)
+        pos._boards, pos._to_play, pos._legal, pos._sensible, pos._history = boards, to_play, legal, sensible, history
+        pos.leaves, pos._make_states = leaves, make_states
+        return pos
+
+    @property
+    def states(self) -> list:
+        if self._make_states is not None and not self._states:
+            self._states = list(self._make_states())
+        return self._states
+
     def __len__(self) -> int:
-        return len(self.states)
+        return self._count
 
     @property
     def boards(self) -> np.ndarray:
@@ -69,6 +96,8 @@ class Positions:
 
     def sensible(self) -> np.ndarray:
         """Legal moves that do not fill one's own eye; pass is always offered (the search weighs it)."""
+        if self._sensible is not None:
+            return self._sensible
         mask = self.legal.copy()
         p = self.n * self.n
         mask[:, :p] &= ~eyes_batch(self.boards, self.to_play)
@@ -78,12 +107,18 @@ class Positions:
     def planes(self, bins: int) -> torch.Tensor:
         """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves)."""
         if bins not in self._planes:
-            hist = np.full((len(self), bins), -1, dtype=np.int64)
-            for i, s in enumerate(self.states):
-                h = s.history()[::-1][:bins]
-                hist[i, :len(h)] = h
-            self._planes[bins] = encode_batch(self.boards, self.to_play, hist, self.legal, bins)
+            self._planes[bins] = encode_batch(self.boards, self.to_play, self.history(bins), self.legal, bins)
         return torch.from_numpy(self._planes[bins]).float()
+
+    def history(self, length: int) -> np.ndarray:
+        """(B, length) int64 the last moves, most recent first (-1 before the game's start)."""
+        if self._history is not None and self._history.shape[1] >= length:
+            return self._history[:, :length]
+        hist = np.full((len(self), length), -1, dtype=np.int64)
+        for i, s in enumerate(self.states):
+            h = s.history()[::-1][:length]
+            hist[i, :len(h)] = h
+        return hist
 
 
 def bins_of(net: torch.nn.Module) -> int:
@@ -100,6 +135,25 @@ def _check_board(net: torch.nn.Module, n: int) -> None:
     size = int(net.config.get("board_size", n))
     if size != n:
         raise ValueError(f"the network is for {size}x{size} boards, not {n}x{n}")
+
+
+def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``net`` traced and frozen for CPU inference (``torch.jit.optimize_for_inference``), or ``net``.
+
+    Same outputs up to float rounding (checked on a random input); the trace
+    drops the Python overhead of the modules' calls, about 15% of a forward
+    pass of the 9x9 CNNs on one thread.
+    """
+    n, planes = int(net.config.get("board_size", 9)), int(net.config["in_planes"])
+    x = (torch.rand(4, planes, n, n) < 0.3).float()
+    try:
+        with torch.inference_mode(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # torch.compile would cost seconds per shape
+            fast = torch.jit.optimize_for_inference(torch.jit.trace(net.eval(), x, check_trace=False))
+            ok = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
+    except Exception:  # noqa: BLE001 - an untraceable network simply runs as it is
+        return net
+    return fast if ok else net
 
 
 # --------------------------------------------------------------------- priors
@@ -123,15 +177,16 @@ class PolicyPrior:
     its broader distribution searched better.
     """
 
-    def __init__(self, net: torch.nn.Module, temperature: float = 1.0):
+    def __init__(self, net: torch.nn.Module, temperature: float = 1.0, optimize: bool = False):
         if temperature <= 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.net, self.bins, self.temperature = net.eval(), bins_of(net), float(temperature)
+        self.forward = inference_module(self.net) if optimize else self.net
 
     def __call__(self, pos: Positions) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            logits = self.net(pos.planes(self.bins)).double().numpy() / self.temperature
+            logits = self.forward(pos.planes(self.bins)).double().numpy() / self.temperature
         z = np.where(pos.sensible(), logits, -np.inf)
         z = np.exp(z - z.max(1, keepdims=True))
         return z / z.sum(1, keepdims=True)
@@ -146,13 +201,14 @@ class Evaluator(Protocol):
 class ValueNetEvaluator:
     """v_θ(s): the value network's tanh output, already from the player to move's view."""
 
-    def __init__(self, net: torch.nn.Module):
+    def __init__(self, net: torch.nn.Module, optimize: bool = False):
         self.net, self.bins = net.eval(), bins_of(net)
+        self.forward = inference_module(self.net) if optimize else self.net
 
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            return self.net(pos.planes(self.bins)).double().numpy()
+            return self.forward(pos.planes(self.bins)).double().numpy()
 
 
 class UniformRolloutPolicy:
@@ -202,6 +258,22 @@ class RolloutEvaluator:
             seeds = rng.integers(2**31 - 1, size=len(pos))
             z_black = np.array([self.playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
         return z_black * pos.to_play  # Black's outcome -> the player to move's
+
+
+class CompiledRolloutEvaluator:
+    """z_L from ``FastRollout`` (compiled p_pi): straight from the leaves' compiled boards when the
+    search gives them (``Positions.leaves``), else from the pyspiel states; one seed per batch."""
+
+    def __init__(self, fast):
+        self.fast = fast
+
+    def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
+        seed = int(rng.integers(2**31 - 1))
+        if pos.leaves is not None and hasattr(self.fast, "playout_boards"):
+            z_black = self.fast.playout_boards(pos.leaves, len(pos), seed)
+        else:
+            z_black = np.asarray(self.fast.playout_many(pos.states, seed), dtype=np.float64)
+        return z_black * pos.to_play
 
 
 class MixEvaluator:
