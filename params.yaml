@@ -212,32 +212,33 @@ go_eval:
   # (1 - lambda) v_theta + lambda z (z: a p_pi rollout), in a round-robin tournament with the policies
   # and GNU Go; Elo by a Bradley-Terry fit with bootstrap CIs; the headline win rates (MCTS lambda 0.5 vs
   # GNU Go 1 and 5, the search's gain over p_sigma alone, the lambda table) from the featured pairs.
-  # Budget (pglab plan; benchmarks/go_eval_budget.py): ~5500 MCTS moves; at 0.6 CPU-s per move
-  # (800 simulations, today's search) ~28 min on 2 cores, at 0.3 s ~14 min.
+  # Budget (pglab plan; benchmarks/go_eval_budget.py): ~2,500 MCTS moves at ~0.2-0.3 CPU-s each (800
+  # simulations, expansion threshold 8, compiled board) and ~170 games: ~6-7 min on 2 cores.
   checkpoints:         # written by go_sl, go_rollout, go_rl and go_value
     sl: data/go/sl/sl_policy.pt
     rollout: data/go/rollout/rollout_policy.pt
     rl: data/go/rl/rl_policy.pt
     value: data/go/value/value_net.pt
-  policies: [random, rollout, sl, rl]   # without search; p_sigma / p_rho sample their moves
+  policies: [sl, rl]   # without search (p_sigma / p_rho sample their moves); the paper profile adds random, rollout
   lambdas: [0.0, 0.5, 1.0]              # one MCTS entrant per mixing constant
   mcts:                # pglab.go.search.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
-    simulations: 800   # per move, fixed: chosen for <= 1 s per move on one core (measured 0.53-0.70 CPU-s, batch 16)
+    simulations: 800   # per move, fixed (never a clock): 0.2-0.3 s per move on one core at lambda 0.5 / 1, 0.32 s at 0
+    expand_threshold: 8  # AlphaGo's n_thr: a leaf is expanded on its 8th visit, playouts until then (ignored at lambda 0)
     c_puct: 5.0
     batch_size: 16     # leaves per network call and rollout batch, with virtual loss
     virtual_loss: 1.0
     max_seconds: 0.0   # must be 0: games depend on params and seed only, not on the machine
     reuse_tree: true
   gnugo_levels: [1, 5] # the lowest level is the Elo anchor and the scorer
-  games_per_pair: 4    # every pair (the Elo round robin), colours alternating
+  games_per_pair: 2    # every pair (the Elo round robin), colours alternating
   featured:            # the pairs the headline claims rest on: `games` games each in all
-    games: 24
+    games: 20
     pairs:
       - [mcts_lambda_0.5, gnugo_l1]   # mcts_winrate_vs_gnugo_level1, search_gain_over_sl
       - [sl, gnugo_l1]                # search_gain_over_sl, the lambda table's "p"
-      - [mcts_lambda_0.5, gnugo_l5]   # mcts_winrate_vs_gnugo_level5
       - [mcts_lambda_0, gnugo_l1]     # the lambda table's "vp"
       - [mcts_lambda_1, gnugo_l1]     # the lambda table's "rp"
+      # mcts_lambda_0.5 vs gnugo_l5 plays the round robin's games only here (64 in the paper profile)
   max_moves: 0         # 0: OpenSpiel's 2 N^2 only (games vs random take ~100 moves, 2x the others: not capped)
   policy_sampling: true
   rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.models.rollout_compiled); numpy: rollout.playout_batch

@@ -62,6 +62,9 @@ go_value:
   train:
     epochs: 30
 go_eval:
+  policies: [random, rollout, sl, rl]
+  mcts:
+    simulations: 10000   # ~2.5 s per move on one core at lambda 0.5 (expansion threshold 8): a cluster's job
   gnugo_levels: [1, 5, 10]
   games_per_pair: 8
   featured:

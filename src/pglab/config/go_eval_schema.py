@@ -28,6 +28,7 @@ def _check_mcts(value: Any, path: str) -> dict:
         "virtual_loss": Float(min=0.0),
         "max_seconds": Float(min=0.0),
         "reuse_tree": Bool(),
+        "expand_threshold": Int(min=0),
     }).check(value, path)
     try:
         from pglab.go.search.mcts import MCTSConfig

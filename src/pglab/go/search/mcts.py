@@ -31,6 +31,7 @@ root (``actions``, ``P``, ``N``, ``W``, ``children`` as in a tree of nodes).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -391,4 +392,8 @@ def build_mcts(prior_net=None, value_net=None, rollout_policy=None, lam: float =
             rollout = RolloutEvaluator.policy(rollout_policy)
         elif random_rollouts:
             rollout = RolloutEvaluator.random()
+    if rollout is None and config is not None and config.expand_threshold > 0:
+        # Without playouts a revisit of an unexpanded leaf backs up the same cached v_theta again: the
+        # threshold would only spend simulations, so a search without rollouts expands every new leaf.
+        config = dataclasses.replace(config, expand_threshold=0)
     return MCTS(prior, MixEvaluator(value, rollout, lam), config, seed)
