@@ -1,4 +1,4 @@
-"""DVC stage ``go_rollout``: AlphaGo's fast rollout policy p_pi (SPEC section 8, issue #6 item 5).
+"""DVC stage ``go_rollout``: AlphaGo's fast rollout policy p_pi (docs/DESIGN.md, "The AlphaGo phases", phase 1).
 
 Reads ``go_rollout`` from params.yaml (``pglab.go.models.rollout_numpy.RolloutConfig``: a
 linear softmax over local 3x3 patterns around each candidate move plus simple

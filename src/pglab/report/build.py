@@ -52,7 +52,7 @@ def _sha256(path: Path) -> str:
 
 
 def footer(root: Path, tracked: Tracked, params: dict[str, Any], commit: str, dirty: bool) -> dict[str, Any]:
-    """The reproducibility footer (SPEC §10): commit, dvc.lock hash, params, MLflow run ids."""
+    """The reproducibility footer (docs/DESIGN.md, "The report"): commit, dvc.lock hash, params, MLflow run ids."""
     runs = [
         {
             "stage": stage,

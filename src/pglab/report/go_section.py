@@ -1,4 +1,4 @@
-"""Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board (SPEC section 8).
+"""Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board (docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
 
 Reads metrics/go_expert_data.json, metrics/go_sl.json,
 plots/go_sl/accuracy.csv (p_sigma's epochs) and plots/go_rollout/accuracy.csv

@@ -1,6 +1,6 @@
 """A supervised GTP engine process: GNU Go (the expert and the opponent) or any argv.
 
-Supervision (SPEC section 12): every command has a timeout; a timed-out or
+Supervision (docs/DESIGN.md, "Reliability rules"): every command has a timeout; a timed-out or
 crashed engine is killed and restarted, and its position is restored by
 replaying boardsize / komi / clear_board and the moves played so far. After a
 crash the command is retried once; after a timeout ``GtpTimeout`` is raised

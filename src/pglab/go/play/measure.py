@@ -1,4 +1,4 @@
-"""Phase-1 measurements (SPEC section 8; Silver et al. 2016 Table/Methods anchors):
+"""Phase-1 measurements (docs/DESIGN.md, "Published anchors"; Silver et al. 2016 Table/Methods anchors):
 move-prediction accuracy, microseconds per move at batch 1, and win rates
 against GNU Go without search, with Wilson 95% intervals.
 
