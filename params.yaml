@@ -195,12 +195,18 @@ go_value:
     layers: 4
     first_kernel: 5
     hidden: 64
+    colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
     epochs: 20
     batch_size: 128
     lr: 0.001
     weight_decay: 0.0001
-    symmetries: true
+    symmetries: true   # a random one of the 8 board symmetries per position and batch
+    validation_fraction: 0.15  # of the training games: early stopping picks the epoch (never the test set)
+  floor:               # the noise floor E[1 - v*(s)^2] of the test MSE (pglab.go.training.value_floor)
+    positions: 200     # held-out test positions s_{U+1}
+    continuations: 32  # M games of p_rho from each: f_hat = (1 - mean(z)^2) M / (M - 1)
+  curve: [0.125, 0.25, 0.5]   # test MSE vs training games: fits on these shares (nested), and on all
 
 go_eval:
   # AlphaGo's search (Silver et al. 2016): PUCT MCTS with p_sigma priors and leaf value

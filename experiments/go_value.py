@@ -16,6 +16,12 @@ one MLflow child run per dataset. The gap test - train is the result
 95% CIs of the final MSEs are clustered by game (positions of one game are
 not independent).
 
+Beside the fit (``pglab.go.training.value_floor``): the noise floor
+E[1 - v*(s)^2] of the test MSE from ``floor.continuations`` games of p_rho
+from each of ``floor.positions`` held-out test positions, the best constant
+predictor (mean training z) and the paired gain MSE_net - MSE_const; and the
+test MSE against the number of training games (nested subsets, ``curve``).
+
 The one-per-game net is data/go/value/value_net.pt (v in [-1, 1] = expected
 outcome for the player to move; the input planes are p_sigma's); the other is
 data/go/value/value_net_all_positions.pt. The games are units of work in
@@ -23,7 +29,8 @@ fixed-size chunks and each fit is a unit (``pglab.go.training.value_units``), st
 they finish: a run killed during training replays no game, and one killed
 after the first fit keeps it.
 
-Writes data/go/value/*, metrics/go_value.json, plots/go_value/mse.csv.
+Writes data/go/value/*, metrics/go_value.json, plots/go_value/mse.csv,
+plots/go_value/mse_vs_games.csv.
 """
 
 from __future__ import annotations
@@ -32,8 +39,10 @@ import sys
 import time
 
 from pglab.go.models.checkpoint import load_model, save_checkpoint
-from pglab.go.training.value_units import (DATASETS, PERSPECTIVE, dataset_summary, fit_units, headline, mse_rows, net_from,
-                                  split_sets, value_sets)
+import numpy as np
+
+from pglab.go.training.value_units import (DATASETS, PERSPECTIVE, curve_rows, dataset_summary, fit_units, floor_summary,
+                                           floor_units, headline, mse_rows, net_from, split_sets, value_sets)
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 from pglab.units import Unit
@@ -64,10 +73,13 @@ def body(ctx: StageContext) -> None:
 
     def fitted(unit: Unit, fit: dict, resumed: bool) -> None:
         name = unit.meta["dataset"]
+        if name not in CHECKPOINT:      # the continuations of the floor and the curve's smaller fits
+            return
         path = save_checkpoint(out / CHECKPOINT[name], net_from(fit), meta={
             "stage": STAGE, "seed": ctx.seed, "dataset": name, "perspective": PERSPECTIVE,
             "output": "tanh in [-1, 1]: expected outcome z for the player to move in the position",
-            "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma", "komi": komi,
+            "features": "pglab.go.models.features.encode_batch(bins=4, colour=net.colour_plane): p_sigma's planes"
+                        " (+ the colour to play)", "komi": komi,
             "mse_train": fit["mse_train"]["value"], "mse_test": fit["mse_test"]["value"]})
         run = ctx.tracker.child(name, tags={"dataset": name, "kind": "v_theta"},
                                 params={f"train.{k}": v for k, v in section["train"].items()})
@@ -77,15 +89,23 @@ def body(ctx: StageContext) -> None:
         run.log_artifact(path, "checkpoint")
         ctx.tracker.end_child(run)
 
-    fits = ctx.run_units(fit_units(splits, section, ctx.seed, board_size), on_result=fitted,
-                         desc=f"{STAGE} fits", what="fit")
-    fits = {unit_key.split("/", 1)[1]: fit for unit_key, fit in fits.items()}
+    test = splits["one_per_game"][1]
+    # the floor's continuations first: a run killed in a fit replays none of them
+    units = floor_units(test, section, ctx.seed, board_size, komi, rl_path) + fit_units(splits, section, ctx.seed,
+                                                                                          board_size)
+    done = ctx.run_units(units, on_result=fitted, desc=f"{STAGE} floor and fits", what="unit")
+    fits = {key.split("/", 1)[1]: r for key, r in done.items() if key.startswith("fit/")}
+    z = np.concatenate([r for key, r in done.items() if key.startswith("floor/")])
+    floor = floor_summary(test, fits["one_per_game"], z)
     summary = {name: dataset_summary(sets[name], *splits[name], fits[name]) for name in DATASETS}
-    head = headline(summary, board_size, komi, "/".join(OUT) + "/" + CHECKPOINT["one_per_game"])
+    head = headline(summary, floor, board_size, komi, "/".join(OUT) + "/" + CHECKPOINT["one_per_game"])
+    curve = curve_rows(fits)
     write_series(ctx.root, STAGE, "mse", mse_rows(fits))
-    ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in head.items() if isinstance(v, float)})
+    write_series(ctx.root, STAGE, "mse_vs_games", curve)
+    ctx.tracker.parent.log_metrics({f"go/{k}": v["value"] if isinstance(v, dict) else v for k, v in head.items()
+                                    if isinstance(v, float) or (isinstance(v, dict) and "value" in v)})
     games = sum(sets[name].games_played for name in DATASETS)
-    write_stage_metrics(ctx.root, STAGE, head, {"datasets": summary},
+    write_stage_metrics(ctx.root, STAGE, head, {"datasets": summary, "floor": floor, "mse_vs_games": curve},
                         ctx.run_info(cpu_time_s=round(time.process_time(), 3), games_played=games,
                                      generation_seconds=round(generation_seconds, 3),
                                      games_per_second=round(games / generation_seconds, 3)))

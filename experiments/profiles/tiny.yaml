@@ -79,6 +79,10 @@ go_value:
   train:
     epochs: 3
     batch_size: 16
+  floor:
+    positions: 4
+    continuations: 4
+  curve: [0.25, 0.5, 0.75]
 go_eval:
   policies: [random]
   lambdas: [0.0, 1.0]

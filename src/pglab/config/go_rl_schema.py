@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from pglab.config.go_schema import MIN_BOARD
-from pglab.config.validate import Bool, Custom, Dict, Float, Int, ParamsError, Str
+from pglab.config.validate import Bool, Custom, Dict, Float, Int, List, ParamsError, Str
 
 
 def _even(value: Any, path: str) -> int:
@@ -79,10 +79,14 @@ GO_VALUE = Dict(
         "batch": Int(min=1),                   # games played at once
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
         "net": _library(Dict({"filters": Int(min=1, max=512), "layers": Int(min=2, max=20),
-                              "first_kernel": Int(min=1, max=MIN_BOARD), "hidden": Int(min=1)}), _net),
+                              "first_kernel": Int(min=1, max=MIN_BOARD), "hidden": Int(min=1),
+                              "colour_plane": Bool()}), _net),
         "train": _library(Dict({"epochs": Int(min=1), "batch_size": Int(min=1),
                                 "lr": Float(min=0.0, min_exclusive=True), "weight_decay": Float(min=0.0),
-                                "symmetries": Bool()}), _train),
+                                "symmetries": Bool(), "validation_fraction": Float(min=0.0, max=0.45)}), _train),
+        "floor": Dict({"positions": Int(min=2),          # held-out test positions continued
+                       "continuations": Int(min=2)}),    # M games of p_rho from each (f_hat needs M >= 2)
+        "curve": List(Float(min=0.0, max=1.0, min_exclusive=True), unique=True),  # shares of the training games
     }
 )
 """The ``go_value`` section: AlphaGo's one-position-per-game data, the all-positions contrast, two v_theta."""

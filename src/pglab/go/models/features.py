@@ -13,7 +13,12 @@ Planes (``bins`` = B, default 4, the last bin meaning ">= B"):
     liberties of the group of each stone (B),
     capture size (B), self-atari size (B), liberties after the move (B),
     sensibleness: legal (no ko check unless ``legal`` is given) and not
-    filling one's own eye.
+    filling one's own eye;
+    optionally (``colour=True``, the value net's input) one constant plane,
+    1 everywhere when Black is to play and 0 when White is: every other plane
+    is relative to the mover, but with komi (7.5) the position's value is not
+    colour-symmetric. AlphaGo's value net had such a plane ("player color",
+    Extended Data Table 2). The policy planes leave it out (the default).
 AlphaGo's ladder planes are left out (ladders are short on 9x9).
 """
 from __future__ import annotations
@@ -31,17 +36,30 @@ _STACKED = np.zeros((3, 3, 3), dtype=bool)
 _STACKED[1] = _FOUR  # label groups within each board of a stack, never across boards
 
 
-def plane_names(bins: int = 4) -> list[str]:
+COLOUR_PLANE = "black_to_play"
+
+
+def plane_names(bins: int = 4, colour: bool = False) -> list[str]:
     def binned(prefix):
         return [f"{prefix}_{k}" for k in range(1, bins)] + [f"{prefix}_{bins}+"]
     return (["player", "opponent", "empty", "ones"]
             + [f"turns_since_{k}" for k in range(1, bins + 1)]
             + binned("liberties") + binned("capture_size")
-            + binned("self_atari_size") + binned("liberties_after") + ["sensible"])
+            + binned("self_atari_size") + binned("liberties_after") + ["sensible"]
+            + ([COLOUR_PLANE] if colour else []))
 
 
-def num_planes(bins: int = 4) -> int:
-    return 4 + 5 * bins + 1
+def num_planes(bins: int = 4, colour: bool = False) -> int:
+    return 4 + 5 * bins + 1 + int(colour)
+
+
+def colour_planes(to_play, board_size: int) -> np.ndarray:
+    """uint8 (B, 1, N, N): 1 everywhere where Black (``BLACK``) is to play, 0 where White is."""
+    to_play = np.atleast_1d(np.asarray(to_play, dtype=np.int8))
+    if not np.all((to_play == BLACK) | (to_play == WHITE)):
+        raise ValueError("to_play must be BLACK (1) or WHITE (-1) for every position")
+    black = (to_play == BLACK).astype(np.uint8)
+    return np.broadcast_to(black[:, None, None, None], (len(black), 1, board_size, board_size)).copy()
 
 
 @lru_cache(maxsize=32)
@@ -201,8 +219,8 @@ def _one_hot_bins(values: np.ndarray, bins: int, mask: np.ndarray) -> np.ndarray
 
 
 def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
-                 legal: np.ndarray | None = None, bins: int = 4) -> np.ndarray:
-    """Input planes of B positions, uint8 (B, C, N, N) with C = num_planes(bins).
+                 legal: np.ndarray | None = None, bins: int = 4, colour: bool = False) -> np.ndarray:
+    """Input planes of B positions, uint8 (B, C, N, N) with C = num_planes(bins, colour).
 
     Args:
         boards: int8 (B, N, N), BLACK = 1, WHITE = -1.
@@ -211,6 +229,7 @@ def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
         legal: optional bool (B, >= N*N) masks from the rules engine (adds the
             ko check); else legality ignores ko.
         bins: K, the number of planes of each binned feature.
+        colour: append the colour-to-play plane (``colour_planes``, last).
     """
     if bins < 1:
         raise ValueError(f"bins must be >= 1, got {bins}")
@@ -243,7 +262,10 @@ def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
     planes[:, i:i + bins] = _one_hot_bins(t.libs_after, bins, is_legal)
     i += bins
     planes[:, i] = is_legal & ~t.eye
-    return planes.reshape(nbatch, -1, n, n)
+    planes = planes.reshape(nbatch, -1, n, n)
+    if colour:
+        planes = np.concatenate([planes, colour_planes(to_play, n)], axis=1)
+    return planes
 
 
 def encode(board: np.ndarray, to_play: int, history=(), legal: np.ndarray | None = None,

@@ -67,19 +67,28 @@ class PolicyNet(nn.Module):
 
 
 class ValueNet(nn.Module):
-    """v(s) in [-1, 1]: the trunk, a 1 x 1 conv, ``hidden`` ReLU units, tanh."""
+    """v(s) in [-1, 1]: the trunk, a 1 x 1 conv, ``hidden`` ReLU units, tanh.
+
+    ``in_planes`` counts the feature planes of ``features.encode_batch(bins)``
+    (as for the policy net); ``colour_plane`` adds one input plane, the
+    colour to play (``encode_batch(..., colour=True)``, last), so the input is
+    (B, in_planes + colour_plane, N, N). It is part of ``config``: a
+    checkpoint rebuilds the same net, and one saved before the flag existed
+    loads with ``colour_plane=False``.
+    """
 
     kind = "value"
 
     def __init__(self, board_size: int = 9, in_planes: int = 25, filters: int = 64, layers: int = 6,
-                 first_kernel: int = 5, hidden: int = 256):
+                 first_kernel: int = 5, hidden: int = 256, colour_plane: bool = False):
         super().__init__()
         _check(board_size, in_planes, filters, layers, first_kernel)
         if hidden < 1:
             raise ValueError(f"hidden must be >= 1, got {hidden}")
+        self.colour_plane = bool(colour_plane)
         self.config = dict(board_size=board_size, in_planes=in_planes, filters=filters,
-                           layers=layers, first_kernel=first_kernel, hidden=hidden)
-        self.trunk = Trunk(in_planes, filters, layers - 1, first_kernel)
+                           layers=layers, first_kernel=first_kernel, hidden=hidden, colour_plane=self.colour_plane)
+        self.trunk = Trunk(in_planes + int(self.colour_plane), filters, layers - 1, first_kernel)
         self.reduce = nn.Conv2d(filters, 1, 1)
         self.fc = nn.Linear(board_size * board_size, hidden)
         self.out = nn.Linear(hidden, 1)

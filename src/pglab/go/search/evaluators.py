@@ -75,15 +75,16 @@ class Positions:
         mask[:, p] = True
         return mask
 
-    def planes(self, bins: int) -> torch.Tensor:
-        """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves)."""
-        if bins not in self._planes:
+    def planes(self, bins: int, colour: bool = False) -> torch.Tensor:
+        """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves, and
+        the colour-to-play plane if ``colour``)."""
+        if (bins, colour) not in self._planes:
             hist = np.full((len(self), bins), -1, dtype=np.int64)
             for i, s in enumerate(self.states):
                 h = s.history()[::-1][:bins]
                 hist[i, :len(h)] = h
-            self._planes[bins] = encode_batch(self.boards, self.to_play, hist, self.legal, bins)
-        return torch.from_numpy(self._planes[bins]).float()
+            self._planes[bins, colour] = encode_batch(self.boards, self.to_play, hist, self.legal, bins, colour)
+        return torch.from_numpy(self._planes[bins, colour]).float()
 
 
 def bins_of(net: torch.nn.Module) -> int:
@@ -152,7 +153,7 @@ class ValueNetEvaluator:
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            return self.net(pos.planes(self.bins)).double().numpy()
+            return self.net(pos.planes(self.bins, getattr(self.net, "colour_plane", False))).double().numpy()
 
 
 class UniformRolloutPolicy:

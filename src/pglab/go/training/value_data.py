@@ -17,6 +17,12 @@ counted in ``dropped``.
 
 In plies from 0: plies < U-1 by p_sigma, ply U-1 random, plies >= U by p_rho;
 the sample is the observation at ply U (``ply`` key of the env).
+
+Each position keeps the colour to move (``to_play``: the planes are from the
+mover's view and do not say it; ``inputs(colour=True)`` appends it as
+``features.colour_planes``) and, in the one-per-game set, the moves that led
+to it (``moves``: the U actions of plies 0 .. U-1, padded with -1), so that
+the noise floor can replay the position and continue it (``value_floor``).
 """
 from __future__ import annotations
 
@@ -40,12 +46,28 @@ class ValueSet:
     dropped: int = 0
     games_played: int = 0
     info: dict = field(default_factory=dict)
+    to_play: np.ndarray | None = None
+    """int8 (M,) BLACK / WHITE to move in each position"""
+    moves: np.ndarray | None = None
+    """int64 (M, L) the actions from the empty board to the position, padded with -1 (one-per-game set)"""
 
     def __len__(self) -> int:
         return len(self.z)
 
     def subset(self, rows: np.ndarray) -> "ValueSet":
-        return ValueSet(self.planes[rows], self.z[rows], self.game[rows], self.ply[rows])
+        return ValueSet(self.planes[rows], self.z[rows], self.game[rows], self.ply[rows],
+                        to_play=None if self.to_play is None else self.to_play[rows],
+                        moves=None if self.moves is None else self.moves[rows])
+
+    def inputs(self, colour: bool = False) -> np.ndarray:
+        """The value net's input planes uint8 (M, C, N, N): the policy planes, plus the colour plane if asked."""
+        if not colour:
+            return self.planes
+        from pglab.go.models.features import colour_planes
+
+        if self.to_play is None:
+            raise ValueError("this position set does not record the colour to play")
+        return np.concatenate([self.planes, colour_planes(self.to_play, self.planes.shape[-1])], axis=1)
 
     def split_by_game(self, test_fraction: float, seed: int) -> tuple["ValueSet", "ValueSet"]:
         """Train/test by game (no game straddles the split); about ``test_fraction`` of the positions in test."""
@@ -90,9 +112,10 @@ def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, 
 
     Games are numbered ``first_game``, ``first_game + 1``, ... (their index in the whole set).
     """
-    planes, z, game, ply, dropped = [], [], [], [], 0
+    planes, z, game, ply, colour, dropped = [], [], [], [], [], 0
     td, u, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
     live = live_steps(td)
+    moves = np.full((games, u_max), -1, dtype=np.int64)
     for i in range(games):
         t = int(u[i])
         if t >= td.shape[1] or not bool(live[i, t]):
@@ -102,14 +125,18 @@ def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, 
         z.append(float(zt[i, t]))
         game.append(first_game + i)
         ply.append(t)
+        colour.append(int(td["to_play"][i, t, 0]))
+        moves[i, :t] = td["action"][i, :t].numpy()
+    kept = np.asarray(game, np.int64) - first_game
     return ValueSet(_stack(planes, board_size, bins), np.asarray(z, np.float32), np.asarray(game, np.int64),
-                    np.asarray(ply, np.int64), dropped=dropped, games_played=games)
+                    np.asarray(ply, np.int64), dropped=dropped, games_played=games,
+                    to_play=np.asarray(colour, np.int8), moves=moves[kept])
 
 
 def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
                   seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
     """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
-    planes, z, game, ply = [], [], [], []
+    planes, z, game, ply, colour = [], [], [], [], []
     td, _, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
     live = live_steps(td)
     for i in range(games):
@@ -118,15 +145,22 @@ def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int,
         z.append(zt[i, steps].numpy())
         game.append(np.full(steps.size, first_game + i, dtype=np.int64))
         ply.append(steps)
+        colour.append(td["to_play"][i, steps, 0].numpy().astype(np.int8))
     return ValueSet(np.concatenate(planes), np.concatenate(z).astype(np.float32), np.concatenate(game),
-                    np.concatenate(ply).astype(np.int64), games_played=games)
+                    np.concatenate(ply).astype(np.int64), games_played=games, to_play=np.concatenate(colour))
+
+
+def _joined(parts: list[ValueSet], name: str) -> np.ndarray | None:
+    arrays = [getattr(p, name) for p in parts]
+    return None if any(a is None for a in arrays) else np.concatenate(arrays)
 
 
 def concatenate(parts: list[ValueSet]) -> ValueSet:
     """The parts one after another (chunks in game order): positions, dropped and played games add up."""
     return ValueSet(np.concatenate([p.planes for p in parts]), np.concatenate([p.z for p in parts]),
                     np.concatenate([p.game for p in parts]), np.concatenate([p.ply for p in parts]),
-                    dropped=sum(p.dropped for p in parts), games_played=sum(p.games_played for p in parts))
+                    dropped=sum(p.dropped for p in parts), games_played=sum(p.games_played for p in parts),
+                    to_play=_joined(parts, "to_play"), moves=_joined(parts, "moves"))
 
 
 def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
@@ -140,7 +174,7 @@ def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
         raise ValueError(f"{len(s)} positions, {n_positions} needed: play more games")
     cut = s.subset(np.arange(n_positions))
     return ValueSet(cut.planes, cut.z, cut.game, cut.ply, games_played=s.games_played,
-                    info={"games_used": int(len(np.unique(cut.game)))})
+                    info={"games_used": int(len(np.unique(cut.game)))}, to_play=cut.to_play, moves=cut.moves)
 
 
 def _stack(planes: list, board_size: int, bins: int) -> np.ndarray:

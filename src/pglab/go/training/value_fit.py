@@ -8,6 +8,10 @@ minibatches under a random one of the 8 board symmetries (as for p_sigma).
 Train and test MSE are measured on the whole sets after every epoch, in eval
 mode, so the per-epoch curves show the overfitting gap.  The final MSEs get
 95% intervals from a standard error clustered by game (``clustered_mse``).
+
+Early stopping (``validation_fraction > 0``): a share of the *training* games
+is held out (never the test set); after the last epoch the net goes back to
+the epoch of the lowest validation MSE.
 """
 from __future__ import annotations
 
@@ -34,22 +38,29 @@ class ValueConfig:
     weight_decay: float = 1e-4
     symmetries: bool = True
     """a random one of the 8 board symmetries per position and batch"""
+    validation_fraction: float = 0.0
+    """share of the training games held out to pick the epoch (0: the last epoch)"""
     seed: int = 0
 
     def __post_init__(self):
         if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0 or self.weight_decay < 0:
             raise ValueError(f"invalid ValueConfig {self}: epochs, batch_size >= 1, lr > 0, weight_decay >= 0 needed")
+        if not 0.0 <= self.validation_fraction < 0.5:
+            raise ValueError(f"validation_fraction must be in [0, 0.5), got {self.validation_fraction}")
+
+
+def predict(net: nn.Module, x: np.ndarray, batch_size: int = 1024) -> np.ndarray:
+    """v(s) float32 (M,) in eval mode."""
+    net.eval()
+    with torch.inference_mode():
+        parts = [net(torch.from_numpy(x[i:i + batch_size]).float()) for i in range(0, len(x), batch_size)]
+    return torch.cat(parts).numpy() if parts else np.zeros(0, np.float32)
 
 
 def mse(net: nn.Module, x: np.ndarray, z: np.ndarray, batch_size: int = 1024) -> float:
     """Mean of (z - v(s))^2 over the set."""
-    net.eval()
-    total = 0.0
-    with torch.inference_mode():
-        for i in range(0, len(z), batch_size):
-            v = net(torch.from_numpy(x[i:i + batch_size]).float())
-            total += float(((torch.from_numpy(z[i:i + batch_size]) - v) ** 2).sum())
-    return total / max(1, len(z))
+    v = predict(net, x, batch_size).astype(np.float64)
+    return float(((np.asarray(z, np.float64) - v) ** 2).sum() / max(1, len(z)))
 
 
 def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
@@ -63,10 +74,15 @@ def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
 
 
 def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: np.ndarray, z_test: np.ndarray,
-              config: ValueConfig) -> Iterator[dict]:
-    """Train ``net`` in place; yield {epoch, train_mse, test_mse, seconds} after every epoch."""
+              config: ValueConfig, x_val: np.ndarray | None = None, z_val: np.ndarray | None = None) -> Iterator[dict]:
+    """Train ``net`` in place; yield {epoch, train_mse, test_mse, seconds} (+ val_mse) after every epoch.
+
+    With a validation set, the net ends with the weights of the epoch of the
+    lowest validation MSE (early stopping; the test set plays no part).
+    """
     if len(z_train) == 0 or len(z_test) == 0:
         raise ValueError("need non-empty train and test sets")
+    best = (float("inf"), None)
     gen = torch.Generator().manual_seed(config.seed)
     xt, zt = torch.from_numpy(np.ascontiguousarray(x_train)), torch.from_numpy(np.asarray(z_train, np.float32))
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
@@ -81,8 +97,15 @@ def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: 
             opt.zero_grad()
             loss.backward()
             opt.step()
-        yield {"epoch": epoch, "train_mse": mse(net, x_train, z_train), "test_mse": mse(net, x_test, z_test),
-               "seconds": time.perf_counter() - start}
+        record = {"epoch": epoch, "train_mse": mse(net, x_train, z_train), "test_mse": mse(net, x_test, z_test),
+                  "seconds": time.perf_counter() - start}
+        if z_val is not None and len(z_val):
+            record["val_mse"] = mse(net, x_val, z_val)
+            if record["val_mse"] < best[0]:
+                best = (record["val_mse"], {k: v.detach().clone() for k, v in net.state_dict().items()})
+        if epoch == config.epochs and best[1] is not None:
+            net.load_state_dict(best[1])
+        yield record
 
 
 def clustered_mse(net: nn.Module, planes: np.ndarray, z: np.ndarray, game: np.ndarray, batch_size: int = 1024) -> dict:
@@ -93,9 +116,15 @@ def clustered_mse(net: nn.Module, planes: np.ndarray, z: np.ndarray, game: np.nd
     positions and m the mean over all n positions, the cluster-robust standard
     error of m is  sqrt(G / (G - 1) * sum_g (S_g - m n_g)^2) / n  (NaN for G = 1).
     """
-    with torch.inference_mode():
-        v = torch.cat([net(torch.from_numpy(planes[i:i + batch_size]).float()) for i in range(0, len(z), batch_size)])
-    err = (torch.from_numpy(z) - v).numpy().astype(np.float64) ** 2
+    v = predict(net, planes, batch_size).astype(np.float64)
+    return clustered_mean((np.asarray(z, np.float64) - v) ** 2, game)
+
+
+def clustered_mean(values: np.ndarray, game: np.ndarray) -> dict:
+    """Mean of per-position terms with a 95% CI from the game-clustered standard error (``clustered_mse``)."""
+    err = np.asarray(values, dtype=np.float64)
+    if len(err) == 0:
+        raise ValueError("no positions to average")
     m = float(err.mean())
     games, inv = np.unique(game, return_inverse=True)
     g = len(games)
@@ -103,3 +132,10 @@ def clustered_mse(net: nn.Module, planes: np.ndarray, z: np.ndarray, game: np.nd
     sizes = np.bincount(inv).astype(np.float64)
     se = float(np.sqrt(g / max(1, g - 1) * np.sum((sums - m * sizes) ** 2)) / len(err)) if g > 1 else float("nan")
     return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "positions": len(err), "games": g}
+
+
+def constant_predictor(z_train: np.ndarray) -> float:
+    """The best constant v = c on the training outcomes: argmin_c mean (z - c)^2 = mean z."""
+    if len(z_train) == 0:
+        raise ValueError("need training outcomes")
+    return float(np.mean(np.asarray(z_train, np.float64)))

@@ -4,8 +4,14 @@
   (``value_data.one_per_game``), one position s_{U+1} each;
 * ``all_positions/<chunk>``: every position of ``all_positions_chunk`` games
   of the same scheme (``value_data.all_positions``);
+* ``floor/<chunk>``: ``floor.continuations`` games of p_rho from each of a
+  few held-out test positions s_{U+1} (``value_floor.continuations``), for
+  the noise floor E[1 - v*(s)^2] of the test MSE;
 * ``fit/one_per_game``, ``fit/all_positions``: v_theta fit on one set's
-  training games (``value_fit.fit_value``), with its clustered MSEs.
+  training games (``value_fit.fit_value``), with its clustered MSEs, the
+  best constant's and the paired difference;
+* ``fit/one_per_game/games=<n>``: the same fit on the first n training games
+  of a seeded order (nested subsets), for the MSE against training games.
 
 Each chunk's games are seeded from (seed, dataset, chunk index) only and
 numbered by their place in the whole set, so the sets do not depend on the
@@ -34,8 +40,9 @@ from pglab.units import StageWork, Unit, file_digest
 
 from pglab.go.models.checkpoint import load_model
 from pglab.go.models.networks import ValueNet
-from pglab.go.training.value_fit import ValueConfig, clustered_mse, fit_value
+from pglab.go.training.value_fit import ValueConfig, clustered_mean, constant_predictor, fit_value, predict
 from pglab.go.training.value_data import ValueSet, all_positions, concatenate, first_positions, one_per_game
+from pglab.go.training.value_floor import continuations, floor_terms, mean_ci, noise_floor
 
 DATASETS = ("one_per_game", "all_positions")
 PAPER = {"one_per_game": {"train_mse": 0.226, "test_mse": 0.234},
@@ -44,7 +51,8 @@ PAPER = {"one_per_game": {"train_mse": 0.226, "test_mse": 0.234},
 """AlphaGo's phase-3 anchors: MSE train/test 0.19/0.37 on all positions of KGS games vs 0.226/0.234 on one per game."""
 PERSPECTIVE = "player to move"
 BINS = 4
-_DATASET_STREAM = {"one_per_game": 1, "all_positions": 2}
+MIN_GAMES_FOR_VALIDATION = 4
+_DATASET_STREAM = {"one_per_game": 1, "all_positions": 2, "floor": 3}
 
 
 def chunk_seed(seed: int, dataset: str, chunk: int) -> int:
@@ -132,22 +140,44 @@ def value_sets(section: dict, seed: int, board_size: int, komi: float, sl_path: 
     return {"one_per_game": one, "all_positions": first_positions(concatenate(parts), len(one))}
 
 
+def _squared_errors(v: np.ndarray, z: np.ndarray) -> np.ndarray:
+    return (np.asarray(z, np.float64) - np.asarray(v, np.float64)) ** 2
+
+
 def fit_value_net(train: ValueSet, test: ValueSet, net_config: dict, train_config: dict, seed: int,
                   board_size: int) -> dict:
     """One unit: v_theta fit on ``train`` (per-epoch train/test MSE), then its clustered MSEs on both sets.
 
-    Returns the weights (numpy, by name), the net's config, the per-epoch
-    history and the final MSEs with 95% intervals clustered by game.
+    With ``validation_fraction`` > 0 that share of the training games picks
+    the epoch (early stopping) and the rest is fitted; the constant predictor
+    c = mean z over all training games. Returns the weights (numpy, by name),
+    the net's config, the per-epoch history, v on the test positions, the
+    final MSEs with 95% intervals clustered by game, the constant's test MSE
+    and the paired difference MSE_net - MSE_const (same test positions).
+    A training set of fewer than ``MIN_GAMES_FOR_VALIDATION`` games (the
+    all-positions set of a tiny run) is fitted whole, to the last epoch.
     """
     torch.manual_seed(seed)
+    colour = bool(net_config.get("colour_plane", False))
     net = ValueNet(board_size=board_size, in_planes=train.planes.shape[1], **net_config)
     config = ValueConfig(**train_config, seed=seed)
-    history = list(fit_value(net, train.planes, train.z, test.planes, test.z, config))
+    fitted, val = train, None
+    if config.validation_fraction > 0 and len(np.unique(train.game)) >= MIN_GAMES_FOR_VALIDATION:
+        fitted, val = train.split_by_game(config.validation_fraction, seed + 1)
+    x_test = test.inputs(colour)
+    history = list(fit_value(net, fitted.inputs(colour), fitted.z, x_test, test.z, config,
+                             None if val is None else val.inputs(colour), None if val is None else val.z))
     net.eval()
+    v_test = predict(net, x_test)
+    c = constant_predictor(train.z)
+    err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), c), test.z)
     return {"state_dict": {k: v.detach().numpy().copy() for k, v in net.state_dict().items()},
-            "config": dict(net.config), "history": history,
-            "mse_train": clustered_mse(net, train.planes, train.z, train.game),
-            "mse_test": clustered_mse(net, test.planes, test.z, test.game)}
+            "config": dict(net.config), "history": history, "test_v": v_test,
+            "train_games": int(len(np.unique(train.game))),
+            "mse_train": clustered_mean(_squared_errors(predict(net, fitted.inputs(colour)), fitted.z), fitted.game),
+            "mse_test": clustered_mean(err_net, test.game),
+            "constant": c, "mse_constant": clustered_mean(err_const, test.game),
+            "gain_over_constant": clustered_mean(err_net - err_const, test.game)}
 
 
 def split_sets(sets: dict[str, ValueSet], section: dict, seed: int) -> dict[str, tuple[ValueSet, ValueSet]]:
@@ -155,11 +185,28 @@ def split_sets(sets: dict[str, ValueSet], section: dict, seed: int) -> dict[str,
     return {name: sets[name].split_by_game(section["test_fraction"], seed) for name in DATASETS}
 
 
+def curve_sizes(train_games: int, fractions: list[float]) -> list[int]:
+    """Training games of the smaller fits of the curve (>= 4 each: a validation split needs 2); the full set is the main fit."""
+    return sorted({n for f in fractions if 4 <= (n := int(round(f * train_games))) < train_games})
+
+
+def nested_subset(train: ValueSet, games: int, seed: int) -> ValueSet:
+    """The positions of the first ``games`` games of one seeded order of the training games (nested in ``games``)."""
+    order = np.random.default_rng([int(seed), 4]).permutation(np.unique(train.game))
+    return train.subset(np.flatnonzero(np.isin(train.game, order[:games])))
+
+
 def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed: int, board_size: int) -> list[Unit]:
-    """One fit per dataset, same net config and schedule: they run in parallel and are stored one by one."""
-    return [Unit(f"fit/{name}", fit_value_net, (train, test, dict(section["net"]), dict(section["train"]), seed,
-                                                board_size), meta={"dataset": name})
-            for name, (train, test) in splits.items()]
+    """One fit per dataset and per smaller curve size, same net config and schedule, stored one by one."""
+    net, train = dict(section["net"]), dict(section["train"])
+    units = [Unit(f"fit/{name}", fit_value_net, (tr, te, net, train, seed, board_size), meta={"dataset": name})
+             for name, (tr, te) in splits.items()]
+    tr, te = splits["one_per_game"]
+    for n in curve_sizes(len(np.unique(tr.game)), section["curve"]):
+        units.append(Unit(f"fit/one_per_game/games={n}", fit_value_net,
+                          (nested_subset(tr, n, seed), te, net, train, seed, board_size),
+                          meta={"dataset": "curve", "games": n}))
+    return units
 
 
 def net_from(fit: dict) -> ValueNet:
@@ -169,9 +216,48 @@ def net_from(fit: dict) -> ValueNet:
     return net.eval()
 
 
+def floor_positions(test: ValueSet, section: dict) -> ValueSet:
+    """The held-out positions the floor continues: the first ``floor.positions`` of the test set, in game order."""
+    return test.subset(np.arange(min(len(test), int(section["floor"]["positions"]))))
+
+
+def floor_units(test: ValueSet, section: dict, seed: int, board_size: int, komi: float, rl_path: Path) -> list[Unit]:
+    """Chunks of positions x continuations, about ``batch`` games at once, seeded from (seed, chunk)."""
+    m = int(section["floor"]["continuations"])
+    per_unit = max(1, int(section["batch"]) // m)
+    moves = floor_positions(test, section).moves
+    return [Unit(f"floor/{c:04d}", play_continuations,
+                 (str(rl_path), moves[i:i + per_unit], m, board_size, komi, chunk_seed(seed, "floor", c)),
+                 reads=(rl_path,), meta={"dataset": "floor"})
+            for c, i in enumerate(range(0, len(moves), per_unit))]
+
+
+def play_continuations(rl_path: str, moves: np.ndarray, per_position: int, board_size: int, komi: float,
+                       seed: int) -> np.ndarray:
+    """One unit: z int8 (P, M) of p_rho's continuations from P positions (``value_floor.continuations``)."""
+    return continuations(_policy(rl_path), moves, per_position, board_size, komi, seed, bins=BINS)
+
+
+def floor_summary(test: ValueSet, fit: dict, z: np.ndarray) -> dict:
+    """The floor, and the excess MSE_net - floor paired on the floor's positions (independent games)."""
+    rows = len(z)
+    excess = _squared_errors(fit["test_v"][:rows], test.z[:rows]) - floor_terms(z)
+    return {"floor": noise_floor(z), "excess": mean_ci(excess),
+            "v_hat": z.astype(np.float64).mean(1).round(6).tolist()}
+
+
+def curve_rows(fits: dict[str, dict]) -> list[dict]:
+    """plots/go_value/mse_vs_games.csv: test MSE (one per game) with its CI per number of training games."""
+    points = [f for k, f in fits.items() if k == "one_per_game" or k.startswith("one_per_game/games=")]
+    return [{"games": f["train_games"], "mse": f["mse_test"]["value"], "lo": f["mse_test"]["lo"],
+             "hi": f["mse_test"]["hi"]} for f in sorted(points, key=lambda f: f["train_games"])]
+
+
 def dataset_summary(s: ValueSet, train: ValueSet, test: ValueSet, fit: dict) -> dict:
     """What the metrics file says of one dataset and its fit."""
     return {"mse_train": fit["mse_train"], "mse_test": fit["mse_test"],
+            "mse_constant": fit["mse_constant"], "constant": fit["constant"],
+            "gain_over_constant": fit["gain_over_constant"],
             "gap": fit["mse_test"]["value"] - fit["mse_train"]["value"],
             "positions": len(s), "positions_train": len(train), "positions_test": len(test),
             "games": int(len(np.unique(s.game))), "games_played": s.games_played, "games_dropped": s.dropped,
@@ -185,12 +271,21 @@ def mse_rows(fits: dict[str, dict]) -> list[dict]:
              "seconds": r["seconds"]} for name in DATASETS for r in fits[name]["history"]]
 
 
-def headline(summary: dict, board_size: int, komi: float, checkpoint: str) -> dict:
-    """The stage's headline: final MSEs, their clustered CIs, the gaps, the sizes, the paper's anchors."""
+def _interval(d: dict, n_key: str = "games") -> dict:
+    return {"value": d["value"], "lo": d["lo"], "hi": d["hi"], "n": d[n_key]}
+
+
+def headline(summary: dict, floor: dict, board_size: int, komi: float, checkpoint: str) -> dict:
+    """The stage's headline: final MSEs, their clustered CIs, the floor, the constant, the gaps, the sizes."""
     one, allp = summary["one_per_game"], summary["all_positions"]
     return {
+        "value_mse_floor": _interval(floor["floor"], "n"),
+        "value_mse_test_one_per_game": _interval(one["mse_test"]),
+        "value_mse_constant": _interval(one["mse_constant"]),
+        "value_mse_excess_over_floor": _interval(floor["excess"], "n"),
+        "value_mse_gain_over_constant": _interval(one["gain_over_constant"]),
+        "floor_continuations": floor["floor"]["continuations"],
         "value_mse_train_one_per_game": one["mse_train"]["value"],
-        "value_mse_test_one_per_game": one["mse_test"]["value"],
         "value_mse_train_all_positions": allp["mse_train"]["value"],
         "value_mse_test_all_positions": allp["mse_test"]["value"],
         "value_mse_ci": {name: {"train": [summary[name]["mse_train"]["lo"], summary[name]["mse_train"]["hi"]],
@@ -201,7 +296,8 @@ def headline(summary: dict, board_size: int, komi: float, checkpoint: str) -> di
         "board_size": board_size, "komi": komi, "perspective": PERSPECTIVE,
         "checkpoint": checkpoint,
         "paper": PAPER,
-        "ci": "95% intervals: MSE +- 1.96 standard errors clustered by game",
+        "ci": "95% intervals: MSE +- 1.96 standard errors clustered by game; the floor and the excess over it:"
+              " +- 1.96 sd / sqrt(positions) over independent held-out positions",
     }
 
 
@@ -210,10 +306,17 @@ def work(params: dict) -> StageWork:
     section = params["go_value"]
     board_size = int(params["go_expert_data"]["board_size"])
     policy, value = params["go_sl"]["sl"], section["net"]
+    games = int(section["games"])
     # multiply-adds per position: filters^2 x layers x points (self-play runs the policy nets, a fit the value net)
     play = policy["filters"] ** 2 * policy["layers"] * board_size ** 2
-    fit = value["filters"] ** 2 * value["layers"] * board_size ** 2 * section["train"]["epochs"] * section["games"]
-    return StageWork({"one_per_game": math.ceil(int(section["games"]) / int(section["batch"])),
-                      "all_positions": all_positions_chunks_for(int(section["games"]), section, board_size),
-                      "fit": len(DATASETS)},
-                     size_by_kind={"one_per_game": play * section["batch"], "all_positions": play, "fit": fit})
+    fit = value["filters"] ** 2 * value["layers"] * board_size ** 2 * section["train"]["epochs"] * games
+    # planned from the expected sizes: the test set's games and the training games (drops are few)
+    test_games = max(1, round(section["test_fraction"] * games))
+    m = int(section["floor"]["continuations"])
+    floor_chunks = math.ceil(min(test_games, int(section["floor"]["positions"])) / max(1, int(section["batch"]) // m))
+    curve = len(curve_sizes(games - test_games, section["curve"]))
+    return StageWork({"one_per_game": math.ceil(games / int(section["batch"])),
+                      "all_positions": all_positions_chunks_for(games, section, board_size),
+                      "floor": floor_chunks, "fit": len(DATASETS) + curve},
+                     size_by_kind={"one_per_game": play * section["batch"], "all_positions": play,
+                                   "floor": play * max(1, int(section["batch"]) // m) * m // 2, "fit": fit})
