@@ -157,3 +157,16 @@ def test_tactics_match_brute_force_on_random_positions(n):
             assert t.libs_after[a] == libs and t.capture_size[a] == captured and t.merged_size[a] == size
             checked += 1
     assert checked > 50
+
+
+def test_colour_plane_is_appended_only_when_asked():
+    board = board_from_ascii(POSITION)
+    boards = np.stack([board, board])
+    colours = np.array([BLACK, WHITE])
+    plain = encode_batch(boards, colours, np.array([[12, 7], [12, 7]]))
+    with_colour = encode_batch(boards, colours, np.array([[12, 7], [12, 7]]), colour=True)
+    assert plain.shape[1] == num_planes(4) and with_colour.shape[1] == num_planes(4, colour=True) == num_planes(4) + 1
+    assert np.array_equal(with_colour[:, :-1], plain)                     # every other plane as before
+    assert plane_names(4, colour=True)[-1] == "black_to_play" and plane_names(4, colour=True)[:-1] == plane_names(4)
+    assert np.all(with_colour[0, -1] == 1) and np.all(with_colour[1, -1] == 0)   # 1 where Black is to play
+    assert np.array_equal(encode_batch(boards, colours, np.array([[12, 7], [12, 7]]), colour=False), plain)

@@ -134,3 +134,44 @@ def test_training_is_reproducible_and_validates_inputs():
         assert {k: v for k, v in a.items() if k != "seconds"} == {k: v for k, v in b.items() if k != "seconds"}
     with pytest.raises(ValueError, match="non-empty"):
         train_sl(x[:0], y[:0], x[64:], y[64:], cfg)
+
+
+def test_value_net_colour_plane_round_trips_and_old_checkpoints_load_without_it(tmp_path):
+    torch.manual_seed(0)
+    net = ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8, colour_plane=True)
+    assert net.config["colour_plane"] and net.trunk.convs[0].in_channels == num_planes() + 1
+    x = torch.rand(3, num_planes() + 1, 5, 5)
+    loaded = load_model(save_checkpoint(tmp_path / "v.pt", net), "value")
+    assert loaded.colour_plane and torch.equal(loaded(x), net(x))
+    # a checkpoint written before the flag existed: no colour_plane in its config
+    old = ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8)
+    path = save_checkpoint(tmp_path / "old.pt", old)
+    payload = torch.load(path, weights_only=True)
+    payload["config"].pop("colour_plane")
+    from pglab.go.models.checkpoint import payload_digest
+
+    payload["sha256"] = payload_digest(payload)
+    torch.save(payload, path)
+    again = load_model(path, "value")
+    assert again.colour_plane is False and again.trunk.convs[0].in_channels == num_planes()
+
+
+def test_value_evaluator_feeds_the_colour_plane():
+    import numpy as np
+
+    from pglab.go.models.features import encode_batch
+    from pglab.go.rules.board import make_game
+    from pglab.go.search.evaluators import Positions, ValueNetEvaluator
+
+    torch.manual_seed(0)
+    net = ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8, colour_plane=True).eval()
+    black = make_game(5).new_initial_state()
+    white = black.clone()
+    white.apply_action(12)
+    pos = Positions([black, white])
+    hist = np.array([[-1] * 4, [12, -1, -1, -1]])
+    x = torch.from_numpy(encode_batch(pos.boards, pos.to_play, hist, pos.legal, 4, colour=True)).float()
+    assert x[0, -1].eq(1).all() and x[1, -1].eq(0).all()
+    with torch.no_grad():
+        expected = net(x).double().numpy()
+    np.testing.assert_allclose(ValueNetEvaluator(net)(pos, np.random.default_rng(0)), expected, rtol=1e-6)

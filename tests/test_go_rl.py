@@ -175,6 +175,48 @@ def test_all_positions_chunks_cut_in_game_order():
     assert set(train.game).isdisjoint(test.game) and len(train) + len(test) == n
 
 
+# ------------------------------------------------------------ the noise floor
+def test_floor_estimator_is_unbiased_for_one_minus_v_star_squared():
+    from pglab.go.training.value_floor import floor_terms
+
+    rng = np.random.default_rng(0)
+    v_star = rng.uniform(-0.9, 0.9, size=4000)            # known expected outcomes of 4000 positions
+    target = float(np.mean(1 - v_star ** 2))
+    for m in (2, 5, 32):
+        z = np.where(rng.random((len(v_star), m)) < (1 + v_star[:, None]) / 2, 1, -1)
+        f = floor_terms(z)
+        se = f.std(ddof=1) / np.sqrt(len(f))
+        assert abs(f.mean() - target) < 4 * se, m
+    # the plug-in 1 - v_hat^2 is biased low by (1 - v*^2) / M: visible at M = 2
+    z = np.where(rng.random((len(v_star), 2)) < (1 + v_star[:, None]) / 2, 1, -1)
+    plug_in = 1 - z.mean(1) ** 2
+    assert target - plug_in.mean() > 4 * plug_in.std(ddof=1) / np.sqrt(len(plug_in))
+
+
+def test_floor_with_two_continuations_is_two_when_they_differ_and_zero_when_they_agree():
+    from pglab.go.training.value_floor import floor_terms, noise_floor
+
+    assert floor_terms(np.array([[1, -1], [1, 1], [-1, -1]])).tolist() == [2.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="at least 2 continuations"):
+        floor_terms(np.array([[1], [-1]]))
+    fl = noise_floor(np.array([[1, -1], [1, 1]]))
+    assert fl["value"] == 1.0 and fl["n"] == 2 and fl["continuations"] == 2 and fl["lo"] < 1.0 < fl["hi"]
+
+
+def test_continuations_start_from_the_recorded_position():
+    from pglab.go.training.value_floor import ContinuationEnv, continuations
+
+    torch.manual_seed(0)
+    net = tiny_net()
+    s = one_per_game(net, net, 6, N, KOMI, 6, seed=3)
+    env = ContinuationEnv(s.moves[:2], N, KOMI)
+    td = env.reset()
+    assert td["ply"][:, 0].tolist() == s.ply[:2].tolist() and td["to_play"][:, 0].tolist() == s.to_play[:2].tolist()
+    z = continuations(net, s.moves[:2], 3, N, KOMI, seed=1)
+    assert z.shape == (2, 3) and set(np.unique(z)) <= {-1, 1}
+    assert np.array_equal(z, continuations(net, s.moves[:2], 3, N, KOMI, seed=1))   # seeded
+
+
 # ------------------------------------------------------------------- stages
 def write_params(directory: Path) -> Path:
     raw = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -230,6 +272,21 @@ def test_value_stage_writes_both_datasets_and_the_value_net(stages):
             if name == "one_per_game" or lo is not None:   # a clustered CI needs >= 2 games (JSON null otherwise)
                 assert lo <= v <= hi
     assert head["games_all_positions"] < head["games_one_per_game"]
+    for key in ("value_mse_floor", "value_mse_test_one_per_game", "value_mse_constant",
+                "value_mse_excess_over_floor", "value_mse_gain_over_constant"):
+        iv = head[key]
+        assert set(iv) == {"value", "lo", "hi", "n"} and iv["lo"] <= iv["value"] <= iv["hi"], key
+    p = load_params(stages / "params.yaml")["go_value"]
+    assert head["value_mse_floor"]["n"] == p["floor"]["positions"] and head["floor_continuations"] == p["floor"][
+        "continuations"]
+    gain, net, const = (head[k]["value"] for k in ("value_mse_gain_over_constant", "value_mse_test_one_per_game",
+                                                   "value_mse_constant"))
+    assert gain == pytest.approx(net - const)                # paired on the same test positions
+    curve = (stages / "plots" / "go_value" / "mse_vs_games.csv").read_text().splitlines()
+    assert curve[0] == "games,mse,lo,hi" and len(curve) >= 1 + 4
+    games = [int(r.split(",")[0]) for r in curve[1:]]
+    train_games = metrics(stages, "go_value")["results"]["datasets"]["one_per_game"]["positions_train"]
+    assert games == sorted(set(games)) and games[-1] == train_games       # nested subsets, then all of them
     ck = load_checkpoint(stages / "data" / "go" / "value" / "value_net.pt", "value")
     assert ck["meta"]["perspective"] == "player to move" and ck["meta"]["dataset"] == "one_per_game"
     assert isinstance(load_model(stages / "data" / "go" / "value" / "value_net.pt"), ValueNet)
@@ -297,7 +354,7 @@ def test_report_section_renders_from_tracked_outputs(stages):
     from pglab.report.go_rl_section import go_rl_section
 
     section = go_rl_section(load_tracked(stages, ["go_rl", "go_value"]))
-    assert section is not None and len(section.figures) == 2 and len(section.tables[0].rows) == 3
+    assert section is not None and len(section.figures) == 3 and len(section.tables[0].rows) == 3 + 5
     assert "80%" in section.figures[0].caption and "0.226" in section.figures[1].caption
     head = metrics(stages, "go_rl")["headline"]
     assert f"{head['rl_vs_sl_winrate']:.1%}" in section.intro
@@ -360,7 +417,11 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
     section = params["go_value"]
     units = value_stage.generation_units(section, params["seed"], N, KOMI, tmp_path / "sl.pt", tmp_path / "rl.pt")
     kinds = {k: sum(u.key.startswith(k + "/") for u in units) for k in ("one_per_game", "all_positions")}
-    assert value.units_by_kind == {**kinds, "fit": 2}
+    assert {k: value.units_by_kind[k] for k in kinds} == kinds
+    # the fits: both datasets and the smaller curve sizes; the floor: positions x continuations in chunks of ~batch
+    assert value.units_by_kind["fit"] == 2 + len(section["curve"])
+    assert value.units_by_kind["floor"] == -(-section["floor"]["positions"] // (section["batch"]
+                                                                               // section["floor"]["continuations"]))
     assert len({u.args[-1] for u in units}) == len(units)              # every chunk has its own seed
 
 
@@ -386,6 +447,8 @@ def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(st
     monkeypatch.setattr(value_stage, "fit_value", real_fit)
     assert run_driver("go_value", tmp_path) == 0
     m = metrics(tmp_path, "go_value")
-    assert m["run"]["units"]["computed_by_kind"] == {"fit": 1}       # no game replayed, the first fit kept
+    fits = 2 + len(load_params(tmp_path / "params.yaml")["go_value"]["curve"])
+    # no game or continuation replayed, the first fit kept
+    assert m["run"]["units"]["computed_by_kind"] == {"fit": fits - 1}
     clean = metrics(stages, "go_value")
     assert m["headline"] == clean["headline"] and m["results"] == clean["results"]

@@ -133,10 +133,14 @@ CLAIMS: list[Claim] = [
     Claim("one_position_per_game_generalises", "One position per game stops the value net overfitting (test MSE "
           "of all positions vs one per game, same number of positions)", "alphago-phase2-3",
           ("go_value", "headline", "value_mse_test_all_positions"),
-          ("go_value", "headline", "value_mse_test_one_per_game"), ">",
+          ("go_value", "headline", "value_mse_test_one_per_game", "value"), ">",
           "Silver et al. 2016: test MSE 0.37 vs 0.234", "one per game",
           lo=("go_value", "headline", "value_mse_ci", "all_positions", "test", 0),
           hi=("go_value", "headline", "value_mse_ci", "all_positions", "test", 1)),
+    Claim("value_net_beats_constant", "The value net predicts outcomes better than the best constant (test MSE "
+          "of v_θ minus the constant's, paired by position)", "alphago-phase2-3",
+          ("go_value", "headline", "value_mse_gain_over_constant"), 0.0, "<",
+          "Silver et al. 2016: 0.234 (a constant: about 1)", "0"),
     Claim("lambda_half_best", "Mixing value net and rollouts (λ = 0.5) beats either alone (Elo)", "alphago-search",
           ("go_eval", "headline", "mcts_lambda_0.5_elo"),
           [("go_eval", "headline", "mcts_lambda_0_elo", "value"), ("go_eval", "headline", "mcts_lambda_1_elo", "value")],

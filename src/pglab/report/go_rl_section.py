@@ -1,9 +1,11 @@
 """Report section for stages ``go_rl`` and ``go_value``: AlphaGo phases 2-3 on a small board (SPEC section 8).
 
-Reads metrics/go_rl.json, metrics/go_value.json, plots/go_rl/winrate.csv and
-plots/go_value/mse.csv only; draws the win rate of p_rho vs p_sigma over the
-REINFORCE iterations (Wilson 95% bands) and the value nets' train/test MSE per
-epoch for the one-position-per-game and the all-positions datasets, and
+Reads metrics/go_rl.json, metrics/go_value.json, plots/go_rl/winrate.csv,
+plots/go_value/mse.csv and plots/go_value/mse_vs_games.csv only; draws the win
+rate of p_rho vs p_sigma over the REINFORCE iterations (Wilson 95% bands), the
+value nets' train/test MSE per epoch for the one-position-per-game and the
+all-positions datasets beside the noise floor E[1 - v*(s)^2] and the best
+constant predictor, the test MSE against the number of training games, and
 tabulates the final numbers beside AlphaGo's anchors.
 """
 
@@ -39,13 +41,26 @@ def _winrate_figure(curve, paper: dict) -> str:
     return figures.to_svg(fig)
 
 
-def _mse_figure(curves, paper: dict) -> str:
-    fig, axes = plt.subplots(1, 2, figsize=(6.8, 2.8), squeeze=False, sharey=True)
+def _floor_and_constant(ax, head: dict, x0: float, x1: float) -> None:
+    """The noise floor (line and 95% band) and the best constant's test MSE, as horizontal references."""
+    fl, const = head.get("value_mse_floor"), head.get("value_mse_constant")
+    if fl is not None and fl.get("lo") is not None:
+        ax.fill_between([x0, x1], fl["lo"], fl["hi"], color="black", alpha=0.12, lw=0)
+    if fl is not None:
+        ax.axhline(fl["value"], color="black", lw=0.9, label=f"noise floor E[1 − v*²] = {fl['value']:.3f}")
+    if const is not None:
+        ax.axhline(const["value"], color="black", lw=0.8, ls="-.", label=f"best constant = {const['value']:.3f}")
+
+
+def _mse_figure(curves, paper: dict, head: dict) -> str:
+    fig, axes = plt.subplots(1, 2, figsize=(6.8, 3.0), squeeze=False, sharey=True)
     for ax, name in zip(axes[0], ("one_per_game", "all_positions")):
         c = palette.color(name)
         g = curves[curves["dataset"] == name].sort_values("epoch")
         ax.plot(g["epoch"], g["test_mse"], marker="o", ms=3, color=c, label="test (held-out games)")
         ax.plot(g["epoch"], g["train_mse"], marker="o", ms=3, color=c, ls=":", label="train")
+        if name == "one_per_game":
+            _floor_and_constant(ax, head, g["epoch"].min(), g["epoch"].max())
         a = paper[name]
         ax.axhline(a["test_mse"], color="grey", lw=0.8, ls="--")
         ax.axhline(a["train_mse"], color="grey", lw=0.8, ls=":")
@@ -58,6 +73,33 @@ def _mse_figure(curves, paper: dict) -> str:
     axes[0][0].set_ylabel("MSE of v_θ(s) vs z")
     fig.tight_layout()
     return figures.to_svg(fig)
+
+
+def _games_figure(curve, head: dict) -> str:
+    """Test MSE (one position per game) against the training games, log x, 95% CIs, the floor and the constant."""
+    fig, ax = plt.subplots(figsize=(4.6, 2.8))
+    g = curve.sort_values("games")
+    c = palette.color("one_per_game")
+    ax.fill_between(g["games"], g["lo"], g["hi"], color=c, alpha=0.2, lw=0)
+    ax.plot(g["games"], g["mse"], marker="o", ms=3, color=c, label="v_θ test MSE (95% CI)")
+    _floor_and_constant(ax, head, g["games"].min(), g["games"].max())
+    ax.set_xscale("log")
+    ax.set_xlabel("training games (one position each)")
+    ax.set_ylabel("test MSE")
+    ax.legend(frameon=False, fontsize=7)
+    fig.tight_layout()
+    return figures.to_svg(fig)
+
+
+def _value_rows(vh: dict) -> list[list[str]]:
+    """The floor, the net, the constant, the excess over the floor and the gain over the constant, with CIs."""
+    names = (("value_mse_floor", "noise floor E[1 − v*(s)²] (continuations)"),
+             ("value_mse_test_one_per_game", "v_θ test MSE, one per game"),
+             ("value_mse_constant", "best constant's test MSE"),
+             ("value_mse_excess_over_floor", "v_θ MSE − floor (paired, floor positions)"),
+             ("value_mse_gain_over_constant", "v_θ MSE − constant's (paired)"))
+    return [[label, _mse(vh[key]), "—", f"{vh[key]['n']:,} positions", "—"] for key, label in names
+            if isinstance(vh.get(key), dict)]
 
 
 def _wilson(w: float, lo: float, hi: float) -> str:
@@ -96,14 +138,27 @@ def go_rl_section(t: Tracked) -> Section | None:
         vh, vres = v["headline"], v["results"]["datasets"]
         vp = vh["paper"]
         one, allp = vres["one_per_game"], vres["all_positions"]
-        figs.append(Figure(_mse_figure(t.series["go_value"]["mse"], vp), (
+        figs.append(Figure(_mse_figure(t.series["go_value"]["mse"], vp, vh), (
             f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} positions "
             f"either one per game ({one['games']:,} games) or all positions of {allp['games']} games, split by game. "
             f"Final train/test MSE: one per game {_mse(one['mse_train'])} / {_mse(one['mse_test'])} (gap "
             f"{one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / {_mse(allp['mse_test'])} (gap "
             f"{allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: {vp['one_per_game']['train_mse']} / "
             f"{vp['one_per_game']['test_mse']} vs {vp['all_positions']['train_mse']} / "
-            f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions.")))
+            f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions."
+            + (f" Black line and band: the noise floor E[1 − v*(s)²] = {_mse(vh['value_mse_floor'])}, from "
+               f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} held-out "
+               f"positions; dash-dotted: the best constant (mean training z), {_mse(vh['value_mse_constant'])}."
+               if isinstance(vh.get("value_mse_floor"), dict) else ""))))
+        if "mse_vs_games" in t.series["go_value"] and isinstance(vh.get("value_mse_floor"), dict):
+            curve = t.series["go_value"]["mse_vs_games"]
+            figs.append(Figure(_games_figure(curve, vh), (
+                f"Test MSE of v_θ (one position per game, the same {vh['value_mse_test_one_per_game']['n']:,} "
+                f"test positions) against the number of training games (nested subsets, log scale), 95% CIs "
+                f"clustered by game; the floor and the best constant as in the previous figure. Excess over the "
+                f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; gain "
+                f"over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}.")))
+        rows += _value_rows(vh)
         for name in ("one_per_game", "all_positions"):
             d = vres[name]
             rows.append([f"v_θ MSE train / test, {DATASET_LABELS[name]}", f"{_mse(d['mse_train'])} / "
@@ -120,8 +175,10 @@ def go_rl_section(t: Tracked) -> Section | None:
             f"{allp['gap']:+.3f} for all positions"
             + (f" ({dropped} of {one['games_played']} one-per-game games ended before move U and gave no position)"
                if dropped else "")
-            + ". With thousands of positions instead of AlphaGo's 30 million, both test MSEs stay near 1 (the "
-              "outcome is barely predictable); the gap, not the level, is the result.")
+            + ". With thousands of positions instead of AlphaGo's 30 million, both test MSEs stay near 1; how near "
+              "1 any predictor must stay is the noise floor E[1 − v*(s)²] (v*(s) the expected outcome from s under "
+              "the self-play policies), which we estimate from repeated p_ρ continuations of held-out positions: "
+              "an unbiased f̂(s) = (1 − v̂²) M / (M − 1) per position.")
     tables.append(Table(
         "Our phase-2/3 numbers beside AlphaGo's (Silver et al. 2016; 19×19, 50 GPUs). Win rates: both players "
         "sample from their policies, colors split evenly, Wilson 95% intervals (a draw counts ½). MSE intervals: "
