@@ -310,6 +310,11 @@ stages:
           persist: true
           x: epoch
           y: test_mse
+      - plots/go_value/mse_vs_games.csv:   # test MSE (one per game) vs training games, with 95% CIs
+          cache: false
+          persist: true
+          x: games
+          y: mse
   go_eval:
     cmd: python experiments/go_eval.py
     deps:

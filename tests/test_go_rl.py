@@ -267,6 +267,7 @@ def test_value_stage_writes_both_datasets_and_the_value_net(stages):
     for name in ("one_per_game", "all_positions"):
         for split in ("train", "test"):
             v = head[f"value_mse_{split}_{name}"]
+            v = v["value"] if isinstance(v, dict) else v           # the one-per-game test MSE carries its CI
             lo, hi = head["value_mse_ci"][name][split]
             assert 0.0 <= v <= 4.0
             if name == "one_per_game" or lo is not None:   # a clustered CI needs >= 2 games (JSON null otherwise)

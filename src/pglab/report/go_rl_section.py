@@ -158,13 +158,13 @@ def go_rl_section(t: Tracked) -> Section | None:
                 f"clustered by game; the floor and the best constant as in the previous figure. Excess over the "
                 f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; gain "
                 f"over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}.")))
-        rows += _value_rows(vh)
         for name in ("one_per_game", "all_positions"):
             d = vres[name]
             rows.append([f"v_θ MSE train / test, {DATASET_LABELS[name]}", f"{_mse(d['mse_train'])} / "
                          f"{_mse(d['mse_test'])}",
                          f"{vp[name]['train_mse']} / {vp[name]['test_mse']}", f"{d['positions']:,} positions",
                          f"{vp['positions']:,} positions"])
+        rows += _value_rows(vh)
         dropped = one["games_dropped"]
         intro_value = (
             " The value network v_θ regresses the outcome z (for the player to move) on positions of self-play "
