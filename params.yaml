@@ -186,7 +186,7 @@ go_rl:
 go_value:
   # AlphaGo phase 3: v_theta on one position per self-play game (U ~ unif{1..u_max}: p_sigma before U,
   # a random move at U, p_rho after; z for the player to move at U+1) vs all positions of fewer games.
-  games: 1500          # = positions of the one-per-game set (minus games that end before U)
+  games: 2000          # = positions of the one-per-game set (minus games that end before U)
   u_max: 50            # 9x9 games last ~55 moves here (AlphaGo: 450 on 19x19)
   batch: 64            # games played at once (batched inference)
   test_fraction: 0.25  # split by game
@@ -197,7 +197,7 @@ go_value:
     hidden: 64
     colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
-    epochs: 20
+    epochs: 30         # early stopping keeps the best epoch on the validation games
     batch_size: 128
     lr: 0.001
     weight_decay: 0.0001

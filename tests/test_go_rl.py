@@ -453,3 +453,12 @@ def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(st
     assert m["run"]["units"]["computed_by_kind"] == {"fit": fits - 1}
     clean = metrics(stages, "go_value")
     assert m["headline"] == clean["headline"] and m["results"] == clean["results"]
+
+
+def test_bad_value_floor_param_fails_naming_the_key(tmp_path):
+    path = write_params(tmp_path)
+    params = yaml.safe_load(path.read_text())
+    params["go_value"]["floor"]["continuations"] = 1        # f_hat = (1 - v_hat^2) M / (M - 1) needs M >= 2
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    with pytest.raises(ParamsError, match="go_value.floor.continuations"):
+        load_params(path)

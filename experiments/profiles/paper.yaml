@@ -54,9 +54,19 @@ go_rl:
   eval_games: 200
   final_eval_games: 1000
 go_value:
-  games: 20000
+  # sized for v_theta within ~0.1 of the noise floor: the default run's excess MSE - floor fell from ~0.19
+  # (518 training games) to ~0.17 (1035); a power law through those, excess ~ n^-0.16, reaches 0.1 near
+  # 29,000 training games = ~40,000 games with test_fraction 0.25 (a rough extrapolation: the points' CIs overlap)
+  games: 40000
+  batch: 128
+  net:
+    filters: 64
+    layers: 6
   train:
     epochs: 30
+  floor:
+    positions: 1000
+  curve: [0.03125, 0.0625, 0.125, 0.25, 0.5]
 go_eval:
   mcts:
     simulations: 200

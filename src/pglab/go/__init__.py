@@ -45,7 +45,8 @@ training/   the data and the learning of the three phases
     rl_units          stage go_rl as units: self-play chunks per iteration, the update chain
     value_data        AlphaGo's one-position-per-game sets and the all-positions contrast
     value_fit         the value net's MSE regression and its game-clustered CI
-    value_units       stage go_value as units: self-play chunks and the two fits
+    value_floor       the noise floor E[1 - v*(s)^2] of the value net's MSE from p_rho continuations
+    value_units       stage go_value as units: self-play chunks, the floor's continuations, the fits
 
 Importing this package has no side effects (no engine is started, nothing is read).
 """
