@@ -12,7 +12,7 @@ tabulates the final numbers beside AlphaGo's anchors.
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, NullLocator
 
 from pglab.report import figures, palette
 from pglab.report.base import Figure, Section, Table, Tracked
@@ -84,6 +84,8 @@ def _games_figure(curve, head: dict) -> str:
     ax.plot(g["games"], g["mse"], marker="o", ms=3, color=c, label="v_θ test MSE (95% CI)")
     _floor_and_constant(ax, head, g["games"].min(), g["games"].max())
     ax.set_xscale("log")
+    ax.set_xticks(g["games"], [f"{int(n):,}" for n in g["games"]])   # the fitted sizes, not powers of ten
+    ax.xaxis.set_minor_locator(NullLocator())
     ax.set_xlabel("training games (one position each)")
     ax.set_ylabel("test MSE")
     ax.legend(frameon=False, fontsize=7)
