@@ -196,6 +196,7 @@ go_value:
     first_kernel: 5
     hidden: 64
     colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
+    bottleneck_relu: false  # no ReLU on the 1-channel 1x1 conv: it died in a run and left v constant
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
     epochs: 30         # early stopping keeps the best epoch on the validation games
     batch_size: 128

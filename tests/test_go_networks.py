@@ -148,12 +148,16 @@ def test_value_net_colour_plane_round_trips_and_old_checkpoints_load_without_it(
     path = save_checkpoint(tmp_path / "old.pt", old)
     payload = torch.load(path, weights_only=True)
     payload["config"].pop("colour_plane")
+    payload["config"].pop("bottleneck_relu")
     from pglab.go.models.checkpoint import payload_digest
 
     payload["sha256"] = payload_digest(payload)
     torch.save(payload, path)
     again = load_model(path, "value")
     assert again.colour_plane is False and again.trunk.convs[0].in_channels == num_planes()
+    assert again.bottleneck_relu is True                     # the old forward: ReLU after the 1 x 1 conv
+    x_old = torch.rand(3, num_planes(), 5, 5)
+    assert torch.equal(again(x_old), old(x_old))
 
 
 def test_value_evaluator_feeds_the_colour_plane():

@@ -80,7 +80,7 @@ GO_VALUE = Dict(
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
         "net": _library(Dict({"filters": Int(min=1, max=512), "layers": Int(min=2, max=20),
                               "first_kernel": Int(min=1, max=MIN_BOARD), "hidden": Int(min=1),
-                              "colour_plane": Bool()}), _net),
+                              "colour_plane": Bool(), "bottleneck_relu": Bool()}), _net),
         "train": _library(Dict({"epochs": Int(min=1), "batch_size": Int(min=1),
                                 "lr": Float(min=0.0, min_exclusive=True), "weight_decay": Float(min=0.0),
                                 "symmetries": Bool(), "validation_fraction": Float(min=0.0, max=0.45)}), _train),

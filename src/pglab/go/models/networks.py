@@ -75,26 +75,33 @@ class ValueNet(nn.Module):
     (B, in_planes + colour_plane, N, N). It is part of ``config``: a
     checkpoint rebuilds the same net, and one saved before the flag existed
     loads with ``colour_plane=False``.
+
+    ``bottleneck_relu`` (True in checkpoints written before the flag existed):
+    a ReLU after the single-channel 1 x 1 conv. That one channel can die (all
+    points <= 0 for every input) and leave a constant v; without it the 1 x 1
+    conv is linear and the fully connected ReLU layer does the non-linearity.
     """
 
     kind = "value"
 
     def __init__(self, board_size: int = 9, in_planes: int = 25, filters: int = 64, layers: int = 6,
-                 first_kernel: int = 5, hidden: int = 256, colour_plane: bool = False):
+                 first_kernel: int = 5, hidden: int = 256, colour_plane: bool = False, bottleneck_relu: bool = True):
         super().__init__()
         _check(board_size, in_planes, filters, layers, first_kernel)
         if hidden < 1:
             raise ValueError(f"hidden must be >= 1, got {hidden}")
-        self.colour_plane = bool(colour_plane)
-        self.config = dict(board_size=board_size, in_planes=in_planes, filters=filters,
-                           layers=layers, first_kernel=first_kernel, hidden=hidden, colour_plane=self.colour_plane)
+        self.colour_plane, self.bottleneck_relu = bool(colour_plane), bool(bottleneck_relu)
+        self.config = dict(board_size=board_size, in_planes=in_planes, filters=filters, layers=layers,
+                           first_kernel=first_kernel, hidden=hidden, colour_plane=self.colour_plane,
+                           bottleneck_relu=self.bottleneck_relu)
         self.trunk = Trunk(in_planes + int(self.colour_plane), filters, layers - 1, first_kernel)
         self.reduce = nn.Conv2d(filters, 1, 1)
         self.fc = nn.Linear(board_size * board_size, hidden)
         self.out = nn.Linear(hidden, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = torch.relu(self.reduce(self.trunk(x))).flatten(1)
+        h = self.reduce(self.trunk(x))
+        h = (torch.relu(h) if self.bottleneck_relu else h).flatten(1)
         return torch.tanh(self.out(torch.relu(self.fc(h)))).squeeze(1)
 
 
