@@ -54,9 +54,11 @@ go_rl:
   eval_games: 200
   final_eval_games: 1000
 go_value:
-  # sized for v_theta within ~0.1 of the noise floor: the default run's excess MSE - floor fell from ~0.19
-  # (518 training games) to ~0.17 (1035); a power law through those, excess ~ n^-0.16, reaches 0.1 near
-  # 29,000 training games = ~40,000 games with test_fraction 0.25 (a rough extrapolation: the points' CIs overlap)
+  # sized for v_theta within 0.1 of the noise floor. Default-profile runs (2,000 games): excess MSE - floor
+  # 0.110 [0.033, 0.188] at 1,378 training games; an earlier run (1,500 games, ReLU bottleneck) fell from
+  # ~0.19 (518 games) to ~0.15-0.17 (1,035); a power law through those, excess ~ n^-0.16, reaches 0.1 near
+  # 29,000 training games = ~40,000 games at test_fraction 0.25 (rough: the curve's CIs overlap); 1,000 floor
+  # positions shrink the excess CI to about +-0.035.
   games: 40000
   batch: 128
   net:
