@@ -419,6 +419,15 @@ stages:
           title: "Value network v_theta: test MSE per epoch, one position per game vs all positions"
           x_label: "epoch"
           y_label: "test MSE"
+      - plots/go_value/mse_vs_games.csv:   # test MSE (one per game) vs training games, with 95% CIs
+          cache: false
+          persist: true
+          template: linear
+          x: games
+          y: mse
+          title: "Value network v_theta: test MSE (one position per game) vs training games"
+          x_label: "training games"
+          y_label: "test MSE"
   go_eval:
     cmd: python experiments/go_eval.py
     deps:
@@ -496,6 +505,7 @@ stages:
       - plots/go_rl/training.csv
       - results/go_value.json
       - plots/go_value/mse.csv
+      - plots/go_value/mse_vs_games.csv
       - results/go_eval.json
       - plots/go_eval/elo.csv
     params:

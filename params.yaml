@@ -191,7 +191,7 @@ go_rl:
 go_value:
   # AlphaGo phase 3: v_theta on one position per self-play game (U ~ unif{1..u_max}: p_sigma before U,
   # a random move at U, p_rho after; z for the player to move at U+1) vs all positions of fewer games.
-  games: 1500          # = positions of the one-per-game set (minus games that end before U)
+  games: 2000          # = positions of the one-per-game set (minus games that end before U)
   u_max: 50            # 9x9 games last ~55 moves here (AlphaGo: 450 on 19x19)
   batch: 64            # games played at once (batched inference)
   test_fraction: 0.25  # split by game
@@ -200,12 +200,19 @@ go_value:
     layers: 4
     first_kernel: 5
     hidden: 64
+    colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
+    bottleneck_relu: false  # no ReLU on the 1-channel 1x1 conv: it died in a run and left v constant
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
-    epochs: 20
+    epochs: 30         # early stopping keeps the best epoch on the validation games
     batch_size: 128
     lr: 0.001
     weight_decay: 0.0001
-    symmetries: true
+    symmetries: true   # a random one of the 8 board symmetries per position and batch
+    validation_fraction: 0.15  # of the training games: early stopping picks the epoch (never the test set)
+  floor:               # the noise floor E[1 - v*(s)^2] of the test MSE (pglab.go.training.value_floor)
+    positions: 200     # held-out test positions s_{U+1}
+    continuations: 32  # M games of p_rho from each: f_hat = (1 - mean(z)^2) M / (M - 1)
+  curve: [0.125, 0.25, 0.5]   # test MSE vs training games: fits on these shares (nested), and on all
 
 go_eval:
   # AlphaGo's search (Silver et al. 2016): PUCT MCTS with p_sigma priors and leaf value

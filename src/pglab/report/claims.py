@@ -133,10 +133,14 @@ CLAIMS: list[Claim] = [
     Claim("one_position_per_game_generalises", "One position per game stops the value net overfitting (test MSE "
           "of all positions vs one per game, same number of positions)", "alphago-phase2-3",
           ("go_value", "headline", "value_mse_test_all_positions"),
-          ("go_value", "headline", "value_mse_test_one_per_game"), ">",
+          ("go_value", "headline", "value_mse_test_one_per_game", "value"), ">",
           "Silver et al. 2016: test MSE 0.37 vs 0.234", "one per game",
           lo=("go_value", "headline", "value_mse_ci", "all_positions", "test", 0),
           hi=("go_value", "headline", "value_mse_ci", "all_positions", "test", 1)),
+    Claim("value_net_beats_constant", "The value net predicts outcomes better than the best constant (test MSE "
+          "of v_θ minus the constant's, paired by position)", "alphago-phase2-3",
+          ("go_value", "headline", "value_mse_gain_over_constant"), 0.0, "<",
+          "Silver et al. 2016: 0.234 (a constant: about 1)", "0"),
     Claim("search_beats_gnugo_l1", "MCTS (λ = 0.5) beats GNU Go level 1 (win rate, featured pair)", "alphago-search",
           ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"), 0.5, ">",
           "Silver et al. 2016: 494/495 wins against other programs", "even"),
@@ -148,7 +152,8 @@ CLAIMS: list[Claim] = [
           "Silver et al. 2016 Fig. 4b: rvp 2890 vs p 1517 Elo", "no gain"),
     Claim("lambda_half_best", "Mixing value net and rollouts (λ = 0.5) beats either alone (win rate against GNU Go "
           "level 1)", "alphago-search", ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"),
-          [("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_0", "winrate", "value"), ("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_1", "winrate", "value")],
+          [("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_0", "winrate", "value"),
+           ("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_1", "winrate", "value")],
           ">", "Silver et al. 2016: rvp 2890 > rp 2416, vp 2177", "best of λ = 0, 1"),
     Claim("search_beats_networks", "Search (MCTS, λ = 0.5) beats the networks alone (Elo)", "alphago-search",
           ("go_eval", "headline", "mcts_lambda_0.5_elo"),

@@ -46,7 +46,7 @@ class Positions:
         self._make_states = None
         self.leaves = None
         """the compiled boards (``fast_board.new_stack``, first len(self) rows) when built by the tree search"""
-        self._planes: dict[int, np.ndarray] = {}
+        self._planes: dict[tuple[int, bool], np.ndarray] = {}
 
     @classmethod
     def from_arrays(cls, n: int, boards: np.ndarray, to_play: np.ndarray, legal: np.ndarray,
@@ -104,11 +104,13 @@ class Positions:
         mask[:, p] = True
         return mask
 
-    def planes(self, bins: int) -> torch.Tensor:
-        """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves)."""
-        if bins not in self._planes:
-            self._planes[bins] = encode_batch(self.boards, self.to_play, self.history(bins), self.legal, bins)
-        return torch.from_numpy(self._planes[bins]).float()
+    def planes(self, bins: int, colour: bool = False) -> torch.Tensor:
+        """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves, and
+        the colour-to-play plane if ``colour``)."""
+        if (bins, colour) not in self._planes:
+            self._planes[bins, colour] = encode_batch(self.boards, self.to_play, self.history(bins), self.legal, bins,
+                                                      colour)
+        return torch.from_numpy(self._planes[bins, colour]).float()
 
     def history(self, length: int) -> np.ndarray:
         """(B, length) int64 the last moves, most recent first (-1 before the game's start)."""
@@ -145,6 +147,7 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
     pass of the 9x9 CNNs on one thread.
     """
     n, planes = int(net.config.get("board_size", 9)), int(net.config["in_planes"])
+    planes += int(bool(getattr(net, "colour_plane", False)))  # the value net's colour-to-play plane
     x = (torch.rand(4, planes, n, n) < 0.3).float()
     try:
         with torch.inference_mode(), warnings.catch_warnings():
@@ -208,7 +211,7 @@ class ValueNetEvaluator:
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         _check_board(self.net, pos.n)
         with torch.inference_mode():
-            return self.forward(pos.planes(self.bins)).double().numpy()
+            return self.forward(pos.planes(self.bins, getattr(self.net, "colour_plane", False))).double().numpy()
 
 
 class UniformRolloutPolicy:
