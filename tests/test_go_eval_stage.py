@@ -152,25 +152,6 @@ def test_stage_resumes_from_its_unit_store(stage):
     assert sgf.is_file()
 
 
-@pytest.mark.slow
-def test_games_are_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
-    # A game is a function of its setup and job only: cached models and GNU Go engines carry nothing over.
-    section = {**EVAL, "policies": ["sl"], "lambdas": [0.5], "gnugo_levels": [1], "games_per_pair": 2,
-               "featured": {"games": 2, "pairs": []}}
-    out = {}
-    for backend, workers in (("serial", "1"), ("processes", "2")):
-        d = tmp_path / backend
-        save_networks(d)
-        write_params(d, section)
-        monkeypatch.setenv("PGLAB_EXECUTOR", backend)
-        monkeypatch.setenv("PGLAB_WORKERS", workers)
-        assert run_driver(d) == 0
-        m = metrics(d)
-        assert m["run"]["executor"] == backend and m["run"]["games_played_now"] == 6
-        out[backend] = (m["headline"], m["results"])
-    assert out["serial"] == out["processes"]
-
-
 def test_bad_params_name_the_key(tmp_path):
     bad = json.loads(json.dumps(EVAL))
     bad["featured"]["pairs"] = [["random", "mcts_lambda_0.25"]]

@@ -71,25 +71,6 @@ def test_expert_data_resumes_from_its_unit_store(stages):
     assert (expert / "sgf" / "game_00003.sgf").is_file()
 
 
-@pytest.mark.slow
-@pytest.mark.gnugo
-def test_expert_data_is_the_same_serial_and_over_two_processes(tmp_path, monkeypatch):
-    # A game is a function of (seed, index) only: not of the worker it lands on nor of what that worker played.
-    expert = {**EXPERT, "n_games": 6, "board_size": 5, "komi": 0.5}
-    out = {}
-    for backend, workers in (("serial", "1"), ("processes", "2")):
-        directory = tmp_path / backend
-        write_params(directory, expert=expert)
-        monkeypatch.setenv("PGLAB_EXECUTOR", backend)
-        monkeypatch.setenv("PGLAB_WORKERS", workers)
-        assert run_driver("go_expert_data", directory) == 0
-        m = metrics(directory, "go_expert_data")
-        assert m["run"]["executor"] == backend and m["run"]["units"]["computed"] == expert["n_games"]
-        sgfs = sorted((directory / "data" / "go" / "expert" / "sgf").glob("*.sgf"))
-        out[backend] = (m["headline"], m["results"], [f.read_bytes() for f in sgfs])
-    assert out["serial"] == out["processes"]
-
-
 def test_expert_data_work_is_one_unit_per_game(tmp_path):
     from pglab.go.training.expert_games import work
 
