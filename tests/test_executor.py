@@ -69,9 +69,15 @@ def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
     with pytest.raises(ExecutorError, match="no unit finished within 2 s"):
         list(ex.run([Call("sleep/a", time.sleep, (60.0,)), Call("sleep/b", time.sleep, (60.0,))]))
     ex.close()
-    # the sleeping workers were stopped, not waited for: none of them is left
-    workers = [c for c in psutil.Process().children(recursive=True)
-               if "spawn_main" in " ".join(c.cmdline() if c.is_running() else [])]
+    # the sleeping workers were stopped, not waited for: none of them is left (a zombie, stopped but
+    # not yet reaped by the pool's cleanup, has no command line: it counts as stopped)
+    def command(proc) -> str:
+        try:
+            return " ".join(proc.cmdline())
+        except psutil.Error:
+            return ""
+
+    workers = [c for c in psutil.Process().children(recursive=True) if "spawn_main" in command(c)]
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert not alive
 
