@@ -5,6 +5,7 @@ reports exist, bad params fail fast naming the key, same params + seed give
 the same metrics, and an MLflow server over the store answers its REST API.
 """
 
+import csv
 import json
 import shutil
 import socket
@@ -196,8 +197,15 @@ def _results(path: Path) -> dict:
 
 
 def _series(path: Path) -> dict:
-    """Every plot series a stage wrote, by path (also decided by params + seed alone)."""
-    return {str(csv.relative_to(path)): csv.read_text() for csv in sorted((path / "plots").rglob("*.csv"))}
+    """Every plot series a stage wrote, by path, without its timing columns (``seconds``,
+    ``seconds_per_estimate``, ``episodes_per_second``: the machine's, not the params'); the rest is
+    decided by params + seed alone."""
+    out = {}
+    for table in sorted((path / "plots").rglob("*.csv")):
+        with table.open(newline="") as handle:
+            rows = list(csv.DictReader(handle))
+        out[str(table.relative_to(path))] = [{k: v for k, v in row.items() if "second" not in k} for row in rows]
+    return out
 
 
 @pytest.mark.parametrize("backend", ["ray", "serial"])
