@@ -292,7 +292,7 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
         after = stage_metrics(repo, "gait")
         assert after["run"]["units"]["resumed"] >= len(stored) > 0
         assert after["run"]["units"]["resumed"] + after["run"]["units"]["computed"] == after["run"]["units"]["planned"]
-        uninterrupted = json.loads(previous.read_text())
+        uninterrupted = json.loads(previous["results"])
         assert after["headline"] == uninterrupted["headline"] and after["results"] == uninterrupted["results"]
         runs = stage_runs(server.client(), "gait")
         # the killed execution's runs are not left RUNNING: the rerun marked them KILLED
