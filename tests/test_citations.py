@@ -20,7 +20,7 @@ Citations of the lecture: ``§9.x`` or ``§9.x.y`` (also ranges such as ``§9.2�
 ``Thm 9.N`` must be one of :data:`LECTURE_THEOREMS`. A ``§`` number outside chapter 9 cites
 another book and needs that book named on the same line (:data:`OTHER_BOOKS`).
 
-Forbidden: the word SPEC in capitals (the team's brief is not in the repository) and
+Forbidden: the brief's name in capitals (``BRIEF_NAME`` below; the brief is not in the repository) and
 ``issue #N`` (the project's text must not depend on a tracker).
 """
 
@@ -52,7 +52,8 @@ SECTION_NUMBER = r"9(?:\.\d+)+"
 LECTURE_CITATION = re.compile(rf"(?:§\s*|\blecture\s+)({SECTION_NUMBER})(?:\s*[–-]\s*§?\s*({SECTION_NUMBER}))?")
 ANY_SECTION_SIGN = re.compile(r"§\s*(\d+(?:\.\d+)*)")
 THEOREM = re.compile(r"\b(?:Theorem|Thm\.?)\s+(\d+\.\d+)")
-BRIEF = re.compile(r"\bSPEC\b")
+BRIEF_NAME = "SP" + "EC"  # spelled in two parts so that this file does not cite it itself
+BRIEF = re.compile(rf"\b{BRIEF_NAME}\b")
 ISSUE = re.compile(r"\bissues?\s*#\s*\d+", re.IGNORECASE)
 
 
@@ -101,7 +102,7 @@ def test_the_scan_sees_the_known_citations():
     sample = f'({design}, "Units of\n    work"; lecture §9.2–9.4) {design} *Reproducibility* Theorem 9.2'
     assert [a or b for a, b in DESIGN_CITATION.findall(flowed(sample))] == ["Units of work", "Reproducibility"]
     assert LECTURE_CITATION.findall(sample) == [("9.2", "9.4")]
-    assert BRIEF.search("see SPEC section 4") and not BRIEF.search("PERSPECTIVE, observation_spec")
+    assert BRIEF.search(f"see {BRIEF_NAME} section 4") and not BRIEF.search("PERSPECTIVE, observation_spec")
     assert ISSUE.search("(issue #6 item 5)")
     assert "Units of wrk" not in headings() and "Units of work" in headings()
     assert [s for m in LECTURE_CITATION.finditer("lecture §" + "9.7, §9.2.1") for s in m.groups() if s] == ["9.7", "9.2.1"]
