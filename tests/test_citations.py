@@ -75,14 +75,14 @@ def flowed(text: str) -> str:
 
 
 def headings() -> set[str]:
-    return {m.group(1).strip() for m in re.finditer(r"^#{2,3} +(.+)$", DESIGN.read_text(), re.M)}
+    return {m.group(1).strip() for m in re.finditer(r"^#{2,3} +(.+)$", DESIGN.read_text(), re.MULTILINE)}
 
 
 def lecture_table() -> tuple[str, ...]:
     """The section column of the table in docs/DESIGN.md, "The lecture's results"."""
     text = DESIGN.read_text()
     body = text.split("## The lecture's results", 1)[1].split("\n## ", 1)[0]
-    return tuple(re.findall(r"^\| §(9(?:\.\d+)+) \|", body, re.M))
+    return tuple(re.findall(r"^\| §(9(?:\.\d+)+) \|", body, re.MULTILINE))
 
 
 def line_at(text: str, offset: int) -> str:
@@ -91,7 +91,7 @@ def line_at(text: str, offset: int) -> str:
 
 
 def test_design_headings_are_unique_and_the_lecture_table_is_complete():
-    titles = re.findall(r"^#{2,3} +(.+)$", DESIGN.read_text(), re.M)
+    titles = re.findall(r"^#{2,3} +(.+)$", DESIGN.read_text(), re.MULTILINE)
     assert len(titles) == len(set(titles)), f"docs/DESIGN.md: duplicate headings {sorted(t for t in titles if titles.count(t) > 1)}"
     assert lecture_table() == LECTURE_SECTIONS
 

@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 import yaml
 from mlflow.tracking import MlflowClient
-
 from repo_copy import BIN, ROOT, run, tiny_copy
 from stage_results import read_stage_results, results_file
 
@@ -54,8 +53,9 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
 
 def test_dvc_metrics_show_lists_only_the_headline_numbers(repo):
     """Every stage's DVC metric is the view of its headline: numbers only, names without spaces."""
-    from pglab.tracking.dvc_outputs import stage_metric_view
     from test_dvc_views import MAX_METRICS_PER_STAGE, is_number, leaves
+
+    from pglab.tracking.dvc_outputs import stage_metric_view
 
     (revision,) = json.loads(run([str(BIN / "dvc"), "metrics", "show", "--json"], repo["path"], repo["env"]).stdout
                              ).values()
@@ -253,7 +253,7 @@ def test_the_readme_query_comparing_two_estimators_finds_their_child_runs(repo, 
     import re
 
     text = (ROOT / "README.md").read_text()
-    code = next(block for block in re.findall(r"```python\n(.*?)```", text, re.S) if "search_runs" in block)
+    code = next(block for block in re.findall(r"```python\n(.*?)```", text, re.DOTALL) if "search_runs" in block)
     code = code.replace("sqlite:///mlflow.db", f"sqlite:///{repo['path'] / 'mlflow.db'}")
     exec(compile(code, "README.md", "exec"), {})
     lines = capsys.readouterr().out.splitlines()

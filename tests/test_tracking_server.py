@@ -24,11 +24,11 @@ from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
-
-from pglab.stage import headline_metrics
 from repo_copy import BIN, tiny_copy
 from stage_driver import load_driver
 from stage_results import read_stage_results
+
+from pglab.stage import headline_metrics
 
 STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait logs artifacts on every run
 READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
@@ -54,7 +54,7 @@ class Server:
         self.artifacts = directory / "artifacts"
         self.process: subprocess.Popen | None = None
 
-    def start(self) -> "Server":
+    def start(self) -> Server:
         self.directory.mkdir(parents=True, exist_ok=True)
         env = {k: v for k, v in os.environ.items() if not k.startswith("MLFLOW_")}
         self.process = subprocess.Popen(
@@ -127,9 +127,8 @@ def test_no_server_at_the_uri_is_one_tracking_error_naming_it(monkeypatch, tmp_p
     monkeypatch.setenv("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")  # a user's setting wins over the stages' defaults
     monkeypatch.delenv("MLFLOW_HTTP_REQUEST_TIMEOUT", raising=False)
     tracker = StageTracker(tmp_path, "gradient_study", "gradient_study", {"a": 1}, "hash", "tiny")
-    with pytest.raises(TrackingError) as error:
-        with tracker:
-            pass
+    with pytest.raises(TrackingError) as error, tracker:
+        pass
     message = str(error.value)
     assert f"http://127.0.0.1:{port}" in message and "secret" not in message
     assert "connection refused, 1 try)" in message and "unit store" in message
