@@ -11,6 +11,7 @@ value net checkpoint is missing, a random ValueNet of the go_value size stands
 in (the search's speed does not depend on the weights; the game lengths do a
 little). Numbers from a shared machine are noisy; CPU seconds are less so.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,11 +25,24 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 
-PAIRS_MCTS = [("mcts_lambda_0.5", "gnugo_l1"), ("mcts_lambda_0.5", "gnugo_l5"), ("mcts_lambda_0", "gnugo_l1"),
-              ("mcts_lambda_1", "gnugo_l1"), ("mcts_lambda_0.5", "random"), ("mcts_lambda_0.5", "sl"),
-              ("mcts_lambda_0.5", "mcts_lambda_1")]
-PAIRS_OTHER = [("sl", "gnugo_l1"), ("sl", "gnugo_l5"), ("random", "gnugo_l5"), ("gnugo_l1", "gnugo_l5"),
-               ("rl", "sl"), ("random", "rollout"), ("sl", "gnugo_l10")]
+PAIRS_MCTS = [
+    ("mcts_lambda_0.5", "gnugo_l1"),
+    ("mcts_lambda_0.5", "gnugo_l5"),
+    ("mcts_lambda_0", "gnugo_l1"),
+    ("mcts_lambda_1", "gnugo_l1"),
+    ("mcts_lambda_0.5", "random"),
+    ("mcts_lambda_0.5", "sl"),
+    ("mcts_lambda_0.5", "mcts_lambda_1"),
+]
+PAIRS_OTHER = [
+    ("sl", "gnugo_l1"),
+    ("sl", "gnugo_l5"),
+    ("random", "gnugo_l5"),
+    ("gnugo_l1", "gnugo_l5"),
+    ("rl", "sl"),
+    ("random", "rollout"),
+    ("sl", "gnugo_l10"),
+]
 
 
 def setup_for(root: Path, sims: int, value: Path):
@@ -76,8 +90,12 @@ def play(setup, pairs, games: int, first_index: int) -> list[dict]:
             t = time.perf_counter()
             rec = play_tournament_game(setup.for_game(job), job)
             info = rec.info
-            row = {"pair": f"{a} vs {b}", "moves": len(rec.moves), "result": rec.result,
-                   "wall_s": time.perf_counter() - t}
+            row = {
+                "pair": f"{a} vs {b}",
+                "moves": len(rec.moves),
+                "result": rec.result,
+                "wall_s": time.perf_counter() - t,
+            }
             for side, name in (("black", black), ("white", white)):
                 row[f"{name}_cpu_s"] = info[f"{side}_cpu_seconds"]
                 row[f"{name}_wall_s"] = info[f"{side}_seconds"]
@@ -121,7 +139,7 @@ def main() -> None:
     out, index = {}, 0
     for sims in args.sims:
         setup = setup_for(root, sims, value)
-        rows = play(setup, PAIRS_MCTS[:args.mcts_pairs], args.games, index)
+        rows = play(setup, PAIRS_MCTS[: args.mcts_pairs], args.games, index)
         index += len(rows)
         out[f"mcts_{sims}"] = rows
         print(f"MCTS at {sims} simulations per move, batch {setup.mcts['batch_size']}:")

@@ -14,6 +14,7 @@ also plays one game of MCTS against GNU Go level 1 and prints its wall time.
 The script only uses ``build_mcts(..., playout_many=FastRollout.playout_many)``,
 so it also measures older versions of the search (``PYTHONPATH=<old src>``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -50,15 +51,27 @@ def table(args, sl, vn, fast, build_mcts, MCTSConfig) -> None:
     sims_list = args.table or [400, 800, 1600]
     states = sample_states(args.states, sl.board_size, 7.5, seed=2, max_moves=60)
     batch = args.batches[0]
-    print(f"seconds per move on one core (torch threads = 1), batch {batch}, expand_threshold {args.threshold}, "
-          f"mean over {len(states)} mid-game positions (fresh tree each)")
+    print(
+        f"seconds per move on one core (torch threads = 1), batch {batch}, expand_threshold {args.threshold}, "
+        f"mean over {len(states)} mid-game positions (fresh tree each)"
+    )
     print(f"{'lambda':>6} {'sims':>5} {'s/move':>7} {'CPU s':>7} {'sims/s':>7}")
     for lam in args.lambdas:
         for sims in sims_list:
-            m = build_mcts(sl, vn if lam < 1 else None, None, lam,
-                           MCTSConfig(simulations=sims, batch_size=batch, reuse_tree=False,
-                                      **({"expand_threshold": args.threshold} if args.threshold else {})),
-                           seed=0, playout_many=fast.playout_many if lam > 0 else None)
+            m = build_mcts(
+                sl,
+                vn if lam < 1 else None,
+                None,
+                lam,
+                MCTSConfig(
+                    simulations=sims,
+                    batch_size=batch,
+                    reuse_tree=False,
+                    **({"expand_threshold": args.threshold} if args.threshold else {}),
+                ),
+                seed=0,
+                playout_many=fast.playout_many if lam > 0 else None,
+            )
             m.search(states[0])  # warm-up
             t, c = time.perf_counter(), time.process_time()
             for s in states:
@@ -72,16 +85,24 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sl", default="data/go/sl/sl_policy.pt")
     ap.add_argument("--rollout", default="data/go/rollout/rollout_policy.pt")
-    ap.add_argument("--value", default="data/go/value/value_net.pt",
-                    help="value net checkpoint (a random ValueNet if missing: the speed is the same)")
+    ap.add_argument(
+        "--value",
+        default="data/go/value/value_net.pt",
+        help="value net checkpoint (a random ValueNet if missing: the speed is the same)",
+    )
     ap.add_argument("--sims", type=int, default=400)
     ap.add_argument("--states", type=int, default=3)
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the best of each side counts")
     ap.add_argument("--batches", type=int, nargs="+", default=[16])
     ap.add_argument("--lambdas", type=float, nargs="+", default=[0.5])
-    ap.add_argument("--table", type=int, nargs="*", default=None,
-                    help="instead: seconds per move (wall, CPU) at these simulation counts (default 400 800 1600) "
-                         "for each --lambdas, from --states mid-game positions")
+    ap.add_argument(
+        "--table",
+        type=int,
+        nargs="*",
+        default=None,
+        help="instead: seconds per move (wall, CPU) at these simulation counts (default 400 800 1600) "
+        "for each --lambdas, from --states mid-game positions",
+    )
     ap.add_argument("--threshold", type=int, default=0, help="MCTSConfig.expand_threshold (AlphaGo's n_thr)")
     ap.add_argument("--game", action="store_true", help="also time one game against GNU Go level 1")
     ap.add_argument("--game-lambda", type=float, default=0.5)
@@ -111,16 +132,28 @@ def main() -> None:
     if args.table is not None:
         table(args, sl, vn, fast, build_mcts, MCTSConfig)
         return
-    print(f"{args.sims} simulations from each of {len(states)} positions, torch threads = 1, "
-          f"best of {args.rounds} interleaved rounds")
+    print(
+        f"{args.sims} simulations from each of {len(states)} positions, torch threads = 1, "
+        f"best of {args.rounds} interleaved rounds"
+    )
     print(f"{'lambda':>6} {'batch':>5} {'pglab sims/s':>13} {'MCTSBot sims/s':>15} {'ratio':>6}")
     for lam in args.lambdas:
         for b in args.batches:
-            m = build_mcts(sl, vn if lam < 1 else None, None, lam,
-                           MCTSConfig(simulations=args.sims, batch_size=b, reuse_tree=False,
-                                      **({"expand_threshold": args.threshold} if args.threshold else {})), seed=0,
-                           playout_many=fast.playout_many if lam > 0 else None)
-            time_pglab(m, states[:1])           # warm-up (compilation, first torch calls)
+            m = build_mcts(
+                sl,
+                vn if lam < 1 else None,
+                None,
+                lam,
+                MCTSConfig(
+                    simulations=args.sims,
+                    batch_size=b,
+                    reuse_tree=False,
+                    **({"expand_threshold": args.threshold} if args.threshold else {}),
+                ),
+                seed=0,
+                playout_many=fast.playout_many if lam > 0 else None,
+            )
+            time_pglab(m, states[:1])  # warm-up (compilation, first torch calls)
             time_mctsbot(game, states[:1], 50)
             ours, bot = 0.0, 0.0
             for r in range(args.rounds):
@@ -132,8 +165,15 @@ def main() -> None:
         from pglab.go.play.gtp_client import GtpClient
         from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game
 
-        m = build_mcts(sl, vn, None, args.game_lambda, MCTSConfig(simulations=args.sims, batch_size=args.game_batch),
-                       seed=0, playout_many=fast.playout_many)
+        m = build_mcts(
+            sl,
+            vn,
+            None,
+            args.game_lambda,
+            MCTSConfig(simulations=args.sims, batch_size=args.game_batch),
+            seed=0,
+            playout_many=fast.playout_many,
+        )
         agent = MCTSAgent(m, name=f"mcts_lambda_{args.game_lambda:g}")
         client = GtpClient.gnugo(level=1, board_size=sl.board_size, komi=7.5)
         try:
@@ -142,9 +182,11 @@ def main() -> None:
             dt, dc = time.perf_counter() - t, time.process_time() - c
         finally:
             client.close()
-        print(f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}) as Black vs "
-              f"GNU Go level 1: {dt:.1f} s wall ({dc:.1f} s CPU of the MCTS process), {len(rec.moves)} moves, "
-              f"{rec.result}; {m.simulations_run / dt:.0f} simulations/s over the game")
+        print(
+            f"one game, MCTS (λ = {args.game_lambda:g}, {args.sims} sims, batch {args.game_batch}) as Black vs "
+            f"GNU Go level 1: {dt:.1f} s wall ({dc:.1f} s CPU of the MCTS process), {len(rec.moves)} moves, "
+            f"{rec.result}; {m.simulations_run / dt:.0f} simulations/s over the game"
+        )
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ pyspiel's Tromp-Taylor area if GNU Go is missing. Prints each game, the win
 rate of pglab with a Wilson 95% interval and both sides' simulations per move
 and seconds per move over the games.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,8 +30,9 @@ class MCTSBotAgent:
         import pyspiel
 
         self.simulations, self.name = simulations, f"mctsbot_{simulations}"
-        self.bot = pyspiel.MCTSBot(game, pyspiel.RandomRolloutEvaluator(1, seed), uct_c, simulations, 1000, False,
-                                   seed, False)
+        self.bot = pyspiel.MCTSBot(
+            game, pyspiel.RandomRolloutEvaluator(1, seed), uct_c, simulations, 1000, False, seed, False
+        )
         self.seconds, self.moves = 0.0, 0
 
     def select_action(self, state) -> int:
@@ -112,15 +114,24 @@ def main() -> None:
     n = sl.board_size
 
     def make_search(seed):
-        return build_mcts(sl, vn, fast, lam, MCTSConfig(simulations=args.sims, batch_size=args.batch,
-                                                          expand_threshold=args.threshold), seed=seed)
+        return build_mcts(
+            sl,
+            vn,
+            fast,
+            lam,
+            MCTSConfig(simulations=args.sims, batch_size=args.batch, expand_threshold=args.threshold),
+            seed=seed,
+        )
 
     states = sample_states(4, n, komi, seed=5, max_moves=40)
     game = states[0].get_game()
     t_move, bot_rate = calibrate(make_search, game, states, args.sims, args.rounds)
     bot_sims = max(1, int(round(t_move * bot_rate)))
-    print(f"calibration (same run, one core): pglab {args.sims} sims = {t_move:.3f} s/move "
-          f"({args.sims / t_move:.0f} sims/s); MCTSBot {bot_rate:.0f} sims/s -> {bot_sims} sims/move", flush=True)
+    print(
+        f"calibration (same run, one core): pglab {args.sims} sims = {t_move:.3f} s/move "
+        f"({args.sims / t_move:.0f} sims/s); MCTSBot {bot_rate:.0f} sims/s -> {bot_sims} sims/move",
+        flush=True,
+    )
 
     scorer = None
     if shutil.which("gnugo"):
@@ -143,19 +154,25 @@ def main() -> None:
             wins += 1.0 if won else (0.5 if draw else 0.0)
             ours_sec, ours_moves = ours_sec + ours.seconds, ours_moves + ours.moves
             bot_sec, bot_moves = bot_sec + bot.seconds, bot_moves + bot.moves
-            tqdm.write(f"game {g + 1:>2} seed {seed}: pglab {'Black' if ours_black else 'White'}, {rec.result} "
-                       f"({len(rec.moves)} moves, {rec.info.get('end')}, {rec.info.get('scorer')})"
-                       f" -> pglab {'wins' if won else ('draws' if draw else 'loses')}")
+            tqdm.write(
+                f"game {g + 1:>2} seed {seed}: pglab {'Black' if ours_black else 'White'}, {rec.result} "
+                f"({len(rec.moves)} moves, {rec.info.get('end')}, {rec.info.get('scorer')})"
+                f" -> pglab {'wins' if won else ('draws' if draw else 'loses')}"
+            )
             bar.set_postfix(win_rate=f"{wins / (g + 1):.2f}")
     finally:
         if scorer is not None:
             scorer.close()
     lo, hi = wilson_interval(wins, args.games)
-    print(f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}, n_thr {args.threshold}) vs MCTSBot (random rollouts, "
-          f"{bot_sims} sims) at equal time per move: {wins:g}/{args.games} = {wins / args.games:.2f} "
-          f"(Wilson 95% CI {lo:.2f} .. {hi:.2f})")
-    print(f"time per move over the games: pglab {ours_sec / max(1, ours_moves):.3f} s ({args.sims} sims), "
-          f"MCTSBot {bot_sec / max(1, bot_moves):.3f} s ({bot_sims} sims)")
+    print(
+        f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}, n_thr {args.threshold}) vs MCTSBot (random rollouts, "
+        f"{bot_sims} sims) at equal time per move: {wins:g}/{args.games} = {wins / args.games:.2f} "
+        f"(Wilson 95% CI {lo:.2f} .. {hi:.2f})"
+    )
+    print(
+        f"time per move over the games: pglab {ours_sec / max(1, ours_moves):.3f} s ({args.sims} sims), "
+        f"MCTSBot {bot_sec / max(1, bot_moves):.3f} s ({bot_sims} sims)"
+    )
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ one day on 50 GPUs (≈ 15 games/s on 19x19).
 Usage: python benchmarks/go_selfplay_throughput.py [--sl CKPT] [--games G]
 Wall and CPU seconds are both printed: on a shared machine wall time is the noisy one.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,10 +20,10 @@ import time
 
 import torch
 
-from pglab.go.play.agents import SLAgent
 from pglab.go.models.checkpoint import load_model
-from pglab.go.play.match import AgentPlayer, play_game
 from pglab.go.models.networks import PolicyNet
+from pglab.go.play.agents import SLAgent
+from pglab.go.play.match import AgentPlayer, play_game
 from pglab.go.training.rl import ReinforceTrainer, RLConfig, play_match
 
 
@@ -50,8 +51,12 @@ def main() -> None:
 
     def one_at_a_time():
         for g in range(sequential):
-            play_game(AgentPlayer(SLAgent(net, seed=2 * g, greedy=False)),
-                      AgentPlayer(SLAgent(net, seed=2 * g + 1, greedy=False)), n, komi)
+            play_game(
+                AgentPlayer(SLAgent(net, seed=2 * g, greedy=False)),
+                AgentPlayer(SLAgent(net, seed=2 * g + 1, greedy=False)),
+                n,
+                komi,
+            )
 
     w, c = clock(one_at_a_time)
     base = sequential / c
@@ -59,8 +64,10 @@ def main() -> None:
     for b in sorted({2, 8, 32, args.games + args.games % 2}):
         reps = max(1, sequential // b)
         w, c = clock(lambda: [play_match(net, net, b, n, komi, seed=r) for r in range(reps)])
-        print(f"{'selfplay env.rollout, B = ' + str(b):42s} {reps * b / w:14.2f} {reps * b / c:14.2f} "
-              f"{reps * b / c / base:10.2f}")
+        print(
+            f"{'selfplay env.rollout, B = ' + str(b):42s} {reps * b / w:14.2f} {reps * b / c:14.2f} "
+            f"{reps * b / c / base:10.2f}"
+        )
     tr = ReinforceTrainer(net, RLConfig(iterations=2, games=32), n, komi)
     w, c = clock(tr.step)
     print(f"{'REINFORCE iteration, 32 games + loss step':42s} {32 / w:14.2f} {32 / c:14.2f} {32 / c / base:10.2f}")

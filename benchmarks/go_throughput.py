@@ -16,6 +16,7 @@ Usage: python benchmarks/go_throughput.py [--sl CKPT] [--rollout CKPT] [--second
 Without checkpoints, untrained networks of the default size are timed (the
 speed does not depend on the weights).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,15 +26,15 @@ import time
 import numpy as np
 import torch
 
-from pglab.go.play.agents import RolloutAgent, SLAgent
-from pglab.go.rules.board import board_from_state, make_game, to_play
 from pglab.go.models.checkpoint import load_model
-from pglab.go.models.rollout_compiled import FastRollout
 from pglab.go.models.features import encode_batch, num_planes
+from pglab.go.models.networks import PolicyNet
+from pglab.go.models.rollout_compiled import FastRollout
+from pglab.go.models.rollout_numpy import RolloutPolicy, playout_batch
+from pglab.go.play.agents import RolloutAgent, SLAgent
 from pglab.go.play.gtp_client import GtpClient, gnugo_available
 from pglab.go.play.measure import sample_states, us_per_move
-from pglab.go.models.networks import PolicyNet
-from pglab.go.models.rollout_numpy import RolloutPolicy, playout_batch
+from pglab.go.rules.board import board_from_state, make_game, to_play
 from pglab.go.training.expert_games import game_seed, play_expert_game
 
 
@@ -60,7 +61,9 @@ def per_move(agent, states) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sl", help="SL policy checkpoint")
-    parser.add_argument("--rollout", help="rollout policy checkpoint (data/go/rollout/rollout_policy.pt from go_rollout)")
+    parser.add_argument(
+        "--rollout", help="rollout policy checkpoint (data/go/rollout/rollout_policy.pt from go_rollout)"
+    )
     parser.add_argument("--seconds", type=float, default=5.0, help="time per measurement")
     parser.add_argument("--gnugo-games", type=int, default=4)
     args = parser.parse_args()
@@ -79,13 +82,16 @@ def main() -> None:
         while not s.is_terminal():
             s.apply_action(py_rng.choice(s.legal_actions()))
         return 1
+
     games, dt, cpu = timed(random_playout, args.seconds)
     rows.append(("raw pyspiel random playouts/s", games / dt, games / cpu))
 
     for batch in (1, 64):
+
         def rollout_playouts(b=batch) -> int:
             playout_batch(rollout, [game.new_initial_state() for _ in range(b)], rng)
             return b
+
         games, dt, cpu = timed(rollout_playouts, args.seconds)
         rows.append((f"p_pi playouts/s (batch {batch})", games / dt, games / cpu))
 
@@ -96,15 +102,22 @@ def main() -> None:
     def fast_playouts() -> int:
         fast.playout(game.new_initial_state(), next(seeds))
         return 1
+
     before = fast.moves_played
     games, dt, cpu = timed(fast_playouts, args.seconds)
     rows.append(("p_pi compiled playouts/s (batch 1)", games / dt, games / cpu))
-    rows.append(("p_pi compiled µs/move inside playouts", dt / (fast.moves_played - before) * 1e6,
-                 cpu / (fast.moves_played - before) * 1e6))
+    rows.append(
+        (
+            "p_pi compiled µs/move inside playouts",
+            dt / (fast.moves_played - before) * 1e6,
+            cpu / (fast.moves_played - before) * 1e6,
+        )
+    )
 
     def fast_many() -> int:
         fast.playout_many([game.new_initial_state() for _ in range(64)], next(seeds))
         return 64
+
     games, dt, cpu = timed(fast_many, args.seconds)
     rows.append(("p_pi compiled playouts/s (playout_many 64)", games / dt, games / cpu))
 
@@ -128,6 +141,7 @@ def main() -> None:
             for s, a in zip(live, actions):
                 s.apply_action(int(min(a, n * n)))
             moves += len(live)
+
     moves, dt, cpu = timed(sl_selfplay, args.seconds)
     rows.append(("p_sigma self-play moves/s (64 games, batched inference)", moves / dt, moves / cpu))
 
@@ -137,8 +151,9 @@ def main() -> None:
     env.rollout(2, break_when_any_done=False)
 
     def env_moves() -> int:
-        env.rollout(50, break_when_any_done=False)    # random legal actions from the spec
+        env.rollout(50, break_when_any_done=False)  # random legal actions from the spec
         return 64 * 50
+
     moves, dt, cpu = timed(env_moves, args.seconds)
     rows.append(("TorchRL batched env moves/s (64 games, random)", moves / dt, moves / cpu))
 
@@ -152,13 +167,23 @@ def main() -> None:
     legal = np.stack([np.asarray(s.legal_actions_mask(), bool) for s in states])
     start, cpu = time.perf_counter(), time.process_time()
     rollout.logits_batch(boards, colors, hist)
-    rows.append(("p_pi µs/move (batch 100)", (time.perf_counter() - start) / len(states) * 1e6,
-                 (time.process_time() - cpu) / len(states) * 1e6))
+    rows.append(
+        (
+            "p_pi µs/move (batch 100)",
+            (time.perf_counter() - start) / len(states) * 1e6,
+            (time.process_time() - cpu) / len(states) * 1e6,
+        )
+    )
     start, cpu = time.perf_counter(), time.process_time()
     with torch.inference_mode():
         sl(torch.from_numpy(encode_batch(boards, colors, hist, legal)).float())
-    rows.append(("p_sigma µs/move (batch 100)", (time.perf_counter() - start) / len(states) * 1e6,
-                 (time.process_time() - cpu) / len(states) * 1e6))
+    rows.append(
+        (
+            "p_sigma µs/move (batch 100)",
+            (time.perf_counter() - start) / len(states) * 1e6,
+            (time.process_time() - cpu) / len(states) * 1e6,
+        )
+    )
 
     if gnugo_available():
         with GtpClient.gnugo(level=1, board_size=n, komi=komi) as gg:
@@ -178,23 +203,34 @@ def main() -> None:
     by = {name: wall for name, wall, _ in rows}
     fast_rate = by["p_pi compiled playouts/s (batch 1)"]
     ratios = [
-        ("ratio p_sigma / p_pi time per move (batch 1 agents)",
-         by["p_sigma µs/move (batch 1, agent)"] / by["p_pi µs/move (batch 1, agent, compiled)"], "AlphaGo: 1500"),
-        ("ratio p_sigma (batch 1) / p_pi inside compiled playouts",
-         by["p_sigma µs/move (batch 1, agent)"] / by["p_pi compiled µs/move inside playouts"], "AlphaGo: 1500"),
+        (
+            "ratio p_sigma / p_pi time per move (batch 1 agents)",
+            by["p_sigma µs/move (batch 1, agent)"] / by["p_pi µs/move (batch 1, agent, compiled)"],
+            "AlphaGo: 1500",
+        ),
+        (
+            "ratio p_sigma (batch 1) / p_pi inside compiled playouts",
+            by["p_sigma µs/move (batch 1, agent)"] / by["p_pi compiled µs/move inside playouts"],
+            "AlphaGo: 1500",
+        ),
         ("ratio compiled / numpy p_pi playouts (batch 1)", fast_rate / by["p_pi playouts/s (batch 1)"], ""),
         ("ratio compiled / numpy p_pi playouts (numpy batch 64)", fast_rate / by["p_pi playouts/s (batch 64)"], ""),
         ("ratio compiled p_pi / raw pyspiel random playouts", fast_rate / by["raw pyspiel random playouts/s"], ""),
-        ("ratio numpy / compiled p_pi agent time per move",
-         by["p_pi µs/move (batch 1, agent, numpy)"] / by["p_pi µs/move (batch 1, agent, compiled)"], ""),
+        (
+            "ratio numpy / compiled p_pi agent time per move",
+            by["p_pi µs/move (batch 1, agent, numpy)"] / by["p_pi µs/move (batch 1, agent, compiled)"],
+            "",
+        ),
     ]
     for name, value, anchor in ratios:
         print(f"{name:<{width}}  {value:12.1f}   {anchor}")
     # "per core" is per CPU-second: on a shared machine wall time also counts other processes' work
     per_core = {r[0]: r[2] for r in rows}["p_pi compiled playouts/s (batch 1)"]
-    print(f"issue goal: compiled p_pi >= 1,000 playouts/s per core on 9x9: "
-          f"{'met' if per_core >= 1000 else 'NOT met'} ({per_core:,.0f} per CPU-second, {fast_rate:,.0f} per wall "
-          f"second with this machine's load)")
+    print(
+        f"issue goal: compiled p_pi >= 1,000 playouts/s per core on 9x9: "
+        f"{'met' if per_core >= 1000 else 'NOT met'} ({per_core:,.0f} per CPU-second, {fast_rate:,.0f} per wall "
+        f"second with this machine's load)"
+    )
 
 
 if __name__ == "__main__":

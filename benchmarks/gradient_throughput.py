@@ -32,8 +32,8 @@ import time
 import torch
 
 from pglab.estimators import estimate, get
-from pglab.mdp import library
 from pglab.estimators.reference import pure_torch_estimator, pure_torch_rollouts
+from pglab.mdp import library
 
 
 def measure_pair(reference, torchrl, repeats: int) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -58,8 +58,11 @@ def geomean(xs: list[float]) -> float:
 
 
 FAMILIES = {
-    "reinforce": "score_function", "reinforce_baseline": "score_function",
-    "ac_td": "actor_critic", "ac_compatible": "actor_critic", "fd_central": "finite_difference",
+    "reinforce": "score_function",
+    "reinforce_baseline": "score_function",
+    "ac_td": "actor_critic",
+    "ac_compatible": "actor_critic",
+    "fd_central": "finite_difference",
 }
 
 
@@ -74,7 +77,9 @@ def main() -> None:
     torch.set_num_threads(1)
     horizons = {"short_corridor": 50, "aliased_gridworld": 20, "garnet": 30, "lqr": 20}
     print(f"K={args.repetitions} estimates of N episodes in one batch, 1 thread, best of {args.repeats}")
-    print(f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'wall':>6s} {'cpu':>6s}")
+    print(
+        f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'wall':>6s} {'cpu':>6s}"
+    )
     ratios: dict[str, list[float]] = {}
     cpu_ratios: dict[str, list[float]] = {}
     for name in args.envs:

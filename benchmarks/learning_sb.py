@@ -38,9 +38,11 @@ def main(runs: int = 40, cap: int = 200, reps: int = 5) -> None:
     t = time.perf_counter()
     reinforce(short_corridor(), theta0, 2**-13, reps, runs, 1, min_prob=0.05)
     numpy_update = (time.perf_counter() - t) / reps
-    print(f"runs={runs}, cap={cap}: Collector sampling only {collector * 1e3:.1f} ms/episode; "
-          f"numpy sampling + per-step updates {numpy_update * 1e3:.1f} ms/episode; "
-          f"ratio {collector / numpy_update:.1f}x")
+    print(
+        f"runs={runs}, cap={cap}: Collector sampling only {collector * 1e3:.1f} ms/episode; "
+        f"numpy sampling + per-step updates {numpy_update * 1e3:.1f} ms/episode; "
+        f"ratio {collector / numpy_update:.1f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -50,8 +50,12 @@ def main() -> None:
     rows.append(("GymEnv (1 env)", *_cost(make_env(0), 1000)))
     for n in (8, 16, 32, 128):
         rows.append((f"SyncGymEnv num_envs={n}", *_cost(make_env(0, n), max(20, 8000 // n))))
-    rows.append(("GymEnv num_envs=8 (async, parent CPU)",
-                 *_cost(TransformedEnv(GymEnv("InvertedPendulum-v5", num_envs=8), DoubleToFloat()), 1000)))
+    rows.append(
+        (
+            "GymEnv num_envs=8 (async, parent CPU)",
+            *_cost(TransformedEnv(GymEnv("InvertedPendulum-v5", num_envs=8), DoubleToFloat()), 1000),
+        )
+    )
     one = rows[1][1]
     print(f"{'sampler':40s} {'us CPU/step':>12s} {'us wall/step':>13s} {'vs 1 GymEnv':>12s}")
     for name, c, w in rows:

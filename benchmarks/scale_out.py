@@ -32,15 +32,23 @@ def _executors(workers: int):
 
     started = {}
     out = {}
-    for name, make in (("serial", SerialExecutor), ("processes", lambda: ProcessExecutor(workers)),
-                       ("ray", lambda: RayExecutor(workers))):
+    for name, make in (
+        ("serial", SerialExecutor),
+        ("processes", lambda: ProcessExecutor(workers)),
+        ("ray", lambda: RayExecutor(workers)),
+    ):
         t0 = time.perf_counter()
         out[name] = make()
         started[name] = time.perf_counter() - t0
     return out, started
 
 
-WARM_MODULES = ("pglab.studies.gradient", "pglab.go.play.tournament", "pglab.go.search.mcts", "pglab.go.models.rollout_compiled")
+WARM_MODULES = (
+    "pglab.studies.gradient",
+    "pglab.go.play.tournament",
+    "pglab.go.search.mcts",
+    "pglab.go.models.rollout_compiled",
+)
 """What the timed units import: loaded in every worker first (a stage pays it once per worker: it is printed)."""
 
 
@@ -107,8 +115,10 @@ def compare(label: str, units, executors: dict, workers: int) -> None:
             reference = results
         same = "identical" if _same(results, reference) else "DIFFERENT"
         print(f"  {name:10s} {seconds:8.2f} s   results {same}")
-    print(f"  {label}: processes/serial speed-up {times['serial'] / times['processes']:.2f}x (goal >= 1.7x on "
-          f"{workers} workers), ray over processes {times['processes'] / times['ray']:.2f}x (goal >= 0.9x)")
+    print(
+        f"  {label}: processes/serial speed-up {times['serial'] / times['processes']:.2f}x (goal >= 1.7x on "
+        f"{workers} workers), ray over processes {times['processes'] / times['ray']:.2f}x (goal >= 0.9x)"
+    )
 
 
 def _same(a: dict, b: dict) -> bool:
@@ -146,12 +156,18 @@ def main() -> int:
     torch.set_num_threads(1)
     executors, started = _executors(args.workers)
     warmed = {name: _warm(executor, args.workers) for name, executor in executors.items()}
-    print(f"scale_out: {args.workers} workers on {len(os.sched_getaffinity(0))} cores; executor start "
-          + ", ".join(f"{k} {v:.2f} s" for k, v in started.items())
-          + "; workers' first imports " + ", ".join(f"{k} {v:.2f} s" for k, v in warmed.items()))
+    print(
+        f"scale_out: {args.workers} workers on {len(os.sched_getaffinity(0))} cores; executor start "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in started.items())
+        + "; workers' first imports "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in warmed.items())
+    )
     costs = empty_unit_costs(executors, args.empty)
-    print("cost per empty unit: " + ", ".join(f"{k} {v * 1000:.3f} ms" for k, v in costs.items())
-          + " (goal <= 5 ms for processes and ray)")
+    print(
+        "cost per empty unit: "
+        + ", ".join(f"{k} {v * 1000:.3f} ms" for k, v in costs.items())
+        + " (goal <= 5 ms for processes and ray)"
+    )
     cells = gradient_cells(args.cells)
     print(f"gradient_study: {len(cells)} cells of the default profile")
     compare("gradient_study cells", cells, executors, args.workers)

@@ -56,18 +56,30 @@ def track_search(ctx: StageContext, unit: Unit, result: dict, resumed: bool) -> 
     run = ctx.tracker.child(
         f"{method}/seed={seed}",
         tags={"method": method, "seed": seed, "resumed": resumed},
-        params={"method": method, "seed": seed, "evaluations": section["evaluations"],
-                **{f"search.{k}": v for k, v in section["search"].items()},
-                **{f"evaluation.{k}": v for k, v in section["evaluation"].items()}},
+        params={
+            "method": method,
+            "seed": seed,
+            "evaluations": section["evaluations"],
+            **{f"search.{k}": v for k, v in section["search"].items()},
+            **{f"evaluation.{k}": v for k, v in section["evaluation"].items()},
+        },
     )
     for rec in result["records"]:
         run.log_metrics(record_metrics(rec), step=rec["evaluations"])
-    run.log_metrics({"gait/start_speed_mm_s": result["speed_start"], "gait/learned_speed_mm_s": result["speed_final"],
-                     "gait/learned_fall_rate": result["fall_rate_final"], "gait/search_fall_rate": result["fall_rate"],
-                     "gait/evaluations": result["evaluations"]}, step=result["evaluations"])
+    run.log_metrics(
+        {
+            "gait/start_speed_mm_s": result["speed_start"],
+            "gait/learned_speed_mm_s": result["speed_final"],
+            "gait/learned_fall_rate": result["fall_rate_final"],
+            "gait/search_fall_rate": result["fall_rate"],
+            "gait/evaluations": result["evaluations"],
+        },
+        step=result["evaluations"],
+    )
     run.log_params({f"learned.{n}": round(v, 6) for n, v in zip(PARAM_NAMES, result["theta_final"])})
-    learned = write_json(ctx.root / "data" / STAGE / "learned" / f"{method}_s{seed}.json",
-                         dict(zip(PARAM_NAMES, result["theta_final"])))
+    learned = write_json(
+        ctx.root / "data" / STAGE / "learned" / f"{method}_s{seed}.json", dict(zip(PARAM_NAMES, result["theta_final"]))
+    )
     run.log_artifact(learned)
     ctx.tracker.end_child(run)
 
@@ -76,8 +88,15 @@ def write_filmstrip(ctx: StageContext, best: dict[str, Any]) -> Path:
     """The start gait and the best learned one, rendered to reports/figures/gait_filmstrip.png."""
     _, evaluation = configs(ctx.section)
     film = ctx.section["filmstrip"]
-    png = filmstrip_png([best["theta_start"], best["theta_final"]], filmstrip_labels(best), evaluation, ctx.seed,
-                        film["frames"], film["width"], film["height"])
+    png = filmstrip_png(
+        [best["theta_start"], best["theta_final"]],
+        filmstrip_labels(best),
+        evaluation,
+        ctx.seed,
+        film["frames"],
+        film["width"],
+        film["height"],
+    )
     return atomic_write_bytes(ctx.root / FILMSTRIP, png)
 
 
@@ -96,13 +115,19 @@ def body(ctx: StageContext) -> None:
     ctx.tracker.parent.log_artifact(film)
     ctx.tracker.parent.log_artifact(runs_json)
     ctx.tracker.parent.log_metrics(
-        {"headline/start_speed_mm_s": headline["start_speed_mm_s"]["value"],
-         **{f"headline/learned_speed_mm_s/{m}": iv["value"] for m, iv in headline["learned_speed_mm_s"].items()},
-         **{f"headline/improvement_ratio/{m}": iv["value"] for m, iv in headline["improvement_ratio"].items()}}
+        {
+            "headline/start_speed_mm_s": headline["start_speed_mm_s"]["value"],
+            **{f"headline/learned_speed_mm_s/{m}": iv["value"] for m, iv in headline["learned_speed_mm_s"].items()},
+            **{f"headline/improvement_ratio/{m}": iv["value"] for m, iv in headline["improvement_ratio"].items()},
+        }
     )
-    write_stage_metrics(ctx.root, STAGE, headline, out,
-                        ctx.run_info(runs=len(results), threads=section["threads"] or "auto",
-                                     filmstrip_file=str(film)))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        headline,
+        out,
+        ctx.run_info(runs=len(results), threads=section["threads"] or "auto", filmstrip_file=str(film)),
+    )
 
 
 if __name__ == "__main__":

@@ -29,11 +29,17 @@ from __future__ import annotations
 import sys
 
 from pglab.config.go_eval_schema import entrant_names
-from pglab.go.rules.sgf import write_sgf
-from pglab.go.play.tournament import (needed_checkpoints, plan_games, schedule_from_params, setup_from_params, sgf_name,
-                                      unit_key)
-from pglab.go.play.tournament_reduce import elo_rows, timing, tournament_metrics
 from pglab.errors import UserError
+from pglab.go.play.tournament import (
+    needed_checkpoints,
+    plan_games,
+    schedule_from_params,
+    setup_from_params,
+    sgf_name,
+    unit_key,
+)
+from pglab.go.play.tournament_reduce import elo_rows, timing, tournament_metrics
+from pglab.go.rules.sgf import write_sgf
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
@@ -45,8 +51,11 @@ def check_checkpoints(ctx: StageContext) -> None:
     """Every checkpoint some entrant loads must exist before any game (the error names the file)."""
     for key, path in needed_checkpoints(ctx.section).items():
         if not (ctx.root / path).is_file():
-            raise UserError(f"checkpoint go_eval.checkpoints.{key} = {path} does not exist", ctx.root / path,
-                            "run its stage first (dvc repro)")
+            raise UserError(
+                f"checkpoint go_eval.checkpoints.{key} = {path} does not exist",
+                ctx.root / path,
+                "run its stage first (dvc repro)",
+            )
 
 
 def body(ctx: StageContext) -> None:
@@ -71,14 +80,21 @@ def body(ctx: StageContext) -> None:
 
     write_series(ctx.root, STAGE, "elo", elo_rows(names, setup, elo))
     for name in names:
-        run = ctx.tracker.child(name, tags={"entrant": name, "kind": setup.entrants[name]["kind"]},
-                                params={f"entrant.{k}": v for k, v in setup.entrants[name].items()})
+        run = ctx.tracker.child(
+            name,
+            tags={"entrant": name, "kind": setup.entrants[name]["kind"]},
+            params={f"entrant.{k}": v for k, v in setup.entrants[name].items()},
+        )
         run.log_metrics({"go/elo": elo[name]["value"], "go/elo_lo": elo[name]["lo"], "go/elo_hi": elo[name]["hi"]})
         ctx.tracker.end_child(run)
-    ctx.tracker.parent.log_metrics({f"go/{k}": v["value"] for k, v in headline.items()
-                                    if isinstance(v, dict) and "value" in v})
-    run_extra = {**timing(setup, jobs, records), "mcts_batch_size": p["mcts"]["batch_size"],
-                 "games_played_now": ctx.units_summary.computed}
+    ctx.tracker.parent.log_metrics(
+        {f"go/{k}": v["value"] for k, v in headline.items() if isinstance(v, dict) and "value" in v}
+    )
+    run_extra = {
+        **timing(setup, jobs, records),
+        "mcts_batch_size": p["mcts"]["batch_size"],
+        "games_played_now": ctx.units_summary.computed,
+    }
     write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(**run_extra))
 
 

@@ -17,8 +17,8 @@ import os
 import sys
 import time
 
-from pglab.go.training.expert_games import expert_metrics, plan_games, save_tables, sgf_path
 from pglab.go.rules.sgf import write_sgf
+from pglab.go.training.expert_games import expert_metrics, plan_games, save_tables, sgf_path
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_stage_metrics
 
@@ -46,9 +46,15 @@ def body(ctx: StageContext) -> None:
     games_per_second = played / seconds if played else float("nan")
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in headline.items()})
     ctx.tracker.parent.log_metrics({"go/games_per_second": games_per_second})
-    write_stage_metrics(ctx.root, STAGE, headline, results,
-                        ctx.run_info(seconds=round(seconds, 3), games_per_second=games_per_second,
-                                     games_resumed=ctx.units_summary.resumed))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        headline,
+        results,
+        ctx.run_info(
+            seconds=round(seconds, 3), games_per_second=games_per_second, games_resumed=ctx.units_summary.resumed
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -35,19 +35,33 @@ from pglab.units import Unit, kind_of
 STAGE = "go_rl"
 SL = ("data", "go", "sl", "sl_policy.pt")
 OUT = ("data", "go", "rl")
-PAPER = {"rl_vs_sl_winrate": 0.80, "rl_vs_pachi_winrate": 0.85, "iterations": 10000, "games_per_iteration": 128,
-         "snapshot_every": 500, "source": "Silver et al. 2016 (19x19; 50 GPUs for one day)"}
+PAPER = {
+    "rl_vs_sl_winrate": 0.80,
+    "rl_vs_pachi_winrate": 0.85,
+    "iterations": 10000,
+    "games_per_iteration": 128,
+    "snapshot_every": 500,
+    "source": "Silver et al. 2016 (19x19; 50 GPUs for one day)",
+}
 """AlphaGo's phase-2 anchors: p_rho won 80% of its games against p_sigma (and 85% vs Pachi, no search)."""
 
 
 def iteration_metrics(rec: dict) -> dict:
-    return {"go/train_winrate": rec["train_winrate"], "go/loss": rec["loss"], "go/pool_size": rec["pool_size"],
-            "go/mean_length": rec["mean_length"], "go/opponent_iteration": rec["opponent"]}
+    return {
+        "go/train_winrate": rec["train_winrate"],
+        "go/loss": rec["loss"],
+        "go/pool_size": rec["pool_size"],
+        "go/mean_length": rec["mean_length"],
+        "go/opponent_iteration": rec["opponent"],
+    }
 
 
 def eval_metrics(rec: dict) -> dict:
-    return {"go/winrate_vs_sl": rec["winrate"], "go/winrate_vs_sl_ci_low": rec["ci_low"],
-            "go/winrate_vs_sl_ci_high": rec["ci_high"]}
+    return {
+        "go/winrate_vs_sl": rec["winrate"],
+        "go/winrate_vs_sl_ci_low": rec["ci_low"],
+        "go/winrate_vs_sl_ci_high": rec["ci_high"],
+    }
 
 
 def body(ctx: StageContext) -> None:
@@ -57,12 +71,15 @@ def body(ctx: StageContext) -> None:
     board_size = sigma.config["board_size"]
     expert = ctx.params["go_expert_data"]
     if expert["board_size"] != board_size:
-        raise ValueError(f"{sl_path} is a {board_size}x{board_size} net but go_expert_data.board_size is "
-                         f"{expert['board_size']}: re-run go_sl")
+        raise ValueError(
+            f"{sl_path} is a {board_size}x{board_size} net but go_expert_data.board_size is "
+            f"{expert['board_size']}: re-run go_sl"
+        )
     komi = expert["komi"]
     ctx.data_dir = ctx.root.joinpath(*OUT)  # units/ inside the stage's DVC out
-    training = SelfPlayTraining(sigma, rl_config(section, ctx.seed), board_size, komi, sl_path,
-                                section["final_eval_games"])
+    training = SelfPlayTraining(
+        sigma, rl_config(section, ctx.seed), board_size, komi, sl_path, section["final_eval_games"]
+    )
     run = ctx.tracker.parent
     counts = {"played": 0, "resumed_updates": 0}
 
@@ -85,24 +102,44 @@ def body(ctx: StageContext) -> None:
     final = train(training, run_wave, ctx.executor.share, log_iteration, log_evaluation)
     seconds = time.perf_counter() - started
 
-    meta = {"stage": STAGE, "seed": ctx.seed, "iterations": training.iteration, "initialised_from": "/".join(SL),
-            "komi": komi, "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma",
-            "winrate_vs_sl": final["winrate"]}
+    meta = {
+        "stage": STAGE,
+        "seed": ctx.seed,
+        "iterations": training.iteration,
+        "initialised_from": "/".join(SL),
+        "komi": komi,
+        "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma",
+        "winrate_vs_sl": final["winrate"],
+    }
     path = save_checkpoint(ctx.root.joinpath(*OUT) / "rl_policy.pt", training.policy(), meta=meta)
     load_checkpoint(path, "policy")  # what go_eval will load
     run.log_artifact(path, "checkpoint")
 
     write_series(ctx.root, STAGE, "winrate", winrate_rows(training))
     write_series(ctx.root, STAGE, "training", training.history)
-    run.log_metrics({"go/rl_vs_sl_winrate": final["winrate"], "go/rl_vs_sl_ci_low": final["ci_low"],
-                     "go/rl_vs_sl_ci_high": final["ci_high"]}, step=training.iteration)
+    run.log_metrics(
+        {
+            "go/rl_vs_sl_winrate": final["winrate"],
+            "go/rl_vs_sl_ci_low": final["ci_low"],
+            "go/rl_vs_sl_ci_high": final["ci_high"],
+        },
+        step=training.iteration,
+    )
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
-    write_stage_metrics(ctx.root, STAGE, headline(training, final, PAPER), results_of(training, final),
-                        ctx.run_info(cpu_time_s=round(time.process_time(), 3),
-                                     resumed=counts["resumed_updates"] > 0,
-                                     resumed_at_iteration=counts["resumed_updates"] or None,
-                                     selfplay_games=counts["played"], selfplay_seconds=round(seconds, 3),
-                                     selfplay_games_per_second=round(counts["played"] / seconds, 3)))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        headline(training, final, PAPER),
+        results_of(training, final),
+        ctx.run_info(
+            cpu_time_s=round(time.process_time(), 3),
+            resumed=counts["resumed_updates"] > 0,
+            resumed_at_iteration=counts["resumed_updates"] or None,
+            selfplay_games=counts["played"],
+            selfplay_seconds=round(seconds, 3),
+            selfplay_games_per_second=round(counts["played"] / seconds, 3),
+        ),
+    )
     # the per-iteration chain only serves to resume a killed run: a finished one keeps its final evaluation
     ctx.keep_only(training.final_keys)
 

@@ -23,17 +23,20 @@ import torch
 from tqdm import tqdm
 
 from pglab.go.models.checkpoint import save_checkpoint
-from pglab.go.training.positions import load_table
-from pglab.go.play.measure import epoch_metrics, untimed
 from pglab.go.models.rollout_numpy import RolloutConfig, RolloutPolicy, fit_rollout
+from pglab.go.play.measure import epoch_metrics, untimed
+from pglab.go.training.positions import load_table
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
 STAGE = "go_rollout"
 EXPERT = ("data", "go", "expert")
 CHECKPOINT = ("data", "go", "rollout", "rollout_policy.pt")
-PAPER = {"rollout_test_accuracy": 0.242, "rollout_us_per_move": 2.0,
-         "source": "Silver et al. 2016 (KGS 19x19, p_pi over 3x3 patterns and simple features)"}
+PAPER = {
+    "rollout_test_accuracy": 0.242,
+    "rollout_us_per_move": 2.0,
+    "source": "Silver et al. 2016 (KGS 19x19, p_pi over 3x3 patterns and simple features)",
+}
 """AlphaGo's p_pi anchor: 24.2% top-1 move prediction in 2 µs per move."""
 
 
@@ -44,8 +47,9 @@ def body(ctx: StageContext) -> None:
     cfg = RolloutConfig(**ctx.section, seed=ctx.seed)
     torch.manual_seed(ctx.seed)
     policy = RolloutPolicy(tactical=cfg.tactical)
-    run = ctx.tracker.child("rollout", tags={"policy": "rollout", "kind": "p_pi"},
-                            params={f"rollout.{k}": v for k, v in vars(cfg).items()})
+    run = ctx.tracker.child(
+        "rollout", tags={"policy": "rollout", "kind": "p_pi"}, params={f"rollout.{k}": v for k, v in vars(cfg).items()}
+    )
     history = []
     with tqdm(total=cfg.epochs, desc=f"{STAGE} rollout", unit="epoch", file=sys.stderr) as bar:
         for rec in fit_rollout(policy, train, test, cfg):
@@ -55,11 +59,21 @@ def body(ctx: StageContext) -> None:
             bar.set_postfix_str(f"test {rec['test_accuracy']:.3f}")
     last = history[-1]
     # go_sl reads the history and accuracies from the meta instead of re-running these epochs.
-    path = save_checkpoint(ctx.root.joinpath(*CHECKPOINT), policy, meta={
-        "stage": STAGE, "seed": ctx.seed, "epochs_run": len(history), "board_size": test.board_size,
-        "positions_train": len(train), "positions_test": len(test),
-        "train_accuracy": last["train_accuracy"], "test_accuracy": last["test_accuracy"],
-        "history": untimed(history)})
+    path = save_checkpoint(
+        ctx.root.joinpath(*CHECKPOINT),
+        policy,
+        meta={
+            "stage": STAGE,
+            "seed": ctx.seed,
+            "epochs_run": len(history),
+            "board_size": test.board_size,
+            "positions_train": len(train),
+            "positions_test": len(test),
+            "train_accuracy": last["train_accuracy"],
+            "test_accuracy": last["test_accuracy"],
+            "history": untimed(history),
+        },
+    )
     run.log_artifact(path, "checkpoint")
     ctx.tracker.end_child(run)
 
@@ -74,13 +88,25 @@ def body(ctx: StageContext) -> None:
         "paper": PAPER,
     }
     results = {"positions_train": len(train), "positions_test": len(test), "history": untimed(history)}
-    write_series(ctx.root, STAGE, "accuracy", [
-        {"policy": "rollout", "epoch": r["epoch"], "train_accuracy": r["train_accuracy"],
-         "test_accuracy": r["test_accuracy"], "train_loss": r["train_loss"], "test_loss": r["test_loss"],
-         "seconds": r["seconds"]} for r in history])
+    write_series(
+        ctx.root,
+        STAGE,
+        "accuracy",
+        [
+            {
+                "policy": "rollout",
+                "epoch": r["epoch"],
+                "train_accuracy": r["train_accuracy"],
+                "test_accuracy": r["test_accuracy"],
+                "train_loss": r["train_loss"],
+                "test_loss": r["test_loss"],
+                "seconds": r["seconds"],
+            }
+            for r in history
+        ],
+    )
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in headline.items() if isinstance(v, float)})
-    write_stage_metrics(ctx.root, STAGE, headline, results,
-                        ctx.run_info(rollout_train_seconds=last["seconds"]))
+    write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(rollout_train_seconds=last["seconds"]))
 
 
 if __name__ == "__main__":

@@ -26,14 +26,14 @@ import sys
 import torch
 from tqdm import tqdm
 
-from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
-from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
-from pglab.go.training.positions import load_table
-from pglab.go.play.measure import epoch_metrics, phase1_metrics, untimed
-from pglab.go.models.networks import PolicyNet
-from pglab.go.rules.sgf import write_sgf
-from pglab.go.training.sl import SLConfig, clustered_accuracy, correct_moves, fit_sl
 from pglab.errors import UserError
+from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
+from pglab.go.models.networks import PolicyNet
+from pglab.go.play.measure import epoch_metrics, phase1_metrics, untimed
+from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
+from pglab.go.rules.sgf import write_sgf
+from pglab.go.training.positions import load_table
+from pglab.go.training.sl import SLConfig, clustered_accuracy, correct_moves, fit_sl
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
@@ -42,18 +42,32 @@ EXPERT = ("data", "go", "expert")
 OUT = ("data", "go", "sl")
 ROLLOUT = ("data", "go", "rollout", "rollout_policy.pt")
 """p_pi, written by stage go_rollout."""
-PAPER = {"sl_test_accuracy": 0.557, "sl_test_accuracy_all_features": 0.570, "prior_art_accuracy": 0.444,
-         "rollout_test_accuracy": 0.242, "sl_us_per_move": 3000.0, "rollout_us_per_move": 2.0,
-         "source": "Silver et al. 2016 (KGS 19x19; 50 GPUs for p_sigma)"}
+PAPER = {
+    "sl_test_accuracy": 0.557,
+    "sl_test_accuracy_all_features": 0.570,
+    "prior_art_accuracy": 0.444,
+    "rollout_test_accuracy": 0.242,
+    "sl_us_per_move": 3000.0,
+    "rollout_us_per_move": 2.0,
+    "source": "Silver et al. 2016 (KGS 19x19; 50 GPUs for p_sigma)",
+}
 """AlphaGo's phase-1 anchors: p_sigma 55.7% (57.0% all features; prior art 44.4%) in 3 ms, p_pi 24.2% in 2 µs."""
-TIMING = ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time", "rollout_us_per_move_numpy",
-          "rollout_playouts_per_second", "rollout_us_per_move_playout", "sl_over_rollout_playout_time")
+TIMING = (
+    "sl_us_per_move",
+    "rollout_us_per_move",
+    "sl_over_rollout_time",
+    "rollout_us_per_move_numpy",
+    "rollout_playouts_per_second",
+    "rollout_us_per_move_playout",
+    "sl_over_rollout_playout_time",
+)
 
 
 def train_policy(ctx: StageContext, name: str, model, fit, config, tags: dict) -> list[dict]:
     """Fit ``model`` in place as one MLflow child run; save and log its checkpoint."""
-    run = ctx.tracker.child(name, tags={"policy": name, **tags},
-                            params={f"{name}.{k}": v for k, v in vars(config).items()})
+    run = ctx.tracker.child(
+        name, tags={"policy": name, **tags}, params={f"{name}.{k}": v for k, v in vars(config).items()}
+    )
     history = []
     with tqdm(total=config.epochs, desc=f"{STAGE} {name}", unit="epoch", file=sys.stderr) as bar:
         for rec in fit(config):
@@ -61,8 +75,11 @@ def train_policy(ctx: StageContext, name: str, model, fit, config, tags: dict) -
             run.log_metrics(epoch_metrics(rec), step=rec["epoch"])
             bar.update(1)
             bar.set_postfix_str(f"test {rec['test_accuracy']:.3f}")
-    path = save_checkpoint(ctx.root.joinpath(*OUT, f"{name}_policy.pt"), model,
-                           meta={"stage": STAGE, "seed": ctx.seed, "epochs_run": len(history)})
+    path = save_checkpoint(
+        ctx.root.joinpath(*OUT, f"{name}_policy.pt"),
+        model,
+        meta={"stage": STAGE, "seed": ctx.seed, "epochs_run": len(history)},
+    )
     run.log_artifact(path, "checkpoint")
     ctx.tracker.end_child(run)
     return history
@@ -77,12 +94,18 @@ def load_rollout(ctx: StageContext, board_size: int):
     """p_pi and its checkpoint meta; a clear error before any training if go_rollout has not run."""
     path = ctx.root.joinpath(*ROLLOUT)
     if not path.is_file():
-        raise FileNotFoundError(f"{STAGE}: rollout policy checkpoint {path} does not exist: run go_rollout first "
-                                "(dvc repro go_rollout, or python experiments/go_rollout.py)")
+        raise FileNotFoundError(
+            f"{STAGE}: rollout policy checkpoint {path} does not exist: run go_rollout first "
+            "(dvc repro go_rollout, or python experiments/go_rollout.py)"
+        )
     meta = load_checkpoint(path, kind="rollout").get("meta", {})
     if meta.get("board_size", board_size) != board_size:
-        raise UserError(f"{path} was trained on {meta['board_size']}x{meta['board_size']}, the expert data are "
-                        f"{board_size}x{board_size}", path, "run go_rollout again (dvc repro go_rollout)")
+        raise UserError(
+            f"{path} was trained on {meta['board_size']}x{meta['board_size']}, the expert data are "
+            f"{board_size}x{board_size}",
+            path,
+            "run go_rollout again (dvc repro go_rollout)",
+        )
     return load_model(path, kind="rollout"), meta
 
 
@@ -101,16 +124,35 @@ def body(ctx: StageContext) -> None:
 
     sl_cfg = SLConfig(**p["sl"], seed=ctx.seed)
     torch.manual_seed(ctx.seed)
-    sl_net = PolicyNet(board_size=train.board_size, in_planes=x_train.shape[1], filters=sl_cfg.filters,
-                       layers=sl_cfg.layers, first_kernel=sl_cfg.first_kernel)
-    sl_hist = train_policy(ctx, "sl", sl_net, lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
-                           sl_cfg, {"kind": "p_sigma"})
+    sl_net = PolicyNet(
+        board_size=train.board_size,
+        in_planes=x_train.shape[1],
+        filters=sl_cfg.filters,
+        layers=sl_cfg.layers,
+        first_kernel=sl_cfg.first_kernel,
+    )
+    sl_hist = train_policy(
+        ctx,
+        "sl",
+        sl_net,
+        lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
+        sl_cfg,
+        {"kind": "p_sigma"},
+    )
     sl_net.eval()
 
     ev = p["evaluation"]
     print(f"{STAGE}: timing and {2 * ev['games']} games against GNU Go level {ev['level']}", file=sys.stderr)
-    m, records = phase1_metrics(sl_net, rollout, test, n_games=ev["games"], level=ev["level"], seed=ctx.seed,
-                                timing_states=ev["timing_states"], compiled=ev.get("compiled_rollout", True))
+    m, records = phase1_metrics(
+        sl_net,
+        rollout,
+        test,
+        n_games=ev["games"],
+        level=ev["level"],
+        seed=ctx.seed,
+        timing_states=ev["timing_states"],
+        compiled=ev.get("compiled_rollout", True),
+    )
     games_dir = ctx.root.joinpath(*OUT, "games_vs_gnugo")
     for name, recs in records.items():
         for i, rec in enumerate(recs):
@@ -118,37 +160,65 @@ def body(ctx: StageContext) -> None:
 
     headline = {k: v for k, v in m.items() if k not in TIMING}
     headline["sl_test_accuracy"] = test_accuracy_ci(sl_net, x_test, test)
-    headline.update({
-        "sl_epochs_run": len(sl_hist),
-        "sl_train_accuracy": sl_hist[-1]["train_accuracy"],
-        "rollout_train_accuracy": ro_meta.get("train_accuracy"),
-        "rollout_epochs_run": ro_meta.get("epochs_run"),
-        "winrate_games": ev["games"],
-        "gnugo_level": ev["level"],
-        "board_size": test.board_size,
-        "paper": PAPER,
-        "ci": "win rates: Wilson 95% score intervals (a draw counts 1/2); sl_test_accuracy: 95% normal "
-          "interval clustered by test game",
-    })
+    headline.update(
+        {
+            "sl_epochs_run": len(sl_hist),
+            "sl_train_accuracy": sl_hist[-1]["train_accuracy"],
+            "rollout_train_accuracy": ro_meta.get("train_accuracy"),
+            "rollout_epochs_run": ro_meta.get("epochs_run"),
+            "winrate_games": ev["games"],
+            "gnugo_level": ev["level"],
+            "board_size": test.board_size,
+            "paper": PAPER,
+            "ci": "win rates: Wilson 95% score intervals (a draw counts 1/2); sl_test_accuracy: 95% normal "
+            "interval clustered by test game",
+        }
+    )
     sample = None
     if records.get("sl"):
         rec = records["sl"][0]
-        sample = {"policy": "sl", "game": 0, "agent_color": "black", "result": rec.result, "moves": list(rec.moves),
-                  "final_board": final_position(rec)}
-    results = {"positions_train": len(train), "positions_test": len(test),
-               "sl_history": untimed(sl_hist), "rollout_history": ro_hist, "sample_game": sample,
-               "games": {name: [{"result": r.result, "moves": len(r.moves)} for r in recs]
-                         for name, recs in records.items()}}
-    rows = [{"policy": "sl", "epoch": r["epoch"], "train_accuracy": r["train_accuracy"],
-             "test_accuracy": r["test_accuracy"], "train_loss": r["train_loss"], "test_loss": r["test_loss"],
-             "seconds": r["seconds"]}
-            for r in sl_hist]
+        sample = {
+            "policy": "sl",
+            "game": 0,
+            "agent_color": "black",
+            "result": rec.result,
+            "moves": list(rec.moves),
+            "final_board": final_position(rec),
+        }
+    results = {
+        "positions_train": len(train),
+        "positions_test": len(test),
+        "sl_history": untimed(sl_hist),
+        "rollout_history": ro_hist,
+        "sample_game": sample,
+        "games": {name: [{"result": r.result, "moves": len(r.moves)} for r in recs] for name, recs in records.items()},
+    }
+    rows = [
+        {
+            "policy": "sl",
+            "epoch": r["epoch"],
+            "train_accuracy": r["train_accuracy"],
+            "test_accuracy": r["test_accuracy"],
+            "train_loss": r["train_loss"],
+            "test_loss": r["test_loss"],
+            "seconds": r["seconds"],
+        }
+        for r in sl_hist
+    ]
     write_series(ctx.root, STAGE, "accuracy", rows)
     ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in m.items()})
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
-    write_stage_metrics(ctx.root, STAGE, headline, results,
-                        ctx.run_info(**{k: m[k] for k in TIMING if k in m}, sl_train_seconds=sl_hist[-1]["seconds"],
-                                     sl_stopped_by_max_seconds=len(sl_hist) < sl_cfg.epochs))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        headline,
+        results,
+        ctx.run_info(
+            **{k: m[k] for k in TIMING if k in m},
+            sl_train_seconds=sl_hist[-1]["seconds"],
+            sl_stopped_by_max_seconds=len(sl_hist) < sl_cfg.epochs,
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -38,11 +38,23 @@ from __future__ import annotations
 import sys
 import time
 
-from pglab.go.models.checkpoint import load_model, save_checkpoint
 import numpy as np
 
-from pglab.go.training.value_units import (DATASETS, PERSPECTIVE, curve_rows, dataset_summary, fit_units, floor_summary,
-                                           floor_units, headline, mse_rows, net_from, split_sets, value_sets)
+from pglab.go.models.checkpoint import load_model, save_checkpoint
+from pglab.go.training.value_units import (
+    DATASETS,
+    PERSPECTIVE,
+    curve_rows,
+    dataset_summary,
+    fit_units,
+    floor_summary,
+    floor_units,
+    headline,
+    mse_rows,
+    net_from,
+    split_sets,
+    value_sets,
+)
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 from pglab.units import Unit
@@ -66,33 +78,55 @@ def body(ctx: StageContext) -> None:
     ctx.data_dir = out  # units/ inside the stage's DVC out
 
     started = time.perf_counter()
-    sets = value_sets(section, ctx.seed, board_size, komi, sl_path, rl_path,
-                      lambda units: ctx.run_units(units, desc=f"{STAGE} games", what="chunk"))
+    sets = value_sets(
+        section,
+        ctx.seed,
+        board_size,
+        komi,
+        sl_path,
+        rl_path,
+        lambda units: ctx.run_units(units, desc=f"{STAGE} games", what="chunk"),
+    )
     generation_seconds = time.perf_counter() - started
     splits = split_sets(sets, section, ctx.seed)
 
     def fitted(unit: Unit, fit: dict, resumed: bool) -> None:
         name = unit.meta["dataset"]
-        if name not in CHECKPOINT:      # the continuations of the floor and the curve's smaller fits
+        if name not in CHECKPOINT:  # the continuations of the floor and the curve's smaller fits
             return
-        path = save_checkpoint(out / CHECKPOINT[name], net_from(fit), meta={
-            "stage": STAGE, "seed": ctx.seed, "dataset": name, "perspective": PERSPECTIVE,
-            "output": "tanh in [-1, 1]: expected outcome z for the player to move in the position",
-            "features": "pglab.go.models.features.encode_batch(bins=4, colour=net.colour_plane): p_sigma's planes"
-                        " (+ the colour to play)", "komi": komi,
-            "mse_train": fit["mse_train"]["value"], "mse_test": fit["mse_test"]["value"]})
-        run = ctx.tracker.child(name, tags={"dataset": name, "kind": "v_theta"},
-                                params={f"train.{k}": v for k, v in section["train"].items()})
+        path = save_checkpoint(
+            out / CHECKPOINT[name],
+            net_from(fit),
+            meta={
+                "stage": STAGE,
+                "seed": ctx.seed,
+                "dataset": name,
+                "perspective": PERSPECTIVE,
+                "output": "tanh in [-1, 1]: expected outcome z for the player to move in the position",
+                "features": "pglab.go.models.features.encode_batch(bins=4, colour=net.colour_plane): p_sigma's planes"
+                " (+ the colour to play)",
+                "komi": komi,
+                "mse_train": fit["mse_train"]["value"],
+                "mse_test": fit["mse_test"]["value"],
+            },
+        )
+        run = ctx.tracker.child(
+            name,
+            tags={"dataset": name, "kind": "v_theta"},
+            params={f"train.{k}": v for k, v in section["train"].items()},
+        )
         for rec in fit["history"]:
-            run.log_metrics({"go/value_mse_train": rec["train_mse"], "go/value_mse_test": rec["test_mse"]},
-                            step=rec["epoch"])
+            run.log_metrics(
+                {"go/value_mse_train": rec["train_mse"], "go/value_mse_test": rec["test_mse"]}, step=rec["epoch"]
+            )
         run.log_artifact(path, "checkpoint")
         ctx.tracker.end_child(run)
 
     test = splits["one_per_game"][1]
     # the floor's continuations first: a run killed in a fit replays none of them
-    units = floor_units(test, section, ctx.seed, board_size, komi, rl_path) + fit_units(splits, section, ctx.seed,
-                                                                                          board_size)
+    units = floor_units(test, section, ctx.seed, board_size, komi, rl_path) + fit_units(
+        splits, section, ctx.seed, board_size
+    )
     done = ctx.run_units(units, on_result=fitted, desc=f"{STAGE} floor and fits", what="unit")
     fits = {key.split("/", 1)[1]: r for key, r in done.items() if key.startswith("fit/")}
     z = np.concatenate([r for key, r in done.items() if key.startswith("floor/")])
@@ -102,13 +136,26 @@ def body(ctx: StageContext) -> None:
     curve = curve_rows(fits)
     write_series(ctx.root, STAGE, "mse", mse_rows(fits))
     write_series(ctx.root, STAGE, "mse_vs_games", curve)
-    ctx.tracker.parent.log_metrics({f"go/{k}": v["value"] if isinstance(v, dict) else v for k, v in head.items()
-                                    if isinstance(v, float) or (isinstance(v, dict) and "value" in v)})
+    ctx.tracker.parent.log_metrics(
+        {
+            f"go/{k}": v["value"] if isinstance(v, dict) else v
+            for k, v in head.items()
+            if isinstance(v, float) or (isinstance(v, dict) and "value" in v)
+        }
+    )
     games = sum(sets[name].games_played for name in DATASETS)
-    write_stage_metrics(ctx.root, STAGE, head, {"datasets": summary, "floor": floor, "mse_vs_games": curve},
-                        ctx.run_info(cpu_time_s=round(time.process_time(), 3), games_played=games,
-                                     generation_seconds=round(generation_seconds, 3),
-                                     games_per_second=round(games / generation_seconds, 3)))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        head,
+        {"datasets": summary, "floor": floor, "mse_vs_games": curve},
+        ctx.run_info(
+            cpu_time_s=round(time.process_time(), 3),
+            games_played=games,
+            generation_seconds=round(generation_seconds, 3),
+            games_per_second=round(games / generation_seconds, 3),
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -25,9 +25,30 @@ from pglab.units import Unit
 STAGE = "gradient_study"
 
 
-CHILD_METRICS = ("bias", "bias_lo", "bias_hi", "variance", "variance_lo", "variance_hi", "mse", "mse_lo", "mse_hi",
-                 "rel_mse", "rel_mse_lo", "rel_mse_hi", "cosine", "cosine_lo", "cosine_hi", "grad_norm", "p_value",
-                 "t2", "rank", "env_steps", "episodes", "mse_x_steps")
+CHILD_METRICS = (
+    "bias",
+    "bias_lo",
+    "bias_hi",
+    "variance",
+    "variance_lo",
+    "variance_hi",
+    "mse",
+    "mse_lo",
+    "mse_hi",
+    "rel_mse",
+    "rel_mse_lo",
+    "rel_mse_hi",
+    "cosine",
+    "cosine_lo",
+    "cosine_hi",
+    "grad_norm",
+    "p_value",
+    "t2",
+    "rank",
+    "env_steps",
+    "episodes",
+    "mse_x_steps",
+)
 """Every child run logs exactly these grad/* metrics (plus cost/*), so runs compare column by column."""
 
 

@@ -47,8 +47,13 @@ def body(ctx: StageContext) -> None:
         write_series(ctx.root, STAGE, name, rows, columns=columns)
     ctx.tracker.parent.log_metrics(out.headline_metrics)
     write_json(ctx.root / "data" / STAGE / "units.json", out.units)
-    write_stage_metrics(ctx.root, STAGE, out.headline, out.results, ctx.run_info(
-        resumed_units=ctx.units_summary.resumed, estimator_seconds=out.estimator_seconds))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        out.headline,
+        out.results,
+        ctx.run_info(resumed_units=ctx.units_summary.resumed, estimator_seconds=out.estimator_seconds),
+    )
 
 
 if __name__ == "__main__":

@@ -19,7 +19,17 @@ from pglab.report.claims import claims_metric_view
 from pglab.stage import StageContext, run_stage
 
 STAGE = "report"
-EXPERIMENT_STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
+EXPERIMENT_STAGES = [
+    "gradient_study",
+    "learning",
+    "gait",
+    "go_expert_data",
+    "go_rollout",
+    "go_sl",
+    "go_rl",
+    "go_value",
+    "go_eval",
+]
 
 
 def body(ctx: StageContext) -> None:

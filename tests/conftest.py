@@ -18,9 +18,9 @@ def _one_thread():
 @pytest.fixture(scope="session")
 def ray_local():
     """One local Ray instance (2 CPUs, loopback only) shared by the tests that need it (≈ 3 s to start)."""
-    from pglab.executor.ray_backend import init_ray
-
     import ray
+
+    from pglab.executor.ray_backend import init_ray
 
     init_ray(2)
     yield ray

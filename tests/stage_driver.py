@@ -7,7 +7,6 @@ sqlite store inside the test's directory.
 from __future__ import annotations
 
 import importlib.util
-import json
 from pathlib import Path
 
 import pytest
@@ -29,8 +28,9 @@ def run_driver(stage: str, directory: Path) -> int:
     module = load_driver(stage)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'mlflow.db'}")
-        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(directory / "params.yaml")])
+        return module.run_stage(
+            module.STAGE, module.body, description=module.__doc__, argv=["--params", str(directory / "params.yaml")]
+        )
 
 
 def metrics(directory: Path, stage: str) -> dict:

@@ -60,8 +60,11 @@ ISSUE = re.compile(r"\bissues?\s*#\s*\d+", re.IGNORECASE)
 def scanned_files() -> list[Path]:
     files = [ROOT / name for name in SCANNED_FILES if (ROOT / name).is_file()]
     for folder in SCANNED_DIRS:
-        files += [p for p in sorted((ROOT / folder).rglob("*"))
-                  if p.is_file() and p.suffix in TEXT_SUFFIXES and "__pycache__" not in p.parts]
+        files += [
+            p
+            for p in sorted((ROOT / folder).rglob("*"))
+            if p.is_file() and p.suffix in TEXT_SUFFIXES and "__pycache__" not in p.parts
+        ]
     return files
 
 
@@ -92,7 +95,9 @@ def line_at(text: str, offset: int) -> str:
 
 def test_design_headings_are_unique_and_the_lecture_table_is_complete():
     titles = re.findall(r"^#{2,3} +(.+)$", DESIGN.read_text(), re.MULTILINE)
-    assert len(titles) == len(set(titles)), f"docs/DESIGN.md: duplicate headings {sorted(t for t in titles if titles.count(t) > 1)}"
+    assert len(titles) == len(set(titles)), (
+        f"docs/DESIGN.md: duplicate headings {sorted(t for t in titles if titles.count(t) > 1)}"
+    )
     assert lecture_table() == LECTURE_SECTIONS
 
 
@@ -105,7 +110,10 @@ def test_the_scan_sees_the_known_citations():
     assert BRIEF.search(f"see {BRIEF_NAME} section 4") and not BRIEF.search("PERSPECTIVE, observation_spec")
     assert ISSUE.search("(issue #6 item 5)")
     assert "Units of wrk" not in headings() and "Units of work" in headings()
-    assert [s for m in LECTURE_CITATION.finditer("lecture §" + "9.7, §9.2.1") for s in m.groups() if s] == ["9.7", "9.2.1"]
+    assert [s for m in LECTURE_CITATION.finditer("lecture §" + "9.7, §9.2.1") for s in m.groups() if s] == [
+        "9.7",
+        "9.2.1",
+    ]
     cited = sum(len(DESIGN_CITATION.findall(flowed(p.read_text()))) for p in FILES)
     assert cited >= 20 and any(p.name == "DESIGN.md" for p in FILES)
 
@@ -127,7 +135,9 @@ def test_design_citations_name_existing_sections(path: Path):
 def test_lecture_citations_name_existing_sections(path: Path):
     text = path.read_text()
     bad = sorted({s for m in LECTURE_CITATION.finditer(text) for s in m.groups() if s and s not in LECTURE_SECTIONS})
-    assert not bad, f"{path.relative_to(ROOT)} cites lecture sections that do not exist: {bad} (known: {LECTURE_SECTIONS})"
+    assert not bad, (
+        f"{path.relative_to(ROOT)} cites lecture sections that do not exist: {bad} (known: {LECTURE_SECTIONS})"
+    )
     theorems = sorted({t for t in THEOREM.findall(text) if t.startswith("9.") and t not in LECTURE_THEOREMS})
     assert not theorems, f"{path.relative_to(ROOT)} cites lecture theorems that do not exist: {theorems}"
     other = []
@@ -135,8 +145,10 @@ def test_lecture_citations_name_existing_sections(path: Path):
         for number in ANY_SECTION_SIGN.findall(line):
             if number.split(".")[0] != "9" and not any(book in line for book in OTHER_BOOKS):
                 other.append(line.strip())
-    assert not other, (f"{path.relative_to(ROOT)}: a § that is not the lecture's names no book on its line "
-                       f"(known: {OTHER_BOOKS}): {other}")
+    assert not other, (
+        f"{path.relative_to(ROOT)}: a § that is not the lecture's names no book on its line "
+        f"(known: {OTHER_BOOKS}): {other}"
+    )
 
 
 @pytest.mark.parametrize("path", FILES, ids=IDS)
@@ -146,5 +158,7 @@ def test_no_citation_of_the_brief_or_an_issue(path: Path):
         text = text.split('"""', 2)[2]  # this file's docstring names what it forbids
         text = re.sub(r"(?m)^.*(?:BRIEF|ISSUE)\.search\(.*$", "", text)  # and its self-check samples it
     hits = [line.strip() for line in text.splitlines() if BRIEF.search(line) or ISSUE.search(line)]
-    assert not hits, (f"{path.relative_to(ROOT)} cites the team's brief or an issue (cite docs/DESIGN.md or the "
-                      f"lecture's section instead): {hits}")
+    assert not hits, (
+        f"{path.relative_to(ROOT)} cites the team's brief or an issue (cite docs/DESIGN.md or the "
+        f"lecture's section instead): {hits}"
+    )

@@ -92,8 +92,9 @@ def test_exact_works_on_every_env(env, capsys):
 @pytest.mark.parametrize("env", ENVS)
 @pytest.mark.parametrize("estimator", ["reinforce", "ac_td", "fd_central"])
 def test_estimate_on_every_env_works_or_says_why_not(env, estimator, capsys):
-    code, out, err = run_cli(["estimate", "--env", env, "--estimator", estimator, "--episodes", "4",
-                              "--horizon", "5"], capsys)
+    code, out, err = run_cli(
+        ["estimate", "--env", env, "--estimator", estimator, "--episodes", "4", "--horizon", "5"], capsys
+    )
     refused = env == "lqr" and estimator == "ac_td"  # actor-critics need a tabular MDP
     line = assert_clean(code, err, expect_error=refused)
     if refused:
@@ -129,27 +130,30 @@ def test_a_bad_env_argument_is_one_line(command, env, case, capsys):
     assert words in line, line
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["exact", "--env", "nope"], "unknown MDP 'nope'; known: short_corridor"),
-    (["exact"], "required: --env"),
-    (["exact", "--env", "garnet", "--set", "n_states=0"], "n_states >= 1"),
-    (["exact", "--env", "garnet", "--set", "gamma=2"], "gamma must be in (0, 1]"),
-    (["exact", "--env", "garnet", "--set", "branching=50"], "branching must be in"),
-    (["exact", "--env", "garnet", "--set", "n_states=100000"], "--env garnet"),  # no memory for P
-    (["exact", "--env", "short_corridor", "--theta", "1", "-1e3"], "never ends an episode"),
-    (["exact", "--env", "lqr", "--theta", "1e200", "0", "0", "0", "0", "0"], "J overflows"),
-    (["exact", "--env", "lqr", "--set", "sigma=-1"], "sigma >= 0"),
-    (["exact", "--env", "lqr", "--set", "horizon=null"], "needs an integer, got None"),
-    (["estimate", "--env", "lqr", "--estimator", "nope"], "unknown estimator 'nope'"),
-    (["estimate", "--env", "lqr", "--estimator", "reinforce", "--episodes", "0"], "integer >= 1"),
-    (["estimate", "--env", "lqr", "--estimator", "reinforce", "--set", "sigma=0"], "sigma must be > 0"),
-    (["estimate", "--env", "short_corridor", "--estimator", "reinforce"], "pass --horizon T"),
-    (["frob"], "invalid choice: 'frob'"),
-    ([], "required"),
-    (["go"], "required: {gtp}"),
-    (["plan", "--workers", "0"], "--workers"),
-    (["plan", "--profile", "huge"], "invalid choice: 'huge'"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["exact", "--env", "nope"], "unknown MDP 'nope'; known: short_corridor"),
+        (["exact"], "required: --env"),
+        (["exact", "--env", "garnet", "--set", "n_states=0"], "n_states >= 1"),
+        (["exact", "--env", "garnet", "--set", "gamma=2"], "gamma must be in (0, 1]"),
+        (["exact", "--env", "garnet", "--set", "branching=50"], "branching must be in"),
+        (["exact", "--env", "garnet", "--set", "n_states=100000"], "--env garnet"),  # no memory for P
+        (["exact", "--env", "short_corridor", "--theta", "1", "-1e3"], "never ends an episode"),
+        (["exact", "--env", "lqr", "--theta", "1e200", "0", "0", "0", "0", "0"], "J overflows"),
+        (["exact", "--env", "lqr", "--set", "sigma=-1"], "sigma >= 0"),
+        (["exact", "--env", "lqr", "--set", "horizon=null"], "needs an integer, got None"),
+        (["estimate", "--env", "lqr", "--estimator", "nope"], "unknown estimator 'nope'"),
+        (["estimate", "--env", "lqr", "--estimator", "reinforce", "--episodes", "0"], "integer >= 1"),
+        (["estimate", "--env", "lqr", "--estimator", "reinforce", "--set", "sigma=0"], "sigma must be > 0"),
+        (["estimate", "--env", "short_corridor", "--estimator", "reinforce"], "pass --horizon T"),
+        (["frob"], "invalid choice: 'frob'"),
+        ([], "required"),
+        (["go"], "required: {gtp}"),
+        (["plan", "--workers", "0"], "--workers"),
+        (["plan", "--profile", "huge"], "invalid choice: 'huge'"),
+    ],
+)
 def test_bad_arguments_are_one_line(argv, words, capsys):
     code, _, err = run_cli(argv, capsys)
     line = assert_clean(code, err, expect_error=True)
@@ -173,7 +177,8 @@ def test_exact_on_the_lqr_is_its_own_j_gradient_and_natural_gradient(capsys):
     assert result["grad_J"] == pytest.approx(task.grad(theta).tolist(), rel=1e-10)
     fisher = lqr_fisher(task, theta)
     assert (fisher @ torch.tensor(result["natural_gradient"], dtype=torch.float64)).tolist() == pytest.approx(
-        result["grad_J"], rel=1e-8, abs=1e-8)
+        result["grad_J"], rel=1e-8, abs=1e-8
+    )
     code, out, _ = run_cli(["exact", "--env", "lqr", "--set", "sigma=0"], capsys)
     assert code == 0 and json.loads(out)["natural_gradient"] is None  # a deterministic policy has no Fisher
 
@@ -207,8 +212,13 @@ def test_validate_a_good_missing_binary_broken_or_directory_file(tmp_path, capsy
     broken.write_text("seed: 1\nx: [\n  y: }\n")
     wrong = tmp_path / "wrong.yaml"
     wrong.write_text("seed: -1\n")
-    for path, words in ((tmp_path / "missing.yaml", "file not found"), (binary, "not a UTF-8 text file"),
-                        (broken, "not valid YAML at line 3"), (tmp_path, "cannot read it"), (wrong, "wrong.yaml")):
+    for path, words in (
+        (tmp_path / "missing.yaml", "file not found"),
+        (binary, "not a UTF-8 text file"),
+        (broken, "not valid YAML at line 3"),
+        (tmp_path, "cannot read it"),
+        (wrong, "wrong.yaml"),
+    ):
         code, _, err = run_cli(["validate", str(path)], capsys)
         line = assert_clean(code, err, expect_error=True)
         assert str(path) in line and words in line, line
@@ -233,8 +243,9 @@ def _stages_without_work() -> list[str]:
 def test_plan_with_the_repository_params(capsys):
     if _stages_without_work():
         pytest.skip(f"no work() yet (converted on other branches): {', '.join(_stages_without_work())}")
-    code, out, err = run_cli(["plan", "--params", str(ROOT / "params.yaml"), "--profile", "tiny", "--workers", "2"],
-                             capsys)
+    code, out, err = run_cli(
+        ["plan", "--params", str(ROOT / "params.yaml"), "--profile", "tiny", "--workers", "2"], capsys
+    )
     assert_clean(code, err, expect_error=False)
     assert "go_eval" in out
 
@@ -279,13 +290,23 @@ def test_go_gtp_with_a_corrupt_or_missing_argument_checkpoint(agent, tmp_path, c
 
 
 # ---------------------------------------------------------------- a real process, as a user runs it
-@pytest.mark.parametrize("argv, expect_error", [
-    (["exact", "--env", "lqr"], False),
-    (["exact", "--env", "lqr", "--theta", "1", "2"], True),
-    (["go", "gtp", "--agent", "sl", "--checkpoint", "no/such/sl.pt"], True),
-])
+@pytest.mark.parametrize(
+    "argv, expect_error",
+    [
+        (["exact", "--env", "lqr"], False),
+        (["exact", "--env", "lqr", "--theta", "1", "2"], True),
+        (["go", "gtp", "--agent", "sl", "--checkpoint", "no/such/sl.pt"], True),
+    ],
+)
 def test_as_a_subprocess(argv, expect_error, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(SRC)}
-    proc = subprocess.run([sys.executable, "-m", "pglab.cli", *argv], capture_output=True, text=True, env=env,
-                          cwd=tmp_path, stdin=subprocess.DEVNULL, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pglab.cli", *argv],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        stdin=subprocess.DEVNULL,
+        timeout=300,
+    )
     assert_clean(proc.returncode, proc.stderr, expect_error=expect_error)

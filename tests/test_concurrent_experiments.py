@@ -12,14 +12,12 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
 import yaml
 from mlflow.tracking import MlflowClient
-
 from repo_copy import BIN, run, tiny_copy
 from stage_driver import load_driver
 from stage_results import read_stage_results
@@ -41,8 +39,11 @@ def stop_queue(repo: Path, env: dict) -> None:
     """Stop the queue's celery workers and anything they still run (a failed test must not leave them)."""
     run([DVC, "queue", "stop", "--kill"], repo, env, timeout=60, check=False)
     deadline = time.time() + 20
-    pids = [int(p.read_text().split()[0]) for p in (repo / ".dvc" / "tmp" / "exps").rglob("*.pid")
-            if p.read_text().strip().isdigit()]
+    pids = [
+        int(p.read_text().split()[0])
+        for p in (repo / ".dvc" / "tmp" / "exps").rglob("*.pid")
+        if p.read_text().strip().isdigit()
+    ]
     while time.time() < deadline and any(_alive(pid) for pid in pids):
         time.sleep(0.5)
     for pid in filter(_alive, pids):
@@ -109,8 +110,9 @@ def serial_metrics(directory: Path, seed: int) -> dict:
         mp.setenv("PGLAB_EXECUTOR", "serial")
         mp.setenv("MLFLOW_TRACKING_URI", f"sqlite:///{directory / 'reference.db'}")
         mp.delenv("DVC_EXP_NAME", raising=False)
-        assert module.run_stage(STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(params_file)]) == 0
+        assert (
+            module.run_stage(STAGE, module.body, description=module.__doc__, argv=["--params", str(params_file)]) == 0
+        )
     return read_stage_results(directory, STAGE)
 
 

@@ -47,18 +47,37 @@ def test_tiny_profile_overrides_merge_into_the_defaults(params_dir):
 @pytest.mark.parametrize(
     "mutate, message",
     [
-        (lambda d: d["gradient_study"].update(budgets=[4, -1]), r"gradient_study\.budgets\[1\]: must be an integer >= 1"),
-        (lambda d: d["gradient_study"].update(estimators=["reinforce", "nope"]), r"estimators\[1\]: must be one of .*reinforce_baseline"),
+        (
+            lambda d: d["gradient_study"].update(budgets=[4, -1]),
+            r"gradient_study\.budgets\[1\]: must be an integer >= 1",
+        ),
+        (
+            lambda d: d["gradient_study"].update(estimators=["reinforce", "nope"]),
+            r"estimators\[1\]: must be one of .*reinforce_baseline",
+        ),
         (lambda d: d["gradient_study"].update(repetitons=3), r"gradient_study\.repetitons: unknown key"),
         (lambda d: d.update(profile="huge"), r"profile: must be one of default, tiny, paper"),
-        (lambda d: d["gradient_study"]["envs"]["short_corridor"].update(horizon=0), r"envs\.short_corridor\.horizon: must be an integer >= 1"),
+        (
+            lambda d: d["gradient_study"]["envs"]["short_corridor"].update(horizon=0),
+            r"envs\.short_corridor\.horizon: must be an integer >= 1",
+        ),
         (lambda d: d["gradient_study"]["envs"].update(bogus={"theta": [0]}), r"envs\.bogus\.mdp: must be one of"),
-        (lambda d: d["gradient_study"]["envs"]["short_corridor"].update(colour=3), r"short_corridor\.colour: unknown key"),
+        (
+            lambda d: d["gradient_study"]["envs"]["short_corridor"].update(colour=3),
+            r"short_corridor\.colour: unknown key",
+        ),
         (lambda d: d["gradient_study"].update(repetitions="many"), r"repetitions: must be an integer"),
         (lambda d: d.pop("seed"), r"seed: missing"),
-        (lambda d: d["gradient_study"]["envs"]["short_corridor"].update(theta=[0.0]), r"short_corridor\.theta: must have 2 entries"),
-        (lambda d: d["gradient_study"]["envs"].update(g={"mdp": "garnet", "n_states": 3, "branching": 5, "theta": {"seed": 0, "scale": 1.0}}),
-         r"envs\.g: garnet: branching must be in \[1, n_states=3\]"),
+        (
+            lambda d: d["gradient_study"]["envs"]["short_corridor"].update(theta=[0.0]),
+            r"short_corridor\.theta: must have 2 entries",
+        ),
+        (
+            lambda d: d["gradient_study"]["envs"].update(
+                g={"mdp": "garnet", "n_states": 3, "branching": 5, "theta": {"seed": 0, "scale": 1.0}}
+            ),
+            r"envs\.g: garnet: branching must be in \[1, n_states=3\]",
+        ),
     ],
 )
 def test_bad_values_name_their_key(params_dir, mutate, message):

@@ -22,18 +22,18 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from stage_driver import run_driver, save_params
 
 from pglab.config import ParamsError, load_params
 from pglab.errors import UserError
 from pglab.executor.serial import SerialExecutor
 from pglab.go.models.checkpoint import load_checkpoint, load_model, payload_digest, save_checkpoint
-from pglab.go.training.positions import PositionTable, load_table, save_table
 from pglab.go.models.networks import PolicyNet, ValueNet
-from pglab.go.rules.record import GameRecord
 from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.rules.record import GameRecord
 from pglab.go.rules.sgf import read_sgf, write_sgf
+from pglab.go.training.positions import PositionTable, load_table, save_table
 from pglab.units import MISSING, RunSummary, Unit, UnitStore, fingerprint, run_units
-from stage_driver import run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -75,22 +75,35 @@ def small_table(board_size: int = 5, games: int = 4, per_game: int = 10, seed: i
     rng = np.random.default_rng(seed)
     n, points = games * per_game, board_size * board_size
     return PositionTable(
-        board_size=board_size, komi=5.5,
+        board_size=board_size,
+        komi=5.5,
         boards=rng.integers(-1, 2, (n, board_size, board_size)).astype(np.int8),
-        to_play=rng.choice([-1, 1], n).astype(np.int8), moves=rng.integers(0, points + 1, n).astype(np.int16),
-        game_id=np.repeat(np.arange(games), per_game).astype(np.int32), result=rng.choice([-1, 1], n).astype(np.int8),
-        history=rng.integers(-1, points, (n, 8)).astype(np.int16), legal=rng.random((n, points + 1)) < 0.5)
+        to_play=rng.choice([-1, 1], n).astype(np.int8),
+        moves=rng.integers(0, points + 1, n).astype(np.int16),
+        game_id=np.repeat(np.arange(games), per_game).astype(np.int32),
+        result=rng.choice([-1, 1], n).astype(np.int8),
+        history=rng.integers(-1, points, (n, 8)).astype(np.int16),
+        legal=rng.random((n, points + 1)) < 0.5,
+    )
 
 
 def same_table(a: PositionTable, b: PositionTable) -> bool:
     return (a.board_size, a.komi) == (b.board_size, b.komi) and all(
         np.array_equal(getattr(a, k), getattr(b, k)) and getattr(a, k).dtype == getattr(b, k).dtype
-        for k in ("boards", "to_play", "moves", "game_id", "result", "history", "legal"))
+        for k in ("boards", "to_play", "moves", "game_id", "result", "history", "legal")
+    )
 
 
 def a_record() -> GameRecord:
-    return GameRecord(board_size=9, komi=7.5, moves=[40, 30, 0, 81, 80, 12, 14, 81, 81], result="B+3.5",
-                      black="gnugo", white="pglab-sl", info={"seed": 7, "level": 1})
+    return GameRecord(
+        board_size=9,
+        komi=7.5,
+        moves=[40, 30, 0, 81, 80, 12, 14, 81, 81],
+        result="B+3.5",
+        black="gnugo",
+        white="pglab-sl",
+        info={"seed": 7, "level": 1},
+    )
 
 
 def write_policy(path: Path) -> Path:
@@ -194,8 +207,12 @@ def same_model(a, b) -> bool:
 def test_no_flipped_byte_of_a_checkpoint_loads_other_weights(tmp_path):
     # torch.load checks no CRC: without the stored SHA-256 most of these flips would load silently
     path = write_policy(tmp_path / "sl.pt")
-    counts = sweep(path, lambda p: (load_model(p), load_checkpoint(p)["meta"]),
-                   lambda x, y: same_model(x[0], y[0]) and x[1] == y[1], step=17)
+    counts = sweep(
+        path,
+        lambda p: (load_model(p), load_checkpoint(p)["meta"]),
+        lambda x, y: same_model(x[0], y[0]) and x[1] == y[1],
+        step=17,
+    )
     assert counts["refused"] > 0.5 * sum(counts.values())
 
 
@@ -216,7 +233,7 @@ def test_an_edited_sgf_without_its_digest_is_read_as_it_is(tmp_path):
     path = write_sgf(tmp_path / "g.sgf", a_record())
     text = path.read_bytes()
     start = text.index(b"PGSHA[")
-    edited = text[:start] + text[text.index(b"]", start) + 1:]
+    edited = text[:start] + text[text.index(b"]", start) + 1 :]
     path.write_bytes(edited.replace(b"PB[gnugo]", b"PB[someone]"))
     assert read_sgf(path).black == "someone"
     path.write_bytes(text.replace(b"PB[gnugo]", b"PB[someone]"))  # the same edit, digest kept: refused
@@ -245,8 +262,10 @@ def test_missing_keys_wrong_shapes_and_foreign_files_are_refused(tmp_path):
         "no_state_dict.pt": ({"kind": "policy", "config": dict(net.config)}, "not a pglab checkpoint"),
         "a_tensor.pt": (torch.zeros(3), "not a pglab checkpoint"),
         "wrong_shapes.pt": ({**good, "state_dict": bigger}, "do not fit a policy network"),
-        "missing_weight.pt": ({**good, "state_dict": dict(list(net.state_dict().items())[1:])},
-                              "do not fit a policy network"),
+        "missing_weight.pt": (
+            {**good, "state_dict": dict(list(net.state_dict().items())[1:])},
+            "do not fit a policy network",
+        ),
         "bad_config.pt": ({**good, "config": {"no_such_argument": 1}}, "do not fit a policy network"),
         "unknown_kind.pt": ({**good, "kind": "critic"}, "unknown model kind 'critic'"),
     }
@@ -267,8 +286,10 @@ def test_missing_keys_wrong_shapes_and_foreign_files_are_refused(tmp_path):
 
 def test_a_checkpoint_written_before_the_digest_still_loads(tmp_path):
     net = PolicyNet(board_size=5, filters=4, layers=2)
-    path = _save_raw(tmp_path / "old.pt", {"kind": "policy", "config": dict(net.config),
-                                           "state_dict": net.state_dict(), "meta": {"stage": "old"}})
+    path = _save_raw(
+        tmp_path / "old.pt",
+        {"kind": "policy", "config": dict(net.config), "state_dict": net.state_dict(), "meta": {"stage": "old"}},
+    )
     assert same_model(load_model(path), net) and "sha256" not in load_checkpoint(path)
 
 
@@ -376,8 +397,9 @@ def test_go_sl_with_a_damaged_rollout_checkpoint_exits_1_with_one_line(tmp_path,
 def test_go_sl_without_the_rollout_checkpoint_exits_1_with_one_line(tmp_path, capfd):
     directory = stage_dir(tmp_path)
     code = run_driver("go_sl", directory)
-    assert_one_error_line(code, capfd.readouterr().err, "go_sl",
-                          directory / "data" / "go" / "rollout" / "rollout_policy.pt")
+    assert_one_error_line(
+        code, capfd.readouterr().err, "go_sl", directory / "data" / "go" / "rollout" / "rollout_policy.pt"
+    )
 
 
 def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, capfd):
@@ -387,8 +409,13 @@ def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, cap
     params["go_expert_data"].update(board_size=5, komi=5.5)
     params["go_eval"].update(
         checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
-        policies=["random", "sl"], lambdas=[1.0], gnugo_levels=[1], games_per_pair=1,
-        featured={"games": 1, "pairs": []}, rollout_impl="numpy")
+        policies=["random", "sl"],
+        lambdas=[1.0],
+        gnugo_levels=[1],
+        games_per_pair=1,
+        featured={"games": 1, "pairs": []},
+        rollout_impl="numpy",
+    )
     params["go_eval"]["mcts"].update(simulations=2, batch_size=2, max_seconds=0.0)
     save_params(tmp_path, params)
     for name, write in (("sl", write_policy), ("rl", write_policy), ("value", write_value), ("rollout", write_rollout)):
@@ -401,13 +428,17 @@ def test_go_eval_with_a_truncated_checkpoint_exits_1_with_one_line(tmp_path, cap
 def test_a_table_of_another_layout_is_refused_naming_what_is_wrong(tmp_path):
     # a readable .npz that save_table did not write: wrong shapes, a member missing, values out of range
     table = small_table()
-    arrays = {name: getattr(table, name) for name in ("board_size", "komi", "boards", "to_play", "moves", "game_id",
-                                                       "result", "history", "legal")}
-    cases = {"scalar_moves": ({"moves": np.int16(3)}, "moves has 0 dimensions"),
-             "short_legal": ({"legal": table.legal[:, :5]}, "legal has shape (40, 5), expected (40, 26)"),
-             "huge_board": ({"board_size": 99}, "board size 99"),
-             "off_board_move": ({"moves": table.moves + 100}, "moves out of range"),
-             "no_komi": ({"komi": None}, "komi is not a file in the archive")}
+    arrays = {
+        name: getattr(table, name)
+        for name in ("board_size", "komi", "boards", "to_play", "moves", "game_id", "result", "history", "legal")
+    }
+    cases = {
+        "scalar_moves": ({"moves": np.int16(3)}, "moves has 0 dimensions"),
+        "short_legal": ({"legal": table.legal[:, :5]}, "legal has shape (40, 5), expected (40, 26)"),
+        "huge_board": ({"board_size": 99}, "board size 99"),
+        "off_board_move": ({"moves": table.moves + 100}, "moves out of range"),
+        "no_komi": ({"komi": None}, "komi is not a file in the archive"),
+    }
     for name, (override, words) in cases.items():
         content = {k: v for k, v in {**arrays, **override}.items() if v is not None}
         path = tmp_path / f"{name}.npz"

@@ -17,14 +17,19 @@ import yaml
 
 from pglab.report.claims import claims_json, claims_metric_view
 from pglab.tracking.dvc_outputs import (
-    METRIC_TABLES, count_metrics, metric_name, metric_view, metrics_path, results_path, stage_metric_view,
+    METRIC_TABLES,
+    count_metrics,
+    metric_name,
+    metric_view,
+    metrics_path,
+    results_path,
+    stage_metric_view,
     write_stage_metrics,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
 DVC = Path(sys.executable).parent / "dvc"
-STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value",
-          "go_eval"]
+STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
 MAX_METRICS_PER_STAGE = 40
 NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -73,7 +78,9 @@ HEADLINE = {
 def test_the_metric_view_keeps_the_numbers_with_their_ci_and_only_the_declared_tables():
     view = metric_view(HEADLINE, tables=["elo"])
     assert view == {
-        "ratio": 2.5, "ratio_lo": 1.5, "ratio_hi": 3.5,  # an interval's counts (n, budget) stay in results
+        "ratio": 2.5,
+        "ratio_lo": 1.5,
+        "ratio_hi": 3.5,  # an interval's counts (n, budget) stay in results
         "games": 138,
         "elo": {"mcts_lambda_0_5": -439.5, "gnugo_l1": 0.0},  # a declared table: point estimates only
         "baseline_alpha_theta_2_-9_alpha_w_2_-6": -12.3,
@@ -164,8 +171,12 @@ def dvc_repo(path: Path, views: dict[str, dict]) -> Path:
     stage = {"cmd": "true", "metrics": [{f"metrics/{name}.json": {"cache": False}} for name in views]}
     (path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"views": stage}}))
     env = {"DVC_NO_ANALYTICS": "1", "PATH": f"{DVC.parent}:/usr/bin:/bin", "HOME": str(path)}
-    for cmd in (["git", "init", "-q"], [str(DVC), "init", "-q"], ["git", "add", "-A"],
-                ["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "views"]):
+    for cmd in (
+        ["git", "init", "-q"],
+        [str(DVC), "init", "-q"],
+        ["git", "add", "-A"],
+        ["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "views"],
+    ):
         subprocess.run(cmd, cwd=path, env=env, check=True, capture_output=True)
     return path
 
@@ -198,8 +209,11 @@ def test_dvc_metrics_show_and_diff_of_the_tracked_views_are_readable(tmp_path):
 
 def dvc_yaml_plots() -> list[tuple[str, str, dict]]:
     stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-    return [(stage, next(iter(entry)), next(iter(entry.values())))
-            for stage, spec in stages.items() for entry in spec.get("plots", [])]
+    return [
+        (stage, next(iter(entry)), next(iter(entry.values())))
+        for stage, spec in stages.items()
+        for entry in spec.get("plots", [])
+    ]
 
 
 def template_fields(template: dict) -> set[str]:

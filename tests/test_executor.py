@@ -69,6 +69,7 @@ def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
     with pytest.raises(ExecutorError, match="no unit finished within 2 s"):
         list(ex.run([Call("sleep/a", time.sleep, (60.0,)), Call("sleep/b", time.sleep, (60.0,))]))
     ex.close()
+
     # the sleeping workers were stopped, not waited for: none of them is left (a zombie, stopped but
     # not yet reaped by the pool's cleanup, has no command line: it counts as stopped)
     def command(proc) -> str:
@@ -104,8 +105,7 @@ def test_a_ray_worker_killed_mid_unit_is_retried_and_the_results_are_identical(r
     ex = _ray_executor(ray_local)
     calls = [Call(f"probe/{i}", pid_then_wait, (i, str(tmp_path), 1.5)) for i in range(4)]
     killed = {}
-    killer = threading.Thread(target=lambda: killed.update(pid=_kill_when_pid_written(tmp_path / "2.pid")),
-                              daemon=True)
+    killer = threading.Thread(target=lambda: killed.update(pid=_kill_when_pid_written(tmp_path / "2.pid")), daemon=True)
     killer.start()
     out = {k: r for k, r, _ in ex.run(calls)}
     killer.join(timeout=60)
@@ -146,8 +146,7 @@ def test_run_units_stores_results_and_a_rerun_computes_nothing(tmp_path):
     assert (first.computed, first.resumed) == (5, 0)
     second = RunSummary()
     seen = []
-    again = run_units(units, _NoExecutor, store, on_result=lambda u, r, resumed: seen.append(resumed),
-                      summary=second)
+    again = run_units(units, _NoExecutor, store, on_result=lambda u, r, resumed: seen.append(resumed), summary=second)
     assert again == out and (second.computed, second.resumed) == (0, 5) and all(seen)
 
 
@@ -210,8 +209,11 @@ LOOPBACK = {"127.0.0.1", "::ffff:127.0.0.1", "::1"}
 def test_the_local_ray_instance_listens_on_loopback_only(ray_local):
     import psutil
 
-    ray_pids = {p.pid for p in psutil.process_iter(["cmdline"])
-                if any(("ray" in part or "gcs_server" in part) for part in (p.info["cmdline"] or []))}
+    ray_pids = {
+        p.pid
+        for p in psutil.process_iter(["cmdline"])
+        if any(("ray" in part or "gcs_server" in part) for part in (p.info["cmdline"] or []))
+    }
     listening = [c for c in psutil.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN and c.pid in ray_pids]
     assert listening, "found no Ray listening socket to check"
     assert {c.laddr.ip for c in listening} <= LOOPBACK
@@ -255,8 +257,9 @@ def test_work_lands_on_both_nodes_of_a_two_node_cluster(tmp_path):
 
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
     env.pop("RAY_ADDRESS", None)
-    done = subprocess.run([sys.executable, "-c", CLUSTER_SCRIPT], capture_output=True, text=True, env=env,
-                          cwd=tmp_path, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-c", CLUSTER_SCRIPT], capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     report = json.loads(done.stdout.strip().splitlines()[-1])
     assert report["cluster_nodes"] == 2 and report["workers"] == 2

@@ -114,9 +114,7 @@ def test_kohl_stone_hand_computed_example():
     J = lambda th: 2 * th[:, 0] - th[:, 1] - 4 * (th[:, 2] - 1) ** 2  # noqa: E731
     theta = torch.ones(3, dtype=torch.float64)
     eps = torch.tensor([0.1, 0.2, 0.5], dtype=torch.float64)
-    signs = torch.tensor(
-        [[1, 0, 1], [-1, 1, 0], [0, -1, -1], [1, -1, 0], [-1, 0, 1], [0, 1, -1]], dtype=torch.float64
-    )
+    signs = torch.tensor([[1, 0, 1], [-1, 1, 0], [0, -1, -1], [1, -1, 0], [-1, 0, 1], [0, 1, -1]], dtype=torch.float64)
     est = fd_kohl_stone(J, theta, eps, signs=signs)
     ex = est.extras
     assert torch.allclose(ex["scores"], torch.tensor([0.2, 0.6, 0.2, 1.4, -0.2, -0.2], dtype=torch.float64))

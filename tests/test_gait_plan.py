@@ -16,8 +16,14 @@ SECTION = {
     "seeds": 2,
     "evaluations": 32,
     "threads": 0,
-    "search": {"eta": 2.0, "n_policies": 15, "repeats": 1, "epsilon_scale": 0.5, "monitor_repeats": 0,
-               "final_repeats": 2},
+    "search": {
+        "eta": 2.0,
+        "n_policies": 15,
+        "repeats": 1,
+        "epsilon_scale": 0.5,
+        "monitor_repeats": 0,
+        "final_repeats": 2,
+    },
     "evaluation": {"duration": 0.6, "settle": 0.3, "ramp": 0.1},
     "filmstrip": {"frames": 1, "width": 64, "height": 48},
 }
@@ -25,11 +31,19 @@ SECTION = {
 
 def test_plan_is_methods_by_seeds_with_readable_keys():
     units = plan(SECTION, seed=7)
-    assert [u.key for u in units] == ["search/kohl_stone/s7", "search/kohl_stone/s8",
-                                      "search/hill_climb/s7", "search/hill_climb/s8"]
+    assert [u.key for u in units] == [
+        "search/kohl_stone/s7",
+        "search/kohl_stone/s8",
+        "search/hill_climb/s7",
+        "search/hill_climb/s8",
+    ]
     assert {kind_of(u.key) for u in units} == {"search"}
-    assert [(u.meta["method"], u.meta["seed"]) for u in units] == [("kohl_stone", 7), ("kohl_stone", 8),
-                                                                   ("hill_climb", 7), ("hill_climb", 8)]
+    assert [(u.meta["method"], u.meta["seed"]) for u in units] == [
+        ("kohl_stone", 7),
+        ("kohl_stone", 8),
+        ("hill_climb", 7),
+        ("hill_climb", 8),
+    ]
     assert all(u.fn is search_unit and u.args[2] == 32 for u in units)
 
 

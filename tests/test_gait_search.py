@@ -35,8 +35,18 @@ def test_budget_is_respected_and_records_are_complete(method):
     assert result["iterations"] == 2
     assert result["evaluations"] == 2 * cfg.cost(method) <= budget
     rec = result["records"][-1]
-    for key in ("iteration", "evaluations", "speed_mean", "speed_max", "falls", "fall_rate", "step_norm", "theta",
-                "speed_theta", "fall_rate_theta"):
+    for key in (
+        "iteration",
+        "evaluations",
+        "speed_mean",
+        "speed_max",
+        "falls",
+        "fall_rate",
+        "step_norm",
+        "theta",
+        "speed_theta",
+        "fall_rate_theta",
+    ):
         assert key in rec
     assert len(rec["theta"]) == 12
     assert 0.0 <= result["fall_rate"] <= 1.0
@@ -87,8 +97,9 @@ def test_a_given_evaluator_is_used_and_must_match_eval_config():
     try:
         cfg = SearchConfig()
         budget = cfg.cost("kohl_stone")
-        assert run_method("kohl_stone", 2, budget, cfg, TINY, evaluator=evaluator) == \
-            run_method("kohl_stone", 2, budget, cfg, TINY, n_threads=2)
+        assert run_method("kohl_stone", 2, budget, cfg, TINY, evaluator=evaluator) == run_method(
+            "kohl_stone", 2, budget, cfg, TINY, n_threads=2
+        )
         with pytest.raises(ValueError, match="another EvalConfig"):
             run_method("kohl_stone", 2, budget, cfg, SHORT, evaluator=evaluator)
     finally:

@@ -1,7 +1,6 @@
 """Stage `gait` end to end on a tiny budget: metrics, resume after a kill, the same metrics on every backend,
 params checked before any simulation."""
 
-import json
 import os
 import signal
 import subprocess
@@ -11,10 +10,10 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from pglab.config import ParamsError, load_params
 from stage_driver import run_driver, save_params
 from stage_results import read_stage_results, results_file
+
+from pglab.config import ParamsError, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "experiments" / "gait.py"
@@ -24,8 +23,14 @@ GAIT = {
     "seeds": 2,
     "evaluations": 60,  # kohl_stone: 4 iterations of 15; hill_climb: 3 of 16
     "threads": 0,
-    "search": {"eta": 2.0, "n_policies": 15, "repeats": 1, "epsilon_scale": 1.0, "monitor_repeats": 0,
-               "final_repeats": 8},
+    "search": {
+        "eta": 2.0,
+        "n_policies": 15,
+        "repeats": 1,
+        "epsilon_scale": 1.0,
+        "monitor_repeats": 0,
+        "final_repeats": 8,
+    },
     "evaluation": {"duration": 1.0, "settle": 0.4, "ramp": 0.2},
     "filmstrip": {"frames": 2, "width": 96, "height": 72},
 }
@@ -51,10 +56,20 @@ def run_in_process(directory: Path, **executor_env: str) -> int:
 
 def driver(directory: Path) -> subprocess.Popen:
     # serial: a SIGKILL of the driver then leaves no pool worker behind
-    env = {**os.environ, "MLFLOW_TRACKING_URI": f"sqlite:///{directory / 'mlflow.db'}", "MPLBACKEND": "Agg",
-           "PGLAB_EXECUTOR": "serial"}
-    return subprocess.Popen([sys.executable, str(DRIVER), "--params", str(directory / "params.yaml")], cwd=ROOT,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    env = {
+        **os.environ,
+        "MLFLOW_TRACKING_URI": f"sqlite:///{directory / 'mlflow.db'}",
+        "MPLBACKEND": "Agg",
+        "PGLAB_EXECUTOR": "serial",
+    }
+    return subprocess.Popen(
+        [sys.executable, str(DRIVER), "--params", str(directory / "params.yaml")],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +87,14 @@ def metrics(d: Path) -> dict:
 def test_stage_writes_metrics_series_and_filmstrip(uninterrupted):
     m = metrics(uninterrupted)
     head = m["headline"]
-    for key in ("start_speed_mm_s", "learned_speed_mm_s", "evaluations", "improvement_ratio",
-                "paper_improvement_ratio", "fall_rate"):
+    for key in (
+        "start_speed_mm_s",
+        "learned_speed_mm_s",
+        "evaluations",
+        "improvement_ratio",
+        "paper_improvement_ratio",
+        "fall_rate",
+    ):
         assert key in head
     assert set(head["learned_speed_mm_s"]) == {"kohl_stone", "hill_climb"}
     assert head["evaluations"] == 60 and head["paper_improvement_ratio"] == pytest.approx(291 / 150, abs=1e-3)
@@ -131,8 +152,9 @@ def test_kill_then_rerun_gives_exactly_the_uninterrupted_metrics(uninterrupted, 
     assert resumed["headline"] == full["headline"]
     assert resumed["results"] == full["results"]
     for name in ("curves", "params"):
-        assert (tmp_path / "plots" / "gait" / f"{name}.csv").read_text() == \
-            (uninterrupted / "plots" / "gait" / f"{name}.csv").read_text()
+        assert (tmp_path / "plots" / "gait" / f"{name}.csv").read_text() == (
+            uninterrupted / "plots" / "gait" / f"{name}.csv"
+        ).read_text()
 
     from mlflow.tracking import MlflowClient
 
@@ -168,5 +190,8 @@ def test_driver_rejects_bad_params_before_any_simulation(tmp_path, capsys):
     assert not (tmp_path / "mlflow.db").exists()  # failed before the tracker opened a run
 
 
-SMALLER = {"evaluations": 32,  # kohl_stone: 2 iterations of 15; hill_climb: 2 of 16
-           "search": {**GAIT["search"], "final_repeats": 4}, "filmstrip": {"frames": 1, "width": 64, "height": 48}}
+SMALLER = {
+    "evaluations": 32,  # kohl_stone: 2 iterations of 15; hill_climb: 2 of 16
+    "search": {**GAIT["search"], "final_repeats": 4},
+    "filmstrip": {"frames": 1, "width": 64, "height": 48},
+}

@@ -1,15 +1,30 @@
 """Coordinates GTP <-> action <-> SGF point, ASCII boards and area scoring."""
+
 import numpy as np
 import pytest
 
-from pglab.go.rules.board import (BLACK, WHITE, action_to_gtp, action_to_point, area_score, board_from_ascii,
-                            board_from_state, board_to_ascii, gtp_to_action, make_game, parse_result,
-                            point_to_action, result_string, state_from_moves, to_play)
+from pglab.go.rules.board import (
+    BLACK,
+    WHITE,
+    action_to_gtp,
+    action_to_point,
+    area_score,
+    board_from_ascii,
+    board_from_state,
+    board_to_ascii,
+    gtp_to_action,
+    make_game,
+    parse_result,
+    point_to_action,
+    result_string,
+    state_from_moves,
+    to_play,
+)
 
 
 def test_gtp_coordinates_skip_i_and_round_trip():
     assert action_to_gtp(0, 9) == "A1"
-    assert action_to_gtp(8, 9) == "J1"          # no 'I' column
+    assert action_to_gtp(8, 9) == "J1"  # no 'I' column
     assert action_to_gtp(9 * 8 + 4, 9) == "E9"
     assert action_to_gtp(81, 9) == "pass"
     assert gtp_to_action("j9", 9) == 80

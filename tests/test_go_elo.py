@@ -56,8 +56,9 @@ def test_bootstrap_intervals_contain_the_point_and_shrink_with_more_games():
     rng = np.random.default_rng(1)
 
     def games(n):
-        return [(0, 1, float(rng.random() < 0.7)) for _ in range(n)] + [(1, 2, float(rng.random() < 0.6))
-                                                                      for _ in range(n)]
+        return [(0, 1, float(rng.random() < 0.7)) for _ in range(n)] + [
+            (1, 2, float(rng.random() < 0.6)) for _ in range(n)
+        ]
 
     small = bootstrap_elo(games(20), 3, anchor=2, n_boot=300, seed=0)
     large = bootstrap_elo(games(320), 3, anchor=2, n_boot=300, seed=0)

@@ -10,25 +10,28 @@ import numpy as np
 import pytest
 import torch
 import yaml
-
-from pglab.config import ParamsError, load_params
-from pglab.go.models.checkpoint import save_checkpoint
-from pglab.go.play.gtp_client import gnugo_available
-from pglab.go.models.networks import PolicyNet, ValueNet
-from pglab.go.models.rollout_numpy import RolloutPolicy
 from stage_driver import metrics as stage_metrics
 from stage_driver import run_driver as run_stage_driver
 from stage_driver import save_params
 
+from pglab.config import ParamsError, load_params
+from pglab.go.models.checkpoint import save_checkpoint
+from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.play.gtp_client import gnugo_available
+
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not gnugo_available(), reason="GNU Go is not installed")
+
 
 def tiny_section() -> dict:
     """The tiny profile's go_eval section, with the test's checkpoints and numpy rollouts."""
     section = load_params(ROOT / "params.yaml", profile="tiny")["go_eval"]
     section = json.loads(json.dumps(section))
-    section.update(checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
-                   rollout_impl="numpy")
+    section.update(
+        checkpoints={"sl": "ck/sl.pt", "rollout": "ck/rollout.pt", "rl": "ck/rl.pt", "value": "ck/value.pt"},
+        rollout_impl="numpy",
+    )
     section["elo"].update(anchor_rating=100.0, bootstrap=50)
     return section
 
@@ -36,8 +39,16 @@ def tiny_section() -> dict:
 EVAL = tiny_section()
 NAMES = ["random", "sl", "mcts_lambda_0", "mcts_lambda_0.5", "mcts_lambda_1", "gnugo_l1", "gnugo_l5"]
 FEATURED = {frozenset(p) for p in EVAL["featured"]["pairs"]}
-HEADLINE_KEYS = ("mcts_winrate_vs_gnugo_level1", "mcts_winrate_vs_gnugo_level5", "search_gain_over_sl",
-                 "lambda_table", "elo", "mcts_lambda_0_elo", "mcts_lambda_0.5_elo", "mcts_lambda_1_elo")
+HEADLINE_KEYS = (
+    "mcts_winrate_vs_gnugo_level1",
+    "mcts_winrate_vs_gnugo_level5",
+    "search_gain_over_sl",
+    "lambda_table",
+    "elo",
+    "mcts_lambda_0_elo",
+    "mcts_lambda_0.5_elo",
+    "mcts_lambda_1_elo",
+)
 
 
 def write_params(directory: Path, section=None) -> Path:
@@ -46,8 +57,6 @@ def write_params(directory: Path, section=None) -> Path:
     params["go_eval"] = section or EVAL
     params["go_expert_data"].update(board_size=7, komi=5.5)  # the board and komi of the networks
     return save_params(directory, params)
-
-
 
 
 def run_driver(directory: Path) -> int:
@@ -79,7 +88,7 @@ def test_the_tiny_profile_has_the_headline_entrants():
     assert EVAL["lambdas"] == [0.0, 0.5, 1.0] and "sl" in EVAL["policies"] and EVAL["gnugo_levels"] == [1, 5]
     from pglab.config.go_eval_schema import entrant_names
 
-    assert NAMES == entrant_names(EVAL)
+    assert entrant_names(EVAL) == NAMES
 
 
 def test_stage_writes_every_headline_key(stage):
@@ -92,11 +101,16 @@ def test_stage_writes_every_headline_key(stage):
     gain = head["search_gain_over_sl"]
     assert gain["games"] == gain["games_search"] + gain["games_policy"] == 2 * games
     assert -1.0 <= gain["lo"] <= gain["value"] <= gain["hi"] <= 1.0
-    assert gain["value"] == pytest.approx(head["mcts_winrate_vs_gnugo_level1"]["value"]
-                                          - head["lambda_table"]["rows"]["sl"]["winrate"]["value"])
+    assert gain["value"] == pytest.approx(
+        head["mcts_winrate_vs_gnugo_level1"]["value"] - head["lambda_table"]["rows"]["sl"]["winrate"]["value"]
+    )
     table = head["lambda_table"]
     assert {n: r["alphago"] for n, r in table["rows"].items()} == {
-        "mcts_lambda_0": "vp", "mcts_lambda_0.5": "rvp", "mcts_lambda_1": "rp", "sl": "p"}
+        "mcts_lambda_0": "vp",
+        "mcts_lambda_0.5": "rvp",
+        "mcts_lambda_1": "rp",
+        "sl": "p",
+    }
     assert table["alphago_order"] == ["mcts_lambda_0.5", "mcts_lambda_1", "mcts_lambda_0", "sl"]
     assert table["rows"]["mcts_lambda_0.5"]["winrate"] == head["mcts_winrate_vs_gnugo_level1"]
     assert table["rows"]["mcts_lambda_0"]["winrate"]["games"] == EVAL["games_per_pair"]  # not featured in tiny
@@ -216,16 +230,28 @@ def test_fast_rollouts_plug_in_through_playout_many(tmp_path, monkeypatch):
             calls.append(("playout", len(states)))
             return np.ones(len(states))  # Black wins every playout
 
-    monkeypatch.setitem(sys.modules, "pglab.go.models.rollout_compiled", types.SimpleNamespace(FastRollout=FakeFastRollout))
+    monkeypatch.setitem(
+        sys.modules, "pglab.go.models.rollout_compiled", types.SimpleNamespace(FastRollout=FakeFastRollout)
+    )
     torch.manual_seed(0)
-    ck = {"sl": save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2)),
-          "rollout": save_checkpoint(tmp_path / "ro.pt", RolloutPolicy())}
-    setup = Setup(entrants={"mcts_lambda_1": {"kind": "mcts", "lam": 1.0, "prior": "sl"}, "random": {"kind": "random"}},
-                  checkpoints={k: str(v) for k, v in ck.items()}, board_size=5, komi=0.5,
-                  mcts={"simulations": 4, "batch_size": 4}, rollout_impl="fast")
+    ck = {
+        "sl": save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2)),
+        "rollout": save_checkpoint(tmp_path / "ro.pt", RolloutPolicy()),
+    }
+    setup = Setup(
+        entrants={"mcts_lambda_1": {"kind": "mcts", "lam": 1.0, "prior": "sl"}, "random": {"kind": "random"}},
+        checkpoints={k: str(v) for k, v in ck.items()},
+        board_size=5,
+        komi=0.5,
+        mcts={"simulations": 4, "batch_size": 4},
+        rollout_impl="fast",
+    )
     with SerialExecutor() as executor:
-        records = list(run_units(plan_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0)), executor,
-                                 store=None).values())
+        records = list(
+            run_units(
+                plan_games(setup, schedule(["mcts_lambda_1", "random"], 1, seed=0)), executor, store=None
+            ).values()
+        )
     assert records[0].result
     assert calls[0] == ("load", "ro.pt", 0.5) and any(c[0] == "playout" for c in calls)
 
@@ -238,9 +264,12 @@ def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_p
 
     torch.manual_seed(0)
     path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
-    setup = Setup(entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"},
-                            "gnugo_l1": {"kind": "gnugo", "level": 1}},
-                  checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
+    setup = Setup(
+        entrants={"sl": {"kind": "sl"}, "random": {"kind": "random"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
+        checkpoints={"sl": str(path)},
+        board_size=5,
+        komi=0.5,
+    )
     jobs = schedule(["sl", "random", "gnugo_l1"], 1, seed=0)
 
     def prints():
@@ -281,7 +310,7 @@ def test_schedule_every_pair_featured_counts_alternating_colours_and_distinct_se
     seeds = [j.seed for j in jobs] + [j.seed + 1 for j in jobs]  # Black's and White's seeds
     assert len(set(seeds)) == len(seeds)
     # more featured games leave the round robin's games (and their seeds) as they were
-    assert schedule(names, 2, seed=7, featured_games=8, featured_pairs=featured)[:len(jobs) - 8] == jobs[:-8]
+    assert schedule(names, 2, seed=7, featured_games=8, featured_pairs=featured)[: len(jobs) - 8] == jobs[:-8]
 
 
 def test_games_of_one_colour_differ_with_distinct_seeds_and_repeat_with_one(tmp_path):
@@ -290,8 +319,12 @@ def test_games_of_one_colour_differ_with_distinct_seeds_and_repeat_with_one(tmp_
 
     torch.manual_seed(0)
     path = save_checkpoint(tmp_path / "sl.pt", PolicyNet(board_size=5, filters=4, layers=2))
-    setup = Setup(entrants={"sl": {"kind": "sl"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
-                  checkpoints={"sl": str(path)}, board_size=5, komi=0.5)
+    setup = Setup(
+        entrants={"sl": {"kind": "sl"}, "gnugo_l1": {"kind": "gnugo", "level": 1}},
+        checkpoints={"sl": str(path)},
+        board_size=5,
+        komi=0.5,
+    )
     from pglab.go.play.tournament import schedule
 
     jobs = schedule(["sl", "gnugo_l1"], 4, seed=3)
@@ -317,8 +350,12 @@ def test_gnugo_against_gnugo_differs_game_to_game_through_its_seed():
     # Neither player samples: only GNU Go's per-game set_random_seed makes games of one colour differ.
     from pglab.go.play.tournament import Setup, play_tournament_game, schedule
 
-    setup = Setup(entrants={"gnugo_l1": {"kind": "gnugo", "level": 1}, "gnugo_l5": {"kind": "gnugo", "level": 5}},
-                  checkpoints={}, board_size=7, komi=5.5)
+    setup = Setup(
+        entrants={"gnugo_l1": {"kind": "gnugo", "level": 1}, "gnugo_l5": {"kind": "gnugo", "level": 5}},
+        checkpoints={},
+        board_size=7,
+        komi=5.5,
+    )
     jobs = schedule(["gnugo_l1", "gnugo_l5"], 6, seed=0)
     black_l1 = [tuple(play_tournament_game(setup, j).moves) for j in jobs if j.black == "gnugo_l1"]
     assert len(black_l1) == 3 and len(set(black_l1)) > 1

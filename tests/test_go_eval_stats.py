@@ -8,10 +8,13 @@ from pglab.go.play.match import wilson_interval
 from pglab.go.play.tournament_reduce import newcombe_interval
 
 
-@pytest.mark.parametrize("w1, n1, w2, n2, lo, hi", [
-    (56, 70, 48, 80, 0.0524, 0.3339),   # Newcombe 1998, Table II (a), method 10
-    (9, 10, 3, 10, 0.1705, 0.8090),     # (b)
-])
+@pytest.mark.parametrize(
+    "w1, n1, w2, n2, lo, hi",
+    [
+        (56, 70, 48, 80, 0.0524, 0.3339),  # Newcombe 1998, Table II (a), method 10
+        (9, 10, 3, 10, 0.1705, 0.8090),  # (b)
+    ],
+)
 def test_newcombe_published_values(w1, n1, w2, n2, lo, hi):
     got = newcombe_interval(w1, n1, w2, n2)
     assert got == pytest.approx((lo, hi), abs=6e-5)
@@ -24,7 +27,7 @@ def test_built_from_the_two_wilson_intervals():
     lo, hi = newcombe_interval(7, 24, 3, 24)
     assert lo == pytest.approx(d - np.hypot(7 / 24 - l1, u2 - 3 / 24))
     assert hi == pytest.approx(d + np.hypot(u1 - 7 / 24, 3 / 24 - l2))
-    assert -1.0 <= newcombe_interval(0, 5, 5, 5)[0] and newcombe_interval(5, 5, 0, 5)[1] <= 1.0
+    assert newcombe_interval(0, 5, 5, 5)[0] >= -1.0 and newcombe_interval(5, 5, 0, 5)[1] <= 1.0
     lo, hi = newcombe_interval(0, 24, 0, 24)  # 0/n both: a non-degenerate interval around 0
     assert lo < 0.0 < hi
     assert all(np.isnan(newcombe_interval(1, 0, 1, 4)))

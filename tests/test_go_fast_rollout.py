@@ -1,14 +1,15 @@
 """The compiled board and p_pi playouts against pyspiel's Go and the numpy RolloutPolicy."""
+
 import numpy as np
 import pytest
 import torch
 
+from pglab.go.models.rollout_compiled import FastRollout
+from pglab.go.models.rollout_numpy import RolloutPolicy
 from pglab.go.play.agents import legal_mask
+from pglab.go.play.measure import sample_states
 from pglab.go.rules.board import area_score, board_from_state, make_game, to_play
 from pglab.go.rules.fast_board import FastBoard
-from pglab.go.models.rollout_compiled import FastRollout
-from pglab.go.play.measure import sample_states
-from pglab.go.models.rollout_numpy import RolloutPolicy
 
 
 def random_policy(seed: int = 0) -> RolloutPolicy:

@@ -1,10 +1,11 @@
 """Input planes on hand-made ASCII positions, checked against hand-counted numbers,
 and the tactical arrays against brute force through OpenSpiel."""
+
 import numpy as np
 import pytest
 
-from pglab.go.rules.board import BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game, to_play
 from pglab.go.models.features import encode, encode_batch, num_planes, plane_names, tactics
+from pglab.go.rules.board import BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game, to_play
 
 POSITION = """
     .X.O.
@@ -33,8 +34,8 @@ def test_hand_counted_liberties_captures_self_atari():
     x = encode(board, BLACK)
     # White B4 is surrounded by A4, B5, B3: one liberty (C4)
     assert at(plane(x, "liberties_1"), "B4") == 1
-    assert at(plane(x, "liberties_2"), "B5") == 1          # B5: A5, C5
-    assert at(plane(x, "liberties_4+"), "D5") == 1         # D5-D4: C5, E5, C4, E4, D3
+    assert at(plane(x, "liberties_2"), "B5") == 1  # B5: A5, C5
+    assert at(plane(x, "liberties_4+"), "D5") == 1  # D5-D4: C5, E5, C4, E4, D3
     # Black C4 captures B4 (one stone) and then has 2 liberties (C5, B4)
     assert at(plane(x, "capture_size_1"), "C4") == 1
     assert plane(x, "capture_size_1").sum() == 1
@@ -58,9 +59,9 @@ def test_suicide_is_not_sensible_and_eye_is_not_filled():
         ...O.
         ....X""")
     t = tactics(board, WHITE)
-    assert at(t.legal, "A5") == 0 and at(t.libs_after, "A5") == 0   # suicide for White
+    assert at(t.legal, "A5") == 0 and at(t.libs_after, "A5") == 0  # suicide for White
     x = encode(board, BLACK)
-    assert at(plane(x, "sensible"), "A5") == 0                      # Black's own eye
+    assert at(plane(x, "sensible"), "A5") == 0  # Black's own eye
     assert at(plane(x, "sensible"), "C3") == 1
     assert at(tactics(board, BLACK).eye, "A5") == 1
 
@@ -87,11 +88,11 @@ def test_atari_features():
         .....
         .....""")
     t = tactics(board, BLACK)
-    assert at(t.makes_atari, "B4") == 1          # White B5 keeps only A5
-    assert at(t.makes_atari, "A5") == 0          # ... but A5 would be a self-atari
+    assert at(t.makes_atari, "B4") == 1  # White B5 keeps only A5
+    assert at(t.makes_atari, "A5") == 0  # ... but A5 would be a self-atari
     tw = tactics(board, WHITE)
-    assert at(tw.saves_atari, "B4") == 0         # B5 has 2 liberties: not in atari
-    board[4, 0] = BLACK                          # Black A5: now White B5 is in atari
+    assert at(tw.saves_atari, "B4") == 0  # B5 has 2 liberties: not in atari
+    board[4, 0] = BLACK  # Black A5: now White B5 is in atari
     assert at(tactics(board, WHITE).saves_atari, "B4") == 1
 
 
@@ -150,7 +151,7 @@ def test_tactics_match_brute_force_on_random_positions(n):
             continue
         t = tactics(board_from_state(state, n), to_play(state))
         legal = set(state.legal_actions()) - {n * n}
-        assert legal <= set(np.flatnonzero(t.legal))                 # ko is the only difference
+        assert legal <= set(np.flatnonzero(t.legal))  # ko is the only difference
         assert len(set(np.flatnonzero(t.legal)) - legal) <= 1
         for a in legal:
             libs, captured, size = _brute_libs_after(state, a, n)
@@ -166,7 +167,7 @@ def test_colour_plane_is_appended_only_when_asked():
     plain = encode_batch(boards, colours, np.array([[12, 7], [12, 7]]))
     with_colour = encode_batch(boards, colours, np.array([[12, 7], [12, 7]]), colour=True)
     assert plain.shape[1] == num_planes(4) and with_colour.shape[1] == num_planes(4, colour=True) == num_planes(4) + 1
-    assert np.array_equal(with_colour[:, :-1], plain)                     # every other plane as before
+    assert np.array_equal(with_colour[:, :-1], plain)  # every other plane as before
     assert plane_names(4, colour=True)[-1] == "black_to_play" and plane_names(4, colour=True)[:-1] == plane_names(4)
-    assert np.all(with_colour[0, -1] == 1) and np.all(with_colour[1, -1] == 0)   # 1 where Black is to play
+    assert np.all(with_colour[0, -1] == 1) and np.all(with_colour[1, -1] == 0)  # 1 where Black is to play
     assert np.array_equal(encode_batch(boards, colours, np.array([[12, 7], [12, 7]]), colour=False), plain)

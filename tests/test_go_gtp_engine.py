@@ -1,5 +1,6 @@
 """``pglab go gtp``: the engine's GTP answers (refused commands change nothing, any input is answered),
 and GNU Go playing it through the match driver. The random fuzz test is tests/test_go_gtp_fuzz.py."""
+
 import io
 import os
 import sys
@@ -8,18 +9,28 @@ from pathlib import Path
 import pytest
 
 import pglab.go
-from pglab.go.play.agents import AGENT_KINDS, RandomAgent, SLAgent
-from pglab.go.rules.board import BLACK, WHITE
 from pglab.go.models.checkpoint import save_checkpoint
 from pglab.go.models.features import num_planes
-from pglab.go.play.gtp_client import GtpClient, gnugo_available
-from pglab.go.play.gtp_engine import (MAX_LINE_BYTES, Clock, GtpEngine, build_engine, build_parser, main,
-                                  move_budget, playable_sizes)
-from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game
-from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
 from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.play.agents import AGENT_KINDS, RandomAgent, SLAgent
+from pglab.go.play.gtp_client import GtpClient, gnugo_available
+from pglab.go.play.gtp_engine import (
+    MAX_LINE_BYTES,
+    Clock,
+    GtpEngine,
+    build_engine,
+    build_parser,
+    main,
+    move_budget,
+    playable_sizes,
+)
+from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game
+from pglab.go.rules.board import BLACK, WHITE
+from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
 
-needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
+needs_gnugo = pytest.mark.skipif(
+    not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)"
+)
 
 
 def _engine_client(args, name):
@@ -38,8 +49,15 @@ def _answers(engine, text):
 
 def _snapshot(engine):
     """Everything a GTP command may change."""
-    return (engine.position, engine.position.actions, engine.board_size, engine.komi, engine.clock,
-            dict(engine.time_left), engine.quit)
+    return (
+        engine.position,
+        engine.position.actions,
+        engine.board_size,
+        engine.komi,
+        engine.clock,
+        dict(engine.time_left),
+        engine.quit,
+    )
 
 
 class _Fixed:
@@ -54,13 +72,16 @@ class _Fixed:
 
 def test_engine_answers_gtp():
     engine = GtpEngine(_Fixed([7]), board_size=5, komi=0.5)
-    answers = _answers(engine, "protocol_version\n7 name\nboardsize 5\nplay b C3\ngenmove w\n"
-                               "play b C3\nplay w A1\nknown_command genmove\nfinal_score\n# comment\nquit\n")
+    answers = _answers(
+        engine,
+        "protocol_version\n7 name\nboardsize 5\nplay b C3\ngenmove w\n"
+        "play b C3\nplay w A1\nknown_command genmove\nfinal_score\n# comment\nquit\n",
+    )
     assert answers[:4] == ["= 2", "=7 pglab-fixed", "=", "="]
-    assert answers[4] == "= C2"                      # action 7 = row 1, column C
+    assert answers[4] == "= C2"  # action 7 = row 1, column C
     assert answers[5] == "? illegal move"
-    assert answers[6] == "="                          # white again: GTP accepts consecutive moves of a colour
-    assert answers[7] == "= true" and answers[8] == "= W+1.5"        # 1 - 2 stones, komi 0.5
+    assert answers[6] == "="  # white again: GTP accepts consecutive moves of a colour
+    assert answers[7] == "= true" and answers[8] == "= W+1.5"  # 1 - 2 stones, komi 0.5
     assert answers[9] == "=" and len(answers) == 10 and engine.quit
     assert engine.position.to_play == BLACK and len(engine.position.moves) == 3
 
@@ -69,8 +90,19 @@ def test_refused_komi_changes_nothing_and_the_engine_recovers():
     engine = GtpEngine(RandomAgent(0), board_size=5, komi=0.5)
     engine.handle("play b c3")
     before = _snapshot(engine)
-    for bad in ("komi 1e309", "komi nan", "komi -inf", "komi inf", "komi 1_0", "komi 0x10", "komi 26",
-                "komi", "komi 1 2", "komi --1", "komi 1e99999"):
+    for bad in (
+        "komi 1e309",
+        "komi nan",
+        "komi -inf",
+        "komi inf",
+        "komi 1_0",
+        "komi 0x10",
+        "komi 26",
+        "komi",
+        "komi 1 2",
+        "komi --1",
+        "komi 1e99999",
+    ):
         assert engine.handle(bad).startswith("? "), bad
         assert _snapshot(engine) == before, bad
     assert engine.komi == 0.5
@@ -87,12 +119,44 @@ def test_every_refused_command_leaves_the_engine_as_it_was():
     for line in ("play b c3", "play w d4", "time_settings 60 10 5"):
         assert engine.handle(line) == "=\n\n"
     before = _snapshot(engine)
-    bad = ["play b c3", "play b z9", "play b i3", "play b a0", "play b f1", "play x c2", "play b", "play b c2 c1",
-           "play", "genmove", "genmove x", "genmove b w", "boardsize 1", "boardsize 20", "boardsize 5.0",
-           "boardsize -5", "boardsize 99999999999999", "boardsize", "clear_board now", "undo 2", "komi nan",
-           "time_settings 1 2", "time_settings -1 0 0", "time_settings nan 1 1", "time_left b 10", "time_left b -1 0",
-           "time_left q 1 1", "final_status_list", "final_status_list maybe", "known_command", "frobnicate",
-           "12", "quit now", "showboard please", "play b c2 extra", "7 play w"]
+    bad = [
+        "play b c3",
+        "play b z9",
+        "play b i3",
+        "play b a0",
+        "play b f1",
+        "play x c2",
+        "play b",
+        "play b c2 c1",
+        "play",
+        "genmove",
+        "genmove x",
+        "genmove b w",
+        "boardsize 1",
+        "boardsize 20",
+        "boardsize 5.0",
+        "boardsize -5",
+        "boardsize 99999999999999",
+        "boardsize",
+        "clear_board now",
+        "undo 2",
+        "komi nan",
+        "time_settings 1 2",
+        "time_settings -1 0 0",
+        "time_settings nan 1 1",
+        "time_left b 10",
+        "time_left b -1 0",
+        "time_left q 1 1",
+        "final_status_list",
+        "final_status_list maybe",
+        "known_command",
+        "frobnicate",
+        "12",
+        "quit now",
+        "showboard please",
+        "play b c2 extra",
+        "7 play w",
+    ]
     for line in bad:
         answer = engine.handle(line)
         assert answer.startswith("?"), (line, answer)
@@ -104,15 +168,27 @@ def test_every_refused_command_leaves_the_engine_as_it_was():
 def test_consecutive_moves_passes_and_undo():
     engine = GtpEngine(RandomAgent(0), board_size=5, komi=0.5)
     history = [_snapshot(engine)]
-    lines = ["play b c3", "play b d4", "play w pass", "play b pass", "play w pass", "play b pass",
-             "play b e5", "play w b2", "play w b3", "play black pass", "play WHITE pass", "play b a1"]
+    lines = [
+        "play b c3",
+        "play b d4",
+        "play w pass",
+        "play b pass",
+        "play w pass",
+        "play b pass",
+        "play b e5",
+        "play w b2",
+        "play w b3",
+        "play black pass",
+        "play WHITE pass",
+        "play b a1",
+    ]
     for line in lines:
         assert engine.handle(line) == "=\n\n", line
         history.append(_snapshot(engine))
     moves = engine.position.moves
     assert len(moves) == len(lines) and engine.position.to_play == WHITE
     actions = engine.position.actions
-    assert all(not (a == b == 25) for a, b in zip(actions, actions[1:]))     # never two passes in a row
+    assert all(not (a == b == 25) for a, b in zip(actions, actions[1:]))  # never two passes in a row
     assert not engine.state.is_terminal()
     board = engine.position.board()
     assert board[2, 2] == board[3, 3] == board[4, 4] == board[0, 0] == BLACK and board[1, 1] == board[2, 1] == WHITE
@@ -140,7 +216,7 @@ def test_superko_and_the_move_limit_are_refused():
     before = _snapshot(engine)
     assert engine.handle("play b b1") == "? illegal move (it repeats an earlier board: positional superko)\n\n"
     assert _snapshot(engine) == before
-    fixed = GtpEngine(_Fixed([1]), board_size=3, komi=0.5)                  # the agent wants B1 there too
+    fixed = GtpEngine(_Fixed([1]), board_size=3, komi=0.5)  # the agent wants B1 there too
     for move in engine.position.moves:
         fixed.position = fixed.position.play(*move)
     assert fixed.handle("genmove b") == "= pass\n\n"
@@ -170,7 +246,7 @@ def test_final_score_and_status_list():
     assert engine.handle("final_status_list alive") == "= A1\nC3 C4\n\n"
     assert engine.handle("final_status_list dead") == "=\n\n"
     assert engine.handle("final_status_list seki") == "=\n\n"
-    assert engine.handle("final_score") == "= B+0.5\n\n"          # 2 - 1 stones, no territory, komi 0.5
+    assert engine.handle("final_score") == "= B+0.5\n\n"  # 2 - 1 stones, no territory, komi 0.5
 
 
 def test_time_is_stored_and_used_only_with_use_time():
@@ -197,13 +273,13 @@ def test_time_is_stored_and_used_only_with_use_time():
     plain.handle("genmove b")
     assert agent.seen == [0.0]
     timed = GtpEngine(agent, board_size=5, use_time=True)
-    timed.handle("genmove b")                                       # no time settings: no cap
+    timed.handle("genmove b")  # no time settings: no cap
     timed.handle("time_settings 300 30 5")
-    timed.handle("time_left w 20 4")                                # byo-yomi: 20 s for 4 stones
+    timed.handle("time_left w 20 4")  # byo-yomi: 20 s for 4 stones
     timed.handle("genmove w")
     assert agent.seen[1] == 0.0 and agent.seen[2] == pytest.approx(0.8 * 5 - 0.05)
-    assert agent.mcts.config.max_seconds == 0.0                     # restored after the move
-    assert move_budget(Clock(0, 10, 0), None, 30) is None           # byo-yomi without stones: no limit
+    assert agent.mcts.config.max_seconds == 0.0  # restored after the move
+    assert move_budget(Clock(0, 10, 0), None, 30) is None  # byo-yomi without stones: no limit
     assert move_budget(Clock(600, 0, 0), (300.0, 0), 30) == pytest.approx(0.8 * 10 - 0.05)
 
 
@@ -224,17 +300,25 @@ def test_boardsize_refuses_a_size_the_network_cannot_play(tmp_path, capsys):
     assert main(["--agent", "sl", "--checkpoint", str(ckpt), "--board-size", "7"]) == 2
     assert "7x7" in capsys.readouterr().err
     args = build_parser().parse_args(["--agent", "sl", "--checkpoint", str(ckpt)])
-    assert build_engine(args).board_size == 5                        # the default: the network's size
+    assert build_engine(args).board_size == 5  # the default: the network's size
     assert main(["--agent", "random", "--board-size", "0"]) == 2
     assert "sizes are 2 to 19" in capsys.readouterr().err
     assert main(["--agent", "random", "--komi", "nan"]) == 2
     assert "komi" in capsys.readouterr().err
-    search = MCTSAgent(build_mcts(net, ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8),
-                                  None, 0.0, MCTSConfig(simulations=4, batch_size=2)))
+    search = MCTSAgent(
+        build_mcts(
+            net,
+            ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8),
+            None,
+            0.0,
+            MCTSConfig(simulations=4, batch_size=2),
+        )
+    )
     assert playable_sizes(search) == {5}
-    mixed = MCTSAgent(build_mcts(net, ValueNet(board_size=7, in_planes=num_planes(), filters=4, layers=2, hidden=8),
-                                 None, 0.0))
-    assert playable_sizes(mixed) == frozenset()                     # no size suits both networks
+    mixed = MCTSAgent(
+        build_mcts(net, ValueNet(board_size=7, in_planes=num_planes(), filters=4, layers=2, hidden=8), None, 0.0)
+    )
+    assert playable_sizes(mixed) == frozenset()  # no size suits both networks
     with pytest.raises(ValueError, match="different sizes"):
         GtpEngine(mixed, board_size=5)
     big_komi = GtpEngine(RandomAgent(0), board_size=9, komi=50)
@@ -247,11 +331,11 @@ def test_input_hygiene():
     assert engine.handle("") is None and engine.handle("   ") is None and engine.handle("# play b c3") is None
     assert engine.handle("\tname\r") == "= pglab-random\n\n"
     assert engine.handle("3\tname # a comment") == "=3 pglab-random\n\n"
-    assert engine.handle("na\x00me") == "= pglab-random\n\n"           # control characters are dropped
+    assert engine.handle("na\x00me") == "= pglab-random\n\n"  # control characters are dropped
     assert engine.handle(b"\xff\xfename") == "? unknown command\n\n"
     assert engine.handle("nam\u00e9").startswith("? unknown command")
     assert engine.handle("play b \u00c13").startswith("? syntax error")
-    assert engine.handle("play b A\u0661") == "? syntax error: invalid vertex 'A\\u0661'\n\n"   # not a 1
+    assert engine.handle("play b A\u0661") == "? syntax error: invalid vertex 'A\\u0661'\n\n"  # not a 1
     answer = engine.handle("play b " + "x" * 5000)
     assert answer.startswith("? syntax error") and len(answer) < 300
     for answer in (engine.handle("list_commands"), engine.handle("showboard")):
@@ -260,15 +344,29 @@ def test_input_hygiene():
 
 def test_serve_survives_huge_lines_and_binary_input():
     engine = GtpEngine(RandomAgent(0), board_size=5, komi=0.5)
-    stream = (b"1 name\n" + b"5 play b " + b"c" * 10_000_000 + b"\n" + b"# " + b"z" * 200_000 + b"\n"
-              + bytes(range(256)) + b"\n" + b"\x00\xff\xfe\x80\n" + b"\r\n" + b"2 play b c3\r\n"
-              + b"x" * 70_000 + b"\n" + b"3 showboard\n4 quit\nname\n")
+    stream = (
+        b"1 name\n"
+        + b"5 play b "
+        + b"c" * 10_000_000
+        + b"\n"
+        + b"# "
+        + b"z" * 200_000
+        + b"\n"
+        + bytes(range(256))
+        + b"\n"
+        + b"\x00\xff\xfe\x80\n"
+        + b"\r\n"
+        + b"2 play b c3\r\n"
+        + b"x" * 70_000
+        + b"\n"
+        + b"3 showboard\n4 quit\nname\n"
+    )
     out = io.StringIO()
     engine.serve(io.BytesIO(stream), out)
     answers = out.getvalue().split("\n\n")[:-1]
     assert answers[0] == "=1 pglab-random"
     assert answers[1] == f"?5 line too long (more than {MAX_LINE_BYTES} bytes)"
-    assert answers[2].startswith("? ") and answers[3].startswith("? ")        # the binary lines
+    assert answers[2].startswith("? ") and answers[3].startswith("? ")  # the binary lines
     assert answers[4] == "=2" and answers[5].startswith("? line too long")
     assert answers[6].startswith("=3\n") and answers[7] == "=4" and len(answers) == 8
     assert engine.position.moves == ((BLACK, 12),) and engine.quit
@@ -277,9 +375,26 @@ def test_serve_survives_huge_lines_and_binary_input():
 def test_known_command_and_list_commands():
     engine = GtpEngine(RandomAgent(0), board_size=5)
     listed = engine.handle("list_commands")[2:-2].split("\n")
-    required = {"protocol_version", "name", "version", "known_command", "list_commands", "quit", "boardsize",
-                "clear_board", "komi", "play", "genmove", "undo", "showboard", "final_score", "final_status_list",
-                "time_settings", "time_left", "kgs-genmove_cleanup"}
+    required = {
+        "protocol_version",
+        "name",
+        "version",
+        "known_command",
+        "list_commands",
+        "quit",
+        "boardsize",
+        "clear_board",
+        "komi",
+        "play",
+        "genmove",
+        "undo",
+        "showboard",
+        "final_score",
+        "final_status_list",
+        "time_settings",
+        "time_left",
+        "kgs-genmove_cleanup",
+    }
     assert required <= set(listed)
     for name in listed:
         assert engine.handle(f"known_command {name}") == "= true\n\n"
@@ -336,7 +451,7 @@ def test_agent_player_against_gnugo_tromp_taylor():
 
 def test_referee_forfeits_illegal_move_and_keeps_record():
     black = AgentPlayer(_Fixed([12, 13], "b"))
-    white = AgentPlayer(_Fixed([12], "w"))               # 12 is occupied
+    white = AgentPlayer(_Fixed([12], "w"))  # 12 is occupied
     record = play_game(black, white, board_size=5, komi=0.5)
     assert record.result == "B+F" and record.moves == [12]
     assert "illegal move C3 by w" in record.info["end"]

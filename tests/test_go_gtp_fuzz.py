@@ -17,6 +17,7 @@ engine must equal a reference built from the commands it accepted only:
 A refused command must leave everything exactly as it was. One more test runs
 ``pglab go gtp`` as a subprocess and feeds it binary junk and a 10 MB line.
 """
+
 from __future__ import annotations
 
 import io
@@ -30,15 +31,25 @@ import pytest
 
 import pglab.go
 from pglab.go.play.agents import RandomAgent
-from pglab.go.rules.board import BLACK, GTP_COLUMNS, WHITE, board_from_state, make_game, state_from_moves
 from pglab.go.play.gtp_engine import MAX_LINE_BYTES, Clock, GtpEngine
+from pglab.go.rules.board import BLACK, GTP_COLUMNS, WHITE, board_from_state, make_game, state_from_moves
 
 SEEDS = tuple(range(8))
 COMMANDS_PER_SEED = 1000
 BAD_TOKENS = ("nan", "inf", "-inf", "1e309", "1_000", "0x1f", "--1", "i5", "\u00fc", "9" * 40, "+-3", "\x00", "1e")
-QUERIES = ("name", "version", "protocol_version", "showboard", "final_score", "list_commands",
-           "final_status_list alive", "final_status_list dead", "final_status_list seki", "known_command play",
-           "known_command frobnicate")
+QUERIES = (
+    "name",
+    "version",
+    "protocol_version",
+    "showboard",
+    "final_score",
+    "list_commands",
+    "final_status_list alive",
+    "final_status_list dead",
+    "final_status_list seki",
+    "known_command play",
+    "known_command frobnicate",
+)
 
 
 # ------------------------------------------------------- independent board model
@@ -92,7 +103,7 @@ class Reference:
     def play(self, color: int, action: int) -> None:
         board = place(self.boards[-1], self.size, color, action)
         assert board is not None, f"the engine accepted an occupied point or a suicide: {color} {action}"
-        assert action == self.size ** 2 or not self.repeats(board), "the engine accepted a repeated board"
+        assert action == self.size**2 or not self.repeats(board), "the engine accepted a repeated board"
         self.moves.append((color, action))
         self.boards.append(board)
 
@@ -108,8 +119,12 @@ class Reference:
 def check(engine: GtpEngine, ref: Reference) -> None:
     """The engine's state equals the reference's, and pyspiel accepts the engine's realised game."""
     position = engine.position
-    assert (position.board_size, position.komi, engine.clock, engine.time_left) == \
-           (ref.size, ref.komi, ref.clock, ref.time_left)
+    assert (position.board_size, position.komi, engine.clock, engine.time_left) == (
+        ref.size,
+        ref.komi,
+        ref.clock,
+        ref.time_left,
+    )
     assert list(position.moves) == ref.moves and position.to_play == ref.to_play
     state = state_from_moves(make_game(ref.size, ref.komi), position.actions)  # raises on an illegal action
     assert not state.is_terminal()
@@ -138,7 +153,7 @@ def _junk(rng: np.random.Generator) -> bytes:
     if kind == 0:
         return bytes(rng.integers(0, 256, size=int(rng.integers(1, 300)), dtype=np.uint8)).replace(b"\n", b"")
     if kind == 1:
-        return bytes(rng.choice([0, 1, 7, 8, 13, 27, 127, 0x80, 0x9b, 0xff], size=int(rng.integers(1, 20))))
+        return bytes(rng.choice([0, 1, 7, 8, 13, 27, 127, 0x80, 0x9B, 0xFF], size=int(rng.integers(1, 20))))
     if kind == 2:
         return "\u00e9\u4e2d\U0001f600 play".encode() + b"\xc3\x28"
     return rng.choice([b"plays b c3", b"genmov b", b"%komi 5", b"boardsize\x00", b"undo_all", b"=", b"?"])
@@ -147,9 +162,20 @@ def _junk(rng: np.random.Generator) -> bytes:
 def _malformed(rng: np.random.Generator, n: int) -> str:
     """A known command with a wrong argument count or an argument no command accepts."""
     color, _ = _color(rng)
-    good = {"play": [color, "c3"], "genmove": [color], "boardsize": ["5"], "komi": ["6.5"], "undo": [],
-            "clear_board": [], "time_settings": ["60", "5", "1"], "time_left": [color, "30", "0"],
-            "final_status_list": ["dead"], "kgs-genmove_cleanup": [color], "quit": [], "showboard": []}
+    good = {
+        "play": [color, "c3"],
+        "genmove": [color],
+        "boardsize": ["5"],
+        "komi": ["6.5"],
+        "undo": [],
+        "clear_board": [],
+        "time_settings": ["60", "5", "1"],
+        "time_left": [color, "30", "0"],
+        "final_status_list": ["dead"],
+        "kgs-genmove_cleanup": [color],
+        "quit": [],
+        "showboard": [],
+    }
     name = str(rng.choice(list(good)))
     args = list(good[name])
     if args and rng.random() < 0.6:
@@ -195,8 +221,11 @@ def make_command(rng: np.random.Generator, ref: Reference) -> tuple[str | bytes,
         return f"komi {komi:g}", ("komi", komi), False
     if roll < 0.69:
         clock = Clock(float(rng.integers(0, 600)), float(rng.integers(0, 60)), int(rng.integers(0, 25)))
-        return (f"time_settings {clock.main_time:g} {clock.byo_yomi_time:g} {clock.byo_yomi_stones}",
-                ("clock", clock), False)
+        return (
+            f"time_settings {clock.main_time:g} {clock.byo_yomi_time:g} {clock.byo_yomi_stones}",
+            ("clock", clock),
+            False,
+        )
     if roll < 0.71:
         left = (float(rng.integers(0, 300)), int(rng.integers(0, 10)))
         return f"time_left {color_word} {left[0]:g} {left[1]}", ("time_left", color, left), False
@@ -225,7 +254,7 @@ def _apply(ref: Reference, effect: tuple, answer: str, cmd_id: str) -> None:
     if kind == "play":
         ref.play(effect[1], effect[2])
     elif kind == "genmove":
-        vertex = answer[len(cmd_id) + 2:-2]
+        vertex = answer[len(cmd_id) + 2 : -2]
         if vertex.lower() == "pass":
             action = ref.size * ref.size
         else:
@@ -239,7 +268,7 @@ def _apply(ref: Reference, effect: tuple, answer: str, cmd_id: str) -> None:
     elif kind == "clear":
         ref.new_board(ref.size)
     elif kind == "komi":
-        assert np.isfinite(effect[1]) and abs(effect[1]) <= ref.size ** 2
+        assert np.isfinite(effect[1]) and abs(effect[1]) <= ref.size**2
         ref.komi = effect[1]
     elif kind == "clock":
         ref.clock = effect[1]
@@ -259,7 +288,7 @@ def check_refused_play(engine: GtpEngine, ref: Reference, color: int, action: in
     if "limit" in reason:
         assert len(engine.position.actions) + 2 >= engine.position.max_actions, answer
     elif board is not None:
-        assert reason.startswith("illegal move") and action < ref.size ** 2 and ref.repeats(board), answer
+        assert reason.startswith("illegal move") and action < ref.size**2 and ref.repeats(board), answer
 
 
 def _snapshot(engine: GtpEngine) -> tuple:
@@ -321,25 +350,37 @@ def test_independent_board_model():
     board = np.zeros(9, np.int8)
     for color, action in ((WHITE, 0), (BLACK, 1)):
         board = place(board, n, color, action)
-    assert place(board, n, BLACK, 0) is None                     # occupied
-    board = place(board, n, BLACK, 3)                            # captures A1
+    assert place(board, n, BLACK, 0) is None  # occupied
+    board = place(board, n, BLACK, 3)  # captures A1
     assert board[0] == 0 and board[1] == board[3] == BLACK
-    assert place(board, n, WHITE, 0) is None                     # suicide
-    assert place(board, n, BLACK, 9) is board                    # pass
+    assert place(board, n, WHITE, 0) is None  # suicide
+    assert place(board, n, BLACK, 9) is board  # pass
 
 
 # --------------------------------------------------------------- end to end
 def test_subprocess_engine_answers_after_binary_junk_and_a_huge_line():
     rng = np.random.default_rng(17)
     junk = bytes(rng.integers(0, 256, size=4096, dtype=np.uint8))
-    stdin = (b"\x00\xff\xfe\x80 garbage\r\n" + junk + b"\n" + b"9 play b " + b"d" * 10_000_000 + b"\n"
-             + b"101 name\n102 play b c3\n103 play b d4\n104 genmove w\n105 komi 1e309\n106 komi nan\n"
-             + b"107 final_score\n108 undo\n109 showboard\n110 quit\n111 name\n")
+    stdin = (
+        b"\x00\xff\xfe\x80 garbage\r\n"
+        + junk
+        + b"\n"
+        + b"9 play b "
+        + b"d" * 10_000_000
+        + b"\n"
+        + b"101 name\n102 play b c3\n103 play b d4\n104 genmove w\n105 komi 1e309\n106 komi nan\n"
+        + b"107 final_score\n108 undo\n109 showboard\n110 quit\n111 name\n"
+    )
     env = dict(os.environ)
     src = str(Path(pglab.go.__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH")) if p)
-    proc = subprocess.run([sys.executable, "-m", "pglab.cli", "go", "gtp", "--agent", "random", "--board-size", "5",
-                           "--komi", "0.5"], input=stdin, capture_output=True, timeout=300, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pglab.cli", "go", "gtp", "--agent", "random", "--board-size", "5", "--komi", "0.5"],
+        input=stdin,
+        capture_output=True,
+        timeout=300,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr.decode(errors="replace")
     assert b"Traceback" not in proc.stderr
     answers = proc.stdout.decode("ascii").split("\n\n")[:-1]

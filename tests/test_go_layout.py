@@ -1,4 +1,5 @@
 """The module map in ``pglab.go``'s docstring is the package: every module listed, under its sub-package."""
+
 import pkgutil
 import re
 

@@ -5,13 +5,18 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.go.rules.board import (BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game,
-                            pass_action)
-from pglab.go.search.evaluators import (MixEvaluator, PolicyPrior, Positions, RolloutEvaluator, UniformPrior,
-                                 ValueNetEvaluator)
 from pglab.go.models.features import encode_batch
-from pglab.go.search.mcts import MCTS, MCTSAgent, MCTSConfig, build_mcts
 from pglab.go.models.networks import PolicyNet, ValueNet
+from pglab.go.rules.board import BLACK, WHITE, board_from_ascii, board_from_state, gtp_to_action, make_game, pass_action
+from pglab.go.search.evaluators import (
+    MixEvaluator,
+    PolicyPrior,
+    Positions,
+    RolloutEvaluator,
+    UniformPrior,
+    ValueNetEvaluator,
+)
+from pglab.go.search.mcts import MCTS, MCTSAgent, MCTSConfig, build_mcts
 
 
 def state_from_board(text: str, to_play: int, komi: float = 0.5):
@@ -95,7 +100,7 @@ def test_terminal_pass_is_scored_exactly():
     . . . . .
     """
     state = state_from_board(text, WHITE)
-    state.apply_action(pass_action(5))      # White passes: Black to move
+    state.apply_action(pass_action(5))  # White passes: Black to move
     mcts = MCTS(UniformPrior(), ConstantValue(0.0), MCTSConfig(simulations=60, batch_size=1), seed=0)
     root = mcts.search(state)
     i = int(np.flatnonzero(root.actions == pass_action(5))[0])
@@ -115,7 +120,7 @@ def test_batched_search_leaves_no_virtual_loss_behind():
         while stack:
             node = stack.pop()
             if node.expanded:
-                assert np.all(node.N == np.round(node.N)) and np.all(np.abs(node.W) <= node.N + 1e-9)
+                assert np.all(np.round(node.N) == node.N) and np.all(np.abs(node.W) <= node.N + 1e-9)
                 stack += [c for c in node.children if c is not None]
         assert mcts.network_calls <= 1 + int(np.ceil(64 / batch))
 
@@ -149,8 +154,8 @@ def test_policy_prior_is_a_distribution_over_sensible_moves():
     pos = Positions([state_from_board(text, BLACK)])
     prior = PolicyPrior(net)(pos)
     assert prior.shape == (1, 26) and prior.sum() == pytest.approx(1.0)
-    assert prior[0, gtp_to_action("B4", 5)] == 0.0         # Black's own eye
-    assert prior[0, gtp_to_action("B5", 5)] == 0.0         # occupied
+    assert prior[0, gtp_to_action("B4", 5)] == 0.0  # Black's own eye
+    assert prior[0, gtp_to_action("B5", 5)] == 0.0  # occupied
     assert prior[0, pass_action(5)] > 0 and np.all(prior[0][pos.sensible()[0]] > 0)
 
 
@@ -162,7 +167,7 @@ def test_value_net_evaluator_is_the_net_on_the_same_planes():
     hist = np.full((2, 4), -1)
     for i, s in enumerate(states):
         h = s.history()[::-1][:4]
-        hist[i, :len(h)] = h
+        hist[i, : len(h)] = h
     x = torch.from_numpy(encode_batch(pos.boards, pos.to_play, hist, pos.legal, 4)).float()
     with torch.no_grad():
         expected = net(x).numpy()
@@ -208,9 +213,9 @@ def test_mix_evaluator_skips_the_unused_part_and_rejects_bad_lambda():
 
 
 def test_mcts_agent_plays_a_whole_tiny_game_with_networks():
+    from pglab.go.models.rollout_numpy import RolloutPolicy
     from pglab.go.play.agents import RandomAgent
     from pglab.go.play.match import AgentPlayer, play_game
-    from pglab.go.models.rollout_numpy import RolloutPolicy
 
     torch.manual_seed(0)
     prior = PolicyNet(board_size=5, filters=8, layers=3).eval()

@@ -1,12 +1,13 @@
 """Networks, checkpoints and the 8 symmetries used for augmentation."""
+
 import pytest
 import torch
 
-from pglab.go.rules.board import BLACK, board_from_ascii
 from pglab.go.models.checkpoint import load_checkpoint, load_model, save_checkpoint
 from pglab.go.models.features import encode, num_planes
 from pglab.go.models.networks import PolicyNet, ValueNet
 from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.rules.board import BLACK, board_from_ascii
 from pglab.go.training.sl import apply_symmetry, augment, symmetry_permutations
 
 
@@ -28,12 +29,12 @@ def test_symmetry_permutations_move_the_stone_with_the_planes():
         .....
         .....
         .....""")
-    action = 3 * n + 3                       # D4
+    action = 3 * n + 3  # D4
     x = torch.from_numpy(encode(board, BLACK)[None]).float()
     perms = symmetry_permutations(n)
     assert sorted(set(perms[:, action].tolist())) == sorted({3 * n + 3, 3 * n + 1, 1 * n + 3, 1 * n + 1})
     for k in range(8):
-        y = apply_symmetry(x, k)[0, 0].reshape(-1)   # the 'player' plane
+        y = apply_symmetry(x, k)[0, 0].reshape(-1)  # the 'player' plane
         assert y[perms[k][action]] == 1 and y.sum() == 1
         assert perms[k][n * n] == n * n and sorted(perms[k]) == list(range(n * n + 1))
 
@@ -43,7 +44,7 @@ def test_augment_keeps_examples_consistent():
     gen = torch.Generator().manual_seed(0)
     x = torch.zeros(64, 1, n, n)
     y = torch.randint(0, n * n, (64,), generator=gen)
-    x.view(64, -1)[torch.arange(64), y] = 1.0        # the move is marked on the plane
+    x.view(64, -1)[torch.arange(64), y] = 1.0  # the move is marked on the plane
     xa, ya = augment(x, y, gen)
     assert torch.all(xa.view(64, -1)[torch.arange(64), ya] == 1.0)
     assert not torch.equal(xa, x)
@@ -77,7 +78,7 @@ def test_batched_selfplay_env_specs_and_rewards():
 
     env = GoSelfPlayEnv(num_envs=4, board_size=3, komi=0.5)
     check_env_specs(env)
-    td = env.rollout(40, break_when_any_done=False)          # random legal actions from the spec
+    td = env.rollout(40, break_when_any_done=False)  # random legal actions from the spec
     done = td["next", "done"].squeeze(-1)
     reward = td["next", "reward"].squeeze(-1)
     assert done.any()
@@ -91,9 +92,10 @@ def test_batched_selfplay_env_specs_and_rewards():
 
 
 def test_rollout_features_and_playouts():
-    from pglab.go.rules.board import gtp_to_action, make_game
-    from pglab.go.models.rollout_numpy import DENSE_FEATURES, pattern_classes, playout_batch, rollout_features_batch
     import numpy as np
+
+    from pglab.go.models.rollout_numpy import DENSE_FEATURES, pattern_classes, playout_batch, rollout_features_batch
+    from pglab.go.rules.board import gtp_to_action, make_game
 
     board = board_from_ascii("""
         .X.O.
@@ -107,13 +109,13 @@ def test_rollout_features_and_playouts():
     assert dense[0, c4, names.index("capture")] == 1 and dense[0, c4, names.index("last_d1")] == 1
     assert dense[0, e1, names.index("line_1")] == 1 and last_pass[0] == 0
     _, k = pattern_classes()
-    assert 0 <= pat.min() and pat.max() < k
+    assert pat.min() >= 0 and pat.max() < k
     # a pattern and its mirror image share a class
     mirrored = board[:, ::-1].copy()
     pat_m, _, _ = rollout_features_batch(mirrored[None], BLACK)
     assert pat_m[0, 2 * 5 + 4 - 2] == pat[0, 2 * 5 + 2]
     fast = rollout_features_batch(board[None], BLACK)[1]
-    assert fast[0, :, :6].sum() == 0                      # no tactical features by default
+    assert fast[0, :, :6].sum() == 0  # no tactical features by default
     states = [make_game(5, 0.5).new_initial_state() for _ in range(3)]
     z = playout_batch(RolloutPolicy(), states, np.random.default_rng(0))
     assert all(s.is_terminal() for s in states) and set(z) <= {-1.0, 0.0, 1.0}
@@ -162,6 +164,8 @@ def test_clustered_accuracy_covers_the_mean_where_per_position_intervals_do_not(
     assert covered["positions"] / replicates < 0.80
     with pytest.raises(ValueError, match="one game id per position"):
         clustered_accuracy(np.ones(3, dtype=bool), np.zeros(2))
+
+
 def test_value_net_colour_plane_round_trips_and_old_checkpoints_load_without_it(tmp_path):
     torch.manual_seed(0)
     net = ValueNet(board_size=5, in_planes=num_planes(), filters=4, layers=2, hidden=8, colour_plane=True)
@@ -181,7 +185,7 @@ def test_value_net_colour_plane_round_trips_and_old_checkpoints_load_without_it(
     torch.save(payload, path)
     again = load_model(path, "value")
     assert again.colour_plane is False and again.trunk.convs[0].in_channels == num_planes()
-    assert again.bottleneck_relu is True                     # the old forward: ReLU after the 1 x 1 conv
+    assert again.bottleneck_relu is True  # the old forward: ReLU after the 1 x 1 conv
     x_old = torch.rand(3, num_planes(), 5, 5)
     assert torch.equal(again(x_old), old(x_old))
 

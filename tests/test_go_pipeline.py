@@ -1,23 +1,33 @@
 """A tiny phase-1 pipeline on 7x7: GNU Go expert games -> SGF + position tables ->
 SL policy and rollout policy both predict expert moves above uniform-random accuracy."""
+
 import numpy as np
 import pytest
 import torch
 
+from pglab.executor.serial import SerialExecutor
+from pglab.go.models.rollout_numpy import RolloutConfig, train_rollout
 from pglab.go.play.agents import RolloutAgent
-from pglab.go.rules.board import make_game, state_from_moves
-from pglab.go.training.positions import load_table, positions_from_records, save_table, split_by_game
 from pglab.go.play.gtp_client import GtpClient, gnugo_available
 from pglab.go.play.measure import phase1_metrics, rollout_accuracy, sl_accuracy, winrate_vs_gnugo
-from pglab.go.models.rollout_numpy import RolloutConfig, train_rollout
-from pglab.executor.serial import SerialExecutor
-from pglab.go.training.expert_games import game_seed, plan_games, play_expert_game, play_game_unit, save_tables, sgf_path
+from pglab.go.rules.board import make_game, state_from_moves
 from pglab.go.rules.record import GameRecord
 from pglab.go.rules.sgf import read_sgf, write_sgf
-from pglab.units import run_units
+from pglab.go.training.expert_games import (
+    game_seed,
+    plan_games,
+    play_expert_game,
+    play_game_unit,
+    save_tables,
+    sgf_path,
+)
+from pglab.go.training.positions import load_table, positions_from_records, save_table, split_by_game
 from pglab.go.training.sl import SLConfig, train_sl
+from pglab.units import run_units
 
-needs_gnugo = pytest.mark.skipif(not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)")
+needs_gnugo = pytest.mark.skipif(
+    not gnugo_available(), reason="GNU Go not found (apt-get install gnugo, or set PGLAB_GNUGO)"
+)
 
 
 @pytest.fixture(scope="module")
@@ -84,8 +94,13 @@ def test_both_policies_beat_uniform(expert_data):
     out, _ = expert_data
     train, test = load_table(out / "train.npz"), load_table(out / "test.npz")
     uniform = float(np.mean(1.0 / test.legal.sum(1)))
-    net, history = train_sl(train.features(), train.moves, test.features(), test.moves,
-                            SLConfig(filters=16, layers=3, epochs=6, batch_size=32, lr=5e-3))
+    net, history = train_sl(
+        train.features(),
+        train.moves,
+        test.features(),
+        test.moves,
+        SLConfig(filters=16, layers=3, epochs=6, batch_size=32, lr=5e-3),
+    )
     assert [m["epoch"] for m in history] == list(range(1, 7))
     assert history[-1]["train_loss"] < history[0]["train_loss"]
     policy, rhistory = train_rollout(train, test, RolloutConfig(epochs=6, batch_size=64))

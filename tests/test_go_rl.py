@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from stage_driver import metrics, run_driver, save_params
 
 from pglab.config import ParamsError, load_params
 from pglab.config.load import deep_merge
@@ -14,10 +15,9 @@ from pglab.go.models.features import num_planes
 from pglab.go.models.networks import PolicyNet, ValueNet
 from pglab.go.training.opponent_pool import OpponentPool
 from pglab.go.training.rl import RLConfig, play_match, reinforce_loss, score
-from pglab.go.training.rl_units import SelfPlayTraining, train
 from pglab.go.training.rl_selfplay import RANDOM, game_results, live_steps, outcome_for_mover
+from pglab.go.training.rl_units import SelfPlayTraining, train
 from pglab.go.training.value_data import all_positions, concatenate, first_positions, one_per_game, play_scheme_batch
-from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 N, KOMI = 7, 5.5
@@ -34,7 +34,7 @@ def test_pool_samples_uniformly_and_keeps_copies():
     for it in (0, 5, 10):
         pool.add(net, it)
         with torch.no_grad():
-            net.point_bias += 1.0          # a later change must not reach the stored snapshot
+            net.point_bias += 1.0  # a later change must not reach the stored snapshot
     assert [float(s["point_bias"][0]) for s in pool.snapshots] == [0.0, 1.0, 2.0]
     rng = np.random.default_rng(0)
     n = 6000
@@ -93,8 +93,8 @@ def test_selfplay_games_finish_and_z_is_for_the_player_to_move():
 
 def test_selfplay_planes_equal_the_sl_agents_planes():
     """Mover-view boards with to_play = BLACK give p_sigma's planes of the true board and color (go_eval relies on it)."""
-    from pglab.go.rules.board import board_from_state, make_game, to_play
     from pglab.go.models.features import encode_batch
+    from pglab.go.rules.board import board_from_state, make_game, to_play
     from pglab.go.training.rl_selfplay import planes_of
 
     game, rng, checked = make_game(N, KOMI), np.random.default_rng(0), 0
@@ -122,8 +122,10 @@ def test_reinforce_loss_gradient_is_z_times_grad_log_p():
     planes, mask, action = td["planes"][own], td["mask"][own], td["action"][own]
     from tensordict import TensorDict
 
-    batch = TensorDict({"planes": planes, "mask": mask, "action": action, "advantage": z[:, None],
-                        "value_target": z[:, None]}, batch_size=[len(z)])
+    batch = TensorDict(
+        {"planes": planes, "mask": mask, "action": action, "advantage": z[:, None], "value_target": z[:, None]},
+        batch_size=[len(z)],
+    )
     net.zero_grad()
     reinforce_loss(net)(batch)["loss_actor"].backward()
     got = net.point_bias.grad.clone()
@@ -142,7 +144,7 @@ def test_value_scheme_plays_sigma_then_random_then_rho():
         ply = td["ply"][i, :, 0]
         actors = td["actor"][i][live[i]]
         plies = ply[live[i]]
-        assert torch.equal(plies, torch.arange(len(plies)))       # one move per step from the empty board
+        assert torch.equal(plies, torch.arange(len(plies)))  # one move per step from the empty board
         expected = torch.where(plies < u[i] - 1, 1, torch.where(plies == u[i] - 1, RANDOM, 0))
         assert torch.equal(actors, expected)
 
@@ -163,9 +165,9 @@ def test_all_positions_chunks_cut_in_game_order():
     chunks = [all_positions(rho, sigma, 3, N, KOMI, u_max=12, seed=c, first_game=3 * c) for c in range(2)]
     whole = concatenate(chunks)
     assert whole.games_played == 6 and list(np.unique(whole.game)) == list(range(6))
-    for g in range(6):                                            # every position of every game, in order
+    for g in range(6):  # every position of every game, in order
         assert np.array_equal(whole.ply[whole.game == g], np.arange(int((whole.game == g).sum())))
-    n = int((whole.game <= 2).sum()) + 2                          # all of games 0..2, two positions of game 3
+    n = int((whole.game <= 2).sum()) + 2  # all of games 0..2, two positions of game 3
     contrast = first_positions(whole, n)
     assert len(contrast) == n and contrast.info["games_used"] == 4
     assert np.array_equal(contrast.game, whole.game[:n]) and np.array_equal(contrast.planes, whole.planes[:n])
@@ -180,8 +182,8 @@ def test_floor_estimator_is_unbiased_for_one_minus_v_star_squared():
     from pglab.go.training.value_floor import floor_terms
 
     rng = np.random.default_rng(0)
-    v_star = rng.uniform(-0.9, 0.9, size=4000)            # known expected outcomes of 4000 positions
-    target = float(np.mean(1 - v_star ** 2))
+    v_star = rng.uniform(-0.9, 0.9, size=4000)  # known expected outcomes of 4000 positions
+    target = float(np.mean(1 - v_star**2))
     for m in (2, 5, 32):
         z = np.where(rng.random((len(v_star), m)) < (1 + v_star[:, None]) / 2, 1, -1)
         f = floor_terms(z)
@@ -214,7 +216,7 @@ def test_continuations_start_from_the_recorded_position():
     assert td["ply"][:, 0].tolist() == s.ply[:2].tolist() and td["to_play"][:, 0].tolist() == s.to_play[:2].tolist()
     z = continuations(net, s.moves[:2], 3, N, KOMI, seed=1)
     assert z.shape == (2, 3) and set(np.unique(z)) <= {-1, 1}
-    assert np.array_equal(z, continuations(net, s.moves[:2], 3, N, KOMI, seed=1))   # seeded
+    assert np.array_equal(z, continuations(net, s.moves[:2], 3, N, KOMI, seed=1))  # seeded
 
 
 # ------------------------------------------------------------------- stages
@@ -226,12 +228,14 @@ def write_params(directory: Path) -> Path:
     assert params["go_expert_data"]["board_size"] == N
     # p_sigma of the tiny profile's size (untrained: these tests check the machinery, not the play)
     torch.manual_seed(0)
-    sl = PolicyNet(board_size=N, in_planes=num_planes(4), filters=params["go_sl"]["sl"]["filters"],
-                   layers=params["go_sl"]["sl"]["layers"])
+    sl = PolicyNet(
+        board_size=N,
+        in_planes=num_planes(4),
+        filters=params["go_sl"]["sl"]["filters"],
+        layers=params["go_sl"]["sl"]["layers"],
+    )
     save_checkpoint(directory / "data" / "go" / "sl" / "sl_policy.pt", sl, meta={"stage": "test"})
     return path
-
-
 
 
 @pytest.fixture(scope="module")
@@ -251,8 +255,9 @@ def test_rl_stage_writes_a_loadable_policy_and_winrates_with_cis(stages):
     p = load_params(stages / "params.yaml")["go_rl"]
     assert head["iterations"] == p["iterations"] and head["pool_size"] == 1 + p["iterations"] // p["snapshot_every"]
     evals = m["results"]["evaluations"]
-    assert [e["iteration"] for e in evals] == sorted({0, *range(p["eval_every"], p["iterations"] + 1,
-                                                                p["eval_every"]), p["iterations"]})
+    assert [e["iteration"] for e in evals] == sorted(
+        {0, *range(p["eval_every"], p["iterations"] + 1, p["eval_every"]), p["iterations"]}
+    )
     rho = load_model(stages / "data" / "go" / "rl" / "rl_policy.pt", "policy")
     sigma = load_model(stages / "data" / "go" / "sl" / "sl_policy.pt", "policy")
     assert rho.config == sigma.config
@@ -267,27 +272,35 @@ def test_value_stage_writes_both_datasets_and_the_value_net(stages):
     for name in ("one_per_game", "all_positions"):
         for split in ("train", "test"):
             v = head[f"value_mse_{split}_{name}"]
-            v = v["value"] if isinstance(v, dict) else v           # the one-per-game test MSE carries its CI
+            v = v["value"] if isinstance(v, dict) else v  # the one-per-game test MSE carries its CI
             lo, hi = head["value_mse_ci"][name][split]
             assert 0.0 <= v <= 4.0
-            if name == "one_per_game" or lo is not None:   # a clustered CI needs >= 2 games (JSON null otherwise)
+            if name == "one_per_game" or lo is not None:  # a clustered CI needs >= 2 games (JSON null otherwise)
                 assert lo <= v <= hi
     assert head["games_all_positions"] < head["games_one_per_game"]
-    for key in ("value_mse_floor", "value_mse_test_one_per_game", "value_mse_constant",
-                "value_mse_excess_over_floor", "value_mse_gain_over_constant"):
+    for key in (
+        "value_mse_floor",
+        "value_mse_test_one_per_game",
+        "value_mse_constant",
+        "value_mse_excess_over_floor",
+        "value_mse_gain_over_constant",
+    ):
         iv = head[key]
         assert set(iv) == {"value", "lo", "hi", "n"} and iv["lo"] <= iv["value"] <= iv["hi"], key
     p = load_params(stages / "params.yaml")["go_value"]
-    assert head["value_mse_floor"]["n"] == p["floor"]["positions"] and head["floor_continuations"] == p["floor"][
-        "continuations"]
-    gain, net, const = (head[k]["value"] for k in ("value_mse_gain_over_constant", "value_mse_test_one_per_game",
-                                                   "value_mse_constant"))
-    assert gain == pytest.approx(net - const)                # paired on the same test positions
+    assert (
+        head["value_mse_floor"]["n"] == p["floor"]["positions"]
+        and head["floor_continuations"] == p["floor"]["continuations"]
+    )
+    gain, net, const = (
+        head[k]["value"] for k in ("value_mse_gain_over_constant", "value_mse_test_one_per_game", "value_mse_constant")
+    )
+    assert gain == pytest.approx(net - const)  # paired on the same test positions
     curve = (stages / "plots" / "go_value" / "mse_vs_games.csv").read_text().splitlines()
     assert curve[0] == "games,mse,lo,hi" and len(curve) >= 1 + 4
     games = [int(r.split(",")[0]) for r in curve[1:]]
     train_games = metrics(stages, "go_value")["results"]["datasets"]["one_per_game"]["positions_train"]
-    assert games == sorted(set(games)) and games[-1] == train_games       # nested subsets, then all of them
+    assert games == sorted(set(games)) and games[-1] == train_games  # nested subsets, then all of them
     ck = load_checkpoint(stages / "data" / "go" / "value" / "value_net.pt", "value")
     assert ck["meta"]["perspective"] == "player to move" and ck["meta"]["dataset"] == "one_per_game"
     assert isinstance(load_model(stages / "data" / "go" / "value" / "value_net.pt"), ValueNet)
@@ -307,8 +320,10 @@ def test_value_stage_logs_a_child_run_per_dataset(stages):
         assert {"go/value_mse_train", "go/value_mse_test"} <= set(r.data.metrics)
     rl = client.get_experiment_by_name("go_rl")
     parent = client.search_runs([rl.experiment_id])[0]
-    assert len(client.get_metric_history(parent.info.run_id, "go/loss")) == load_params(
-        stages / "params.yaml")["go_rl"]["iterations"]
+    assert (
+        len(client.get_metric_history(parent.info.run_id, "go/loss"))
+        == load_params(stages / "params.yaml")["go_rl"]["iterations"]
+    )
 
 
 def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkeypatch):
@@ -318,7 +333,7 @@ def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkey
 
     def killed_after_two(self, update):
         if calls["n"] == 2:
-            raise KeyboardInterrupt("simulated kill")   # update/0002 is stored, not yet applied
+            raise KeyboardInterrupt("simulated kill")  # update/0002 is stored, not yet applied
         calls["n"] += 1
         return real_apply(self, update)
 
@@ -332,7 +347,7 @@ def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkey
     assert run_driver("go_rl", tmp_path) == 0
     resumed, clean = metrics(tmp_path, "go_rl"), metrics(stages, "go_rl")
     assert resumed["run"]["resumed"] and resumed["run"]["resumed_at_iteration"] == 3
-    assert resumed["run"]["units"]["computed_by_kind"]["update"] == 1      # only update/0003 was left
+    assert resumed["run"]["units"]["computed_by_kind"]["update"] == 1  # only update/0003 was left
     assert resumed["headline"] == clean["headline"] and resumed["results"] == clean["results"]
     # a finished run drops the per-iteration chain and keeps the final evaluation
     assert units.is_dir() and all(p.name.startswith("eval_final_") for p in units.iterdir())
@@ -367,9 +382,9 @@ def _run_both_stages(directory: Path, monkeypatch, backend: str, workers: str) -
 
     path = write_params(directory)
     params = yaml.safe_load(path.read_text())
-    params["go_value"]["batch"] = 25                        # 4 one-per-game chunks of the tiny 100 games
+    params["go_value"]["batch"] = 25  # 4 one-per-game chunks of the tiny 100 games
     path.write_text(yaml.safe_dump(params, sort_keys=False))
-    monkeypatch.setattr(rl_stage, "GAMES_PER_CHUNK", 2)     # several chunks per iteration (planned in this process)
+    monkeypatch.setattr(rl_stage, "GAMES_PER_CHUNK", 2)  # several chunks per iteration (planned in this process)
     monkeypatch.setenv("PGLAB_EXECUTOR", backend)
     monkeypatch.setenv("PGLAB_WORKERS", workers)
     assert run_driver("go_rl", directory) == 0
@@ -386,7 +401,7 @@ def test_serial_and_two_processes_give_the_same_metrics(tmp_path, monkeypatch):
         assert serial[stage]["headline"] == pooled[stage]["headline"], stage
         assert serial[stage]["results"] == pooled[stage]["results"], stage
     units = serial["go_rl"]["run"]["units"]["computed_by_kind"]
-    assert units["selfplay"] == 4 * 3 and units["update"] == 4        # 6 games a iteration in chunks of 2
+    assert units["selfplay"] == 4 * 3 and units["update"] == 4  # 6 games a iteration in chunks of 2
     assert serial["go_value"]["run"]["units"]["computed_by_kind"]["one_per_game"] == 4
     # a rerun of go_value with the same params and checkpoints recomputes nothing
     assert run_driver("go_value", tmp_path / "processes") == 0
@@ -395,7 +410,8 @@ def test_serial_and_two_processes_give_the_same_metrics(tmp_path, monkeypatch):
 
 
 def test_work_counts_the_units_the_stages_plan(tmp_path):
-    from pglab.go.training import rl_units as rl_stage, value_units as value_stage
+    from pglab.go.training import rl_units as rl_stage
+    from pglab.go.training import value_units as value_stage
 
     write_params(tmp_path)
     params = load_params(tmp_path / "params.yaml")
@@ -410,7 +426,7 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
     assert rl.units_by_kind["update"] == cfg.iterations and rl.waves == cfg.iterations + 1
     assert rl.serial_kinds == ("update",)
     assert rl.units_by_kind["selfplay"] == cfg.iterations * sum(u.key.startswith("selfplay/") for u in first_wave)
-    evals = len(rl_stage.evaluation_iterations(cfg))                   # 0, every eval_every, the end
+    evals = len(rl_stage.evaluation_iterations(cfg))  # 0, every eval_every, the end
     per_eval = sum(u.key.startswith("eval/0000/") for u in first_wave)
     assert rl.units_by_kind["eval"] == evals * per_eval + len(training.final_keys)
 
@@ -421,9 +437,10 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
     assert {k: value.units_by_kind[k] for k in kinds} == kinds
     # the fits: both datasets and the smaller curve sizes; the floor: positions x continuations in chunks of ~batch
     assert value.units_by_kind["fit"] == 2 + len(section["curve"])
-    assert value.units_by_kind["floor"] == -(-section["floor"]["positions"] // (section["batch"]
-                                                                               // section["floor"]["continuations"]))
-    assert len({u.args[-1] for u in units}) == len(units)              # every chunk has its own seed
+    assert value.units_by_kind["floor"] == -(
+        -section["floor"]["positions"] // (section["batch"] // section["floor"]["continuations"])
+    )
+    assert len({u.args[-1] for u in units}) == len(units)  # every chunk has its own seed
 
 
 def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(stages, tmp_path, monkeypatch):
@@ -433,7 +450,7 @@ def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(st
 
     write_params(tmp_path)
     shutil.copytree(stages / "data" / "go" / "rl", tmp_path / "data" / "go" / "rl")
-    monkeypatch.setenv("PGLAB_EXECUTOR", "serial")          # the fit runs in this process, where it is patched
+    monkeypatch.setenv("PGLAB_EXECUTOR", "serial")  # the fit runs in this process, where it is patched
     real_fit, fits = value_stage.fit_value, {"n": 0}
 
     def killed_in_second_fit(*args, **kwargs):
@@ -458,7 +475,7 @@ def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(st
 def test_bad_value_floor_param_fails_naming_the_key(tmp_path):
     path = write_params(tmp_path)
     params = yaml.safe_load(path.read_text())
-    params["go_value"]["floor"]["continuations"] = 1        # f_hat = (1 - v_hat^2) M / (M - 1) needs M >= 2
+    params["go_value"]["floor"]["continuations"] = 1  # f_hat = (1 - v_hat^2) M / (M - 1) needs M >= 2
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     with pytest.raises(ParamsError, match="go_value.floor.continuations"):
         load_params(path)

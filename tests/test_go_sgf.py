@@ -1,4 +1,5 @@
 """SGF round trip through sgfmill, and clear errors for corrupt files."""
+
 import pytest
 
 from pglab.go.rules.record import GameRecord
@@ -6,8 +7,15 @@ from pglab.go.rules.sgf import read_sgf, record_to_sgf, sgf_to_record, write_sgf
 
 
 def test_sgf_round_trip(tmp_path):
-    rec = GameRecord(board_size=9, komi=7.5, moves=[40, 30, 0, 81, 80, 81, 81], result="B+3.5",
-                     black="gnugo", white="pglab-sl", info={"seed": 7})
+    rec = GameRecord(
+        board_size=9,
+        komi=7.5,
+        moves=[40, 30, 0, 81, 80, 81, 81],
+        result="B+3.5",
+        black="gnugo",
+        white="pglab-sl",
+        info={"seed": 7},
+    )
     path = write_sgf(tmp_path / "g.sgf", rec)
     back = read_sgf(path)
     assert back.moves == rec.moves and back.result == "B+3.5" and back.komi == 7.5

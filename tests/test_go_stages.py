@@ -7,17 +7,26 @@ from pathlib import Path
 
 import pytest
 import yaml
+from stage_driver import metrics, run_driver, save_params
 
 from pglab.config import ParamsError, load_params
-from stage_driver import metrics, run_driver, save_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
 EXPERT = {"n_games": 16, "level": 1, "board_size": 7, "komi": 5.5, "opening_moves": [1, 3], "test_fraction": 0.25}
 ROLLOUT = {"epochs": 2, "batch_size": 256, "lr": 0.05, "l2": 0.00001, "tactical": False}
 SL = {
-    "sl": {"filters": 16, "layers": 3, "first_kernel": 5, "epochs": 2, "batch_size": 64, "lr": 0.003,
-           "weight_decay": 0.0001, "symmetries": True, "max_seconds": 20},
+    "sl": {
+        "filters": 16,
+        "layers": 3,
+        "first_kernel": 5,
+        "epochs": 2,
+        "batch_size": 64,
+        "lr": 0.003,
+        "weight_decay": 0.0001,
+        "symmetries": True,
+        "max_seconds": 20,
+    },
     "evaluation": {"games": 2, "level": 1, "timing_states": 10},
 }
 
@@ -29,8 +38,6 @@ def write_params(directory: Path, expert=None, sl=None, rollout=None) -> Path:
     params["go_rollout"] = rollout or ROLLOUT
     params["go_sl"] = sl or SL
     return save_params(directory, params)
-
-
 
 
 @pytest.fixture(scope="module")
@@ -119,9 +126,18 @@ def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp
 def test_sl_stage_metrics_checkpoints_and_curves(stages):
     m = metrics(stages, "go_sl")
     head, run = m["headline"], m["run"]
-    for key in ("sl_test_accuracy", "rollout_test_accuracy", "uniform_test_accuracy", "sl_winrate_vs_gnugo",
-                "sl_winrate_ci_low", "sl_winrate_ci_high", "rollout_winrate_vs_gnugo", "rollout_winrate_ci_low",
-                "rollout_winrate_ci_high", "paper"):
+    for key in (
+        "sl_test_accuracy",
+        "rollout_test_accuracy",
+        "uniform_test_accuracy",
+        "sl_winrate_vs_gnugo",
+        "sl_winrate_ci_low",
+        "sl_winrate_ci_high",
+        "rollout_winrate_vs_gnugo",
+        "rollout_winrate_ci_low",
+        "rollout_winrate_ci_high",
+        "paper",
+    ):
         assert key in head, key
     for key in ("sl_us_per_move", "rollout_us_per_move", "sl_over_rollout_time"):
         assert run[key] > 0, key
@@ -162,13 +178,16 @@ def test_report_section_renders_from_tracked_outputs(stages):
     assert "55.7%" in section.figures[0].caption and "[" in section.intro
 
 
-@pytest.mark.parametrize("stage,section,key,bad", [
-    ("go_expert_data", "go_expert_data", "n_gamez", 10),
-    ("go_expert_data", "go_expert_data", "board_size", 3),
-    ("go_sl", "go_sl", "evaluation", {"games": -1, "level": 1, "timing_states": 10}),
-    ("go_rollout", "go_rollout", "epochs", 0),
-    ("go_rollout", "go_rollout", "tacticle", True),
-])
+@pytest.mark.parametrize(
+    "stage,section,key,bad",
+    [
+        ("go_expert_data", "go_expert_data", "n_gamez", 10),
+        ("go_expert_data", "go_expert_data", "board_size", 3),
+        ("go_sl", "go_sl", "evaluation", {"games": -1, "level": 1, "timing_states": 10}),
+        ("go_rollout", "go_rollout", "epochs", 0),
+        ("go_rollout", "go_rollout", "tacticle", True),
+    ],
+)
 def test_bad_go_param_fails_before_any_game(tmp_path, capsys, stage, section, key, bad):
     expert, sl, rollout = dict(EXPERT), dict(SL), dict(ROLLOUT)
     target = {"go_expert_data": expert, "go_sl": sl, "go_rollout": rollout}[section]

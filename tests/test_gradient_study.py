@@ -61,40 +61,60 @@ def test_estimators_that_do_not_apply_are_rejected_or_skipped():
 
 
 def test_plan_uses_per_env_estimators_and_budgets():
-    section = GRADIENT_STUDY.check({
-        "envs": {
-            "short_corridor": {"horizon": 10, "theta": [0.0, 0.5]},
-            "lqr": {"mdp": "lqr", "horizon": 5, "theta": {"seed": 0, "scale": 0.1}, "budgets": [3]},
-            "g": {"mdp": "garnet", "n_features": 2, "theta": [0.1, 0.2], "estimators": ["fd_central"]},
+    section = GRADIENT_STUDY.check(
+        {
+            "envs": {
+                "short_corridor": {"horizon": 10, "theta": [0.0, 0.5]},
+                "lqr": {"mdp": "lqr", "horizon": 5, "theta": {"seed": 0, "scale": 0.1}, "budgets": [3]},
+                "g": {"mdp": "garnet", "n_features": 2, "theta": [0.1, 0.2], "estimators": ["fd_central"]},
+            },
+            "estimators": ["reinforce", "ac_td", "reinforce_no_discount_weight"],
+            "budgets": [4, 2],
+            "repetitions": 10,
+            "bootstrap": 100,
         },
-        "estimators": ["reinforce", "ac_td", "reinforce_no_discount_weight"],
-        "budgets": [4, 2],
-        "repetitions": 10,
-        "bootstrap": 100,
-    }, "gradient_study")
+        "gradient_study",
+    )
     jobs = [(env, est, b) for env, _, est, b in study.plan(section)]
     assert jobs == [
-        ("short_corridor", "reinforce", 2), ("short_corridor", "reinforce", 4),
-        ("short_corridor", "ac_td", 2), ("short_corridor", "ac_td", 4),
-        ("lqr", "reinforce", 3), ("lqr", "reinforce_no_discount_weight", 3),
-        ("g", "fd_central", 2), ("g", "fd_central", 4),
+        ("short_corridor", "reinforce", 2),
+        ("short_corridor", "reinforce", 4),
+        ("short_corridor", "ac_td", 2),
+        ("short_corridor", "ac_td", 4),
+        ("lqr", "reinforce", 3),
+        ("lqr", "reinforce_no_discount_weight", 3),
+        ("g", "fd_central", 2),
+        ("g", "fd_central", 4),
     ]
 
 
-@pytest.mark.parametrize("bad, key", [
-    ({"estimators": ["reinforce_typo"]}, "gradient_study.envs.short_corridor.estimators[0]"),
-    ({"budgets": [0]}, "gradient_study.envs.short_corridor.budgets[0]"),
-])
+@pytest.mark.parametrize(
+    "bad, key",
+    [
+        ({"estimators": ["reinforce_typo"]}, "gradient_study.envs.short_corridor.estimators[0]"),
+        ({"budgets": [0]}, "gradient_study.envs.short_corridor.budgets[0]"),
+    ],
+)
 def test_bad_per_env_params_name_the_key(bad, key):
-    section = {"envs": {"short_corridor": {"horizon": 10, "theta": [0.0, 0.5], **bad}},
-               "estimators": ["reinforce"], "budgets": [2], "repetitions": 10, "bootstrap": 100}
+    section = {
+        "envs": {"short_corridor": {"horizon": 10, "theta": [0.0, 0.5], **bad}},
+        "estimators": ["reinforce"],
+        "budgets": [2],
+        "repetitions": 10,
+        "bootstrap": 100,
+    }
     with pytest.raises(ParamsError, match=key.replace("[", r"\[").replace("]", r"\]")):
         GRADIENT_STUDY.check(section, "gradient_study")
 
 
 def test_lqr_sigma_must_be_positive():
-    section = {"envs": {"lqr": {"mdp": "lqr", "sigma": 0.0, "theta": {"seed": 0, "scale": 0.1}}},
-               "estimators": ["reinforce"], "budgets": [2], "repetitions": 10, "bootstrap": 100}
+    section = {
+        "envs": {"lqr": {"mdp": "lqr", "sigma": 0.0, "theta": {"seed": 0, "scale": 0.1}}},
+        "estimators": ["reinforce"],
+        "budgets": [2],
+        "repetitions": 10,
+        "bootstrap": 100,
+    }
     with pytest.raises(ParamsError, match="gradient_study.envs.lqr.sigma"):
         GRADIENT_STUDY.check(section, "gradient_study")
 
@@ -115,13 +135,18 @@ def test_compatible_critic_weights_approach_the_natural_gradient():
 
 def test_headline_helpers_on_a_small_study():
     spec = {"mdp": "garnet", "n_features": 2, "horizon": 10, "theta": [0.1, -0.2]}
-    cells = [study.run_cell("g", spec, est, 16, 60, 100, seed=0)
-             for est in ("reinforce", "reinforce_baseline", "fd_central", "ac_compatible")]
+    cells = [
+        study.run_cell("g", spec, est, 16, 60, 100, seed=0)
+        for est in ("reinforce", "reinforce_baseline", "fd_central", "ac_compatible")
+    ]
     fd = study.fd_over_sf_mse_per_step(cells, ["fd_central"], "reinforce_baseline", 100, 0)["g"]["fd_central"]
     assert fd["lo"] <= fd["value"] <= fd["hi"] and fd["d"] == 2
     by = {c.estimator: c for c in cells}
-    expected = (by["fd_central"].quality["mse"].value * by["fd_central"].env_steps
-                / (by["reinforce_baseline"].quality["mse"].value * by["reinforce_baseline"].env_steps))
+    expected = (
+        by["fd_central"].quality["mse"].value
+        * by["fd_central"].env_steps
+        / (by["reinforce_baseline"].quality["mse"].value * by["reinforce_baseline"].env_steps)
+    )
     assert fd["value"] == pytest.approx(expected, rel=1e-9)
     assert by["ac_compatible"].natural_gradient_cosine is not None
     assert by["reinforce"].natural_gradient_cosine is None
@@ -149,9 +174,12 @@ def test_units_are_one_cell_each_keyed_by_kind_and_counted_by_work():
     section = GRADIENT_STUDY.check(SMALL_STUDY, "gradient_study")
     units = study.units(section, seed=3)
     assert [u.key for u in units] == [
-        "cell/short_corridor/reinforce/N=4", "cell/short_corridor/reinforce/N=8",
-        "cell/short_corridor/reinforce_baseline/N=4", "cell/short_corridor/reinforce_baseline/N=8",
-        "cell/g/reinforce/N=8", "cell/g/reinforce_baseline/N=8",
+        "cell/short_corridor/reinforce/N=4",
+        "cell/short_corridor/reinforce/N=8",
+        "cell/short_corridor/reinforce_baseline/N=4",
+        "cell/short_corridor/reinforce_baseline/N=8",
+        "cell/g/reinforce/N=8",
+        "cell/g/reinforce_baseline/N=8",
     ]
     assert study.work({"seed": 3, "gradient_study": section}).units_by_kind == {"cell": 6}
     # an env's own lists are not arguments of its cells: adding a budget keeps the other cells' fingerprints
@@ -163,7 +191,6 @@ def test_units_are_one_cell_each_keyed_by_kind_and_counted_by_work():
 
 def _run_small_study(directory, monkeypatch, section=SMALL_STUDY, **env):
     import yaml
-
     from stage_driver import ROOT, metrics, run_driver, save_params
 
     params = yaml.safe_load((ROOT / "params.yaml").read_text())

@@ -46,8 +46,10 @@ def test_bias_ci_covers_zero_for_unbiased_estimates():
     rng = np.random.default_rng(3)
     g = np.zeros(16)
     trials = 100
-    covered = sum(gradient_quality(rng.standard_normal((200, 16)), g, n_boot=300, rng=rng)["bias"].lo == 0.0
-                  for _ in range(trials))
+    covered = sum(
+        gradient_quality(rng.standard_normal((200, 16)), g, n_boot=300, rng=rng)["bias"].lo == 0.0
+        for _ in range(trials)
+    )
     # nominal 95%; binomial SE at n = 100 is 2.2 points, so >= 85 is a 4.5-SE margin
     assert covered >= 85, covered
 

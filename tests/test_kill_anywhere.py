@@ -74,9 +74,15 @@ class KillPoint:
 
     @property
     def name(self) -> str:
-        what = (f"{self.share:.0%}" if self.share is not None else
-                f"{self.remaining}-left" if self.remaining is not None else
-                f"{self.updates}-updates" if self.updates is not None else "progress")
+        what = (
+            f"{self.share:.0%}"
+            if self.share is not None
+            else f"{self.remaining}-left"
+            if self.remaining is not None
+            else f"{self.updates}-updates"
+            if self.updates is not None
+            else "progress"
+        )
         return f"{self.stage}@{what}"
 
 
@@ -129,8 +135,7 @@ def killable(tiny_pipeline, tmp_path_factory):
     reference = {path.stem: json.loads(path.read_text()) for path in (root / "results").glob("*.json")}
     assert not stale_stages(root, env), "the finished tiny pipeline is not up to date"
     rows: list[str] = []
-    yield {"root": root, "env": env, "reference": reference, "logs": tmp_path_factory.mktemp("kill-logs"),
-           "rows": rows}
+    yield {"root": root, "env": env, "reference": reference, "logs": tmp_path_factory.mktemp("kill-logs"), "rows": rows}
     print(f"\nkill -9 anywhere (tiny profile, {TINY_EXECUTOR}):", *rows, sep="\n  ")
 
 
@@ -154,8 +159,7 @@ def processes_in(root: Path) -> list[str]:
         try:
             cwd = os.readlink(proc / "cwd")
             cmd = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
-            state = next((line for line in (proc / "status").read_text().splitlines() if line.startswith("State:")),
-                         "")
+            state = next((line for line in (proc / "status").read_text().splitlines() if line.startswith("State:")), "")
         except OSError:  # gone meanwhile, or not ours to read
             continue
         if (cwd == str(root) or cwd.startswith(f"{root}/")) and "zombie" not in state:
@@ -173,13 +177,21 @@ def kill_when(root: Path, env: dict, stage: str, ready: Callable[[str], bool], l
     """``dvc repro -f -s stage`` in its own process group, SIGKILLed as a whole once ``ready(log)`` holds."""
     started = time.monotonic()
     with log_path.open("w") as log:
-        proc = subprocess.Popen([DVC, "repro", "-f", "-s", stage], cwd=root, env=env, stdout=log,
-                                stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            [DVC, "repro", "-f", "-s", stage],
+            cwd=root,
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     try:
         while not ready(log_path.read_text(errors="replace")):
             if proc.poll() is not None:
-                pytest.fail(f"{stage} finished (exit {proc.returncode}) before its kill point:\n"
-                            f"{log_path.read_text(errors='replace')[-2000:]}")
+                pytest.fail(
+                    f"{stage} finished (exit {proc.returncode}) before its kill point:\n"
+                    f"{log_path.read_text(errors='replace')[-2000:]}"
+                )
             if time.monotonic() - started > KILL_TIMEOUT:
                 pytest.fail(f"{stage} did not reach its kill point within {KILL_TIMEOUT:.0f} s")
             time.sleep(0.05)
@@ -280,7 +292,7 @@ def stale_stages(root: Path, env: dict) -> set[str]:
     output the rerun wrote differs from the uninterrupted run's, byte for byte.
     """
     out = run_checked([DVC, "status", "--json"], root, env).stdout
-    return set(json.loads(out[out.index("{"):]))
+    return set(json.loads(out[out.index("{") :]))
 
 
 # ------------------------------------------------------------------ the test
@@ -338,7 +350,8 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     killable["rows"].append(
         f"{point.name:24s} killed after {killed.seconds:5.1f} s with {killed.stored:3d}/{planned:<3d} units stored "
         f"(target {target}); rerun resumed {units['resumed']:3d}, computed {units['computed']:3d}; "
-        f"{len(temps)} temp file(s) cut short; {time.monotonic() - started:5.1f} s")
+        f"{len(temps)} temp file(s) cut short; {time.monotonic() - started:5.1f} s"
+    )
     return units
 
 
@@ -355,6 +368,8 @@ def test_a_late_kill_loses_at_most_the_units_in_flight(killable):
     """
     units = kill_and_rerun(killable, KillPoint("go_expert_data", remaining=WORKERS))
     lost = units["computed"]
-    print(f"\nlate kill of go_expert_data: {lost} of {units['planned']} games recomputed "
-          f"({lost / units['planned']:.1%} of the stage)")
+    print(
+        f"\nlate kill of go_expert_data: {lost} of {units['planned']} games recomputed "
+        f"({lost / units['planned']:.1%} of the stage)"
+    )
     assert lost <= WORKERS

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from pglab.learning import aliased
 from pglab.learning.exact_batch import J_batch
@@ -13,8 +12,12 @@ from pglab.learning.units import aliased_unit
 from pglab.mdp import exact
 from pglab.mdp.library import aliased_gridworld
 
-TINY = {"horizon": 20, "runs": 10, "softmax": {"alpha": 0.0625, "alpha_w": 0.0625, "episodes": 400},
-        "q_learning": {"alpha": 0.1, "epsilon": 0.1, "episodes": 300}}
+TINY = {
+    "horizon": 20,
+    "runs": 10,
+    "softmax": {"alpha": 0.0625, "alpha_w": 0.0625, "episodes": 400},
+    "q_learning": {"alpha": 0.1, "epsilon": 0.1, "episodes": 300},
+}
 
 
 def test_best_deterministic_policy_by_enumeration_is_cross_checked_by_the_exact_solver():
@@ -24,7 +27,7 @@ def test_best_deterministic_policy_by_enumeration_is_cross_checked_by_the_exact_
     # Hand count: it must go E from c0, W from c4, S from c2; the aliased c1/c3 then share one action,
     # which succeeds from one side only: 3 of 5 starts.
     assert det.success_rates.max() == pytest.approx(0.6)
-    assert det.J == pytest.approx(float(exact.J(mdp, aliased.realize(mdp, det.actions))), abs=1e-12)
+    assert pytest.approx(float(exact.J(mdp, aliased.realize(mdp, det.actions))), abs=1e-12) == det.J
     # Every map, not only the best: the enumeration's J equals the exact solver's at a realising theta.
     classes = aliased.live_classes(mdp)
     for choice in [(0, 1, 2, 3), (2, 1, 3, 1), (1, 2, 2, 3), (3, 3, 0, 1)]:

@@ -10,8 +10,16 @@ from pglab.mdp import exact
 from pglab.mdp.library import aliased_gridworld, garnet, short_corridor
 
 
-@pytest.mark.parametrize("mdp", [short_corridor(horizon=30), short_corridor(), aliased_gridworld(horizon=12),
-                                 garnet(n_states=6, n_features=3, horizon=None), garnet(n_states=6, n_features=3)])
+@pytest.mark.parametrize(
+    "mdp",
+    [
+        short_corridor(horizon=30),
+        short_corridor(),
+        aliased_gridworld(horizon=12),
+        garnet(n_states=6, n_features=3, horizon=None),
+        garnet(n_states=6, n_features=3),
+    ],
+)
 def test_J_batch_matches_the_exact_solver(mdp):
     thetas = torch.randn(5, mdp.n_features, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
     got = J_batch(mdp, thetas)
@@ -29,7 +37,9 @@ def test_short_corridor_closed_form_at_the_optimum():
 def test_first_passage_agrees_with_J_on_the_aliased_grid():
     # J = Pr[gold] - Pr[skull] (rewards +1 / -1 on entering them), both by first passage.
     mdp = aliased_gridworld(horizon=15)
-    pi = policies(mdp, torch.randn(1, mdp.n_features, generator=torch.Generator().manual_seed(3), dtype=torch.float64))[0]
+    pi = policies(mdp, torch.randn(1, mdp.n_features, generator=torch.Generator().manual_seed(3), dtype=torch.float64))[
+        0
+    ]
     gold = first_passage(mdp, pi, [6])["success"]
     skull = first_passage(mdp, pi, [5, 7])["success"]
     rho0 = mdp.rho0.numpy()

@@ -42,7 +42,8 @@ def test_bad_values_name_the_key(section, path, value, key):
 
 def test_pendulum_policy_gradient_moves_K():
     # The actor's default interaction is its mean: sampling must be random, or every score is 0.
-    run = pendulum.train("reinforce", seed=0, iterations=2, episodes=2, sigma=0.5, lr=0.05, gamma=0.99,
-                         final_episodes=1)
+    run = pendulum.train(
+        "reinforce", seed=0, iterations=2, episodes=2, sigma=0.5, lr=0.05, gamma=0.99, final_episodes=1
+    )
     assert any(abs(k) > 1e-6 for k in run.K)
     assert 0 < run.final_return <= pendulum.MAX_RETURN

@@ -50,8 +50,18 @@ def test_reinforce_baseline_learns_in_the_tiny_profile(tiny):
     # Direction, not a tuned number: the learned mean action balances longer than K = 0 by more than
     # the standard error of the difference of the two means over the scoring episodes.
     p = tiny
-    run = pendulum.train("reinforce_baseline", 0, p["iterations"], p["episodes"], p["sigma"], p["lr"], p["gamma"],
-                         p["final_episodes"], p["max_env_steps"], p["horizon"])
+    run = pendulum.train(
+        "reinforce_baseline",
+        0,
+        p["iterations"],
+        p["episodes"],
+        p["sigma"],
+        p["lr"],
+        p["gamma"],
+        p["final_episodes"],
+        p["max_env_steps"],
+        p["horizon"],
+    )
     actor = gaussian_actor(torch.zeros(1, 4), p["sigma"])
     initial = pendulum.evaluate(actor, 0 * 100_003 + 50_000, p["final_episodes"])
     f, i = np.array(run.final_returns), np.array(initial)

@@ -43,8 +43,9 @@ def test_sb_reinforce_is_reproducible():
 
 def test_registry_reinforce_ascent_improves_J():
     mdp = short_corridor(horizon=100)
-    run = ascend(mdp, "reinforce", torch.tensor(THETA0), alpha=0.05, episodes=8, updates=3, seeds=10, seed=0,
-                 max_step_norm=0.5)
+    run = ascend(
+        mdp, "reinforce", torch.tensor(THETA0), alpha=0.05, episodes=8, updates=3, seeds=10, seed=0, max_step_norm=0.5
+    )
     assert mean_ci(run.J[:, -1])["lo"] > run.J[0, 0]
     assert run.J.shape == (10, 4) and list(run.episodes) == [0, 8, 16, 24]
 

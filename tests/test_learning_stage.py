@@ -7,12 +7,12 @@ metrics; one or two worker processes write the same metrics too.
 from pathlib import Path
 
 import yaml
+from stage_driver import ROOT, metrics, run_driver, save_params
 
 from pglab.config.learning_schema import LEARNING
 from pglab.config.load import deep_merge, read_yaml
 from pglab.learning import plan
 from pglab.learning.children import ChildRuns
-from stage_driver import ROOT, metrics, run_driver, save_params
 
 SMALL = {  # over the tiny profile: fewer estimators, runs and episodes, two pendulum seeds
     "curves": {"estimators": ["reinforce", "reinforce_baseline"], "seeds": 3, "updates": 3, "bootstrap": 100},
@@ -35,10 +35,17 @@ def test_plan_keys_start_with_their_kind_and_work_counts_them():
     units = plan.units(section, seed=7)
     keys = [u.key for u in units]
     assert keys == [
-        "optimum/short_corridor", "optimum/aliased_gridworld", "sutton_barto/all",
-        "pendulum/reinforce_baseline/s7", "pendulum/reinforce_baseline/s8", "aliased/all",
-        "curve/short_corridor/reinforce", "curve/short_corridor/reinforce_baseline",
-        "curve/aliased_gridworld/reinforce", "curve/aliased_gridworld/reinforce_baseline", "pennies/all",
+        "optimum/short_corridor",
+        "optimum/aliased_gridworld",
+        "sutton_barto/all",
+        "pendulum/reinforce_baseline/s7",
+        "pendulum/reinforce_baseline/s8",
+        "aliased/all",
+        "curve/short_corridor/reinforce",
+        "curve/short_corridor/reinforce_baseline",
+        "curve/aliased_gridworld/reinforce",
+        "curve/aliased_gridworld/reinforce_baseline",
+        "pennies/all",
     ]
     counts = {}
     for key in keys:
@@ -52,13 +59,22 @@ def test_plan_keys_start_with_their_kind_and_work_counts_them():
 def test_a_curve_child_run_waits_for_its_envs_optimum():
     section = small_section()
     children = ChildRuns(section)
-    curve = {"env": "short_corridor", "estimator": "reinforce", "alpha": 0.05, "final": {"value": -20.0, "lo": -21.0,
-             "hi": -19.0}, "episodes": [0, 8], "J_mean": [-30.0, -20.0], "J_iqm": [-30.0, -20.0]}
+    curve = {
+        "env": "short_corridor",
+        "estimator": "reinforce",
+        "alpha": 0.05,
+        "final": {"value": -20.0, "lo": -21.0, "hi": -19.0},
+        "episodes": [0, 8],
+        "J_mean": [-30.0, -20.0],
+        "J_iqm": [-30.0, -20.0],
+    }
     assert children.arrived("curve/short_corridor/reinforce", curve) == []
     ready = children.arrived("optimum/short_corridor", {"env": "short_corridor", "J_star_loglinear": -11.7})
     assert [c.name for c in ready] == ["curves/short_corridor/reinforce"]
-    assert ready[0].metrics["learning/J_star"] == -11.7 and ready[0].steps[1] == (8, {"learning/J": -20.0,
-                                                                                     "learning/J_iqm": -20.0})
+    assert ready[0].metrics["learning/J_star"] == -11.7 and ready[0].steps[1] == (
+        8,
+        {"learning/J": -20.0, "learning/J_iqm": -20.0},
+    )
     assert children.arrived("optimum/aliased_gridworld", {"env": "aliased_gridworld", "J_star_loglinear": 1.0}) == []
 
 
@@ -88,4 +104,6 @@ def test_a_rerun_reuses_every_stored_unit_and_writes_the_same_metrics(tmp_path, 
     section = small_section()
     section["curves"]["bootstrap"] = 200
     rebooted = _run_small(tmp_path, monkeypatch, section, PGLAB_EXECUTOR="serial")
-    assert rebooted["run"]["units"]["resumed"] == PLANNED and rebooted["results"]["curves"] == first["results"]["curves"]
+    assert (
+        rebooted["run"]["units"]["resumed"] == PLANNED and rebooted["results"]["curves"] == first["results"]["curves"]
+    )

@@ -40,8 +40,12 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
     stages = yaml.safe_load((repo["path"] / "dvc.yaml").read_text())["stages"]
     for stage in stages:
         assert f"Running stage '{stage}'" in repo["first"].stdout
-    for stage, key in (("go_rollout", "rollout_test_accuracy"), ("go_sl", "rollout_test_accuracy"),
-                       ("go_rl", "rl_vs_sl_winrate"), ("go_value", "value_mse_test_one_per_game")):
+    for stage, key in (
+        ("go_rollout", "rollout_test_accuracy"),
+        ("go_sl", "rollout_test_accuracy"),
+        ("go_rl", "rl_vs_sl_winrate"),
+        ("go_value", "value_mse_test_one_per_game"),
+    ):
         assert key in read_stage_results(repo["path"], stage)["headline"], stage
     m = read_stage_results(repo["path"], "gradient_study")
     for env in ("short_corridor", "aliased_gridworld"):
@@ -57,8 +61,9 @@ def test_dvc_metrics_show_lists_only_the_headline_numbers(repo):
 
     from pglab.tracking.dvc_outputs import stage_metric_view
 
-    (revision,) = json.loads(run([str(BIN / "dvc"), "metrics", "show", "--json"], repo["path"], repo["env"]).stdout
-                             ).values()
+    (revision,) = json.loads(
+        run([str(BIN / "dvc"), "metrics", "show", "--json"], repo["path"], repo["env"]).stdout
+    ).values()
     shown = {Path(path).stem: entry["data"] for path, entry in revision["data"].items()}
     stages = [s for s in yaml.safe_load((repo["path"] / "dvc.yaml").read_text())["stages"] if s != "report"]
     assert set(shown) == {*stages, "claims"}
@@ -72,7 +77,9 @@ def test_dvc_metrics_show_lists_only_the_headline_numbers(repo):
 
 def test_go_eval_writes_mcts_elo_with_cis(repo):
     m = read_stage_results(repo["path"], "go_eval")
-    for lam in yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["go_eval"]["lambdas"]:
+    for lam in yaml.safe_load((repo["path"] / "experiments" / "profiles" / "tiny.yaml").read_text())["go_eval"][
+        "lambdas"
+    ]:
         iv = m["headline"][f"mcts_lambda_{lam:g}_elo"]
         assert iv["lo"] <= iv["value"] <= iv["hi"]
     assert m["run"]["profile"] == "tiny"
@@ -90,7 +97,9 @@ def test_mlflow_holds_tagged_runs(repo):
     runs = client.search_runs([exp.experiment_id], max_results=1000)
     children = [r for r in runs if r.data.tags.get("pglab.role") == "child"]
     m = read_stage_results(repo["path"], "gradient_study")
-    assert len(children) == m["run"]["cells"] == len(m["results"]["cells"]) > 0  # one child per (env, estimator, budget)
+    assert (
+        len(children) == m["run"]["cells"] == len(m["results"]["cells"]) > 0
+    )  # one child per (env, estimator, budget)
     commit = run(["git", "rev-parse", "HEAD"], repo["path"], repo["env"]).stdout.strip()
     for r in runs:
         assert r.info.status == "FINISHED"
@@ -111,8 +120,11 @@ def test_reports_exist_and_the_pdf_has_pages(repo):
     if shutil.which("pdftoppm"):
         out_dir = repo["path"] / "pages"
         out_dir.mkdir()
-        run(["pdftoppm", "-png", "-r", "30", str(repo["path"] / "reports" / "report.pdf"), str(out_dir / "p")],
-            repo["path"], repo["env"])
+        run(
+            ["pdftoppm", "-png", "-r", "30", str(repo["path"] / "reports" / "report.pdf"), str(out_dir / "p")],
+            repo["path"],
+            repo["env"],
+        )
         assert len(list(out_dir.glob("p*.png"))) >= 2
     else:
         assert pdf.count(b"/Type /Page\n") + pdf.count(b"/Type /Page ") + pdf.count(b"/Type/Page") >= 2
@@ -158,9 +170,22 @@ def _free_port() -> int:
 def test_mlflow_server_answers_rest_api_with_the_runs(repo):
     port = _free_port()
     server = subprocess.Popen(
-        [str(BIN / "mlflow"), "server", "--backend-store-uri", f"sqlite:///{repo['path'] / 'mlflow.db'}",
-         "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
-        cwd=repo["path"], env=repo["env"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            str(BIN / "mlflow"),
+            "server",
+            "--backend-store-uri",
+            f"sqlite:///{repo['path'] / 'mlflow.db'}",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--workers",
+            "1",
+        ],
+        cwd=repo["path"],
+        env=repo["env"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         client = MlflowClient(tracking_uri=f"sqlite:///{repo['path'] / 'mlflow.db'}")
@@ -169,8 +194,11 @@ def test_mlflow_server_answers_rest_api_with_the_runs(repo):
         deadline = time.time() + 120
         while True:
             try:
-                req = urllib.request.Request(f"http://127.0.0.1:{port}/api/2.0/mlflow/runs/search", data=body,
-                                             headers={"Content-Type": "application/json"})
+                req = urllib.request.Request(
+                    f"http://127.0.0.1:{port}/api/2.0/mlflow/runs/search",
+                    data=body,
+                    headers={"Content-Type": "application/json"},
+                )
                 with urllib.request.urlopen(req, timeout=5) as resp:
                     answer = json.loads(resp.read())
                 break

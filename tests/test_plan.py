@@ -33,8 +33,12 @@ def test_costs_come_from_the_last_run_and_scale_with_unit_size(tmp_path):
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(ROOT / name, tmp_path / name)
     (tmp_path / "results").mkdir()
-    run = {"profile": "default", "wall_time_s": 110.0, "workers": 2,
-           "units": {"seconds_by_kind": {"cell": 149 * 1.2}, "computed_by_kind": {"cell": 149}}}
+    run = {
+        "profile": "default",
+        "wall_time_s": 110.0,
+        "workers": 2,
+        "units": {"seconds_by_kind": {"cell": 149 * 1.2}, "computed_by_kind": {"cell": 149}},
+    }
     (tmp_path / "results" / "gradient_study.json").write_text(json.dumps({"run": run}))
     default = {p.stage: p for p in plan(tmp_path / "params.yaml", "default", tmp_path)}["gradient_study"]
     assert default.cost_by_kind["cell"] == pytest.approx(1.2)

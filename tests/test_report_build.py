@@ -28,8 +28,15 @@ def test_html_and_table_csvs_with_only_some_stages(tmp_path):
         (tmp_path / "results").mkdir(exist_ok=True)
         shutil.copy(ROOT / "results" / f"{stage}.json", tmp_path / "results")
         shutil.copytree(ROOT / "plots" / stage, tmp_path / "plots" / stage)
-    out = build(tmp_path, ["gradient_study", "learning", "go_rl", "go_eval"], params={}, title="partial",
-                commit="test", dirty=False, pdf=False)
+    out = build(
+        tmp_path,
+        ["gradient_study", "learning", "go_rl", "go_eval"],
+        params={},
+        title="partial",
+        commit="test",
+        dirty=False,
+        pdf=False,
+    )
     assert "stochastic-policies" not in out["sections"] and "all-estimators" in out["sections"]
     claims = out["claims"]["claims"]
     assert claims["stochastic_beats_deterministic_aliased"]["verdict"] == "not measured"

@@ -9,30 +9,42 @@ from pathlib import Path
 import pytest
 
 from pglab.report.claims import (
-    CLAIMS, DIRECTION_ONLY, NOT_MEASURED, NOT_REPRODUCED, REPRODUCED, Claim, claims_json, evaluate, lookup, verdict,
+    CLAIMS,
+    DIRECTION_ONLY,
+    NOT_MEASURED,
+    NOT_REPRODUCED,
+    REPRODUCED,
+    Claim,
+    claims_json,
+    evaluate,
+    lookup,
+    verdict,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("value,lo,hi,null,direction,check,expected", [
-    (2.4, 1.8, 3.3, 1.0, ">", None, REPRODUCED),            # CI above the null
-    (0.5, 0.2, 0.8, 1.0, "<", None, REPRODUCED),            # CI below the null for a '<' claim
-    (1.05, 0.94, 1.17, 1.0, ">", None, DIRECTION_ONLY),     # point above, CI crosses
-    (1.2, 1.0, 1.4, 1.0, ">", None, DIRECTION_ONLY),        # CI touching the null is not clear of it
-    (0.99, 0.86, 1.14, 1.0, ">", None, NOT_REPRODUCED),     # point below, CI crosses
-    (0.5, 0.4, 0.6, 1.0, ">", None, NOT_REPRODUCED),        # CI on the wrong side
-    (1.0, 0.9, 1.1, 1.0, ">", None, NOT_REPRODUCED),        # point on the null
-    (None, None, None, 1.0, ">", None, NOT_MEASURED),       # metric missing
-    (1.0, None, None, None, ">", None, NOT_MEASURED),       # null missing
-    (math.nan, None, None, 1.0, ">", None, NOT_MEASURED),   # NaN estimate
-    (5e-15, None, None, 1e-8, "<", None, REPRODUCED),       # exact number: its own interval
-    (3e-5, None, None, 1e-8, "<", None, NOT_REPRODUCED),
-    (-12.8, -14.0, -11.5, -48.6, ">", (-11.657, 1.0), REPRODUCED),      # anchor inside the CI
-    (-14.2, -14.8, -13.5, -48.6, ">", (-11.657, 1.0), DIRECTION_ONLY),  # CI clear of the null, misses the anchor
-    (0.86, 0.85, 0.87, 0.0, ">", (1.0, 0.1), DIRECTION_ONLY),
-    (0.95, 0.91, 0.99, 0.0, ">", (1.0, 0.1), REPRODUCED),
-])
+@pytest.mark.parametrize(
+    "value,lo,hi,null,direction,check,expected",
+    [
+        (2.4, 1.8, 3.3, 1.0, ">", None, REPRODUCED),  # CI above the null
+        (0.5, 0.2, 0.8, 1.0, "<", None, REPRODUCED),  # CI below the null for a '<' claim
+        (1.05, 0.94, 1.17, 1.0, ">", None, DIRECTION_ONLY),  # point above, CI crosses
+        (1.2, 1.0, 1.4, 1.0, ">", None, DIRECTION_ONLY),  # CI touching the null is not clear of it
+        (0.99, 0.86, 1.14, 1.0, ">", None, NOT_REPRODUCED),  # point below, CI crosses
+        (0.5, 0.4, 0.6, 1.0, ">", None, NOT_REPRODUCED),  # CI on the wrong side
+        (1.0, 0.9, 1.1, 1.0, ">", None, NOT_REPRODUCED),  # point on the null
+        (None, None, None, 1.0, ">", None, NOT_MEASURED),  # metric missing
+        (1.0, None, None, None, ">", None, NOT_MEASURED),  # null missing
+        (math.nan, None, None, 1.0, ">", None, NOT_MEASURED),  # NaN estimate
+        (5e-15, None, None, 1e-8, "<", None, REPRODUCED),  # exact number: its own interval
+        (3e-5, None, None, 1e-8, "<", None, NOT_REPRODUCED),
+        (-12.8, -14.0, -11.5, -48.6, ">", (-11.657, 1.0), REPRODUCED),  # anchor inside the CI
+        (-14.2, -14.8, -13.5, -48.6, ">", (-11.657, 1.0), DIRECTION_ONLY),  # CI clear of the null, misses the anchor
+        (0.86, 0.85, 0.87, 0.0, ">", (1.0, 0.1), DIRECTION_ONLY),
+        (0.95, 0.91, 0.99, 0.0, ">", (1.0, 0.1), REPRODUCED),
+    ],
+)
 def test_verdict_rule(value, lo, hi, null, direction, check, expected):
     assert verdict(value, lo, hi, null, direction, check) == expected
 
@@ -43,8 +55,12 @@ def test_verdict_rejects_an_unknown_direction():
 
 
 def test_lookup_wildcards_keep_the_least_favourable_entry():
-    metrics = {"s": {"h": {"a": {"value": 3.0}, "b": {"value": 1.5}, "c": {"value": 0.1}},
-                     "d": {"2": {"x": 1}, "16": {"x": 9}, "4": {"x": 3}}}}
+    metrics = {
+        "s": {
+            "h": {"a": {"value": 3.0}, "b": {"value": 1.5}, "c": {"value": 0.1}},
+            "d": {"2": {"x": 1}, "16": {"x": 9}, "4": {"x": 3}},
+        }
+    }
     assert lookup(metrics, ("s", "h", "*"), ">") == ({"value": 0.1}, "c")
     assert lookup(metrics, ("s", "h", "*"), ">", exclude=("c",)) == ({"value": 1.5}, "b")
     assert lookup(metrics, ("s", "h", "*"), "<") == ({"value": 3.0}, "a")
@@ -92,8 +108,10 @@ def test_every_claim_links_to_a_section_of_the_report():
     from pglab.report.build import load_tracked
     from pglab.report.sections import SECTIONS
 
-    tracked = load_tracked(ROOT, ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl",
-                                  "go_rl", "go_value", "go_eval"])
+    tracked = load_tracked(
+        ROOT,
+        ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"],
+    )
     if len(tracked.metrics) < 9:
         pytest.skip("the committed metrics of every stage are needed")
     ids = {s.id for s in (b(tracked) for b in SECTIONS) if s is not None}

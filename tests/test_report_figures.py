@@ -63,7 +63,7 @@ def test_the_audit_catches_an_unlabelled_pair_of_lines():
     assert figures.unlabelled_axes(fig)
     plt.close(fig)
     fig, (left, right) = plt.subplots(1, 2)
-    first, = left.plot([0, 1, 2], [0, 1, 2], label="reinforce")
+    (first,) = left.plot([0, 1, 2], [0, 1, 2], label="reinforce")
     left.plot([0, 1, 2], [2, 1, 0], label="ac_q")
     left.axhline(1.0)  # a reference line is not a series
     right.plot([0, 1, 2], [1, 1, 2], label="reinforce")

@@ -24,11 +24,13 @@ from pglab.report.build import build
 
 ROOT = Path(__file__).resolve().parents[1]
 STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
-FOOTER = 0.08      # bottom fraction of the page holding the page-number footer
+FOOTER = 0.08  # bottom fraction of the page holding the page-number footer
 NEARLY_EMPTY = 0.25
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not (shutil.which("pdftotext") and shutil.which("pdftoppm")), reason="poppler-utils")]
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not (shutil.which("pdftotext") and shutil.which("pdftoppm")), reason="poppler-utils"),
+]
 
 
 @pytest.fixture(scope="module")
@@ -39,10 +41,19 @@ def report(tmp_path_factory):
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     out = build(ROOT, STAGES, params=params, title="pglab report", commit="test", dirty=False, out_dir=out_dir)
     pdf = out["pdf"]
-    n_pages = int(re.search(r"Pages:\s+(\d+)", subprocess.run(["pdfinfo", str(pdf)], capture_output=True,
-                                                                  text=True, check=True).stdout).group(1))
-    pages = [" ".join(subprocess.run(["pdftotext", "-f", str(i), "-l", str(i), str(pdf), "-"], capture_output=True,
-                                     text=True, check=True).stdout.split()) for i in range(1, n_pages + 1)]
+    n_pages = int(
+        re.search(
+            r"Pages:\s+(\d+)", subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True).stdout
+        ).group(1)
+    )
+    pages = [
+        " ".join(
+            subprocess.run(
+                ["pdftotext", "-f", str(i), "-l", str(i), str(pdf), "-"], capture_output=True, text=True, check=True
+            ).stdout.split()
+        )
+        for i in range(1, n_pages + 1)
+    ]
     return out, pages
 
 
@@ -62,7 +73,7 @@ def test_each_table_caption_starts_on_the_page_of_its_header(report):
         start = " ".join(f"{label} {caption}".split())[:60]
         page = _page_of(pages, start)
         assert page is not None, f"caption of {label} not found: {start!r}"
-        after = pages[page][pages[page].index(start) + len(start):]
+        after = pages[page][pages[page].index(start) + len(start) :]
         for column in columns:
             first_word = column.split()[0]
             assert first_word in after, f"{label}: header '{column}' not on page {page + 1} after its caption"

@@ -5,7 +5,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 from mlflow.tracking import MlflowClient
@@ -59,10 +58,9 @@ def test_artifacts_of_a_sqlite_store_go_beside_the_database(store, tmp_path, mon
 
 
 def test_an_exception_ends_runs_failed(store, tmp_path):
-    with pytest.raises(RuntimeError):
-        with StageTracker(tmp_path, "fails", "fails", {}, "h", "default") as tr:
-            tr.child("c", tags={})
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), StageTracker(tmp_path, "fails", "fails", {}, "h", "default") as tr:
+        tr.child("c", tags={})
+        raise RuntimeError("boom")
     assert {r.info.status for r in _runs(store, "fails")} == {"FAILED"}
 
 
@@ -124,11 +122,22 @@ def test_experiments_open_on_their_runs_and_runs_carry_the_dvc_experiment(store,
 def test_a_headline_becomes_flat_parent_metrics_with_legal_names():
     from pglab.stage import headline_metrics
 
-    flat = headline_metrics({"ratio": {"garnet": {"value": 1.5, "lo": 1.2, "hi": 1.9}},
-                             "by_config": {"alpha=2^-12": 3.0}, "best": "mcts", "paper": {"elo": 2890},
-                             "flag": True, "missing": float("nan")})
-    assert flat == {"headline/ratio/garnet": 1.5, "headline/ratio/garnet/lo": 1.2, "headline/ratio/garnet/hi": 1.9,
-                    "headline/by_config/alpha_2_-12": 3.0}
+    flat = headline_metrics(
+        {
+            "ratio": {"garnet": {"value": 1.5, "lo": 1.2, "hi": 1.9}},
+            "by_config": {"alpha=2^-12": 3.0},
+            "best": "mcts",
+            "paper": {"elo": 2890},
+            "flag": True,
+            "missing": float("nan"),
+        }
+    )
+    assert flat == {
+        "headline/ratio/garnet": 1.5,
+        "headline/ratio/garnet/lo": 1.2,
+        "headline/ratio/garnet/hi": 1.9,
+        "headline/by_config/alpha_2_-12": 3.0,
+    }
 
 
 def test_a_damaged_store_is_one_clear_error_naming_the_file(tmp_path, monkeypatch):
@@ -140,9 +149,8 @@ def test_a_damaged_store_is_one_clear_error_naming_the_file(tmp_path, monkeypatc
     import re
 
     pattern = re.escape(f"{db}: the MLflow store cannot be read") + ".*" + re.escape(f"mv {db} {db}.damaged")
-    with pytest.raises(TrackingError, match=pattern):
-        with StageTracker(tmp_path, "study", "study", {}, "h1", "tiny"):
-            pass
+    with pytest.raises(TrackingError, match=pattern), StageTracker(tmp_path, "study", "study", {}, "h1", "tiny"):
+        pass
 
 
 def test_a_store_copied_from_another_checkout_is_refused_naming_both_paths(tmp_path, monkeypatch):
@@ -160,7 +168,6 @@ def test_a_store_copied_from_another_checkout_is_refused_naming_both_paths(tmp_p
     import re
 
     both = re.escape(f"{original / 'mlartifacts' / 'study'}, not beside this store ({copy / 'mlartifacts' / 'study'})")
-    with pytest.raises(TrackingError, match=both):
-        with StageTracker(copy, "study", "study", {}, "h1", "tiny"):
-            pass
+    with pytest.raises(TrackingError, match=both), StageTracker(copy, "study", "study", {}, "h1", "tiny"):
+        pass
     assert not (original / "mlartifacts").exists() or not any((original / "mlartifacts").rglob("*.json"))

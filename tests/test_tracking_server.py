@@ -34,8 +34,16 @@ STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait
 READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
 KILLED_STAGE_TIMEOUT_S = 300
 CHILD_COUNT = {"gradient_study": "cells", "gait": "runs"}  # the metrics' run block: one child run per cell / search
-REQUIRED_TAGS = ("pglab.git_commit", "pglab.git_dirty", "pglab.dvc_stage", "pglab.params_hash", "pglab.profile",
-                 "pglab.pid", "pglab.host", "pglab.role")
+REQUIRED_TAGS = (
+    "pglab.git_commit",
+    "pglab.git_dirty",
+    "pglab.dvc_stage",
+    "pglab.params_hash",
+    "pglab.profile",
+    "pglab.pid",
+    "pglab.host",
+    "pglab.role",
+)
 
 
 def free_port() -> int:
@@ -58,10 +66,24 @@ class Server:
         self.directory.mkdir(parents=True, exist_ok=True)
         env = {k: v for k, v in os.environ.items() if not k.startswith("MLFLOW_")}
         self.process = subprocess.Popen(
-            [str(BIN / "mlflow"), "server", "--backend-store-uri", f"sqlite:///{self.directory / 'server.db'}",
-             "--artifacts-destination", str(self.artifacts), "--host", "127.0.0.1", "--port", str(self.port),
-             "--workers", "1"],
-            cwd=self.directory, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            [
+                str(BIN / "mlflow"),
+                "server",
+                "--backend-store-uri",
+                f"sqlite:///{self.directory / 'server.db'}",
+                "--artifacts-destination",
+                str(self.artifacts),
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(self.port),
+                "--workers",
+                "1",
+            ],
+            cwd=self.directory,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
             start_new_session=True,  # its own process group: kill() takes its web workers with it
         )
         deadline = time.time() + READY_TIMEOUT_S
@@ -96,8 +118,9 @@ def run_in_process(stage: str, repo: Path, uri: str) -> int:
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MLFLOW_TRACKING_URI", uri)
         mp.setenv("PGLAB_EXECUTOR", "serial")
-        return module.run_stage(module.STAGE, module.body, description=module.__doc__,
-                                argv=["--params", str(repo / "params.yaml")])
+        return module.run_stage(
+            module.STAGE, module.body, description=module.__doc__, argv=["--params", str(repo / "params.yaml")]
+        )
 
 
 def stage_metrics(repo: Path, stage: str) -> dict:
@@ -148,13 +171,12 @@ def test_a_failed_end_of_the_runs_never_hides_the_stage_error(monkeypatch, tmp_p
 
     for stage_error in (TrackingError("the server is gone"), ValueError("a bug in the stage"), None):
         tracker = StageTracker(tmp_path, "gradient_study", "gradient_study", {"a": 1}, "hash", "tiny")
-        with pytest.raises(type(stage_error) if stage_error else TrackingError) as raised:
-            with tracker:
-                child = tracker.child("cell", tags={})
-                monkeypatch.setattr(child, "end", gone)
-                monkeypatch.setattr(tracker.parent, "end", gone)
-                if stage_error is not None:
-                    raise stage_error
+        with pytest.raises(type(stage_error) if stage_error else TrackingError) as raised, tracker:
+            child = tracker.child("cell", tags={})
+            monkeypatch.setattr(child, "end", gone)
+            monkeypatch.setattr(tracker.parent, "end", gone)
+            if stage_error is not None:
+                raise stage_error
         assert raised.value is stage_error or (stage_error is None and "does not answer" in str(raised.value))
         assert raised.value.__context__ is None or stage_error is None  # no second error chained on
         assert os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES") == retries  # the one-try setting was undone
@@ -207,7 +229,10 @@ def test_every_metric_reaches_the_server(tracked):
         for name, value in headline_metrics(stage_metrics(repo, stage)["headline"]).items():
             assert parent.data.metrics[name] == pytest.approx(value, rel=1e-12), (stage, name)
     children = [r for r in stage_runs(client, "gradient_study") if r.data.tags["pglab.role"] == "child"]
-    cells = {f"{c['env']}/{c['estimator']}/N={c['budget']}": c for c in stage_metrics(repo, "gradient_study")["results"]["cells"]}
+    cells = {
+        f"{c['env']}/{c['estimator']}/N={c['budget']}": c
+        for c in stage_metrics(repo, "gradient_study")["results"]["cells"]
+    }
     for r in children:
         assert {f"grad/{k}" for k in grad_driver.CHILD_METRICS} <= set(r.data.metrics), r.info.run_name
         assert r.data.metrics["grad/mse"] == pytest.approx(cells[r.info.run_name]["mse"], rel=1e-12)
@@ -217,18 +242,23 @@ def test_every_metric_reaches_the_server(tracked):
         search = searches[(r.data.tags["method"], int(r.data.tags["seed"]))]
         history = client.get_metric_history(r.info.run_id, "gait/speed_mm_s")
         assert [(h.step, h.value) for h in sorted(history, key=lambda h: h.step)] == [
-            (rec["evaluations"], pytest.approx(rec["speed_mean"], rel=1e-12)) for rec in search["records"]]
+            (rec["evaluations"], pytest.approx(rec["speed_mean"], rel=1e-12)) for rec in search["records"]
+        ]
 
 
 @pytest.mark.slow
 def test_every_artifact_reaches_the_server_byte_for_byte(tracked, tmp_path):
     repo, server = tracked["repo"], tracked["server"]
     client = server.client()
-    expected = {"gradient_study": {"parent": ["estimates.npz"]},
-                "gait": {"parent": ["gait_filmstrip.png", "runs.json"]}}
-    local = {"estimates.npz": repo / "data" / "gradient_study" / "estimates.npz",
-             "gait_filmstrip.png": repo / "reports" / "figures" / "gait_filmstrip.png",
-             "runs.json": repo / "data" / "gait" / "runs.json"}
+    expected = {
+        "gradient_study": {"parent": ["estimates.npz"]},
+        "gait": {"parent": ["gait_filmstrip.png", "runs.json"]},
+    }
+    local = {
+        "estimates.npz": repo / "data" / "gradient_study" / "estimates.npz",
+        "gait_filmstrip.png": repo / "reports" / "figures" / "gait_filmstrip.png",
+        "runs.json": repo / "data" / "gait" / "runs.json",
+    }
     sent = 0
     for stage in STAGES:
         for r in stage_runs(client, stage):
@@ -261,8 +291,14 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
         (repo / part / "gait.json").write_bytes(content)
     server = Server(tmp_path / "server").start()
     env = {**os.environ, "MLFLOW_TRACKING_URI": server.uri, "PGLAB_EXECUTOR": "serial", "MPLBACKEND": "Agg"}
-    stage = subprocess.Popen([sys.executable, str(repo / "experiments" / "gait.py"), "--params", "params.yaml"],
-                             cwd=repo, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    stage = subprocess.Popen(
+        [sys.executable, str(repo / "experiments" / "gait.py"), "--params", "params.yaml"],
+        cwd=repo,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for_child_run(server, stage)
         server.kill()
@@ -308,8 +344,9 @@ def wait_for_child_run(server: Server, stage: subprocess.Popen) -> None:
     while time.time() < deadline:
         assert stage.poll() is None, f"the stage ended before the kill: {stage.communicate()[1][-3000:]}"
         experiment = client.get_experiment_by_name("gait")
-        if experiment is not None and client.search_runs([experiment.experiment_id],
-                                                         filter_string="tags.`pglab.role` = 'child'"):
+        if experiment is not None and client.search_runs(
+            [experiment.experiment_id], filter_string="tags.`pglab.role` = 'child'"
+        ):
             return
         time.sleep(0.5)
     raise AssertionError("no child run appeared on the server")

@@ -144,8 +144,10 @@ def _exact_lqr(mdp, theta) -> dict:
 
     value = float(lqr.J(mdp, mdp.gain(theta)))
     if not math.isfinite(value):
-        raise UserError(f"{mdp.name}: J overflows at this --theta (the gain K = theta makes the state explode)",
-                        fix="pass a smaller --theta")
+        raise UserError(
+            f"{mdp.name}: J overflows at this --theta (the gain K = theta makes the state explode)",
+            fix="pass a smaller --theta",
+        )
     grad = mdp.grad(theta)
     natural = None  # sigma = 0: a deterministic policy has no Fisher matrix
     if mdp.sigma > 0:
@@ -154,21 +156,26 @@ def _exact_lqr(mdp, theta) -> dict:
 
 
 def cmd_exact(args) -> int:
-    from pglab.mdp import exact
-
     import torch
+
+    from pglab.mdp import exact
 
     mdp, theta = _mdp_and_theta(args)
     try:
         if hasattr(mdp, "phi"):
-            values = {"J": float(exact.J(mdp, theta)), "grad_J": exact.grad_pgt(mdp, theta).tolist(),
-                      "natural_gradient": exact.natural_gradient(mdp, theta).tolist()}
+            values = {
+                "J": float(exact.J(mdp, theta)),
+                "grad_J": exact.grad_pgt(mdp, theta).tolist(),
+                "natural_gradient": exact.natural_gradient(mdp, theta).tolist(),
+            }
         else:
             values = _exact_lqr(mdp, theta)
     except torch.linalg.LinAlgError:
         # without a horizon, I - gamma P_pi is singular when pi (almost) never reaches a terminal state
-        raise UserError(f"{mdp.name}: no finite J at this --theta (the policy never ends an episode)",
-                        fix="pass another --theta, or --horizon T") from None
+        raise UserError(
+            f"{mdp.name}: no finite J at this --theta (the policy never ends an episode)",
+            fix="pass another --theta, or --horizon T",
+        ) from None
     print(json.dumps({"env": mdp.name, "horizon": mdp.horizon, **values}, indent=2))
     return 0
 
@@ -181,8 +188,9 @@ def cmd_estimate(args) -> int:
 
     torch.set_num_threads(1)
     if args.estimator not in ESTIMATORS:
-        raise UserError(f"--estimator: unknown estimator {args.estimator!r}; known: {', '.join(ESTIMATORS)} "
-                        "(see pglab estimators)")
+        raise UserError(
+            f"--estimator: unknown estimator {args.estimator!r}; known: {', '.join(ESTIMATORS)} (see pglab estimators)"
+        )
     mdp, theta = _mdp_and_theta(args)
     if mdp.horizon is None:
         raise UserError(f"{mdp.name} has no horizon; pass --horizon T")
@@ -226,7 +234,9 @@ def cmd_validate(args) -> int:
     except ParamsError as e:
         print(f"error: {one_line(e, 1000)}", file=sys.stderr)
         return 2
-    print(f"{args.params}: valid (profile {params['profile']}, stages: {', '.join(k for k in params if isinstance(params[k], dict))})")
+    print(
+        f"{args.params}: valid (profile {params['profile']}, stages: {', '.join(k for k in params if isinstance(params[k], dict))})"
+    )
     return 0
 
 
@@ -262,11 +272,21 @@ def _positive_int(text: str) -> int:
 
 def _add_env_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", required=True, help=f"a built-in MDP: {', '.join(ENVS)}")
-    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="builder arguments, e.g. n_features=16 (garnet) or sigma=0.2 (lqr)")
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="builder arguments, e.g. n_features=16 (garnet) or sigma=0.2 (lqr)",
+    )
     p.add_argument("--horizon", type=int, default=None, help="episode horizon T (overrides the builder's)")
-    p.add_argument("--theta", type=float, nargs="+", default=None,
-                   help="policy parameters (default: zeros; for the LQR theta = vec K, row-major)")
+    p.add_argument(
+        "--theta",
+        type=float,
+        nargs="+",
+        default=None,
+        help="policy parameters (default: zeros; for the LQR theta = vec K, row-major)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -294,17 +314,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="units per stage and the estimated wall time on N workers (from measured costs)")
     p.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")
-    p.add_argument("--profile", default=None, choices=["default", "tiny", "paper"],
-                   help="size this profile (default: the one params.yaml selects)")
-    p.add_argument("--workers", type=int, nargs="+", default=[2, 16, 128], metavar="N",
-                   help="worker counts to estimate for (default: 2 16 128)")
+    p.add_argument(
+        "--profile",
+        default=None,
+        choices=["default", "tiny", "paper"],
+        help="size this profile (default: the one params.yaml selects)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        nargs="+",
+        default=[2, 16, 128],
+        metavar="N",
+        help="worker counts to estimate for (default: 2 16 128)",
+    )
     p.set_defaults(fn=cmd_plan)
 
     p = sub.add_parser("go", help="the AlphaGo phases on 9x9: `pglab go gtp --help`")
     go = p.add_subparsers(dest="go_command", metavar="{gtp}", required=True)
     # the names of pglab.go.play.agents.AGENT_KINDS, spelled out: importing it would load torch for every command
-    go.add_parser("gtp", help="serve an agent (random, rollout, sl, mcts) as a GTP engine on stdin/stdout "
-                  "(see `pglab go gtp --help`)")
+    go.add_parser(
+        "gtp",
+        help="serve an agent (random, rollout, sl, mcts) as a GTP engine on stdin/stdout (see `pglab go gtp --help`)",
+    )
     return parser
 
 

@@ -22,8 +22,18 @@ from typing import Any
 from pglab.tracking.dvc_outputs import results_path
 from pglab.units import StageWork
 
-STAGES = ("gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value",
-          "go_eval", "report")
+STAGES = (
+    "gradient_study",
+    "learning",
+    "gait",
+    "go_expert_data",
+    "go_rollout",
+    "go_sl",
+    "go_rl",
+    "go_value",
+    "go_eval",
+    "report",
+)
 WORK = {
     "gradient_study": "pglab.studies.gradient:work",
     "learning": "pglab.learning.plan:work",
@@ -140,13 +150,15 @@ def _duration(seconds: float | None) -> str:
 def format_plan(plans: list[StagePlan], workers: list[int], profile: str) -> str:
     """A table a terminal can hold: one row per stage, one column per worker count, the total last."""
     head = f"{'stage':15s} {'units':>7s} {'waves':>5s}  {'s/unit (kind)':34s}" + "".join(
-        f"{f'{n} workers':>12s}" for n in workers)
+        f"{f'{n} workers':>12s}" for n in workers
+    )
     lines = [f"pglab plan: profile {profile}", head, "-" * len(head)]
     totals = [0.0 for _ in workers]
     unknown = [False for _ in workers]
     for sp in plans:
         costs = ", ".join(f"{c:.3g} {k}" for k, c in sp.cost_by_kind.items()) or (
-            "driver only" if sp.work is None else "not measured")
+            "driver only" if sp.work is None else "not measured"
+        )
         cells = []
         for i, n in enumerate(workers):
             s = sp.seconds(n)
@@ -158,9 +170,12 @@ def format_plan(plans: list[StagePlan], workers: list[int], profile: str) -> str
         waves = sp.work.waves if sp.work else 1
         lines.append(f"{sp.stage:15s} {sp.units:7d} {waves:5d}  {costs[:34]:34s}" + "".join(cells))
     lines.append("-" * len(head))
-    lines.append(f"{'total':15s} {'':7s} {'':5s}  {'':34s}" + "".join(
-        f"{('≥ ' if unknown[i] else '') + _duration(t):>12s}" for i, t in enumerate(totals)))
-    lines.append("Costs: worker seconds per unit from each stage's last tracked run (results/<stage>.json), scaled "
-                 "to the profile by unit size where a stage declares it; '?' = not measured yet (run the stage once).")
+    lines.append(
+        f"{'total':15s} {'':7s} {'':5s}  {'':34s}"
+        + "".join(f"{('≥ ' if unknown[i] else '') + _duration(t):>12s}" for i, t in enumerate(totals))
+    )
+    lines.append(
+        "Costs: worker seconds per unit from each stage's last tracked run (results/<stage>.json), scaled "
+        "to the profile by unit size where a stage declares it; '?' = not measured yet (run the stage once)."
+    )
     return "\n".join(lines)
-

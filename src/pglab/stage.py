@@ -50,19 +50,26 @@ class StageContext:
         """The stage's executor, started on first use and closed when the stage ends."""
         if self._executor is None:
             self._executor = from_env()
-            self.tracker.parent.set_tags({"pglab.executor": self._executor.name,
-                                          "pglab.workers": self._executor.workers})
+            self.tracker.parent.set_tags(
+                {"pglab.executor": self._executor.name, "pglab.workers": self._executor.workers}
+            )
         return self._executor
 
     @property
     def store(self) -> UnitStore:
         return UnitStore((self.data_dir or self.root / "data" / self.stage) / "units")
 
-    def run_units(self, units: list[Unit], on_result: Callable[[Unit, Any, bool], None] | None = None,
-                  desc: str | None = None, what: str = "unit") -> dict[str, Any]:
+    def run_units(
+        self,
+        units: list[Unit],
+        on_result: Callable[[Unit, Any, bool], None] | None = None,
+        desc: str | None = None,
+        what: str = "unit",
+    ) -> dict[str, Any]:
         """Run ``units`` (stored ones reused) with a progress bar; results by key, in plan order."""
         self._planned.update(u.key for u in units)
         with tqdm(total=len(units), desc=desc or self.stage, unit=what, file=sys.stderr, dynamic_ncols=True) as bar:
+
             def arrived(unit: Unit, result: Any, resumed: bool) -> None:
                 if on_result is not None:
                     on_result(unit, result, resumed)
@@ -149,8 +156,13 @@ def log_headline(ctx: StageContext) -> None:
         ctx.tracker.parent.flush()
 
 
-def run_stage(stage: str, body: Callable[[StageContext], None], description: str, experiment: str | None = None,
-              argv: list[str] | None = None) -> int:
+def run_stage(
+    stage: str,
+    body: Callable[[StageContext], None],
+    description: str,
+    experiment: str | None = None,
+    argv: list[str] | None = None,
+) -> int:
     parser = argparse.ArgumentParser(prog=f"experiments/{stage}.py", description=description)
     parser.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")
     args = parser.parse_args(argv)

@@ -145,8 +145,11 @@ class UnitStore:
             data = path.read_bytes()
             if data[-_TRAILER:-_DIGEST] == _MAGIC and hashlib.sha256(data[:-_TRAILER]).digest() != data[-_DIGEST:]:
                 # a flipped byte that pickle still loads (another float) would otherwise be reused
-                print(f"warning: recomputing unit {key!r}: its stored result {path} is damaged "
-                      "(its content does not match its SHA-256)", file=sys.stderr)
+                print(
+                    f"warning: recomputing unit {key!r}: its stored result {path} is damaged "
+                    "(its content does not match its SHA-256)",
+                    file=sys.stderr,
+                )
                 return _MISSING
             saved = pickle.loads(data)  # stops at the pickle's end, before the trailer
         except Exception as e:  # a damaged file is recomputed, never trusted
@@ -191,14 +194,22 @@ class RunSummary:
     computed_by_kind: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"planned": self.units, "resumed": self.resumed, "computed": self.computed,
-                "seconds_by_kind": {k: round(v, 4) for k, v in sorted(self.seconds_by_kind.items())},
-                "computed_by_kind": dict(sorted(self.computed_by_kind.items()))}
+        return {
+            "planned": self.units,
+            "resumed": self.resumed,
+            "computed": self.computed,
+            "seconds_by_kind": {k: round(v, 4) for k, v in sorted(self.seconds_by_kind.items())},
+            "computed_by_kind": dict(sorted(self.computed_by_kind.items())),
+        }
 
 
-def run_units(units: Sequence[Unit], executor: Executor | Callable[[], Executor], store: UnitStore | None,
-              on_result: Callable[[Unit, Any, bool], None] | None = None,
-              summary: RunSummary | None = None) -> dict[str, Any]:
+def run_units(
+    units: Sequence[Unit],
+    executor: Executor | Callable[[], Executor],
+    store: UnitStore | None,
+    on_result: Callable[[Unit, Any, bool], None] | None = None,
+    summary: RunSummary | None = None,
+) -> dict[str, Any]:
     """Run a plan: stored units are reused, the rest go to ``executor``; results in plan order.
 
     ``on_result(unit, result, resumed)`` runs in this process as each result

@@ -98,8 +98,13 @@ def _leave_one_out(X: np.ndarray) -> np.ndarray:
 
 
 def ratio_interval(
-    A: np.ndarray, B: np.ndarray, stat, n_boot: int = 1000, rng: np.random.Generator | None = None,
-    level: float = 0.95, method: str = "jackknife_log",
+    A: np.ndarray,
+    B: np.ndarray,
+    stat,
+    n_boot: int = 1000,
+    rng: np.random.Generator | None = None,
+    level: float = 0.95,
+    method: str = "jackknife_log",
 ) -> Interval:
     """stat(A) / stat(B) of two independent samples (along axis 0), with a 95% CI.
 
@@ -195,7 +200,7 @@ def hotelling_test(G: np.ndarray, g: np.ndarray, rtol: float = 1e-5) -> Unbiased
     U = evecs[:, keep]
     proj = U.T @ diff
     outside = float(np.linalg.norm(diff - U @ proj))
-    if r == 0 or K <= r:
+    if r == 0 or r >= K:
         return UnbiasednessTest(float("nan"), float("nan"), r, outside)
     T2 = float(K * (proj**2 / evals[keep]).sum())
     F = (K - r) / (r * (K - 1)) * T2

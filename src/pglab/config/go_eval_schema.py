@@ -21,15 +21,17 @@ POLICIES = ("random", "rollout", "sl", "rl")
 
 
 def _check_mcts(value: Any, path: str) -> dict:
-    out = Dict({
-        "simulations": Int(min=1),
-        "c_puct": Float(min=0.0),
-        "batch_size": Int(min=1),
-        "virtual_loss": Float(min=0.0),
-        "max_seconds": Float(min=0.0),
-        "reuse_tree": Bool(),
-        "expand_threshold": Int(min=0),
-    }).check(value, path)
+    out = Dict(
+        {
+            "simulations": Int(min=1),
+            "c_puct": Float(min=0.0),
+            "batch_size": Int(min=1),
+            "virtual_loss": Float(min=0.0),
+            "max_seconds": Float(min=0.0),
+            "reuse_tree": Bool(),
+            "expand_threshold": Int(min=0),
+        }
+    ).check(value, path)
     try:
         from pglab.go.search.mcts import MCTSConfig
 
@@ -41,8 +43,10 @@ def _check_mcts(value: Any, path: str) -> dict:
 
 def _check_fixed_budget(out: dict, path: str) -> dict:
     if out["max_seconds"] != 0:
-        raise ParamsError(f"{path}.max_seconds: must be 0 in go_eval (a fixed number of simulations per move, "
-                          f"never a wall-clock cap, so games do not depend on the machine), got {out['max_seconds']}")
+        raise ParamsError(
+            f"{path}.max_seconds: must be 0 in go_eval (a fixed number of simulations per move, "
+            f"never a wall-clock cap, so games do not depend on the machine), got {out['max_seconds']}"
+        )
     return out
 
 
@@ -52,42 +56,55 @@ def _check_lambdas(value: Any, path: str) -> list[float]:
 
 CHECKPOINTS = Dict({"sl": Str(), "rollout": Str(), "rl": Str(), "value": Str()})
 
-ELO = Dict({
-    "anchor_rating": Float(),         # the Elo given to GNU Go at the lowest level in gnugo_levels
-    "bootstrap": Int(min=10),         # bootstrap resamples of the games for the CIs
-    "ridge": Float(min=0.0, min_exclusive=True),
-})
+ELO = Dict(
+    {
+        "anchor_rating": Float(),  # the Elo given to GNU Go at the lowest level in gnugo_levels
+        "bootstrap": Int(min=10),  # bootstrap resamples of the games for the CIs
+        "ridge": Float(min=0.0, min_exclusive=True),
+    }
+)
 
-_FIELDS = Dict({
-    "checkpoints": CHECKPOINTS,
-    "policies": List(Str(choices=POLICIES), unique=True),
-    "lambdas": Custom(_check_lambdas),
-    "mcts": Custom(_check_mcts),
-    "gnugo_levels": List(Int(min=0, max=10), min_len=1, unique=True),
-    "games_per_pair": Int(min=1),     # every pair: the Elo round robin
-    "featured": Dict({
-        "games": Int(min=1),          # games in all (round robin's included) of each featured pair
-        "pairs": List(List(Str())),   # the pairs the headline claims rest on
-    }),
-    "max_moves": Int(min=0),          # 0: OpenSpiel's 2 N^2 only; else a game stops here and is scored
-    "policy_sampling": Bool(),
-    "rollout_impl": Str(choices=("numpy", "fast")),  # fast = pglab.go.models.rollout_compiled (compiled p_pi playouts)
-    "elo": ELO,
-})
+_FIELDS = Dict(
+    {
+        "checkpoints": CHECKPOINTS,
+        "policies": List(Str(choices=POLICIES), unique=True),
+        "lambdas": Custom(_check_lambdas),
+        "mcts": Custom(_check_mcts),
+        "gnugo_levels": List(Int(min=0, max=10), min_len=1, unique=True),
+        "games_per_pair": Int(min=1),  # every pair: the Elo round robin
+        "featured": Dict(
+            {
+                "games": Int(min=1),  # games in all (round robin's included) of each featured pair
+                "pairs": List(List(Str())),  # the pairs the headline claims rest on
+            }
+        ),
+        "max_moves": Int(min=0),  # 0: OpenSpiel's 2 N^2 only; else a game stops here and is scored
+        "policy_sampling": Bool(),
+        "rollout_impl": Str(
+            choices=("numpy", "fast")
+        ),  # fast = pglab.go.models.rollout_compiled (compiled p_pi playouts)
+        "elo": ELO,
+    }
+)
 
 
 def entrant_names(section: dict) -> list[str]:
     """The tournament's entrants in a fixed order (the names used in featured.pairs and the metrics)."""
     from pglab.go.play.tournament import mcts_name
 
-    return (list(section["policies"]) + [mcts_name(lam) for lam in section["lambdas"]]
-            + [f"gnugo_l{level}" for level in sorted(section["gnugo_levels"])])
+    return (
+        list(section["policies"])
+        + [mcts_name(lam) for lam in section["lambdas"]]
+        + [f"gnugo_l{level}" for level in sorted(section["gnugo_levels"])]
+    )
 
 
 def _check_featured(featured: dict, names: list[str], games_per_pair: int, path: str) -> None:
     if featured["games"] < games_per_pair:
-        raise ParamsError(f"{path}.featured.games: must be >= games_per_pair ({games_per_pair}): a featured pair "
-                          f"plays more games than the round robin, got {featured['games']}")
+        raise ParamsError(
+            f"{path}.featured.games: must be >= games_per_pair ({games_per_pair}): a featured pair "
+            f"plays more games than the round robin, got {featured['games']}"
+        )
     seen = set()
     for i, pair in enumerate(featured["pairs"]):
         if len(pair) != 2 or pair[0] == pair[1]:
@@ -102,8 +119,10 @@ def _check_featured(featured: dict, names: list[str], games_per_pair: int, path:
 
 def _check(value: Any, path: str) -> dict:
     if isinstance(value, dict) and "skip_pairs" in value:
-        raise ParamsError(f"{path}.skip_pairs: removed: every pair plays (give the pairs the claims rest on more "
-                          "games with featured.pairs / featured.games)")
+        raise ParamsError(
+            f"{path}.skip_pairs: removed: every pair plays (give the pairs the claims rest on more "
+            "games with featured.pairs / featured.games)"
+        )
     out = _FIELDS.check(value, path)
     names = entrant_names(out)
     if len(names) < 2:

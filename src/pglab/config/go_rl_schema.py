@@ -46,10 +46,10 @@ GO_RL = _library(
     Dict(
         {
             "iterations": Int(min=1),
-            "games": EVEN,                     # n games per iteration (AlphaGo: 128)
+            "games": EVEN,  # n games per iteration (AlphaGo: 128)
             "lr": Float(min=0.0, min_exclusive=True),
             "optimizer": Str(choices=("adam", "sgd")),
-            "snapshot_every": Int(min=1),      # k (AlphaGo: 500)
+            "snapshot_every": Int(min=1),  # k (AlphaGo: 500)
             "eval_every": Int(min=1),
             "eval_games": EVEN,
             "final_eval_games": EVEN,
@@ -74,18 +74,42 @@ def _train(out: dict) -> None:
 
 GO_VALUE = Dict(
     {
-        "games": Int(min=4),                   # one position per game
-        "u_max": Int(min=1),                   # U ~ unif{1..u_max} (AlphaGo: 450 on 19x19)
-        "batch": Int(min=1),                   # games played at once
+        "games": Int(min=4),  # one position per game
+        "u_max": Int(min=1),  # U ~ unif{1..u_max} (AlphaGo: 450 on 19x19)
+        "batch": Int(min=1),  # games played at once
         "test_fraction": Float(min=0.0, max=0.5, min_exclusive=True),
-        "net": _library(Dict({"filters": Int(min=1, max=512), "layers": Int(min=2, max=20),
-                              "first_kernel": Int(min=1, max=MIN_BOARD), "hidden": Int(min=1),
-                              "colour_plane": Bool(), "bottleneck_relu": Bool()}), _net),
-        "train": _library(Dict({"epochs": Int(min=1), "batch_size": Int(min=1),
-                                "lr": Float(min=0.0, min_exclusive=True), "weight_decay": Float(min=0.0),
-                                "symmetries": Bool(), "validation_fraction": Float(min=0.0, max=0.45)}), _train),
-        "floor": Dict({"positions": Int(min=2),          # held-out test positions continued
-                       "continuations": Int(min=2)}),    # M games of p_rho from each (f_hat needs M >= 2)
+        "net": _library(
+            Dict(
+                {
+                    "filters": Int(min=1, max=512),
+                    "layers": Int(min=2, max=20),
+                    "first_kernel": Int(min=1, max=MIN_BOARD),
+                    "hidden": Int(min=1),
+                    "colour_plane": Bool(),
+                    "bottleneck_relu": Bool(),
+                }
+            ),
+            _net,
+        ),
+        "train": _library(
+            Dict(
+                {
+                    "epochs": Int(min=1),
+                    "batch_size": Int(min=1),
+                    "lr": Float(min=0.0, min_exclusive=True),
+                    "weight_decay": Float(min=0.0),
+                    "symmetries": Bool(),
+                    "validation_fraction": Float(min=0.0, max=0.45),
+                }
+            ),
+            _train,
+        ),
+        "floor": Dict(
+            {
+                "positions": Int(min=2),  # held-out test positions continued
+                "continuations": Int(min=2),
+            }
+        ),  # M games of p_rho from each (f_hat needs M >= 2)
         "curve": List(Float(min=0.0, max=1.0, min_exclusive=True), unique=True),  # shares of the training games
     }
 )

@@ -48,8 +48,9 @@ def _library_check(node: Dict, build: str):
                 from pglab.go.training.sl import SLConfig
 
                 SLConfig(**out)
-                PolicyNet(board_size=MIN_BOARD, filters=out["filters"], layers=out["layers"],
-                          first_kernel=out["first_kernel"])
+                PolicyNet(
+                    board_size=MIN_BOARD, filters=out["filters"], layers=out["layers"], first_kernel=out["first_kernel"]
+                )
             else:
                 from pglab.go.models.rollout_numpy import RolloutConfig
 

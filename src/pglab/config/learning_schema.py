@@ -80,7 +80,9 @@ ALIASED = Dict(
         "horizon": Int(min=1),
         "runs": Int(min=2),
         "softmax": Dict({"alpha": POS, "alpha_w": Float(min=0.0), "episodes": Int(min=1)}),
-        "q_learning": Dict({"alpha": Float(min=0.0, max=1.0, min_exclusive=True), "epsilon": PROB, "episodes": Int(min=1)}),
+        "q_learning": Dict(
+            {"alpha": Float(min=0.0, max=1.0, min_exclusive=True), "epsilon": PROB, "episodes": Int(min=1)}
+        ),
     }
 )
 

@@ -27,8 +27,10 @@ def read_yaml(path: Path) -> dict:
     except FileNotFoundError:
         raise ParamsError(f"{path}: file not found") from None
     except UnicodeDecodeError as e:  # a binary or bit-flipped file
-        raise ParamsError(f"{path}: not a UTF-8 text file (byte 0x{e.object[e.start]:02x} at offset {e.start}): "
-                          f"damaged or binary; {restore}") from None
+        raise ParamsError(
+            f"{path}: not a UTF-8 text file (byte 0x{e.object[e.start]:02x} at offset {e.start}): "
+            f"damaged or binary; {restore}"
+        ) from None
     except OSError as e:  # a directory, no permission
         raise ParamsError(f"{path}: cannot read it ({e.strerror or e})") from None
     except yaml.YAMLError as e:
@@ -60,8 +62,9 @@ def deep_merge(base: dict, override: dict) -> dict:
     return out
 
 
-def load_params(path: str | Path = "params.yaml", profiles_dir: str | Path | None = None,
-                profile: str | None = None) -> dict:
+def load_params(
+    path: str | Path = "params.yaml", profiles_dir: str | Path | None = None, profile: str | None = None
+) -> dict:
     """The validated params: params.yaml with its profile's overrides merged in.
 
     ``profile`` overrides the file's ``profile:`` (what ``pglab plan --profile`` sizes).

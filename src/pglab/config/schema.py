@@ -6,8 +6,8 @@ import inspect
 from typing import Any
 
 from pglab.config.gait_schema import GAIT
-from pglab.config.go_rl_schema import GO_RL, GO_VALUE
 from pglab.config.go_eval_schema import GO_EVAL
+from pglab.config.go_rl_schema import GO_RL, GO_VALUE
 from pglab.config.go_schema import GO_EXPERT_DATA, GO_ROLLOUT, GO_SL
 from pglab.config.learning_schema import LEARNING
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
@@ -64,7 +64,10 @@ def _check_env(value: Any, path: str) -> dict:
             out[key] = Float().check(v, f"{path}.{key}")
     if "theta" not in out:
         raise ParamsError(f"{path}.theta: missing (required): the theta at which the gradient is measured")
-    if out.get("horizon", signature.parameters.get("horizon").default if "horizon" in signature.parameters else None) is None:
+    if (
+        out.get("horizon", signature.parameters.get("horizon").default if "horizon" in signature.parameters else None)
+        is None
+    ):
         raise ParamsError(f"{path}.horizon: missing (required): sampling needs a finite horizon")
     # Building the MDP is cheap: errors that only its builder can see (garnet's
     # branching > n_states, ...) and theta's length are caught here, before any work.

@@ -22,8 +22,14 @@ class LQREnv(EnvBase):
 
     STEP_READS = ("observation", "action", "step_count")  # the root keys _step reads
 
-    def __init__(self, lqr: LQR, batch_size: tuple[int, ...] | torch.Size = (), dtype=torch.float32,
-                 seed: int | None = None, state_features: bool = True):
+    def __init__(
+        self,
+        lqr: LQR,
+        batch_size: tuple[int, ...] | torch.Size = (),
+        dtype=torch.float32,
+        seed: int | None = None,
+        state_features: bool = True,
+    ):
         super().__init__(batch_size=torch.Size(batch_size))
         self.lqr = lqr
         self._A, self._B = lqr.A.to(dtype), lqr.B.to(dtype)
@@ -65,7 +71,13 @@ class LQREnv(EnvBase):
             x = torch.where(keep[..., None], tensordict["observation"], x)
             t = torch.where(keep[..., None], tensordict["step_count"], t)
         false = torch.zeros(*B, 1, dtype=torch.bool)
-        out = {"observation": x, "step_count": t, "done": false, "terminated": false.clone(), "truncated": false.clone()}
+        out = {
+            "observation": x,
+            "step_count": t,
+            "done": false,
+            "terminated": false.clone(),
+            "truncated": false.clone(),
+        }
         if self.emits_state_features:
             out["state_features"] = self._features(x)
         return TensorDict(out, batch_size=B)
@@ -76,8 +88,14 @@ class LQREnv(EnvBase):
         x2 = x @ self._A.T + u @ self._B.T
         t2 = t + 1
         end = t2 >= self.lqr.horizon
-        out = {"observation": x2, "step_count": t2, "reward": reward.unsqueeze(-1), "done": end,
-               "terminated": end.clone(), "truncated": torch.zeros_like(end)}
+        out = {
+            "observation": x2,
+            "step_count": t2,
+            "reward": reward.unsqueeze(-1),
+            "done": end,
+            "terminated": end.clone(),
+            "truncated": torch.zeros_like(end),
+        }
         if self.emits_state_features:
             out["state_features"] = self._features(x2)
         return TensorDict(out, batch_size=self.batch_size)

@@ -10,6 +10,13 @@ from pglab.estimators.score_function import (
 )
 
 __all__ = [
-    "ESTIMATORS", "EstimatorInfo", "Estimates", "estimate", "get", "reinforce", "reinforce_baseline",
-    "reinforce_no_discount_weight", "reinforce_optimal_baseline",
+    "ESTIMATORS",
+    "EstimatorInfo",
+    "Estimates",
+    "estimate",
+    "get",
+    "reinforce",
+    "reinforce_baseline",
+    "reinforce_no_discount_weight",
+    "reinforce_optimal_baseline",
 ]

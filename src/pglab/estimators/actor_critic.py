@@ -159,7 +159,9 @@ def _actor_critic(
 
 
 def _make(critic: str, doc: str) -> Callable[..., Estimates]:
-    def estimator(mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
+    def estimator(
+        mdp: TabularMDP, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
+    ) -> Estimates:
         return _actor_critic(mdp, theta, episodes, repetitions, seed, critic)
 
     estimator.__name__ = f"ac_{critic}"

@@ -22,7 +22,8 @@ Error of the noiseless estimates (Taylor; used by the tests):
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import torch
 from torch import Tensor
@@ -69,7 +70,9 @@ def _per_coordinate(step: float | Tensor, theta: Tensor, name: str) -> Tensor:
 def _call(J: Objective, thetas: Tensor) -> Tensor:
     values = torch.as_tensor(J(thetas))
     if values.shape != (thetas.shape[0],):
-        raise ValueError(f"J must return shape ({thetas.shape[0]},) for {thetas.shape[0]} rows, got {tuple(values.shape)}")
+        raise ValueError(
+            f"J must return shape ({thetas.shape[0]},) for {thetas.shape[0]} rows, got {tuple(values.shape)}"
+        )
     return values.to(thetas.dtype)
 
 

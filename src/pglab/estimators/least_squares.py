@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import torch
 
-
 # Relative cut-off of the pseudo-inverse.  Features reach the regressions in
 # float32 (rounding ~6e-8), so directions that are exactly null in exact
 # arithmetic (psi sums to zero under pi; aliased encodings are collinear) leave

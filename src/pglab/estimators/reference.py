@@ -37,7 +37,9 @@ def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, kee
     cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
     r_table = mdp.r.float().reshape(-1)
     th = theta.float().expand(groups, d).reshape(groups, d, 1)
-    s = torch.searchsorted(mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)).squeeze(-1)
+    s = torch.searchsorted(
+        mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)
+    ).squeeze(-1)
     alive = torch.ones(B)
     psis, rewards, alives, xs = [], [], [], []
     for t in range(T):
@@ -87,7 +89,9 @@ def returns_to_go(r: torch.Tensor, gamma: float) -> torch.Tensor:
     return G
 
 
-def pure_torch_estimator(task, estimator: str, theta: torch.Tensor, episodes: int, repetitions: int, seed: int) -> torch.Tensor:
+def pure_torch_estimator(
+    task, estimator: str, theta: torch.Tensor, episodes: int, repetitions: int, seed: int
+) -> torch.Tensor:
     """The [K, d] estimates of ``estimator`` with plain tensor ops (see the module docstring)."""
     K, N, B = repetitions, episodes, repetitions * episodes
     lqr = not hasattr(task, "phi")
@@ -130,7 +134,9 @@ def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> 
     cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
     r_table = mdp.r.float().reshape(-1)
     th = thetas.float().reshape(R, d, 1)
-    s = torch.searchsorted(mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)).squeeze(-1)
+    s = torch.searchsorted(
+        mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)
+    ).squeeze(-1)
     alive = torch.ones(B)
     ret = torch.zeros(B)
     for t in range(T):

@@ -51,15 +51,25 @@ BOTH = ("tabular", "lqr")
 ESTIMATORS: dict[str, EstimatorInfo] = {
     "reinforce": EstimatorInfo(reinforce, "score_function", True, "REINFORCE, no baseline (§9.4)", BOTH),
     "reinforce_baseline": EstimatorInfo(
-        reinforce_baseline, "score_function", True, "REINFORCE with a cross-fitted Monte-Carlo baseline V(s; w) (§9.4)",
+        reinforce_baseline,
+        "score_function",
+        True,
+        "REINFORCE with a cross-fitted Monte-Carlo baseline V(s; w) (§9.4)",
         BOTH,
     ),
     "reinforce_optimal_baseline": EstimatorInfo(
-        reinforce_optimal_baseline, "score_function", True, "REINFORCE with the exact per-step variance-optimal b*(s) (reference)"
+        reinforce_optimal_baseline,
+        "score_function",
+        True,
+        "REINFORCE with the exact per-step variance-optimal b*(s) (reference)",
     ),
     "reinforce_no_discount_weight": EstimatorInfo(
-        reinforce_no_discount_weight, "score_function", False, "REINFORCE dropping gamma^t (biased for gamma < 1)",
-        BOTH, discounted_only=True,
+        reinforce_no_discount_weight,
+        "score_function",
+        False,
+        "REINFORCE dropping gamma^t (biased for gamma < 1)",
+        BOTH,
+        discounted_only=True,
     ),
     # The critics are fitted on finite data, so none is exactly unbiased; ac_compatible's
     # bias vanishes as the budget grows (Theorem 9.2), the others' need not.
@@ -74,10 +84,18 @@ ESTIMATORS: dict[str, EstimatorInfo] = {
     # the LQR too (fd_tabular), but not in the study: delta = 0.2 in gain units is far outside the
     # LQR's smooth region (central differences off by ~100x at the study's K).
     "fd_forward": EstimatorInfo(fd_forward, "finite_difference", False, "(J(theta + delta e_i) - J(theta)) / delta"),
-    "fd_central": EstimatorInfo(fd_central, "finite_difference", False, "(J(theta + delta e_i) - J(theta - delta e_i)) / 2 delta"),
-    "fd_lstsq": EstimatorInfo(fd_lstsq, "finite_difference", False, "least squares on random directions, J(theta) apart"),
-    "fd_lstsq_joint": EstimatorInfo(fd_lstsq_joint, "finite_difference", False, "least squares for [J, grad J] jointly"),
-    "fd_kohl_stone": EstimatorInfo(fd_kohl_stone, "finite_difference", False, "Kohl & Stone's {-eps, 0, +eps} groups (§9.5.1)"),
+    "fd_central": EstimatorInfo(
+        fd_central, "finite_difference", False, "(J(theta + delta e_i) - J(theta - delta e_i)) / 2 delta"
+    ),
+    "fd_lstsq": EstimatorInfo(
+        fd_lstsq, "finite_difference", False, "least squares on random directions, J(theta) apart"
+    ),
+    "fd_lstsq_joint": EstimatorInfo(
+        fd_lstsq_joint, "finite_difference", False, "least squares for [J, grad J] jointly"
+    ),
+    "fd_kohl_stone": EstimatorInfo(
+        fd_kohl_stone, "finite_difference", False, "Kohl & Stone's {-eps, 0, +eps} groups (§9.5.1)"
+    ),
 }
 
 

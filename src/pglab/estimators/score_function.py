@@ -37,9 +37,9 @@ from torchrl.objectives import ReinforceLoss, ValueEstimators
 from pglab.estimators import tasks
 from pglab.estimators.least_squares import cross_fit
 from pglab.estimators.sampling import MASK_KEY, check_estimate_args, episode_chunks, per_repetition
+from pglab.estimators.tasks import Task
 from pglab.mdp.exact import optimal_state_baseline
 from pglab.mdp.tabular import TabularMDP
-from pglab.estimators.tasks import Task
 from pglab.policies.loglinear import (
     constant_value_operator,
     linear_value_operator,
@@ -151,7 +151,9 @@ def _reinforce(
             loss.value_estimator(td)  # advantage = G_t - b(s_t): b = 0 or the exact b*(s)
         if baseline == "learned":
             x = td["state_features"]
-            baseline_net = linear_value_operator(cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1)))
+            baseline_net = linear_value_operator(
+                cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1))
+            )
             with torch.no_grad():
                 # advantage = G_t - V(s_t; w): G_t (value_target) does not depend on the critic
                 # for lambda = 1, so the baseline is evaluated rather than the estimator re-run.
@@ -167,9 +169,7 @@ def reinforce(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 
     return _reinforce(mdp, theta, episodes, repetitions, seed, baseline="none")
 
 
-def reinforce_baseline(
-    mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0
-) -> Estimates:
+def reinforce_baseline(mdp: Task, theta: torch.Tensor, episodes: int, repetitions: int = 1, seed: int = 0) -> Estimates:
     """REINFORCE with a learned baseline (§9.4): Gamma_t = G_t - V(s_t; w), cross-fitted w."""
     return _reinforce(mdp, theta, episodes, repetitions, seed, baseline="learned")
 

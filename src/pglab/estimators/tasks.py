@@ -24,7 +24,7 @@ Task = TabularMDP | LQR
 
 
 def kind(task: Task) -> str:
-    """"tabular" or "lqr"."""
+    """ "tabular" or "lqr"."""
     if isinstance(task, TabularMDP):
         return "tabular"
     if isinstance(task, LQR):

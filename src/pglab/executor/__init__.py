@@ -15,5 +15,14 @@ environment, never from params.yaml, so switching it reruns no DVC stage:
 from pglab.executor.base import Call, Executor, ExecutorError, Shared, UnitFailed, cached
 from pglab.executor.select import BACKENDS, from_env, workers_from_env
 
-__all__ = ["BACKENDS", "Call", "Executor", "ExecutorError", "Shared", "UnitFailed", "cached", "from_env",
-           "workers_from_env"]
+__all__ = [
+    "BACKENDS",
+    "Call",
+    "Executor",
+    "ExecutorError",
+    "Shared",
+    "UnitFailed",
+    "cached",
+    "from_env",
+    "workers_from_env",
+]

@@ -84,15 +84,18 @@ class ProcessExecutor(Executor):
             while pending:
                 finished, pending = wait(pending, timeout=self.stall_seconds, return_when=FIRST_COMPLETED)
                 if not finished:
-                    raise ExecutorError(f"no unit finished within {self.stall_seconds:.0f} s (a hung worker?); "
-                                        "the finished units are kept: rerun to resume")
+                    raise ExecutorError(
+                        f"no unit finished within {self.stall_seconds:.0f} s (a hung worker?); "
+                        "the finished units are kept: rerun to resume"
+                    )
                 for fut in finished:
                     key, ok, value, seconds = fut.result()
                     yield key, unwrap(key, ok, value), seconds
         except BrokenProcessPool as e:
             self._stop()
-            raise ExecutorError("a worker process died (killed, or out of memory); the finished units are kept: "
-                                "rerun to resume") from e
+            raise ExecutorError(
+                "a worker process died (killed, or out of memory); the finished units are kept: rerun to resume"
+            ) from e
         except BaseException:
             self._stop()
             raise

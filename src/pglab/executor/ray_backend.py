@@ -68,8 +68,13 @@ def init_ray(workers: int) -> dict[str, Any]:
     else:
         # address="local": a new instance of our own, never a cluster some other program started here
         # (without it, ray.init joins the machine's most recent `ray start` cluster)
-        ray.init(address="local", num_cpus=workers, object_store_memory=OBJECT_STORE_BYTES,
-                 _node_ip_address=LOOPBACK, **common)
+        ray.init(
+            address="local",
+            num_cpus=workers,
+            object_store_memory=OBJECT_STORE_BYTES,
+            _node_ip_address=LOOPBACK,
+            **common,
+        )
     return {"address": address or "local", "reused": False}
 
 
@@ -101,8 +106,10 @@ class RayExecutor(Executor):
             while pending:
                 finished, pending = ray.wait(pending, num_returns=1, timeout=self.stall_seconds)
                 if not finished:
-                    raise ExecutorError(f"no unit finished within {self.stall_seconds:.0f} s on Ray; "
-                                        "the finished units are kept: rerun to resume")
+                    raise ExecutorError(
+                        f"no unit finished within {self.stall_seconds:.0f} s on Ray; "
+                        "the finished units are kept: rerun to resume"
+                    )
                 for ref in finished:
                     try:
                         key, ok, value, seconds = ray.get(ref)

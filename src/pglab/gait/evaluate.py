@@ -104,8 +104,15 @@ class EvalConfig:
     @classmethod
     def noiseless(cls, **kwargs) -> EvalConfig:
         """A deterministic configuration (no start, friction or actuator noise)."""
-        zero = dict(position_noise=0.0, yaw_noise=0.0, joint_noise=0.0, friction_range=(0.9, 0.9),
-                    gain_noise=0.0, ctrl_bias=0.0, ctrl_noise=0.0)
+        zero = dict(
+            position_noise=0.0,
+            yaw_noise=0.0,
+            joint_noise=0.0,
+            friction_range=(0.9, 0.9),
+            gain_noise=0.0,
+            ctrl_bias=0.0,
+            ctrl_noise=0.0,
+        )
         zero.update(kwargs)
         return cls(**zero)
 

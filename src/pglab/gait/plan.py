@@ -56,9 +56,12 @@ def plan(section: dict[str, Any], seed: int) -> list[Unit]:
     """One unit per (method, seed), methods outer: what :func:`pglab.gait.summary.summarise` reads in order."""
     search, evaluation = configs(section)
     return [
-        Unit(search_key(method, run_seed), search_unit,
-             (method, run_seed, section["evaluations"], search, evaluation, section["threads"]),
-             meta={"method": method, "seed": run_seed})
+        Unit(
+            search_key(method, run_seed),
+            search_unit,
+            (method, run_seed, section["evaluations"], search, evaluation, section["threads"]),
+            meta={"method": method, "seed": run_seed},
+        )
         for method in section["methods"]
         for run_seed in run_seeds(section, seed)
     ]
@@ -69,8 +72,10 @@ def work(params: dict[str, Any]) -> StageWork:
     section = params["gait"]
     # simulated seconds: every traversal of the search and of the final measurement
     traversals = section["evaluations"] + 2 * section["search"]["final_repeats"]
-    return StageWork({SEARCH: len(section["methods"]) * section["seeds"]},
-                     size_by_kind={SEARCH: traversals * section["evaluation"]["duration"]})
+    return StageWork(
+        {SEARCH: len(section["methods"]) * section["seeds"]},
+        size_by_kind={SEARCH: traversals * section["evaluation"]["duration"]},
+    )
 
 
 def rollout_threads(requested: int) -> int:
@@ -99,8 +104,9 @@ def _evaluator(evaluation: EvalConfig, n_threads: int) -> Evaluator:
     return cached(("pglab.gait.evaluator", evaluation, n_threads), lambda: Evaluator(evaluation, n_threads))
 
 
-def search_unit(method: str, seed: int, evaluations: int, search: SearchConfig, evaluation: EvalConfig,
-                threads: int) -> dict[str, Any]:
+def search_unit(
+    method: str, seed: int, evaluations: int, search: SearchConfig, evaluation: EvalConfig, threads: int
+) -> dict[str, Any]:
     """One whole (method, seed) search on ``evaluations`` traversals: run_method's result, records included."""
     n_threads = rollout_threads(threads)
     return run_method(method, seed, evaluations, search, evaluation, evaluator=_evaluator(evaluation, n_threads))
@@ -113,11 +119,17 @@ def best_run(results: list[dict[str, Any]]) -> dict[str, Any]:
 
 def filmstrip_labels(best: dict[str, Any]) -> list[str]:
     """Captions of the filmstrip's two rows: the start gait and the best learned one."""
-    return [f"start gait ({best['speed_start']:.0f} mm/s)",
-            f"learned: {best['method']}, seed {best['seed']} ({best['speed_final']:.0f} mm/s)"]
+    return [
+        f"start gait ({best['speed_start']:.0f} mm/s)",
+        f"learned: {best['method']}, seed {best['seed']} ({best['speed_final']:.0f} mm/s)",
+    ]
 
 
 def filmstrip_summary(best: dict[str, Any], path: str) -> dict[str, Any]:
     """The ``filmstrip`` entry of the stage's results (``path`` relative to the repository)."""
-    return {"path": path, "best_method": best["method"], "best_seed": best["seed"],
-            "best_speed_mm_s": best["speed_final"]}
+    return {
+        "path": path,
+        "best_method": best["method"],
+        "best_seed": best["seed"],
+        "best_speed_mm_s": best["speed_final"],
+    }

@@ -16,8 +16,9 @@ import numpy as np
 from pglab.gait.evaluate import EvalConfig, Evaluator
 
 
-def render_qpos(model: mujoco.MjModel, qpos: np.ndarray, width: int = 320, height: int = 240,
-                camera: str = "side") -> np.ndarray:
+def render_qpos(
+    model: mujoco.MjModel, qpos: np.ndarray, width: int = 320, height: int = 240, camera: str = "side"
+) -> np.ndarray:
     """Render one frame per row of qpos [k, nq] -> uint8 RGB [k, height, width, 3]."""
     from mujoco.egl import GLContext
 

@@ -25,8 +25,8 @@ after every iteration; passing it back as `state=` resumes the run exactly.
 from __future__ import annotations
 
 import base64
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Callable
 
 import numpy as np
 import torch
@@ -293,6 +293,8 @@ def run_method(
     }
     if search.final_repeats:
         words = [st.seed, 0, 2]
-        result["speed_start"], result["fall_rate_start"] = _score(evaluator, search.theta_start, search.final_repeats, words)
+        result["speed_start"], result["fall_rate_start"] = _score(
+            evaluator, search.theta_start, search.final_repeats, words
+        )
         result["speed_final"], result["fall_rate_final"] = _score(evaluator, st.theta, search.final_repeats, words)
     return result

@@ -7,8 +7,13 @@ import numpy as np
 from pglab.analysis.intervals import t_interval
 from pglab.gait.gait import LOWER, PARAM_NAMES, UPPER
 
-PAPER = {"start_mm_s": 150.0, "learned_mm_s": 291.0, "traversals": 1000, "powell_mm_s": 270.0,
-         "hill_climbing_mm_s": 296.5}
+PAPER = {
+    "start_mm_s": 150.0,
+    "learned_mm_s": 291.0,
+    "traversals": 1000,
+    "powell_mm_s": 270.0,
+    "hill_climbing_mm_s": 296.5,
+}
 """Kohl & Stone (2004): < 150 -> ~291 mm/s in ~1000 traversals; other ERS-210 gaits for comparison."""
 AT_BOUND = 0.01
 """A parameter within this fraction of its range from a bound counts as 'on the bound'."""
@@ -49,9 +54,25 @@ def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dic
         "methods": per_method,
         "param_names": list(PARAM_NAMES),
         "theta_start": results[0]["theta_start"],
-        "runs": [{k: r[k] for k in ("method", "seed", "evaluations", "iterations", "falls", "fall_rate", "speed_start",
-                                    "speed_final", "fall_rate_start", "fall_rate_final", "theta_final")}
-                 for r in results],
+        "runs": [
+            {
+                k: r[k]
+                for k in (
+                    "method",
+                    "seed",
+                    "evaluations",
+                    "iterations",
+                    "falls",
+                    "fall_rate",
+                    "speed_start",
+                    "speed_final",
+                    "fall_rate_start",
+                    "fall_rate_final",
+                    "theta_final",
+                )
+            }
+            for r in results
+        ],
     }
     return headline, out
 
@@ -60,9 +81,16 @@ def curve_rows(results: list[dict]) -> list[dict]:
     rows = []
     for r in results:
         for rec in r["records"]:
-            row = {"method": r["method"], "seed": r["seed"], "iteration": rec["iteration"],
-                   "evaluations": rec["evaluations"], "speed_mm_s": rec["speed_mean"],
-                   "speed_max_mm_s": rec["speed_max"], "fall_rate": rec["fall_rate"], "step_norm": rec["step_norm"]}
+            row = {
+                "method": r["method"],
+                "seed": r["seed"],
+                "iteration": rec["iteration"],
+                "evaluations": rec["evaluations"],
+                "speed_mm_s": rec["speed_mean"],
+                "speed_max_mm_s": rec["speed_max"],
+                "fall_rate": rec["fall_rate"],
+                "step_norm": rec["step_norm"],
+            }
             if "speed_theta" in rec:
                 row["theta_speed_mm_s"] = rec["speed_theta"]
             rows.append(row)
@@ -76,6 +104,16 @@ def param_rows(results: list[dict], methods: list[str]) -> list[dict]:
         theta = np.array([r["theta_final"] for r in results if r["method"] == m])
         for i, name in enumerate(PARAM_NAMES):
             iv = t_interval(theta[:, i])
-            rows.append({"method": m, "param": name, "start": start[i], "learned": iv["value"], "learned_lo": iv["lo"],
-                         "learned_hi": iv["hi"], "lower": float(LOWER[i]), "upper": float(UPPER[i])})
+            rows.append(
+                {
+                    "method": m,
+                    "param": name,
+                    "start": start[i],
+                    "learned": iv["value"],
+                    "learned_lo": iv["lo"],
+                    "learned_hi": iv["hi"],
+                    "lower": float(LOWER[i]),
+                    "upper": float(UPPER[i]),
+                }
+            )
     return rows

@@ -113,9 +113,7 @@ class QLearningRun:
     returns: np.ndarray
 
 
-def q_learning(
-    mdp: TabularMDP, episodes: int, runs: int, alpha: float, epsilon: float, seed: int
-) -> QLearningRun:
+def q_learning(mdp: TabularMDP, episodes: int, runs: int, alpha: float, epsilon: float, seed: int) -> QLearningRun:
     """Tabular epsilon-greedy Q-learning on the observation classes (Watkins), R seeds in lockstep.
 
     Q(o, a) <- Q(o, a) + alpha (r + gamma max_b Q(o', b) - Q(o, a)), with no

@@ -89,8 +89,9 @@ def exact_optimum(mdp: TabularMDP, theta0: torch.Tensor, iters: int = 200) -> tu
     from pglab.mdp import exact
 
     theta = theta0.detach().to(torch.float64).clone().requires_grad_(True)
-    opt = torch.optim.LBFGS([theta], lr=1.0, max_iter=iters, line_search_fn="strong_wolfe",
-                            tolerance_grad=1e-10, tolerance_change=1e-12)
+    opt = torch.optim.LBFGS(
+        [theta], lr=1.0, max_iter=iters, line_search_fn="strong_wolfe", tolerance_grad=1e-10, tolerance_change=1e-12
+    )
 
     def closure():
         opt.zero_grad()

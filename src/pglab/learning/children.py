@@ -53,51 +53,87 @@ class ChildRuns:
                 self._waiting.setdefault(result["env"], []).append(result)
                 return []
             return [self._curve(result)]
-        return {"sutton_barto": self._sutton_barto, "aliased": self._aliased, "pennies": self._pennies,
-                "pendulum": self._pendulum}[kind](result)
+        return {
+            "sutton_barto": self._sutton_barto,
+            "aliased": self._aliased,
+            "pennies": self._pennies,
+            "pendulum": self._pendulum,
+        }[kind](result)
 
     def _curve(self, res: dict) -> ChildRun:
         c = self.section["curves"]
         env, est = res["env"], res["estimator"]
         return ChildRun(
-            f"curves/{env}/{est}", {"experiment": "curves", "env": env, "estimator": est, "seeds": "aggregate"},
+            f"curves/{env}/{est}",
+            {"experiment": "curves", "env": env, "estimator": est, "seeds": "aggregate"},
             {"alpha": res["alpha"], "episodes_per_update": c["episodes"], "updates": c["updates"], "seeds": c["seeds"]},
             {**_ci_metrics("learning/final_J", res["final"]), "learning/J_star": self.optima[env]["J_star_loglinear"]},
-            [(int(e), {"learning/J": m, "learning/J_iqm": q})
-             for e, m, q in zip(res["episodes"], res["J_mean"], res["J_iqm"])],
+            [
+                (int(e), {"learning/J": m, "learning/J_iqm": q})
+                for e, m, q in zip(res["episodes"], res["J_mean"], res["J_iqm"])
+            ],
         )
 
     def _sutton_barto(self, sb: dict) -> list[ChildRun]:
-        return [ChildRun(
-            f"sutton_barto/{cfg['figure']}/{cfg['label']}",
-            {"experiment": "sutton_barto", "figure": cfg["figure"], "estimator": "sb_reinforce", "seeds": "aggregate"},
-            {"alpha": cfg["alpha"], "alpha_w": cfg["alpha_w"], "runs": sb["runs"]},
-            {**_ci_metrics("learning/final_return", cfg["final_return"]),
-             **_ci_metrics("learning/final_J", cfg["final_value"])},
-            # every 10th episode: the full curve is in plots/learning/sutton_barto.csv
-            [(i + 1, {"learning/return": v}) for i, v in enumerate(cfg["return_mean"]) if i % 10 == 9],
-        ) for cfg in sb["configs"]]
+        return [
+            ChildRun(
+                f"sutton_barto/{cfg['figure']}/{cfg['label']}",
+                {
+                    "experiment": "sutton_barto",
+                    "figure": cfg["figure"],
+                    "estimator": "sb_reinforce",
+                    "seeds": "aggregate",
+                },
+                {"alpha": cfg["alpha"], "alpha_w": cfg["alpha_w"], "runs": sb["runs"]},
+                {
+                    **_ci_metrics("learning/final_return", cfg["final_return"]),
+                    **_ci_metrics("learning/final_J", cfg["final_value"]),
+                },
+                # every 10th episode: the full curve is in plots/learning/sutton_barto.csv
+                [(i + 1, {"learning/return": v}) for i, v in enumerate(cfg["return_mean"]) if i % 10 == 9],
+            )
+            for cfg in sb["configs"]
+        ]
 
     def _aliased(self, al: dict) -> list[ChildRun]:
-        return [ChildRun(f"aliased/{name}", {"experiment": "aliased", "method": name, "seeds": "aggregate"},
-                         {"horizon": al["horizon"]}, _ci_metrics("learning/success_rate", al[name]["success_rate"]))
-                for name in ALIASED_METHODS]
+        return [
+            ChildRun(
+                f"aliased/{name}",
+                {"experiment": "aliased", "method": name, "seeds": "aggregate"},
+                {"horizon": al["horizon"]},
+                _ci_metrics("learning/success_rate", al[name]["success_rate"]),
+            )
+            for name in ALIASED_METHODS
+        ]
 
     def _pennies(self, pn: dict) -> list[ChildRun]:
         p = self.section["pennies"]
-        return [ChildRun(f"pennies/{mode}", {"experiment": "pennies", "method": f"simultaneous_pg_{mode}",
-                                             "seeds": "aggregate"},
-                         {"eta": p["eta"], "iterations": p["iterations"]},
-                         {**_ci_metrics("learning/last_dist_to_nash", pn[mode]["last_dist"]),
-                          **_ci_metrics("learning/average_dist_to_nash", pn[mode]["average_dist"])})
-                for mode in ("exact", "sampled")]
+        return [
+            ChildRun(
+                f"pennies/{mode}",
+                {"experiment": "pennies", "method": f"simultaneous_pg_{mode}", "seeds": "aggregate"},
+                {"eta": p["eta"], "iterations": p["iterations"]},
+                {
+                    **_ci_metrics("learning/last_dist_to_nash", pn[mode]["last_dist"]),
+                    **_ci_metrics("learning/average_dist_to_nash", pn[mode]["average_dist"]),
+                },
+            )
+            for mode in ("exact", "sampled")
+        ]
 
     def _pendulum(self, res: dict) -> list[ChildRun]:
         pp = self.section["pendulum"]
-        return [ChildRun(
-            f"pendulum/{res['method']}/s{res['seed']}",
-            {"experiment": "pendulum", "method": res["method"], "seeds": str(res["seed"])},
-            {"sigma": pp["sigma"], "lr": pp["lr"], "episodes": pp["episodes"], "max_env_steps": pp["max_env_steps"]},
-            {"learning/final_return": res["final_return"]},
-            [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])],
-        )]
+        return [
+            ChildRun(
+                f"pendulum/{res['method']}/s{res['seed']}",
+                {"experiment": "pendulum", "method": res["method"], "seeds": str(res["seed"])},
+                {
+                    "sigma": pp["sigma"],
+                    "lr": pp["lr"],
+                    "episodes": pp["episodes"],
+                    "max_env_steps": pp["max_env_steps"],
+                },
+                {"learning/final_return": res["final_return"]},
+                [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])],
+            )
+        ]

@@ -186,8 +186,13 @@ def train(
         steps.append(used)
     env.close()
     final = evaluate(actor, seed * 100_003 + 50_000, final_episodes)  # fresh episodes, not the training ones
-    return PendulumRun(returns=returns, env_steps=steps, K=K.detach().flatten().tolist(),
-                       final_return=float(np.mean(final)), final_returns=final)
+    return PendulumRun(
+        returns=returns,
+        env_steps=steps,
+        K=K.detach().flatten().tolist(),
+        final_return=float(np.mean(final)),
+        final_returns=final,
+    )
 
 
 def evaluate(actor, env_seed: int, episodes: int) -> list[float]:

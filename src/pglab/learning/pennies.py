@@ -81,7 +81,12 @@ class PenniesRun:
 
 
 def simultaneous_gradient(
-    p0: tuple[float, float], eta: float, iterations: int, runs: int = 1, games: int | None = None, seed: int = 0,
+    p0: tuple[float, float],
+    eta: float,
+    iterations: int,
+    runs: int = 1,
+    games: int | None = None,
+    seed: int = 0,
     game: str = "matrix_mp",
 ) -> PenniesRun:
     """Both players ascend at once from Pr[Heads] = p0; exact gradients if ``games`` is None, else sampled."""

@@ -48,14 +48,22 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     curve_params = {k: curves[k] for k in CURVE_KEYS}
     pendulum = {k: v for k, v in section["pendulum"].items() if k not in ("methods", "seeds")}
     return [
-        *(Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
-          for env, spec in curves["envs"].items()),
+        *(
+            Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
+            for env, spec in curves["envs"].items()
+        ),
         Unit("sutton_barto/all", unit_fns.sutton_barto_unit, (section["sutton_barto"], seed)),
-        *(Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum))
-          for method in section["pendulum"]["methods"] for run_seed in pendulum_seeds(section, seed)),
+        *(
+            Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum))
+            for method in section["pendulum"]["methods"]
+            for run_seed in pendulum_seeds(section, seed)
+        ),
         Unit("aliased/all", unit_fns.aliased_unit, (section["aliased"], seed)),
-        *(Unit(f"curve/{env}/{est}", unit_fns.curve_unit, (env, _curve_env(spec, est), est, curve_params, seed))
-          for env, spec in curves["envs"].items() for est in curves["estimators"]),
+        *(
+            Unit(f"curve/{env}/{est}", unit_fns.curve_unit, (env, _curve_env(spec, est), est, curve_params, seed))
+            for env, spec in curves["envs"].items()
+            for est in curves["estimators"]
+        ),
         Unit("pennies/all", unit_fns.pennies_unit, (section["pennies"], seed)),
     ]
 
@@ -73,9 +81,14 @@ def work(params: dict[str, Any]) -> StageWork:
         "pennies": pennies.get("runs", 1) * pennies["iterations"],
         "pendulum": section["pendulum"]["max_env_steps"],
     }
-    return StageWork({
-        "optimum": envs,
-        "curve": envs * len(curves["estimators"]),
-        "sutton_barto": 1, "aliased": 1, "pennies": 1,
-        "pendulum": len(section["pendulum"]["methods"]) * section["pendulum"]["seeds"],
-    }, size_by_kind=sizes)
+    return StageWork(
+        {
+            "optimum": envs,
+            "curve": envs * len(curves["estimators"]),
+            "sutton_barto": 1,
+            "aliased": 1,
+            "pennies": 1,
+            "pendulum": len(section["pendulum"]["methods"]) * section["pendulum"]["seeds"],
+        },
+        size_by_kind=sizes,
+    )

@@ -37,9 +37,14 @@ class Outcomes:
         def kind(name: str) -> list:
             return [r for key, r in by_key.items() if kind_of(key) == name]
 
-        return cls(optima={r["env"]: r for r in kind("optimum")}, curves=kind("curve"),
-                   sutton_barto=by_key["sutton_barto/all"], aliased=by_key["aliased/all"],
-                   pennies=by_key["pennies/all"], pendulum=kind("pendulum"))
+        return cls(
+            optima={r["env"]: r for r in kind("optimum")},
+            curves=kind("curve"),
+            sutton_barto=by_key["sutton_barto/all"],
+            aliased=by_key["aliased/all"],
+            pennies=by_key["pennies/all"],
+            pendulum=kind("pendulum"),
+        )
 
 
 @dataclass(frozen=True)
@@ -105,12 +110,17 @@ def results(out: Outcomes, aggregate: dict[str, dict]) -> dict[str, Any]:
         # wall time differs between executions: it goes to the run block, not to results
         "curves": [{k: v for k, v in r.items() if k not in ("J_lo", "J_hi", "J_iqm", "seconds")} for r in out.curves],
         "aggregate_iqm_normalised": aggregate,
-        "sutton_barto": {"truncated": sb["truncated"], "runs": sb["runs"], "episodes": sb["episodes"],
-                         "configs": [{k: v for k, v in cfg.items() if not k.startswith("return_")}
-                                     for cfg in sb["configs"]]},
+        "sutton_barto": {
+            "truncated": sb["truncated"],
+            "runs": sb["runs"],
+            "episodes": sb["episodes"],
+            "configs": [{k: v for k, v in cfg.items() if not k.startswith("return_")} for cfg in sb["configs"]],
+        },
         "aliased": out.aliased,
-        "pennies": {k: ({kk: vv for kk, vv in v.items() if "trajectory" not in kk} if isinstance(v, dict) else v)
-                    for k, v in pn.items()},
+        "pennies": {
+            k: ({kk: vv for kk, vv in v.items() if "trajectory" not in kk} if isinstance(v, dict) else v)
+            for k, v in pn.items()
+        },
         "pendulum": [{k: v for k, v in r.items() if k not in ("returns", "env_steps")} for r in out.pendulum],
     }
 
@@ -119,30 +129,59 @@ def series(out: Outcomes) -> dict[str, tuple[list[dict], list[str] | None]]:
     """plots/learning/<name>.csv: name -> (rows, columns where the series may be empty)."""
     sb, al, pn = out.sutton_barto, out.aliased, out.pennies
     curves = [
-        {"env": r["env"], "estimator": r["estimator"], "episodes": e, "J": m, "J_lo": lo, "J_hi": hi, "J_iqm": q,
-         "J_star": out.optima[r["env"]]["J_star_loglinear"]}
-        for r in out.curves for e, m, lo, hi, q in zip(r["episodes"], r["J_mean"], r["J_lo"], r["J_hi"], r["J_iqm"])
+        {
+            "env": r["env"],
+            "estimator": r["estimator"],
+            "episodes": e,
+            "J": m,
+            "J_lo": lo,
+            "J_hi": hi,
+            "J_iqm": q,
+            "J_star": out.optima[r["env"]]["J_star_loglinear"],
+        }
+        for r in out.curves
+        for e, m, lo, hi, q in zip(r["episodes"], r["J_mean"], r["J_lo"], r["J_hi"], r["J_iqm"])
     ]
     sutton_barto = [
-        {"figure": cfg["figure"], "config": cfg["label"], "episode": i + 1, "return": m, "return_lo": lo,
-         "return_hi": hi}
+        {
+            "figure": cfg["figure"],
+            "config": cfg["label"],
+            "episode": i + 1,
+            "return": m,
+            "return_lo": lo,
+            "return_hi": hi,
+        }
         for cfg in sb["configs"]
         for i, (m, lo, hi) in enumerate(zip(cfg["return_mean"], cfg["return_lo"], cfg["return_hi"]))
     ]
     aliased = [
-        {"policy": name, "cell": cell, "success": al[name]["success_by_cell"][i], "steps": al[name]["steps_by_cell"][i],
-         **{a: al[name]["probs_mean"][i][j] for j, a in enumerate("NESW")}}
-        for name in ALIASED_SERIES for i, cell in enumerate(ALIASED_CELLS)
+        {
+            "policy": name,
+            "cell": cell,
+            "success": al[name]["success_by_cell"][i],
+            "steps": al[name]["steps_by_cell"][i],
+            **{a: al[name]["probs_mean"][i][j] for j, a in enumerate("NESW")},
+        }
+        for name in ALIASED_SERIES
+        for i, cell in enumerate(ALIASED_CELLS)
     ]
     pennies = [
         {"mode": mode, "iteration": i * pn["every"], "p": t[0], "q": t[1], "p_avg": a[0], "q_avg": a[1]}
         for mode in ("exact", "sampled")
         for i, (t, a) in enumerate(zip(pn[mode]["trajectory"], pn[mode]["average_trajectory"]))
     ]
-    pendulum = [{"method": r["method"], "seed": r["seed"], "env_steps": s, "return": v}
-                for r in out.pendulum for s, v in zip(r["env_steps"], r["returns"])]
-    return {"curves": (curves, None), "sutton_barto": (sutton_barto, None), "aliased": (aliased, None),
-            "pennies": (pennies, None), "pendulum": (pendulum, ["method", "seed", "env_steps", "return"])}
+    pendulum = [
+        {"method": r["method"], "seed": r["seed"], "env_steps": s, "return": v}
+        for r in out.pendulum
+        for s, v in zip(r["env_steps"], r["returns"])
+    ]
+    return {
+        "curves": (curves, None),
+        "sutton_barto": (sutton_barto, None),
+        "aliased": (aliased, None),
+        "pennies": (pennies, None),
+        "pendulum": (pendulum, ["method", "seed", "env_steps", "return"]),
+    }
 
 
 def _headline_metrics(head: dict[str, Any]) -> dict[str, float]:
@@ -152,10 +191,14 @@ def _headline_metrics(head: dict[str, Any]) -> dict[str, float]:
         "headline/aliased_best_deterministic_success_rate": head["aliased_best_deterministic_success_rate"],
         "headline/pennies_last_iterate_dist_to_nash": head["pennies_last_iterate_dist_to_nash"],
         "headline/pennies_average_dist_to_nash": head["pennies_average_dist_to_nash"],
-        **{f"headline/short_corridor_final_value/{k}": v["value"]
-           for k, v in head["short_corridor_final_value"].items()},
-        **{f"headline/inverted_pendulum_final_return/{k}": v["value"]
-           for k, v in head["inverted_pendulum_final_return"].items()},
+        **{
+            f"headline/short_corridor_final_value/{k}": v["value"]
+            for k, v in head["short_corridor_final_value"].items()
+        },
+        **{
+            f"headline/inverted_pendulum_final_return/{k}": v["value"]
+            for k, v in head["inverted_pendulum_final_return"].items()
+        },
     }
 
 
@@ -169,7 +212,13 @@ def reduce(section: dict[str, Any], seed: int, by_key: dict[str, Any]) -> Reduce
         results=results(out, aggregate),
         series=series(out),
         headline_metrics=_headline_metrics(head),
-        units={"curves": out.curves, "sutton_barto": out.sutton_barto, "aliased": out.aliased,
-               "pennies": out.pennies, "pendulum": out.pendulum, "optima": out.optima},
+        units={
+            "curves": out.curves,
+            "sutton_barto": out.sutton_barto,
+            "aliased": out.aliased,
+            "pennies": out.pennies,
+            "pendulum": out.pendulum,
+            "optima": out.optima,
+        },
         estimator_seconds={f"{r['env']}/{r['estimator']}": r["seconds"] for r in out.curves},
     )

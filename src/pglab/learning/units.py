@@ -45,16 +45,31 @@ def curve_unit(env: str, spec: dict, estimator: str, p: dict, seed: int) -> dict
     mdp = env_mdp(spec)
     alpha = spec.get("alpha_overrides", {}).get(estimator, spec["alpha"])
     run = ascent.ascend(
-        mdp, estimator, theta0(spec, mdp), alpha, p["episodes"], p["updates"], p["seeds"],
-        _seed(seed, "curves", env, estimator), max_step_norm=spec.get("max_step_norm"),
+        mdp,
+        estimator,
+        theta0(spec, mdp),
+        alpha,
+        p["episodes"],
+        p["updates"],
+        p["seeds"],
+        _seed(seed, "curves", env, estimator),
+        max_step_norm=spec.get("max_step_norm"),
     )
     b = band(run.J)
     return {
-        "env": env, "estimator": estimator, "alpha": alpha,
-        "episodes": run.episodes.tolist(), "J_mean": b["mean"].tolist(), "J_lo": b["lo"].tolist(),
-        "J_hi": b["hi"].tolist(), "J_iqm": iqm(run.J, axis=0).tolist(),
-        "J_final": run.J[:, -1].tolist(), "J_start": float(run.J[0, 0]),
-        "final": mean_ci(run.J[:, -1]), "env_steps_per_seed": float(run.env_steps.mean()), "seconds": run.seconds,
+        "env": env,
+        "estimator": estimator,
+        "alpha": alpha,
+        "episodes": run.episodes.tolist(),
+        "J_mean": b["mean"].tolist(),
+        "J_lo": b["lo"].tolist(),
+        "J_hi": b["hi"].tolist(),
+        "J_iqm": iqm(run.J, axis=0).tolist(),
+        "J_final": run.J[:, -1].tolist(),
+        "J_start": float(run.J[0, 0]),
+        "final": mean_ci(run.J[:, -1]),
+        "env_steps_per_seed": float(run.env_steps.mean()),
+        "seconds": run.seconds,
     }
 
 
@@ -71,16 +86,32 @@ def optimum_unit(env: str, spec: dict) -> dict:
 def sutton_barto_unit(p: dict, seed: int) -> dict:
     """Figs. 13.1 and 13.2 in one lockstep batch: each alpha of 13.1 and the baseline run of 13.2, R runs each."""
     mdp = make("short_corridor", horizon=None)
-    configs = [{"figure": "13.1", "label": f"alpha=2^{round(math.log2(a))}", "alpha": a, "alpha_w": 0.0}
-               for a in p["alphas"]]
+    configs = [
+        {"figure": "13.1", "label": f"alpha=2^{round(math.log2(a))}", "alpha": a, "alpha_w": 0.0} for a in p["alphas"]
+    ]
     b = p["baseline"]
-    configs.append({"figure": "13.2", "label": f"baseline alpha_theta=2^{round(math.log2(b['alpha_theta']))}, "
-                    f"alpha_w=2^{round(math.log2(b['alpha_w']))}", "alpha": b["alpha_theta"], "alpha_w": b["alpha_w"]})
+    configs.append(
+        {
+            "figure": "13.2",
+            "label": f"baseline alpha_theta=2^{round(math.log2(b['alpha_theta']))}, "
+            f"alpha_w=2^{round(math.log2(b['alpha_w']))}",
+            "alpha": b["alpha_theta"],
+            "alpha_w": b["alpha_w"],
+        }
+    )
     R = p["runs"]
     alpha = np.repeat([c["alpha"] for c in configs], R)
     alpha_w = np.repeat([c["alpha_w"] for c in configs], R)
-    run = sb_reinforce(mdp, np.array(p["theta0"]), alpha, p["episodes"], len(configs) * R, _seed(seed, "sb"),
-                       alpha_w=alpha_w, min_prob=p["min_prob"])
+    run = sb_reinforce(
+        mdp,
+        np.array(p["theta0"]),
+        alpha,
+        p["episodes"],
+        len(configs) * R,
+        _seed(seed, "sb"),
+        alpha_w=alpha_w,
+        min_prob=p["min_prob"],
+    )
     out = []
     for i, c in enumerate(configs):
         rows = slice(i * R, (i + 1) * R)
@@ -90,12 +121,19 @@ def sutton_barto_unit(p: dict, seed: int) -> dict:
         pr = 1 / (1 + np.exp(-(th[:, 0] - th[:, 1])))
         if p["min_prob"] > 0:
             pr = np.clip(pr, p["min_prob"], 1 - p["min_prob"])
-        last = ret[:, -p["final_window"]:].mean(1)
-        out.append({
-            **c, "return_mean": bnd["mean"].tolist(), "return_lo": bnd["lo"].tolist(), "return_hi": bnd["hi"].tolist(),
-            "final_return": mean_ci(last), "final_value": mean_ci(short_corridor_value(pr)),
-            "final_p_right": mean_ci(pr), "first_return": mean_ci(ret[:, : p["final_window"]].mean(1)),
-        })
+        last = ret[:, -p["final_window"] :].mean(1)
+        out.append(
+            {
+                **c,
+                "return_mean": bnd["mean"].tolist(),
+                "return_lo": bnd["lo"].tolist(),
+                "return_hi": bnd["hi"].tolist(),
+                "final_return": mean_ci(last),
+                "final_value": mean_ci(short_corridor_value(pr)),
+                "final_p_right": mean_ci(pr),
+                "first_return": mean_ci(ret[:, : p["final_window"]].mean(1)),
+            }
+        )
     return {"configs": out, "truncated": run.truncated, "runs": R, "episodes": p["episodes"]}
 
 
@@ -103,8 +141,12 @@ def _cell_table(mdp, pi: torch.Tensor) -> dict:
     fp = first_passage(mdp, pi, [GOLD])
     live = [s for s in range(mdp.n_states) if not bool(mdp.terminal[s])]
     rate = float(mdp.rho0.numpy() @ fp["success"])
-    return {"success": [float(fp["success"][s]) for s in live], "steps": [float(fp["steps"][s]) for s in live],
-            "rate": rate, "probs": pi[live].tolist()}
+    return {
+        "success": [float(fp["success"][s]) for s in live],
+        "steps": [float(fp["steps"][s]) for s in live],
+        "rate": rate,
+        "probs": pi[live].tolist(),
+    }
 
 
 def aliased_unit(p: dict, seed: int) -> dict:
@@ -119,13 +161,24 @@ def aliased_unit(p: dict, seed: int) -> dict:
     )
     q = p["q_learning"]
     ql = aliased.q_learning(mdp, q["episodes"], p["runs"], q["alpha"], q["epsilon"], _seed(seed, "q"))
-    q_tables = [_cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], q["epsilon"])))
-                for r in range(p["runs"])]
-    g_tables = [_cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], 0.0)))
-                for r in range(p["runs"])]
+    q_tables = [
+        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], q["epsilon"])))
+        for r in range(p["runs"])
+    ]
+    g_tables = [
+        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], 0.0)))
+        for r in range(p["runs"])
+    ]
     s = p["softmax"]
-    sm = sb_reinforce(mdp, np.zeros(mdp.n_features), s["alpha"], s["episodes"], p["runs"], _seed(seed, "softmax"),
-                      alpha_w=s["alpha_w"])
+    sm = sb_reinforce(
+        mdp,
+        np.zeros(mdp.n_features),
+        s["alpha"],
+        s["episodes"],
+        p["runs"],
+        _seed(seed, "softmax"),
+        alpha_w=s["alpha_w"],
+    )
     pis = policies(mdp, torch.as_tensor(sm.theta[:, -1]))
     s_tables = [_cell_table(mdp, pis[r]) for r in range(p["runs"])]
     uniform = _cell_table(mdp, torch.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions, dtype=torch.float64))
@@ -142,16 +195,25 @@ def aliased_unit(p: dict, seed: int) -> dict:
     return {
         "horizon": p["horizon"],
         "best_deterministic": {
-            "actions": {str(k): mdp.action_names[v] for k, v in det.actions.items()}, "success_rate": det_table["rate"],
-            "success_by_cell": det_table["success"], "steps_by_cell": det_table["steps"], "probs_mean": det_table["probs"],
-            "J_enumeration": det.J, "J_exact_solver": J_solver, "n_policies": det.n_policies,
+            "actions": {str(k): mdp.action_names[v] for k, v in det.actions.items()},
+            "success_rate": det_table["rate"],
+            "success_by_cell": det_table["success"],
+            "steps_by_cell": det_table["steps"],
+            "probs_mean": det_table["probs"],
+            "J_enumeration": det.J,
+            "J_exact_solver": J_solver,
+            "n_policies": det.n_policies,
             "n_policies_at_best_rate": int(np.sum(np.isclose(det.success_rates, det_table["rate"]))),
         },
         "q_learning_epsilon_greedy": summary(q_tables),
         "q_learning_greedy": summary(g_tables),
         "softmax": {**summary(s_tables), "J": mean_ci(J_batch(mdp, torch.as_tensor(sm.theta[:, -1])))},
-        "uniform": {"success_rate": uniform["rate"], "success_by_cell": uniform["success"],
-                    "steps_by_cell": uniform["steps"], "probs_mean": uniform["probs"]},
+        "uniform": {
+            "success_rate": uniform["rate"],
+            "success_by_cell": uniform["success"],
+            "steps_by_cell": uniform["steps"],
+            "probs_mean": uniform["probs"],
+        },
     }
 
 
@@ -159,8 +221,9 @@ def pennies_unit(p: dict, seed: int) -> dict:
     """§9.1: simultaneous policy gradient in matching pennies (exact and sampled) and exploitability."""
     p0 = tuple(p["p0"])
     ex = pennies.simultaneous_gradient(p0, p["eta"], p["iterations"])
-    sa = pennies.simultaneous_gradient(p0, p["eta"], p["iterations"], runs=p["runs"], games=p["games"],
-                                       seed=_seed(seed, "pennies"))
+    sa = pennies.simultaneous_gradient(
+        p0, p["eta"], p["iterations"], runs=p["runs"], games=p["games"], seed=_seed(seed, "pennies")
+    )
     every = max(1, p["iterations"] // 400)
     expl = {"nash (1/2)": pennies.exploitability(0.5)}
     for eps in p["epsilon_greedy"]:
@@ -170,15 +233,22 @@ def pennies_unit(p: dict, seed: int) -> dict:
     last, avg = ex.p[0, -1], ex.p_avg[0, -1]
     return {
         "exact": {
-            "last_dist": float(ex.dist_to_nash(False)[0]), "average_dist": float(ex.dist_to_nash(True)[0]),
-            "last": last.tolist(), "average": avg.tolist(),
-            "nash_conv_last": pennies.nash_conv(*last), "nash_conv_average": pennies.nash_conv(*avg),
-            "trajectory": ex.p[0, ::every].tolist(), "average_trajectory": ex.p_avg[0, ::every].tolist(),
+            "last_dist": float(ex.dist_to_nash(False)[0]),
+            "average_dist": float(ex.dist_to_nash(True)[0]),
+            "last": last.tolist(),
+            "average": avg.tolist(),
+            "nash_conv_last": pennies.nash_conv(*last),
+            "nash_conv_average": pennies.nash_conv(*avg),
+            "trajectory": ex.p[0, ::every].tolist(),
+            "average_trajectory": ex.p_avg[0, ::every].tolist(),
         },
         "sampled": {
-            "last_dist": mean_ci(sa.dist_to_nash(False)), "average_dist": mean_ci(sa.dist_to_nash(True)),
-            "games": p["games"], "runs": p["runs"],
-            "trajectory": sa.p[0, ::every].tolist(), "average_trajectory": sa.p_avg[0, ::every].tolist(),
+            "last_dist": mean_ci(sa.dist_to_nash(False)),
+            "average_dist": mean_ci(sa.dist_to_nash(True)),
+            "games": p["games"],
+            "runs": p["runs"],
+            "trajectory": sa.p[0, ::every].tolist(),
+            "average_trajectory": sa.p_avg[0, ::every].tolist(),
         },
         "every": every,
         "eta": p["eta"],
@@ -189,7 +259,23 @@ def pennies_unit(p: dict, seed: int) -> dict:
 
 def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
     """§9.2: one (method, seed) Gaussian-policy run on InvertedPendulum-v5."""
-    r = pendulum.train(method, run_seed, p["iterations"], p["episodes"], p["sigma"], p["lr"], p["gamma"],
-                       p["final_episodes"], p["max_env_steps"], p["horizon"])
-    return {"method": method, "seed": run_seed, "returns": r.returns, "env_steps": r.env_steps, "K": r.K,
-            "final_return": r.final_return}
+    r = pendulum.train(
+        method,
+        run_seed,
+        p["iterations"],
+        p["episodes"],
+        p["sigma"],
+        p["lr"],
+        p["gamma"],
+        p["final_episodes"],
+        p["max_env_steps"],
+        p["horizon"],
+    )
+    return {
+        "method": method,
+        "seed": run_seed,
+        "returns": r.returns,
+        "env_steps": r.env_steps,
+        "K": r.K,
+        "final_return": r.final_return,
+    }

@@ -19,8 +19,23 @@ from pglab.mdp.library import MDPS, aliased_gridworld, garnet, make, short_corri
 from pglab.mdp.tabular import TabularMDP
 
 __all__ = [
-    "J", "MDPS", "Solution", "TabularMDP", "aliased_gridworld", "compatible_critic_weights",
-    "compatible_gradient", "fisher", "garnet", "grad_autograd", "grad_central_differences",
-    "grad_pgt", "make", "natural_gradient", "optimal_state_baseline", "policy_probs", "score",
-    "short_corridor", "solve",
+    "J",
+    "MDPS",
+    "Solution",
+    "TabularMDP",
+    "aliased_gridworld",
+    "compatible_critic_weights",
+    "compatible_gradient",
+    "fisher",
+    "garnet",
+    "grad_autograd",
+    "grad_central_differences",
+    "grad_pgt",
+    "make",
+    "natural_gradient",
+    "optimal_state_baseline",
+    "policy_probs",
+    "score",
+    "short_corridor",
+    "solve",
 ]

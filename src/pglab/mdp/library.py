@@ -40,8 +40,16 @@ def short_corridor(horizon: int | None = None) -> TabularMDP:
     phi[:, 0, 0] = 1
     phi[:, 1, 1] = 1
     return TabularMDP(
-        P, r, rho0, terminal, phi, gamma=1.0, horizon=horizon, name="short_corridor",
-        state_names=("s0", "s1 (reversed)", "s2", "goal"), action_names=("right", "left"),
+        P,
+        r,
+        rho0,
+        terminal,
+        phi,
+        gamma=1.0,
+        horizon=horizon,
+        name="short_corridor",
+        state_names=("s0", "s1 (reversed)", "s2", "goal"),
+        action_names=("right", "left"),
     )
 
 
@@ -88,7 +96,14 @@ def aliased_gridworld(horizon: int | None = 20) -> TabularMDP:
     terminal[top:] = True
     phi = torch.einsum("sw,ab->sawb", walls, torch.eye(A, dtype=F64)).reshape(S, A, 4 * A)
     return TabularMDP(
-        P, r, rho0, terminal, phi, gamma=1.0, horizon=horizon, name="aliased_gridworld",
+        P,
+        r,
+        rho0,
+        terminal,
+        phi,
+        gamma=1.0,
+        horizon=horizon,
+        name="aliased_gridworld",
         state_names=("c0", "c1", "c2", "c3", "c4", "skull_left", "gold", "skull_right"),
         action_names=GRID_ACTIONS,
     )
@@ -126,9 +141,7 @@ def garnet(
     return TabularMDP(P, r, rho0, terminal, phi, gamma=gamma, horizon=horizon, name=f"garnet_d{n_features}")
 
 
-def lqr(
-    n: int = 3, m: int = 2, sigma: float = 0.5, gamma: float = 0.95, horizon: int = 20, seed: int = 0
-) -> LQR:
+def lqr(n: int = 3, m: int = 2, sigma: float = 0.5, gamma: float = 0.95, horizon: int = 20, seed: int = 0) -> LQR:
     """A seeded LQR task with a linear Gaussian policy u ~ N(-K x, sigma^2 I) (lecture §9.2; theta = vec K).
 
     Not tabular: its exact J and gradient come from :mod:`pglab.mdp.lqr`, and only

@@ -39,12 +39,18 @@ class LQR:
 
     def __post_init__(self) -> None:
         n, m = self.B.shape
-        for name, M, shape in (("A", self.A, (n, n)), ("Q", self.Q, (n, n)), ("R", self.R, (m, m)),
-                               ("Sigma0", self.Sigma0, (n, n))):
+        for name, M, shape in (
+            ("A", self.A, (n, n)),
+            ("Q", self.Q, (n, n)),
+            ("R", self.R, (m, m)),
+            ("Sigma0", self.Sigma0, (n, n)),
+        ):
             if M.shape != shape:
                 raise ValueError(f"LQR: {name} must have shape {shape}, got {tuple(M.shape)}")
         if self.sigma < 0 or not 0 < self.gamma <= 1 or self.horizon < 1:
-            raise ValueError(f"LQR: need sigma >= 0, 0 < gamma <= 1, horizon >= 1; got {self.sigma}, {self.gamma}, {self.horizon}")
+            raise ValueError(
+                f"LQR: need sigma >= 0, 0 < gamma <= 1, horizon >= 1; got {self.sigma}, {self.gamma}, {self.horizon}"
+            )
 
     @property
     def n(self) -> int:
@@ -114,5 +120,11 @@ def random_lqr(n: int = 3, m: int = 2, seed: int = 0, **kwargs) -> LQR:
     A = torch.randn(n, n, generator=g, dtype=torch.float64)
     A = 0.9 * A / torch.linalg.eigvals(A).abs().max()
     B = torch.randn(n, m, generator=g, dtype=torch.float64)
-    return LQR(A=A, B=B, Q=torch.eye(n, dtype=torch.float64), R=0.5 * torch.eye(m, dtype=torch.float64),
-               Sigma0=torch.eye(n, dtype=torch.float64), **kwargs)
+    return LQR(
+        A=A,
+        B=B,
+        Q=torch.eye(n, dtype=torch.float64),
+        R=0.5 * torch.eye(m, dtype=torch.float64),
+        Sigma0=torch.eye(n, dtype=torch.float64),
+        **kwargs,
+    )

@@ -94,11 +94,11 @@ class TabularMDP:
         """Expected reward R[s, a] = sum_s' P[s, a, s'] r[s, a, s']."""
         return (self.P * self.r).sum(-1)
 
-    def with_horizon(self, horizon: int | None) -> "TabularMDP":
+    def with_horizon(self, horizon: int | None) -> TabularMDP:
         """The same MDP cut after ``horizon`` steps (what a sampler with a time limit sees)."""
         return dataclasses.replace(self, horizon=horizon)
 
-    def to(self, dtype: torch.dtype) -> "TabularMDP":
+    def to(self, dtype: torch.dtype) -> TabularMDP:
         """A copy whose tensors have ``dtype`` (the exact solver runs in float64)."""
         return dataclasses.replace(
             self,

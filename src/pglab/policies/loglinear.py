@@ -80,8 +80,10 @@ class FastCategorical(torch.distributions.Categorical):
     def sample(self, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
         cdf = self.probs.cumsum(-1)
         u = torch.rand(*sample_shape, *cdf.shape[:-1], 1, dtype=cdf.dtype, device=cdf.device)
-        return torch.searchsorted(cdf.expand(*sample_shape, *cdf.shape).contiguous(), u).squeeze(-1).clamp_max(
-            cdf.shape[-1] - 1
+        return (
+            torch.searchsorted(cdf.expand(*sample_shape, *cdf.shape).contiguous(), u)
+            .squeeze(-1)
+            .clamp_max(cdf.shape[-1] - 1)
         )
 
     @property
@@ -121,7 +123,7 @@ class LinearStateValue(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         w = self.w.to(x.dtype)
         G, p = w.shape[:-1], w.shape[-1]
-        if G and G == x.shape[: len(G)]:
+        if G and x.shape[: len(G)] == G:
             # w has one row per leading batch element: one bmm, ~2x faster than einsum.
             g = G.numel()
             return torch.bmm(x.reshape(g, -1, p), w.reshape(g, p, 1)).reshape(*x.shape[:-1], 1)

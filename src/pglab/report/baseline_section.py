@@ -60,21 +60,39 @@ def baseline_vs_none(t: Tracked) -> Section | None:
             "estimates per budget; 95% bootstrap CIs."
         ),
         figures=[
-            Figure(fig_var, f"Variance tr Cov(ĝ) vs episodes per estimate (log-log, 95% CI bands). At the largest budget the "
-                   f"baseline cut the variance {claims}."),
-            Figure(fig_ratio, "Variance ratio reinforce / reinforce_baseline per budget with 95% CIs (jackknife on "
-                   "the log ratio: the percentile bootstrap under-covers on heavy-tailed returns); "
-                   "above the dashed line the baseline helps. " + "; ".join(verdict) + "."),
-            Figure(fig_cos, "Mean cosine between ĝ and the exact ∇J (1 = perfect direction): the gradient's "
-                   "direction is only reliable once the budget is large enough."),
+            Figure(
+                fig_var,
+                f"Variance tr Cov(ĝ) vs episodes per estimate (log-log, 95% CI bands). At the largest budget the "
+                f"baseline cut the variance {claims}.",
+            ),
+            Figure(
+                fig_ratio,
+                "Variance ratio reinforce / reinforce_baseline per budget with 95% CIs (jackknife on "
+                "the log ratio: the percentile bootstrap under-covers on heavy-tailed returns); "
+                "above the dashed line the baseline helps. " + "; ".join(verdict) + ".",
+            ),
+            Figure(
+                fig_cos,
+                "Mean cosine between ĝ and the exact ∇J (1 = perfect direction): the gradient's "
+                "direction is only reliable once the budget is large enough.",
+            ),
         ],
         tables=[
             Table(
                 "Variance, relative MSE (MSE/‖∇J‖²) and the Hotelling T² p-value of H₀: E[ĝ] = ∇J (on the subspace "
                 "the estimates span), per env and budget. The p-values are per cell, not corrected for the "
                 f"{2 * len(q.groupby(['env', 'budget']))} tests in this table: expect about one in twenty below 0.05 by chance.",
-                ["env", "N", "var none", "var baseline", "ratio [95% CI]", "rel MSE none", "rel MSE baseline",
-                 "p none", "p baseline"],
+                [
+                    "env",
+                    "N",
+                    "var none",
+                    "var baseline",
+                    "ratio [95% CI]",
+                    "rel MSE none",
+                    "rel MSE baseline",
+                    "p none",
+                    "p baseline",
+                ],
                 rows,
             )
         ],

@@ -11,14 +11,13 @@ table is also written as reports/tables/<name>.csv, which the HTML links.
 from __future__ import annotations
 
 import hashlib
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import jinja2
 import pandas as pd
 import yaml
-
 from markupsafe import Markup
 
 from pglab.io import atomic_write_bytes, atomic_write_text, write_csv
@@ -68,7 +67,7 @@ def footer(root: Path, tracked: Tracked, params: dict[str, Any], commit: str, di
         "dvc_lock": _sha256(root / "dvc.lock"),
         "params_yaml": yaml.safe_dump(params, sort_keys=False, width=100),
         "runs": runs,
-        "built": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "built": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
     }
 
 
@@ -98,22 +97,37 @@ def write_tables(out_dir: Path, tables: list[Table]) -> list[Path]:
     directory = out_dir / "tables"
     for old in directory.glob("table-*.csv"):
         old.unlink()
-    return [write_csv(directory / f"table-{t.name}.csv",
-                      [dict(zip(t.columns, (_plain(v) for v in row))) for row in t.rows], columns=t.columns)
-            for t in tables]
+    return [
+        write_csv(
+            directory / f"table-{t.name}.csv",
+            [dict(zip(t.columns, (_plain(v) for v in row))) for row in t.rows],
+            columns=t.columns,
+        )
+        for t in tables
+    ]
 
 
-def render_html(title: str, summary: Section | None, sections: list[Section], appendix: list[Table],
-                foot: dict[str, Any]) -> str:
+def render_html(
+    title: str, summary: Section | None, sections: list[Section], appendix: list[Table], foot: dict[str, Any]
+) -> str:
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=jinja2.select_autoescape(["html", "j2"])
     )
-    return env.get_template("report.html.j2").render(title=title, summary=summary, sections=sections,
-                                                     appendix=appendix, footer=foot)
+    return env.get_template("report.html.j2").render(
+        title=title, summary=summary, sections=sections, appendix=appendix, footer=foot
+    )
 
 
-def build(root: Path, stages: list[str], params: dict[str, Any], title: str, commit: str, dirty: bool,
-          out_dir: Path | None = None, pdf: bool = True) -> dict[str, Any]:
+def build(
+    root: Path,
+    stages: list[str],
+    params: dict[str, Any],
+    title: str,
+    commit: str,
+    dirty: bool,
+    out_dir: Path | None = None,
+    pdf: bool = True,
+) -> dict[str, Any]:
     """Write index.html, report.pdf and tables/*.csv; return their paths, the sections' ids, the figures'
     SVGs and the claims' verdicts (what results/claims.json holds)."""
     from weasyprint import HTML
@@ -129,12 +143,17 @@ def build(root: Path, stages: list[str], params: dict[str, Any], title: str, com
     csvs = write_tables(out_dir, tables)
     html = render_html(title, summary, sections, appendix, footer(root, tracked, params, commit, dirty))
     index = atomic_write_text(out_dir / "index.html", html)
-    out = {"html": index, "sections": [s.id for s in sections], "tables": csvs,
-           "headings": [f"{i}. {s.title}" for i, s in enumerate(sections, start=1)]
-           + (["Appendix: full tables"] if appendix else []) + ["Reproducibility"],
-           "table_heads": {f"{t.label}.": (t.caption, t.columns) for t in tables},
-           "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
-           "claims": claims_json(tracked.metrics)}
+    out = {
+        "html": index,
+        "sections": [s.id for s in sections],
+        "tables": csvs,
+        "headings": [f"{i}. {s.title}" for i, s in enumerate(sections, start=1)]
+        + (["Appendix: full tables"] if appendix else [])
+        + ["Reproducibility"],
+        "table_heads": {f"{t.label}.": (t.caption, t.columns) for t in tables},
+        "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
+        "claims": claims_json(tracked.metrics),
+    }
     if pdf:
         out["pdf"] = atomic_write_bytes(out_dir / "report.pdf", HTML(string=html, base_url=str(out_dir)).write_pdf())
     return out

@@ -17,13 +17,18 @@ from typing import Any
 Path = tuple[Any, ...]
 
 REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED = (
-    "reproduced", "in direction only", "not reproduced", "not measured")
+    "reproduced",
+    "in direction only",
+    "not reproduced",
+    "not measured",
+)
 RULE = (
     "Verdict rule: reproduced = the whole 95% CI lies on the claimed side of the null and, where the anchor "
     "column gives a checked value ± tolerance, the CI overlaps that range; in direction only = the point "
     "estimate is on the claimed side but the CI reaches the null or misses the checked anchor; not reproduced = "
     "the point estimate is not on the claimed side; not measured = the stage's metrics are missing. A number "
-    "without a CI (exact computations, or a statistic that is its own test) is its own interval.")
+    "without a CI (exact computations, or a statistic that is its own test) is its own interval."
+)
 
 
 @dataclass(frozen=True)
@@ -49,8 +54,14 @@ class Claim:
     exclude: tuple[str, ...] = ()  # keys a "*" level skips
 
 
-def verdict(value: float | None, lo: float | None, hi: float | None, null: float | None, direction: str,
-            check: tuple[float, float] | None = None) -> str:
+def verdict(
+    value: float | None,
+    lo: float | None,
+    hi: float | None,
+    null: float | None,
+    direction: str,
+    check: tuple[float, float] | None = None,
+) -> str:
     """The verdict of :data:`RULE` for a point estimate ``value`` with 95% CI [lo, hi] against ``null``.
 
     ``lo``/``hi`` None: the value is its own interval.  ``check`` = (anchor, tolerance).
@@ -72,93 +83,246 @@ def verdict(value: float | None, lo: float | None, hi: float | None, null: float
 
 GS, LN = "gradient_study", "learning"
 CLAIMS: list[Claim] = [
-    Claim("stochastic_beats_deterministic_aliased", "Under aliasing a stochastic policy beats every deterministic one "
-          "(success rate, aliased grid world)", "stochastic-policies",
-          (LN, "headline", "aliased_stochastic_success_rate"),
-          (LN, "headline", "aliased_best_deterministic_success_rate"), ">",
-          "§9.1: deterministic maps get stuck", "best deterministic map"),
-    Claim("iga_last_iterate_cycles", "Matching pennies: gradient play's last iterate cycles away from Nash, "
-          "its time average converges (distance to (½, ½))", "stochastic-policies",
-          (LN, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
-          (LN, "headline", "pennies_sampled_average_dist_to_nash", "value"), ">",
-          "Singh, Kearns & Mansour 2000", "time average"),
-    Claim("pgt_equals_autograd", "Policy-gradient theorem = autograd of the exact J (largest |difference|, "
-          "tabular envs)", "ground-truth",
-          (GS, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"), 1e-8, "<",
-          "Theorem 9.1 (exact)", "round-off", exclude=("lqr",)),
-    Claim("reinforce_unbiased", "REINFORCE is unbiased (Hotelling p of H₀: E ĝ = ∇J)",
-          "all-estimators", (GS, "results", "unbiasedness", "*", "reinforce", "p_value"), 0.001, ">",
-          "Williams 1992", ""),
-    *[Claim(f"baseline_cuts_variance_{env}", f"A baseline b(s) cuts the variance (var none / var baseline, {env})", "baseline-vs-none", (GS, "headline", "baseline_variance_ratio", env), 1.0, ">",
-            "§9.4: where returns vary by state", "")
-      for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr")],
-    *[Claim(f"generic_critic_biased_{env}", f"A generic critic is biased where the compatible one is not "
-            f"(bias/‖∇J‖, {env})", "compatible-vs-generic",
-            (GS, "headline", "generic_rel_bias", env), (GS, "headline", "compatible_rel_bias", env, "value"), ">",
-            "Theorem 9.2", "compatible's bias")
-      for env in ("short_corridor", "aliased_gridworld", "garnet_d8")],
-    Claim("compatible_w_natural_gradient", "The compatible critic's w points along F⁻¹∇J (cosine)", "compatible-vs-generic", (GS, "headline", "natural_gradient_cosine", "*"), 0.0, ">",
-          "Theorem 9.2: cosine 1 (± 0.1)", "", check=(1.0, 0.1)),
-    Claim("fd_cost_grows_with_d", "Finite differences' cost grows with d ((MSE × steps) FD central / "
-          "score function at the largest d)", "fd-vs-score-function",
-          (GS, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
-          (GS, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"), ">",
-          "§9.2.1: d + 1 rollout groups", "smallest d"),
-    Claim("dropping_discount_biases", "Dropping γᵗ biases REINFORCE (bias/‖∇J‖, garnet d = 8, γ = 0.9)",
-          "discount-weight", (GS, "headline", "no_discount_weight_rel_bias", "garnet_d8"), 0.0, ">",
-          "Thomas 2014; Nota & Thomas 2020", ""),
-    Claim("sutton_barto_fig_13_1", "S&B Fig. 13.1: REINFORCE (α = 2⁻¹³) approaches v* within 1000 episodes "
-          "(exact J of the final policy)", "learning-curves",
-          (LN, "headline", "sutton_barto_final_value", "alpha=2^-13"),
-          (LN, "results", "sutton_barto", "configs", 1, "first_return", "value"), ">",
-          "v* = −11.657 (± 1)", "start policy", check=(-11.657, 1.0)),
-    Claim("sutton_barto_fig_13_2", "S&B Fig. 13.2: REINFORCE with baseline approaches v* within 1000 episodes",
-          "learning-curves",
-          (LN, "headline", "sutton_barto_final_value", "baseline alpha_theta=2^-9, alpha_w=2^-6"),
-          (LN, "results", "sutton_barto", "configs", 3, "first_return", "value"), ">",
-          "v* = −11.657 (± 1)", "start policy", check=(-11.657, 1.0)),
-    Claim("aibo_gait_faster", "Kohl & Stone's policy gradient makes the gait faster (learned / start speed)",
-          "aibo-gait", ("gait", "headline", "improvement_ratio", "kohl_stone"), 1.0, ">",
-          "Kohl & Stone 2004: ×1.94 (not checked: a simulation)", ""),
-    Claim("sl_more_accurate_than_rollout", "AlphaGo's SL policy p_σ predicts expert moves better than the "
-          "rollout policy p_π (test accuracy)", "alphago-phase1", ("go_sl", "headline", "sl_test_accuracy"),
-          ("go_sl", "headline", "rollout_test_accuracy"), ">", "Silver et al. 2016: 55.7% vs 24.2% (19×19)",
-          "p_π"),
-    Claim("rollout_faster_than_sl", "The rollout policy p_π is much faster than p_σ (time per move p_σ / p_π)",
-          "alphago-phase1", ("go_sl", "run", "sl_over_rollout_time"), 1.0, ">",
-          "Silver et al. 2016: 1500×", ""),
-    Claim("rl_beats_sl", "The RL policy p_ρ beats the SL policy p_σ (win rate)", "alphago-phase2-3",
-          ("go_rl", "headline", "rl_vs_sl_winrate"), 0.5, ">", "Silver et al. 2016: 80%", "",
-          lo=("go_rl", "headline", "rl_vs_sl_ci_low"), hi=("go_rl", "headline", "rl_vs_sl_ci_high")),
-    Claim("one_position_per_game_generalises", "One position per game stops the value net overfitting (test MSE "
-          "of all positions vs one per game, same number of positions)", "alphago-phase2-3",
-          ("go_value", "headline", "value_mse_test_all_positions"),
-          ("go_value", "headline", "value_mse_test_one_per_game", "value"), ">",
-          "Silver et al. 2016: test MSE 0.37 vs 0.234", "one per game",
-          lo=("go_value", "headline", "value_mse_ci", "all_positions", "test", 0),
-          hi=("go_value", "headline", "value_mse_ci", "all_positions", "test", 1)),
-    Claim("value_net_beats_constant", "The value net predicts outcomes better than the best constant (test MSE "
-          "of v_θ minus the constant's, paired by position)", "alphago-phase2-3",
-          ("go_value", "headline", "value_mse_gain_over_constant"), 0.0, "<",
-          "Silver et al. 2016: 0.234 (a constant: about 1)", "0"),
-    Claim("search_beats_gnugo_l1", "MCTS (λ = 0.5) beats GNU Go level 1 (win rate, featured pair)", "alphago-search",
-          ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"), 0.5, ">",
-          "Silver et al. 2016: 494/495 wins against other programs", "even"),
-    Claim("search_beats_gnugo_l5", "MCTS (λ = 0.5) beats GNU Go level 5 (win rate, featured pair)", "alphago-search",
-          ("go_eval", "headline", "mcts_winrate_vs_gnugo_level5"), 0.5, ">",
-          "Silver et al. 2016: 494/495 wins against other programs", "even"),
-    Claim("search_gain_over_sl", "Search adds strength to its prior: MCTS (λ = 0.5) minus p_σ alone, win rate "
-          "against GNU Go level 1", "alphago-search", ("go_eval", "headline", "search_gain_over_sl"), 0.0, ">",
-          "Silver et al. 2016 Fig. 4b: rvp 2890 vs p 1517 Elo", "no gain"),
-    Claim("lambda_half_best", "Mixing value net and rollouts (λ = 0.5) beats either alone (win rate against GNU Go "
-          "level 1)", "alphago-search", ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"),
-          [("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_0", "winrate", "value"),
-           ("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_1", "winrate", "value")],
-          ">", "Silver et al. 2016: rvp 2890 > rp 2416, vp 2177", "best of λ = 0, 1"),
-    Claim("search_beats_networks", "Search (MCTS, λ = 0.5) beats the networks alone (Elo)", "alphago-search",
-          ("go_eval", "headline", "mcts_lambda_0.5_elo"),
-          [("go_eval", "headline", "elo", "sl", "value"), ("go_eval", "headline", "elo", "rl", "value")], ">",
-          "Silver et al. 2016: 494/495 wins", "best of p_σ, p_ρ"),
+    Claim(
+        "stochastic_beats_deterministic_aliased",
+        "Under aliasing a stochastic policy beats every deterministic one (success rate, aliased grid world)",
+        "stochastic-policies",
+        (LN, "headline", "aliased_stochastic_success_rate"),
+        (LN, "headline", "aliased_best_deterministic_success_rate"),
+        ">",
+        "§9.1: deterministic maps get stuck",
+        "best deterministic map",
+    ),
+    Claim(
+        "iga_last_iterate_cycles",
+        "Matching pennies: gradient play's last iterate cycles away from Nash, "
+        "its time average converges (distance to (½, ½))",
+        "stochastic-policies",
+        (LN, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
+        (LN, "headline", "pennies_sampled_average_dist_to_nash", "value"),
+        ">",
+        "Singh, Kearns & Mansour 2000",
+        "time average",
+    ),
+    Claim(
+        "pgt_equals_autograd",
+        "Policy-gradient theorem = autograd of the exact J (largest |difference|, tabular envs)",
+        "ground-truth",
+        (GS, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"),
+        1e-8,
+        "<",
+        "Theorem 9.1 (exact)",
+        "round-off",
+        exclude=("lqr",),
+    ),
+    Claim(
+        "reinforce_unbiased",
+        "REINFORCE is unbiased (Hotelling p of H₀: E ĝ = ∇J)",
+        "all-estimators",
+        (GS, "results", "unbiasedness", "*", "reinforce", "p_value"),
+        0.001,
+        ">",
+        "Williams 1992",
+        "",
+    ),
+    *[
+        Claim(
+            f"baseline_cuts_variance_{env}",
+            f"A baseline b(s) cuts the variance (var none / var baseline, {env})",
+            "baseline-vs-none",
+            (GS, "headline", "baseline_variance_ratio", env),
+            1.0,
+            ">",
+            "§9.4: where returns vary by state",
+            "",
+        )
+        for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr")
+    ],
+    *[
+        Claim(
+            f"generic_critic_biased_{env}",
+            f"A generic critic is biased where the compatible one is not (bias/‖∇J‖, {env})",
+            "compatible-vs-generic",
+            (GS, "headline", "generic_rel_bias", env),
+            (GS, "headline", "compatible_rel_bias", env, "value"),
+            ">",
+            "Theorem 9.2",
+            "compatible's bias",
+        )
+        for env in ("short_corridor", "aliased_gridworld", "garnet_d8")
+    ],
+    Claim(
+        "compatible_w_natural_gradient",
+        "The compatible critic's w points along F⁻¹∇J (cosine)",
+        "compatible-vs-generic",
+        (GS, "headline", "natural_gradient_cosine", "*"),
+        0.0,
+        ">",
+        "Theorem 9.2: cosine 1 (± 0.1)",
+        "",
+        check=(1.0, 0.1),
+    ),
+    Claim(
+        "fd_cost_grows_with_d",
+        "Finite differences' cost grows with d ((MSE × steps) FD central / score function at the largest d)",
+        "fd-vs-score-function",
+        (GS, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
+        (GS, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"),
+        ">",
+        "§9.2.1: d + 1 rollout groups",
+        "smallest d",
+    ),
+    Claim(
+        "dropping_discount_biases",
+        "Dropping γᵗ biases REINFORCE (bias/‖∇J‖, garnet d = 8, γ = 0.9)",
+        "discount-weight",
+        (GS, "headline", "no_discount_weight_rel_bias", "garnet_d8"),
+        0.0,
+        ">",
+        "Thomas 2014; Nota & Thomas 2020",
+        "",
+    ),
+    Claim(
+        "sutton_barto_fig_13_1",
+        "S&B Fig. 13.1: REINFORCE (α = 2⁻¹³) approaches v* within 1000 episodes (exact J of the final policy)",
+        "learning-curves",
+        (LN, "headline", "sutton_barto_final_value", "alpha=2^-13"),
+        (LN, "results", "sutton_barto", "configs", 1, "first_return", "value"),
+        ">",
+        "v* = −11.657 (± 1)",
+        "start policy",
+        check=(-11.657, 1.0),
+    ),
+    Claim(
+        "sutton_barto_fig_13_2",
+        "S&B Fig. 13.2: REINFORCE with baseline approaches v* within 1000 episodes",
+        "learning-curves",
+        (LN, "headline", "sutton_barto_final_value", "baseline alpha_theta=2^-9, alpha_w=2^-6"),
+        (LN, "results", "sutton_barto", "configs", 3, "first_return", "value"),
+        ">",
+        "v* = −11.657 (± 1)",
+        "start policy",
+        check=(-11.657, 1.0),
+    ),
+    Claim(
+        "aibo_gait_faster",
+        "Kohl & Stone's policy gradient makes the gait faster (learned / start speed)",
+        "aibo-gait",
+        ("gait", "headline", "improvement_ratio", "kohl_stone"),
+        1.0,
+        ">",
+        "Kohl & Stone 2004: ×1.94 (not checked: a simulation)",
+        "",
+    ),
+    Claim(
+        "sl_more_accurate_than_rollout",
+        "AlphaGo's SL policy p_σ predicts expert moves better than the rollout policy p_π (test accuracy)",
+        "alphago-phase1",
+        ("go_sl", "headline", "sl_test_accuracy"),
+        ("go_sl", "headline", "rollout_test_accuracy"),
+        ">",
+        "Silver et al. 2016: 55.7% vs 24.2% (19×19)",
+        "p_π",
+    ),
+    Claim(
+        "rollout_faster_than_sl",
+        "The rollout policy p_π is much faster than p_σ (time per move p_σ / p_π)",
+        "alphago-phase1",
+        ("go_sl", "run", "sl_over_rollout_time"),
+        1.0,
+        ">",
+        "Silver et al. 2016: 1500×",
+        "",
+    ),
+    Claim(
+        "rl_beats_sl",
+        "The RL policy p_ρ beats the SL policy p_σ (win rate)",
+        "alphago-phase2-3",
+        ("go_rl", "headline", "rl_vs_sl_winrate"),
+        0.5,
+        ">",
+        "Silver et al. 2016: 80%",
+        "",
+        lo=("go_rl", "headline", "rl_vs_sl_ci_low"),
+        hi=("go_rl", "headline", "rl_vs_sl_ci_high"),
+    ),
+    Claim(
+        "one_position_per_game_generalises",
+        "One position per game stops the value net overfitting (test MSE "
+        "of all positions vs one per game, same number of positions)",
+        "alphago-phase2-3",
+        ("go_value", "headline", "value_mse_test_all_positions"),
+        ("go_value", "headline", "value_mse_test_one_per_game", "value"),
+        ">",
+        "Silver et al. 2016: test MSE 0.37 vs 0.234",
+        "one per game",
+        lo=("go_value", "headline", "value_mse_ci", "all_positions", "test", 0),
+        hi=("go_value", "headline", "value_mse_ci", "all_positions", "test", 1),
+    ),
+    Claim(
+        "value_net_beats_constant",
+        "The value net predicts outcomes better than the best constant (test MSE "
+        "of v_θ minus the constant's, paired by position)",
+        "alphago-phase2-3",
+        ("go_value", "headline", "value_mse_gain_over_constant"),
+        0.0,
+        "<",
+        "Silver et al. 2016: 0.234 (a constant: about 1)",
+        "0",
+    ),
+    Claim(
+        "search_beats_gnugo_l1",
+        "MCTS (λ = 0.5) beats GNU Go level 1 (win rate, featured pair)",
+        "alphago-search",
+        ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"),
+        0.5,
+        ">",
+        "Silver et al. 2016: 494/495 wins against other programs",
+        "even",
+    ),
+    Claim(
+        "search_beats_gnugo_l5",
+        "MCTS (λ = 0.5) beats GNU Go level 5 (win rate, featured pair)",
+        "alphago-search",
+        ("go_eval", "headline", "mcts_winrate_vs_gnugo_level5"),
+        0.5,
+        ">",
+        "Silver et al. 2016: 494/495 wins against other programs",
+        "even",
+    ),
+    Claim(
+        "search_gain_over_sl",
+        "Search adds strength to its prior: MCTS (λ = 0.5) minus p_σ alone, win rate against GNU Go level 1",
+        "alphago-search",
+        ("go_eval", "headline", "search_gain_over_sl"),
+        0.0,
+        ">",
+        "Silver et al. 2016 Fig. 4b: rvp 2890 vs p 1517 Elo",
+        "no gain",
+    ),
+    Claim(
+        "lambda_half_best",
+        "Mixing value net and rollouts (λ = 0.5) beats either alone (win rate against GNU Go level 1)",
+        "alphago-search",
+        ("go_eval", "headline", "mcts_winrate_vs_gnugo_level1"),
+        [
+            ("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_0", "winrate", "value"),
+            ("go_eval", "headline", "lambda_table", "rows", "mcts_lambda_1", "winrate", "value"),
+        ],
+        ">",
+        "Silver et al. 2016: rvp 2890 > rp 2416, vp 2177",
+        "best of λ = 0, 1",
+    ),
+    Claim(
+        "search_beats_networks",
+        "Search (MCTS, λ = 0.5) beats the networks alone (Elo)",
+        "alphago-search",
+        ("go_eval", "headline", "mcts_lambda_0.5_elo"),
+        [("go_eval", "headline", "elo", "sl", "value"), ("go_eval", "headline", "elo", "rl", "value")],
+        ">",
+        "Silver et al. 2016: 494/495 wins",
+        "best of p_σ, p_ρ",
+    ),
 ]
 
 
@@ -169,8 +333,9 @@ def _numeric(key: Any) -> float:
         return float("inf")
 
 
-def lookup(metrics: dict[str, Any], path: Sequence[Any], direction: str = ">",
-           exclude: tuple[str, ...] = ()) -> tuple[Any, str | None]:
+def lookup(
+    metrics: dict[str, Any], path: Sequence[Any], direction: str = ">", exclude: tuple[str, ...] = ()
+) -> tuple[Any, str | None]:
     """The entry at ``path`` (or None if missing) and the key a ``"*"`` level settled on.
 
     ``"*"`` keeps the entry least favourable to a claim in ``direction`` (smallest value for '>',
@@ -222,8 +387,15 @@ def evaluate(claim: Claim, metrics: dict[str, Any]) -> dict[str, Any]:
         null = (max if claim.direction == ">" else min)(nulls) if nulls else None
     else:
         null = _point(lookup(metrics, claim.null)[0])
-    return {"value": value, "lo": lo, "hi": hi, "null": null, "direction": claim.direction, "where": where,
-            "verdict": verdict(value, lo, hi, null, claim.direction, claim.check)}
+    return {
+        "value": value,
+        "lo": lo,
+        "hi": hi,
+        "null": null,
+        "direction": claim.direction,
+        "where": where,
+        "verdict": verdict(value, lo, hi, null, claim.direction, claim.check),
+    }
 
 
 def evaluate_all(metrics: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -238,8 +410,10 @@ VERDICT_RANK = {REPRODUCED: 3, DIRECTION_ONLY: 2, NOT_REPRODUCED: 1, NOT_MEASURE
 
 def claims_json(metrics: dict[str, Any]) -> dict[str, Any]:
     """results/claims.json: per claim value, lo, hi, null, verdict and verdict_rank; the count of each verdict."""
-    out = {key: {**{k: r[k] for k in ("value", "lo", "hi", "null", "verdict")},
-                 "verdict_rank": VERDICT_RANK[r["verdict"]]} for key, r in evaluate_all(metrics).items()}
+    out = {
+        key: {**{k: r[k] for k in ("value", "lo", "hi", "null", "verdict")}, "verdict_rank": VERDICT_RANK[r["verdict"]]}
+        for key, r in evaluate_all(metrics).items()
+    }
     counts = {v.replace(" ", "_"): sum(r["verdict"] == v for r in out.values()) for v in VERDICTS}
     return {"claims": out, "verdicts": counts}
 

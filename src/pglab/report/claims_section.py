@@ -39,22 +39,36 @@ def claims_section(t: Tracked) -> Section | None:
         r = results[claim.key]
         text = claim.text + (f"; least favourable: {r['where']}" if r["where"] else "")
         verdict = r["verdict"]
-        rows.append([
-            Markup('<a href="#{}">{}</a>').format(claim.section, text),
-            measured(r),
-            (f"{claim.direction} {number(r['null'])}" + (f": {claim.null_text}" if claim.null_text else ""))
-            if r["null"] is not None else "–",
-            claim.anchor,
-            Markup('<span class="verdict {}">{}</span>').format(verdict.replace(" ", "-"), verdict),
-        ])
-    counts = {v: sum(r["verdict"] == v for r in results.values()) for v in
-              ("reproduced", "in direction only", "not reproduced", "not measured")}
+        rows.append(
+            [
+                Markup('<a href="#{}">{}</a>').format(claim.section, text),
+                measured(r),
+                (f"{claim.direction} {number(r['null'])}" + (f": {claim.null_text}" if claim.null_text else ""))
+                if r["null"] is not None
+                else "–",
+                claim.anchor,
+                Markup('<span class="verdict {}">{}</span>').format(verdict.replace(" ", "-"), verdict),
+            ]
+        )
+    counts = {
+        v: sum(r["verdict"] == v for r in results.values())
+        for v in ("reproduced", "in direction only", "not reproduced", "not measured")
+    }
     summary = ", ".join(f"{n} {v}" for v, n in counts.items() if n)
     return Section(
-        id="claims", title="Claims and verdicts", lecture="summary",
-        intro=("Each claim links to the section with its evidence; ours = point estimate [95% CI] from the tracked "
-               "metrics; the claim puts ours on the side of the null shown. " + RULE),
-        tables=[Table(f"The {len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary} "
-                      "(also in metrics/claims.json).",
-                      ["claim", "ours [95% CI]", "claimed vs null", "published anchor", "verdict"], rows)],
+        id="claims",
+        title="Claims and verdicts",
+        lecture="summary",
+        intro=(
+            "Each claim links to the section with its evidence; ours = point estimate [95% CI] from the tracked "
+            "metrics; the claim puts ours on the side of the null shown. " + RULE
+        ),
+        tables=[
+            Table(
+                f"The {len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary} "
+                "(also in metrics/claims.json).",
+                ["claim", "ours [95% CI]", "claimed vs null", "published anchor", "verdict"],
+                rows,
+            )
+        ],
     )

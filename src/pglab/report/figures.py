@@ -45,9 +45,12 @@ def data_lines(ax) -> list[Line2D]:
     Reference lines (axhline, grid lines: two points, no label), marker-only lines without a label (error-bar
     caps) and single points are not series.
     """
-    return [ln for ln in ax.get_lines()
-            if not ln.get_label().startswith("_")
-            or (len(np.atleast_1d(ln.get_xdata())) > 2 and ln.get_linestyle() not in ("None", "none", ""))]
+    return [
+        ln
+        for ln in ax.get_lines()
+        if not ln.get_label().startswith("_")
+        or (len(np.atleast_1d(ln.get_xdata())) > 2 and ln.get_linestyle() not in ("None", "none", ""))
+    ]
 
 
 def shown_labels(fig) -> set[str]:
@@ -87,8 +90,16 @@ def _family_rows(names: list[str]) -> list[tuple[str, list[str]]]:
 
 
 def lines_with_bands(
-    df: pd.DataFrame, y: str, group: str, panels: str, x: str = "budget", logy: bool = True, ylabel: str | None = None,
-    hline: float | dict | None = None, xlabel: str = "episodes per estimate", logx: bool = True,
+    df: pd.DataFrame,
+    y: str,
+    group: str,
+    panels: str,
+    x: str = "budget",
+    logy: bool = True,
+    ylabel: str | None = None,
+    hline: float | dict | None = None,
+    xlabel: str = "episodes per estimate",
+    logx: bool = True,
 ) -> str:
     """One column per value of ``panels``, one line per ``group`` with its [y_lo, y_hi] band.
 
@@ -97,20 +108,35 @@ def lines_with_bands(
     """
     keys = list(dict.fromkeys(df[panels]))
     rows = _family_rows([str(n) for n in dict.fromkeys(df[group])])
-    fig, axes = plt.subplots(len(rows), len(keys), figsize=(2.0 + 2.6 * len(keys), 0.4 + 2.3 * len(rows)),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        len(rows),
+        len(keys),
+        figsize=(2.0 + 2.6 * len(keys), 0.4 + 2.3 * len(rows)),
+        squeeze=False,
+        layout="constrained",
+    )
     for r, (fam, names) in enumerate(rows):
         for ax, key in zip(axes[r], keys):
             sub = df[(df[panels] == key) & df[group].astype(str).isin(names)]
             if sub.empty:
                 ax.set_axis_off()
-                ax.text(0.5, 0.5, f"{fam or group} not run on {key}", ha="center", va="center", fontsize=7,
-                        color=palette.NEUTRAL, transform=ax.transAxes)
+                ax.text(
+                    0.5,
+                    0.5,
+                    f"{fam or group} not run on {key}",
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color=palette.NEUTRAL,
+                    transform=ax.transAxes,
+                )
                 continue
             for i, (name, g) in enumerate(sub.groupby(group, sort=False)):
                 g = g.sort_values(x)
                 c = palette.color(str(name), i)
-                ax.plot(g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=c, ls=palette.linestyle(str(name)))
+                ax.plot(
+                    g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=c, ls=palette.linestyle(str(name))
+                )
                 ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=c, lw=0)
             level = hline.get(key) if isinstance(hline, dict) else hline
             if level is not None:
@@ -119,8 +145,11 @@ def lines_with_bands(
                 ax.set_xscale("log", base=2)
             if logy and (sub[y] > 0).all() and len(sub):
                 ax.set_yscale("log")
-            ax.set_title(f"{key}" + (f" — {fam}" if fam else ""), fontsize=8,
-                         color=palette.FAMILY_COLORS[fam] if fam else "black")
+            ax.set_title(
+                f"{key}" + (f" — {fam}" if fam else ""),
+                fontsize=8,
+                color=palette.FAMILY_COLORS[fam] if fam else "black",
+            )
             if r == len(rows) - 1:
                 ax.set_xlabel(xlabel)
             if ax is axes[r][0]:
@@ -139,12 +168,24 @@ def _row_legend(row_axes, names: list[str]) -> None:
                 labels.append(lab)
     order = sorted(range(len(labels)), key=lambda i: names.index(labels[i]) if labels[i] in names else len(names))
     if labels:
-        row_axes[-1].legend([handles[i] for i in order], [labels[i] for i in order], frameon=False, fontsize=7,
-                            loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        row_axes[-1].legend(
+            [handles[i] for i in order],
+            [labels[i] for i in order],
+            frameon=False,
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(1.02, 1.0),
+            borderaxespad=0.0,
+        )
 
 
-def ratio_bars(df: pd.DataFrame, panels: str = "env", x: str = "budget", ylabel: str = "variance ratio",
-               color: str = palette.COLORS["reinforce_baseline"]) -> str:
+def ratio_bars(
+    df: pd.DataFrame,
+    panels: str = "env",
+    x: str = "budget",
+    ylabel: str = "variance ratio",
+    color: str = palette.COLORS["reinforce_baseline"],
+) -> str:
     """Bars of a ratio with CI whiskers, one panel per ``panels``; the line at 1 is 'no effect'."""
     keys = list(dict.fromkeys(df[panels]))
     fig, axes = plt.subplots(1, len(keys), figsize=(2.0 + 2.6 * len(keys), 2.5), squeeze=False, layout="constrained")
@@ -163,8 +204,14 @@ def ratio_bars(df: pd.DataFrame, panels: str = "env", x: str = "budget", ylabel:
 
 
 def panels_with_bands(
-    df: pd.DataFrame, x: str, group: str, panels: list[dict], xlabel: str, colors: dict[str, str] | None = None,
-    labels: dict[str, str] | None = None, title: str | None = None,
+    df: pd.DataFrame,
+    x: str,
+    group: str,
+    panels: list[dict],
+    xlabel: str,
+    colors: dict[str, str] | None = None,
+    labels: dict[str, str] | None = None,
+    title: str | None = None,
 ) -> str:
     """Linear-axis panels side by side, one per ``panels`` entry {"y", "ylabel"[, "hline", "points", "ylim"]}.
 
@@ -173,8 +220,9 @@ def panels_with_bands(
     (e.g. a published anchor).  One legend, right of the last panel.
     """
     colors, labels = colors or {}, labels or {}
-    fig, axes = plt.subplots(1, len(panels), figsize=(2.2 + 2.9 * len(panels), 2.7), squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(2.2 + 2.9 * len(panels), 2.7), squeeze=False, layout="constrained"
+    )
     names = [str(n) for n in dict.fromkeys(df[group])]
     for ax, panel in zip(axes[0], panels):
         y = panel["y"]
@@ -217,8 +265,11 @@ def pvalue_heatmap(p: pd.DataFrame, claimed: pd.DataFrame, title: str = "") -> s
             text = f"{v:.2f}" if v >= 0.01 else (f"{v:.0e}" if v >= floor else f"<1e{int(np.log10(floor))}")
             ax.text(j, i, text, ha="center", va="center", fontsize=5.5, color="white" if v < 1e-4 else "black")
             if bool(claimed.iloc[i, j]):
-                ax.add_patch(plt.Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False, lw=1.4,
-                                           edgecolor=palette.OKABE_ITO["vermillion"]))
+                ax.add_patch(
+                    plt.Rectangle(
+                        (j - 0.48, i - 0.48), 0.96, 0.96, fill=False, lw=1.4, edgecolor=palette.OKABE_ITO["vermillion"]
+                    )
+                )
     ax.set_xticks(range(p.shape[1]), list(p.columns), rotation=45, ha="right", fontsize=7)
     ax.set_yticks(range(p.shape[0]), list(p.index), fontsize=7)
     for label in ax.get_yticklabels():  # the row's estimator family, in the family's colour
@@ -237,8 +288,13 @@ def cost_bars(cost: pd.DataFrame, value: str, xlabel: str, panels: str = "env", 
     ncols = min(4, len(keys))
     nrows = -(-len(keys) // ncols)
     most = max(int((cost[panels] == k).sum()) for k in keys)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(1.2 + 2.3 * ncols, 0.5 + (0.35 + 0.14 * most) * nrows),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        nrows,
+        ncols,
+        figsize=(1.2 + 2.3 * ncols, 0.5 + (0.35 + 0.14 * most) * nrows),
+        squeeze=False,
+        layout="constrained",
+    )
     for ax, key in zip(axes.flat, keys):
         sub = cost[cost[panels] == key]
         pos = np.arange(len(sub))
@@ -248,7 +304,7 @@ def cost_bars(cost: pd.DataFrame, value: str, xlabel: str, panels: str = "env", 
         ax.set_title(str(key), fontsize=8)
         ax.tick_params(axis="x", labelsize=6)
         ax.set_xlabel(xlabel, fontsize=7)
-    for ax in list(axes.flat)[len(keys):]:
+    for ax in list(axes.flat)[len(keys) :]:
         ax.set_axis_off()
     return to_svg(fig)
 
@@ -265,8 +321,16 @@ def go_boards(boards: list[tuple[list[str], str]], size: float = 2.6) -> str:
         for r, line in enumerate(rows):
             for x, ch in enumerate(line):
                 if ch in "XO":
-                    ax.add_patch(plt.Circle((x, n - 1 - r), 0.45, facecolor="black" if ch == "X" else "white",
-                                            edgecolor="black", lw=0.6, zorder=2))
+                    ax.add_patch(
+                        plt.Circle(
+                            (x, n - 1 - r),
+                            0.45,
+                            facecolor="black" if ch == "X" else "white",
+                            edgecolor="black",
+                            lw=0.6,
+                            zorder=2,
+                        )
+                    )
         ax.set_xticks(range(n), list("ABCDEFGHJKLMNOPQRST"[:n]))
         ax.set_yticks(range(n), [str(i + 1) for i in range(n)])
         ax.tick_params(length=0, labelsize=7)
@@ -292,11 +356,17 @@ def search_gain_fig(rows: list[dict], gain: dict | None, opponent: str) -> matpl
     x = np.arange(len(rows))
     for k, r in enumerate(rows):
         searched = r["alphago"] != "p"
-        ax.errorbar([k], [r["value"]], yerr=[[max(0.0, r["value"] - r["lo"])], [max(0.0, r["hi"] - r["value"])]],
-                    fmt="o" if searched else "s",
-                    color=palette.OKABE_ITO["blue"] if searched else palette.NEUTRAL, capsize=3)
-        ax.annotate(f"n = {r['games']}", (k, r["hi"]), textcoords="offset points", xytext=(0, 4), ha="center",
-                    fontsize=6.5)
+        ax.errorbar(
+            [k],
+            [r["value"]],
+            yerr=[[max(0.0, r["value"] - r["lo"])], [max(0.0, r["hi"] - r["value"])]],
+            fmt="o" if searched else "s",
+            color=palette.OKABE_ITO["blue"] if searched else palette.NEUTRAL,
+            capsize=3,
+        )
+        ax.annotate(
+            f"n = {r['games']}", (k, r["hi"]), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=6.5
+        )
     ax.axhline(0.5, color=palette.NEUTRAL, lw=0.8, ls=":")
     ax.set_xticks(x, [f"{r['label']}\nAlphaGo {r['alphago']}: {r['alphago_elo']}" for r in rows], fontsize=7)
     ax.set_ylim(-0.02, 1.1)
@@ -304,9 +374,14 @@ def search_gain_fig(rows: list[dict], gain: dict | None, opponent: str) -> matpl
     ax.set_title("AlphaGo's ablation order (Fig. 4b), weakest left", fontsize=8)
     ax = axes[0][1]
     if gain is not None:
-        ax.errorbar([0], [gain["value"]], yerr=[[max(0.0, gain["value"] - gain["lo"])],
-                                                [max(0.0, gain["hi"] - gain["value"])]], fmt="D",
-                    color=palette.OKABE_ITO["vermillion"], capsize=3)
+        ax.errorbar(
+            [0],
+            [gain["value"]],
+            yerr=[[max(0.0, gain["value"] - gain["lo"])], [max(0.0, gain["hi"] - gain["value"])]],
+            fmt="D",
+            color=palette.OKABE_ITO["vermillion"],
+            capsize=3,
+        )
     ax.axhline(0.0, color=palette.NEUTRAL, lw=0.8, ls=":")
     ax.set_xticks([0], ["MCTS λ = 0.5\nminus p_σ"], fontsize=7)
     ax.set_xlim(-0.6, 0.6)

@@ -19,7 +19,6 @@ from scipy import stats
 from pglab.report import figures
 from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 
-
 METHOD_LABELS = {
     "kohl_stone": "Kohl & Stone (t = 15, η = 2)",
     "central": "central differences (24 policies)",
@@ -89,11 +88,17 @@ def gait_section(t: Tracked) -> Section | None:
     curves = curves.assign(rel_speed=curves["speed_mm_s"] / start["value"])
     bands = _bands(curves, ["speed_mm_s", "rel_speed", "fall_rate"])
     fig_curves = figures.panels_with_bands(
-        bands, "evaluations", "method",
+        bands,
+        "evaluations",
+        "method",
         [
             {"y": "speed_mm_s", "ylabel": "mean speed of the iteration's policies (mm/s)", "hline": start["value"]},
-            {"y": "rel_speed", "ylabel": "speed / start speed", "hline": 1.0,
-             "points": [(paper["traversals"], paper["learned_mm_s"] / paper["start_mm_s"], "Aibo (paper)")]},
+            {
+                "y": "rel_speed",
+                "ylabel": "speed / start speed",
+                "hline": 1.0,
+                "points": [(paper["traversals"], paper["learned_mm_s"] / paper["start_mm_s"], "Aibo (paper)")],
+            },
             {"y": "fall_rate", "ylabel": "fall rate of the iteration", "ylim": (0.0, None)},
         ],
         xlabel="traversals used",
@@ -114,10 +119,16 @@ def gait_section(t: Tracked) -> Section | None:
     img = _filmstrip_img(m)
     if img is not None:
         film = res["filmstrip"]
-        figs.append(Figure(img, (
-            "One gait cycle of the start gait (top) and of the fastest learned gait "
-            f"({film['best_method']}, seed {film['best_seed']}, {film['best_speed_mm_s']:.0f} mm/s over "
-            "the stage's fresh noisy traversals) from the side camera, simulated without noise.")))
+        figs.append(
+            Figure(
+                img,
+                (
+                    "One gait cycle of the start gait (top) and of the fastest learned gait "
+                    f"({film['best_method']}, seed {film['best_seed']}, {film['best_speed_mm_s']:.0f} mm/s over "
+                    "the stage's fresh noisy traversals) from the side camera, simulated without noise."
+                ),
+            )
+        )
 
     rows = [["start gait", f"{ci(start, 0)}", "1", f"< {paper['start_mm_s']:.0f}", "–"]]
     for k in methods:
@@ -127,8 +138,15 @@ def gait_section(t: Tracked) -> Section | None:
             rel = f"≈ {head['paper_improvement_ratio']:.2f}"
         elif k == "hill_climb":
             published = f"{paper['hill_climbing_mm_s']} (evolutionary hill climbing)"
-        rows.append([METHOD_LABELS.get(k, k), ci(head["learned_speed_mm_s"][k], 0), ci(head["improvement_ratio"][k]),
-                     published, rel])
+        rows.append(
+            [
+                METHOD_LABELS.get(k, k),
+                ci(head["learned_speed_mm_s"][k], 0),
+                ci(head["improvement_ratio"][k]),
+                published,
+                rel,
+            ]
+        )
     rows.append(["Powell's method", "not run", "–", f"{paper['powell_mm_s']:.0f}", "–"])
     table_anchor = Table(
         f"Learned speed after {budget} traversals (mean [95% Student-t CI] over {n_seeds} seeds, scored on fresh "
@@ -147,22 +165,31 @@ def gait_section(t: Tracked) -> Section | None:
         for name in names:
             g = params[params["param"] == name].set_index("method")
             first = g.iloc[0]
-            prow.append([name, f"[{fmt(first['lower'])}, {fmt(first['upper'])}]", fmt(first["start"])]
-                        + [fmt(g.loc[k, "learned"]) if k in g.index else "–" for k in methods]
-                        + [marks.get(name, "")])
-        tables.append(Table(
-            f"The 12 gait parameters (m, s): start gait and the learned ones (mean over {n_seeds} seeds) per method.",
-            ["parameter", "bounds", "start", *methods, "note"],
-            prow,
-        ))
+            prow.append(
+                [name, f"[{fmt(first['lower'])}, {fmt(first['upper'])}]", fmt(first["start"])]
+                + [fmt(g.loc[k, "learned"]) if k in g.index else "–" for k in methods]
+                + [marks.get(name, "")]
+            )
+        tables.append(
+            Table(
+                f"The 12 gait parameters (m, s): start gait and the learned ones (mean over {n_seeds} seeds) per method.",
+                ["parameter", "bounds", "start", *methods, "note"],
+                prow,
+            )
+        )
 
     intro = (
         "Kohl & Stone learned a faster Aibo trot by estimating the gradient of walking speed from t = 15 "
         "perturbed gaits per iteration (each parameter moved by −ε, 0 or +ε) and stepping η = 2 along the "
         "normalised estimate. Here the robot is an Aibo-sized MuJoCo quadruped with the lecture's 12 parameters; "
         "a traversal is a noisy timed walk (random start pose, friction, servo gains and noise) and a fall scores "
-        "0. Every method spends the same traversal budget; CIs are 95% Student-t intervals over seeds. "
-        + bound_note
+        "0. Every method spends the same traversal budget; CIs are 95% Student-t intervals over seeds. " + bound_note
     )
-    return Section(id="aibo-gait", title="Learning to walk: Kohl & Stone's Aibo gait", lecture="§9.5.1",
-                   intro=intro, figures=figs, tables=tables)
+    return Section(
+        id="aibo-gait",
+        title="Learning to walk: Kohl & Stone's Aibo gait",
+        lecture="§9.5.1",
+        intro=intro,
+        figures=figs,
+        tables=tables,
+    )

@@ -17,9 +17,10 @@ from matplotlib.ticker import MaxNLocator, NullLocator
 from pglab.report import figures, palette
 from pglab.report.base import Figure, Section, Table, Tracked
 
-
-DATASET_LABELS = {"one_per_game": "one position per game (AlphaGo's scheme)",
-                  "all_positions": "all positions of fewer games"}
+DATASET_LABELS = {
+    "one_per_game": "one position per game (AlphaGo's scheme)",
+    "all_positions": "all positions of fewer games",
+}
 
 
 def _winrate_figure(curve, paper: dict) -> str:
@@ -29,9 +30,13 @@ def _winrate_figure(curve, paper: dict) -> str:
     ax.plot(g["iteration"], g["winrate"], marker="o", ms=3, color=palette.color("rl"), label="p_ρ vs p_σ (ours)")
     ax.axhline(0.5, color="black", lw=0.6, ls="-.")
     ax.axhline(paper["rl_vs_sl_winrate"], color="grey", lw=0.8, ls="--")
-    ax.annotate(f"AlphaGo {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations",
-                (g["iteration"].min(), paper["rl_vs_sl_winrate"]), textcoords="offset points", xytext=(0, 3),
-                fontsize=7)
+    ax.annotate(
+        f"AlphaGo {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations",
+        (g["iteration"].min(), paper["rl_vs_sl_winrate"]),
+        textcoords="offset points",
+        xytext=(0, 3),
+        fontsize=7,
+    )
     ax.set_ylim(0.0, 1.0)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("REINFORCE iteration")
@@ -64,8 +69,13 @@ def _mse_figure(curves, paper: dict, head: dict) -> str:
         a = paper[name]
         ax.axhline(a["test_mse"], color="grey", lw=0.8, ls="--")
         ax.axhline(a["train_mse"], color="grey", lw=0.8, ls=":")
-        ax.annotate(f"AlphaGo {a['train_mse']} / {a['test_mse']}", (g["epoch"].min(), a["test_mse"]),
-                    textcoords="offset points", xytext=(0, 3), fontsize=7)
+        ax.annotate(
+            f"AlphaGo {a['train_mse']} / {a['test_mse']}",
+            (g["epoch"].min(), a["test_mse"]),
+            textcoords="offset points",
+            xytext=(0, 3),
+            fontsize=7,
+        )
         ax.set_title(DATASET_LABELS[name], fontsize=8)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("epoch")
@@ -84,7 +94,7 @@ def _games_figure(curve, head: dict) -> str:
     ax.plot(g["games"], g["mse"], marker="o", ms=3, color=c, label="v_θ test MSE (95% CI)")
     _floor_and_constant(ax, head, g["games"].min(), g["games"].max())
     ax.set_xscale("log")
-    ax.set_xticks(g["games"], [f"{int(n):,}" for n in g["games"]])   # the fitted sizes, not powers of ten
+    ax.set_xticks(g["games"], [f"{int(n):,}" for n in g["games"]])  # the fitted sizes, not powers of ten
     ax.xaxis.set_minor_locator(NullLocator())
     ax.set_xlabel("training games (one position each)")
     ax.set_ylabel("test MSE")
@@ -95,13 +105,18 @@ def _games_figure(curve, head: dict) -> str:
 
 def _value_rows(vh: dict) -> list[list[str]]:
     """The floor, the net, the constant, the excess over the floor and the gain over the constant, with CIs."""
-    names = (("value_mse_floor", "noise floor E[1 − v*(s)²] (continuations)"),
-             ("value_mse_test_one_per_game", "v_θ test MSE, one per game"),
-             ("value_mse_constant", "best constant's test MSE"),
-             ("value_mse_excess_over_floor", "v_θ MSE − floor (paired, floor positions)"),
-             ("value_mse_gain_over_constant", "v_θ MSE − constant's (paired)"))
-    return [[label, _mse(vh[key]), "—", f"{vh[key]['n']:,} positions", "—"] for key, label in names
-            if isinstance(vh.get(key), dict)]
+    names = (
+        ("value_mse_floor", "noise floor E[1 − v*(s)²] (continuations)"),
+        ("value_mse_test_one_per_game", "v_θ test MSE, one per game"),
+        ("value_mse_constant", "best constant's test MSE"),
+        ("value_mse_excess_over_floor", "v_θ MSE − floor (paired, floor positions)"),
+        ("value_mse_gain_over_constant", "v_θ MSE − constant's (paired)"),
+    )
+    return [
+        [label, _mse(vh[key]), "—", f"{vh[key]['n']:,} positions", "—"]
+        for key, label in names
+        if isinstance(vh.get(key), dict)
+    ]
 
 
 def _wilson(w: float, lo: float, hi: float) -> str:
@@ -109,7 +124,7 @@ def _wilson(w: float, lo: float, hi: float) -> str:
 
 
 def _mse(iv: dict) -> str:
-    if iv.get("lo") is None:   # one game in the split: no clustered interval
+    if iv.get("lo") is None:  # one game in the split: no clustered interval
         return f"{iv['value']:.3f} [no CI: 1 game]"
     return f"{iv['value']:.3f} [{iv['lo']:.3f}, {iv['hi']:.3f}]"
 
@@ -121,18 +136,33 @@ def go_rl_section(t: Tracked) -> Section | None:
     head, paper = rl["headline"], rl["headline"]["paper"]
     n = head["board_size"]
     final = _wilson(head["rl_vs_sl_winrate"], head["rl_vs_sl_ci_low"], head["rl_vs_sl_ci_high"])
-    figs = [Figure(_winrate_figure(t.series["go_rl"]["winrate"], paper), (
-        f"Win rate of p_ρ against p_σ on fresh sampled games during REINFORCE ({head['games_per_iteration']} "
-        f"games per iteration against a pool opponent, a snapshot every {head['snapshot_every']} iterations), "
-        f"Wilson 95% bands, {n}×{n}. After {head['iterations']} iterations ({head['training_games']:,} training "
-        f"games) p_ρ wins {final} of {head['rl_vs_sl_games']} games against p_σ"
-        + (f" (at iteration 0, p_ρ = p_σ: {head['initial_vs_sl_winrate']:.1%})"
-           if head.get("initial_vs_sl_winrate") is not None else "")
-        + f"; AlphaGo's p_ρ won {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations of "
-          f"{paper['games_per_iteration']} games."))]
-    rows = [["p_ρ vs p_σ win rate", final, f"{paper['rl_vs_sl_winrate']:.0%}",
-             f"{head['iterations']} × {head['games_per_iteration']} games",
-             f"{paper['iterations']:,} × {paper['games_per_iteration']} games"]]
+    figs = [
+        Figure(
+            _winrate_figure(t.series["go_rl"]["winrate"], paper),
+            (
+                f"Win rate of p_ρ against p_σ on fresh sampled games during REINFORCE ({head['games_per_iteration']} "
+                f"games per iteration against a pool opponent, a snapshot every {head['snapshot_every']} iterations), "
+                f"Wilson 95% bands, {n}×{n}. After {head['iterations']} iterations ({head['training_games']:,} training "
+                f"games) p_ρ wins {final} of {head['rl_vs_sl_games']} games against p_σ"
+                + (
+                    f" (at iteration 0, p_ρ = p_σ: {head['initial_vs_sl_winrate']:.1%})"
+                    if head.get("initial_vs_sl_winrate") is not None
+                    else ""
+                )
+                + f"; AlphaGo's p_ρ won {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations']:,} iterations of "
+                f"{paper['games_per_iteration']} games."
+            ),
+        )
+    ]
+    rows = [
+        [
+            "p_ρ vs p_σ win rate",
+            final,
+            f"{paper['rl_vs_sl_winrate']:.0%}",
+            f"{head['iterations']} × {head['games_per_iteration']} games",
+            f"{paper['iterations']:,} × {paper['games_per_iteration']} games",
+        ]
+    ]
     tables = []
     intro_value = ""
     if t.has("go_value") and "mse" in t.series.get("go_value", {}):
@@ -140,32 +170,52 @@ def go_rl_section(t: Tracked) -> Section | None:
         vh, vres = v["headline"], v["results"]["datasets"]
         vp = vh["paper"]
         one, allp = vres["one_per_game"], vres["all_positions"]
-        figs.append(Figure(_mse_figure(t.series["go_value"]["mse"], vp, vh), (
-            f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} positions "
-            f"either one per game ({one['games']:,} games) or all positions of {allp['games']} games, split by game. "
-            f"Final train/test MSE: one per game {_mse(one['mse_train'])} / {_mse(one['mse_test'])} (gap "
-            f"{one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / {_mse(allp['mse_test'])} (gap "
-            f"{allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: {vp['one_per_game']['train_mse']} / "
-            f"{vp['one_per_game']['test_mse']} vs {vp['all_positions']['train_mse']} / "
-            f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions."
-            + (f" Black line and band: the noise floor E[1 − v*(s)²] = {_mse(vh['value_mse_floor'])}, from "
-               f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} held-out "
-               f"positions; dash-dotted: the best constant (mean training z), {_mse(vh['value_mse_constant'])}."
-               if isinstance(vh.get("value_mse_floor"), dict) else ""))))
+        figs.append(
+            Figure(
+                _mse_figure(t.series["go_value"]["mse"], vp, vh),
+                (
+                    f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} positions "
+                    f"either one per game ({one['games']:,} games) or all positions of {allp['games']} games, split by game. "
+                    f"Final train/test MSE: one per game {_mse(one['mse_train'])} / {_mse(one['mse_test'])} (gap "
+                    f"{one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / {_mse(allp['mse_test'])} (gap "
+                    f"{allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: {vp['one_per_game']['train_mse']} / "
+                    f"{vp['one_per_game']['test_mse']} vs {vp['all_positions']['train_mse']} / "
+                    f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions."
+                    + (
+                        f" Black line and band: the noise floor E[1 − v*(s)²] = {_mse(vh['value_mse_floor'])}, from "
+                        f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} held-out "
+                        f"positions; dash-dotted: the best constant (mean training z), {_mse(vh['value_mse_constant'])}."
+                        if isinstance(vh.get("value_mse_floor"), dict)
+                        else ""
+                    )
+                ),
+            )
+        )
         if "mse_vs_games" in t.series["go_value"] and isinstance(vh.get("value_mse_floor"), dict):
             curve = t.series["go_value"]["mse_vs_games"]
-            figs.append(Figure(_games_figure(curve, vh), (
-                f"Test MSE of v_θ (one position per game, the same {vh['value_mse_test_one_per_game']['n']:,} "
-                f"test positions) against the number of training games (nested subsets, log scale), 95% CIs "
-                f"clustered by game; the floor and the best constant as in the previous figure. Excess over the "
-                f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; gain "
-                f"over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}.")))
+            figs.append(
+                Figure(
+                    _games_figure(curve, vh),
+                    (
+                        f"Test MSE of v_θ (one position per game, the same {vh['value_mse_test_one_per_game']['n']:,} "
+                        f"test positions) against the number of training games (nested subsets, log scale), 95% CIs "
+                        f"clustered by game; the floor and the best constant as in the previous figure. Excess over the "
+                        f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; gain "
+                        f"over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}."
+                    ),
+                )
+            )
         for name in ("one_per_game", "all_positions"):
             d = vres[name]
-            rows.append([f"v_θ MSE train / test, {DATASET_LABELS[name]}", f"{_mse(d['mse_train'])} / "
-                         f"{_mse(d['mse_test'])}",
-                         f"{vp[name]['train_mse']} / {vp[name]['test_mse']}", f"{d['positions']:,} positions",
-                         f"{vp['positions']:,} positions"])
+            rows.append(
+                [
+                    f"v_θ MSE train / test, {DATASET_LABELS[name]}",
+                    f"{_mse(d['mse_train'])} / {_mse(d['mse_test'])}",
+                    f"{vp[name]['train_mse']} / {vp[name]['test_mse']}",
+                    f"{d['positions']:,} positions",
+                    f"{vp['positions']:,} positions",
+                ]
+            )
         rows += _value_rows(vh)
         dropped = one["games_dropped"]
         intro_value = (
@@ -175,17 +225,25 @@ def go_rl_section(t: Tracked) -> Section | None:
             "after p_σ for U − 1 moves and one uniform random move, with p_ρ playing on to the end. We ran both on "
             f"the same number of positions: the gap test − train is {one['gap']:+.3f} for one per game against "
             f"{allp['gap']:+.3f} for all positions"
-            + (f" ({dropped} of {one['games_played']} one-per-game games ended before move U and gave no position)"
-               if dropped else "")
+            + (
+                f" ({dropped} of {one['games_played']} one-per-game games ended before move U and gave no position)"
+                if dropped
+                else ""
+            )
             + ". With thousands of positions instead of AlphaGo's 30 million, both test MSEs stay near 1; how near "
-              "1 any predictor must stay is the noise floor E[1 − v*(s)²] (v*(s) the expected outcome from s under "
-              "the self-play policies), which we estimate from repeated p_ρ continuations of held-out positions: "
-              "an unbiased f̂(s) = (1 − v̂²) M / (M − 1) per position.")
-    tables.append(Table(
-        "Our phase-2/3 numbers beside AlphaGo's (Silver et al. 2016; 19×19, 50 GPUs). Win rates: both players "
-        "sample from their policies, colors split evenly, Wilson 95% intervals (a draw counts ½). MSE intervals: "
-        "±1.96 standard errors clustered by game.",
-        ["quantity", "ours", "AlphaGo", "our budget", "AlphaGo budget"], rows))
+            "1 any predictor must stay is the noise floor E[1 − v*(s)²] (v*(s) the expected outcome from s under "
+            "the self-play policies), which we estimate from repeated p_ρ continuations of held-out positions: "
+            "an unbiased f̂(s) = (1 − v̂²) M / (M − 1) per position."
+        )
+    tables.append(
+        Table(
+            "Our phase-2/3 numbers beside AlphaGo's (Silver et al. 2016; 19×19, 50 GPUs). Win rates: both players "
+            "sample from their policies, colors split evenly, Wilson 95% intervals (a draw counts ½). MSE intervals: "
+            "±1.96 standard errors clustered by game.",
+            ["quantity", "ours", "AlphaGo", "our budget", "AlphaGo budget"],
+            rows,
+        )
+    )
     intro = (
         "AlphaGo's second phase improves p_σ by policy-gradient self-play: p_ρ starts at σ, plays mini-batches of "
         "games against an opponent drawn uniformly from a pool of its own earlier snapshots, and follows REINFORCE "
@@ -194,13 +252,25 @@ def go_rl_section(t: Tracked) -> Section | None:
         f"On {n}×{n} with {head['training_games']:,} training games on one CPU thread, p_ρ wins {final} against p_σ "
         f"(AlphaGo: {paper['rl_vs_sl_winrate']:.0%} after {paper['iterations'] * paper['games_per_iteration']:,} "
         "games)."
-        + (f" On the positions of those games p_ρ's mean policy entropy is {head['entropy_rho']:.2f} nats against "
-           f"p_σ's {head['entropy_sigma']:.2f}: the gain "
-           + ("is not a collapse to near-deterministic play." if head["entropy_rho"] >= 0.8 * head["entropy_sigma"]
-              else "comes with a much sharper policy, partly a collapse towards deterministic play against a "
-                   "sampling opponent.")
-           if head.get("entropy_rho") is not None else "")
+        + (
+            f" On the positions of those games p_ρ's mean policy entropy is {head['entropy_rho']:.2f} nats against "
+            f"p_σ's {head['entropy_sigma']:.2f}: the gain "
+            + (
+                "is not a collapse to near-deterministic play."
+                if head["entropy_rho"] >= 0.8 * head["entropy_sigma"]
+                else "comes with a much sharper policy, partly a collapse towards deterministic play against a "
+                "sampling opponent."
+            )
+            if head.get("entropy_rho") is not None
+            else ""
+        )
         + intro_value
     )
-    return Section(id="alphago-phase2-3", title="AlphaGo phases 2–3: RL policy p_ρ and value network v_θ",
-                   lecture="§9.5.2", intro=intro, figures=figs, tables=tables)
+    return Section(
+        id="alphago-phase2-3",
+        title="AlphaGo phases 2–3: RL policy p_ρ and value network v_θ",
+        lecture="§9.5.2",
+        intro=intro,
+        figures=figs,
+        tables=tables,
+    )

@@ -33,7 +33,11 @@ def ground_truth(t: Tracked) -> Section | None:
             "The exact solver uses the same horizon as the sampler, so truncation cannot pass for bias."
         ),
         tables=[
-            Table("The short corridor solved exactly, beside the published values.", ["quantity", "pglab", "published", "source"], rows),
+            Table(
+                "The short corridor solved exactly, beside the published values.",
+                ["quantity", "pglab", "published", "source"],
+                rows,
+            ),
             Table(
                 "Theorem 9.1 vs autograd: largest |difference| between the two exact gradients at the study's θ (float64).",
                 ["env", "max |∇J_PGT − ∇J_autograd|"],

@@ -14,7 +14,6 @@ from pglab.learning.pennies import vector_field
 from pglab.report import figures, palette
 from pglab.report.base import Figure, Section, Table, Tracked, iv_or_point
 
-
 plt = figures.plt
 POLICY_LABELS = {
     "best_deterministic": "best deterministic (enumerated)",
@@ -29,7 +28,7 @@ def _grid_figure(al: pd.DataFrame) -> str:
     names = [n for n in POLICY_LABELS if n in set(al["policy"])]
     rows = -(-len(names) // 2)
     fig, axes = plt.subplots(rows, 2, figsize=(7.6, 1.6 * rows), squeeze=False)
-    for ax in axes.flat[len(names):]:
+    for ax in axes.flat[len(names) :]:
         ax.set_axis_off()
     arrows = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
     for ax, name in zip(axes.flat, names):
@@ -40,8 +39,16 @@ def _grid_figure(al: pd.DataFrame) -> str:
             for a, (dx, dy) in arrows.items():
                 pr = float(row[a])
                 if pr > 0.02:
-                    ax.arrow(c + 0.5, 0.5, 0.38 * pr * dx, 0.38 * pr * dy, width=0.02, head_width=0.08,
-                             length_includes_head=True, color=palette.OKABE_ITO["blue"])
+                    ax.arrow(
+                        c + 0.5,
+                        0.5,
+                        0.38 * pr * dx,
+                        0.38 * pr * dy,
+                        width=0.02,
+                        head_width=0.08,
+                        length_includes_head=True,
+                        color=palette.OKABE_ITO["blue"],
+                    )
             ax.text(c + 0.5, 0.08, f"{row['success']:.2f}", ha="center", fontsize=7, color="#444")
         for c, (label, colour) in zip((0, 2, 4), (("skull", "#d62728"), ("gold", "#bcbd22"), ("skull", "#d62728"))):
             ax.add_patch(plt.Rectangle((c, -1), 1, 1, color=colour, alpha=0.35))
@@ -104,7 +111,8 @@ def stochastic_section(t: Tracked) -> Section | None:
         "and mean steps to the gold given success. Published: the lecture's claim that any deterministic policy "
         "gets stuck from some start and the best stochastic one moves E/W with probability ½ in the aliased cells "
         f"(learned Pr[E] in c1: {al['softmax']['probs_mean'][1][1]:.2f}, in c3: {al['softmax']['probs_mean'][3][1]:.2f}).",
-        ["policy", "success rate", "success by cell", "steps by cell"], rows,
+        ["policy", "success rate", "success by cell", "steps by cell"],
+        rows,
     )
     ex, sa = pn["exact"], pn["sampled"]
     s = t.series["learning"]
@@ -120,12 +128,18 @@ def stochastic_section(t: Tracked) -> Section | None:
     table2 = Table(
         "Exploitability of one player's policy against a best-responding opponent (game value 0): what the "
         "opponent gains. Only the mixed equilibrium is unexploitable; ε-greedy and near-deterministic policies "
-        "lose almost the whole stake.", ["policy", "exploitability"], rows2,
+        "lose almost the whole stake.",
+        ["policy", "exploitability"],
+        rows2,
     )
     return Section(
-        id="stochastic-policies", title="Why stochastic policies: aliasing and matching pennies", lecture="§9.1",
-        intro=("With aliased observations or an adversary, the best policy is stochastic: a value-based greedy "
-               "policy cannot represent it, a policy-gradient learner finds it."),
+        id="stochastic-policies",
+        title="Why stochastic policies: aliasing and matching pennies",
+        lecture="§9.1",
+        intro=(
+            "With aliased observations or an adversary, the best policy is stochastic: a value-based greedy "
+            "policy cannot represent it, a policy-gradient learner finds it."
+        ),
         figures=[Figure(_grid_figure(s["aliased"]), cap1), Figure(_pennies_figure(s["pennies"], vector_field()), cap2)],
         tables=[table1, table2],
     )
@@ -152,8 +166,11 @@ def gaussian_section(t: Tracked) -> Section | None:
     pend = t.series["learning"]["pendulum"]
     final = h["inverted_pendulum_final_return"]
     fig = figures.panels_with_bands(
-        _seed_bands(pend, "env_steps", "return", "method"), "env_steps", "method",
-        [{"y": "return", "ylabel": "mean training-episode return (stochastic policy)"}], xlabel="env steps",
+        _seed_bands(pend, "env_steps", "return", "method"),
+        "env_steps",
+        "method",
+        [{"y": "return", "ylabel": "mean training-episode return (stochastic policy)"}],
+        xlabel="env steps",
     )
     best = max(final, key=lambda k: final[k]["value"])
     solved = [k for k, v in final.items() if v["value"] >= 0.95 * h.get("inverted_pendulum_max_return", 1000.0)]
@@ -167,11 +184,19 @@ def gaussian_section(t: Tracked) -> Section | None:
         "exists; the actor-critic scores actions with a one-step TD error from a linear critic in [x, x², 1] (biased "
         "where the critic is wrong), the REINFORCE variants with Monte-Carlo returns (unbiased)."
     )
-    table = Table("Final return (mean-action episodes) vs the task's maximum.",
-                  ["method", "final return", "maximum"], [[k, iv_or_point(v), "1000"] for k, v in final.items()])
-    return Section(id="gaussian-policies", title="Gaussian policies on a MuJoCo task", lecture="§9.2",
-                   intro="Continuous actions: the score of a Gaussian policy is (a − μ(s))φ(s)/σ².",
-                   figures=[Figure(fig, cap)], tables=[table])
+    table = Table(
+        "Final return (mean-action episodes) vs the task's maximum.",
+        ["method", "final return", "maximum"],
+        [[k, iv_or_point(v), "1000"] for k, v in final.items()],
+    )
+    return Section(
+        id="gaussian-policies",
+        title="Gaussian policies on a MuJoCo task",
+        lecture="§9.2",
+        intro="Continuous actions: the score of a Gaussian policy is (a − μ(s))φ(s)/σ².",
+        figures=[Figure(fig, cap)],
+        tables=[table],
+    )
 
 
 def learning_curves_section(t: Tracked) -> Section | None:
@@ -184,9 +209,18 @@ def learning_curves_section(t: Tracked) -> Section | None:
     cur = s["curves"]
     envs = list(dict.fromkeys(cur["env"]))
     optimum = {env: float(cur.loc[cur["env"] == env, "J_star"].iloc[0]) for env in envs}
-    curves_svg = figures.lines_with_bands(cur, "J", "estimator", "env", x="episodes", logx=False, logy=False,
-                                          ylabel="exact J (mean, 95% t band)", hline=optimum,
-                                          xlabel="episodes per learner")
+    curves_svg = figures.lines_with_bands(
+        cur,
+        "J",
+        "estimator",
+        "env",
+        x="episodes",
+        logx=False,
+        logy=False,
+        ylabel="exact J (mean, 95% t band)",
+        hline=optimum,
+        xlabel="episodes per learner",
+    )
     sc = h["short_corridor_final_value"]
     n = next(iter(sc.values()))["n"] if sc else 0
     best = max(sc, key=lambda k: sc[k]["value"]) if sc else "–"
@@ -197,7 +231,8 @@ def learning_curves_section(t: Tracked) -> Section | None:
         f"class at the same horizon). Short corridor final J: best {best} {iv_or_point(sc.get(best, {'value': float('nan')}))} vs "
         f"optimum {h['short_corridor_optimum']:.3f}. Aggregate IQM of the normalised final score "
         "((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
-        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items()) + "."
+        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items())
+        + "."
     )
     sb = s["sutton_barto"]
     # With 10 runs instead of the book's 100 the per-episode mean is noisy: a 20-episode moving average
@@ -206,9 +241,17 @@ def learning_curves_section(t: Tracked) -> Section | None:
     for col in ("return", "return_lo", "return_hi"):
         smooth[col] = smooth.groupby("config", sort=False)[col].transform(lambda s: s.rolling(20, min_periods=1).mean())
     sbfig = figures.panels_with_bands(
-        smooth, "episode", "config",
-        [{"y": "return", "ylabel": "total reward on episode\n(mean over runs, 20-episode moving average)",
-          "hline": h["short_corridor_optimum"], "ylim": (-100, 0)}],
+        smooth,
+        "episode",
+        "config",
+        [
+            {
+                "y": "return",
+                "ylabel": "total reward on episode\n(mean over runs, 20-episode moving average)",
+                "hline": h["short_corridor_optimum"],
+                "ylim": (-100, 0),
+            }
+        ],
         xlabel="episode",
     )
     sbr = r["sutton_barto"]
@@ -220,10 +263,25 @@ def learning_curves_section(t: Tracked) -> Section | None:
         + f" (v* = {h['short_corridor_optimum']:.3f}, dashed)."
     )
     rows = [[k, iv_or_point(v), f"{h['short_corridor_optimum']:.3f}"] for k, v in sc.items()]
-    rows += [[f"S&B {c['figure']}: {c['label']}", iv_or_point(c["final_value"]), f"{h['short_corridor_optimum']:.3f} "
-              "(figure: approaches v* within 1000 episodes)"] for c in sbr["configs"]]
-    table = Table("Short corridor: exact value of the final policy (mean [95% t CI] over seeds) beside the "
-                  "published optimum v* = −11.657 (S&B Example 13.1).", ["learner", "final J", "published"], rows)
-    return Section(id="learning-curves", title="Learning with the estimators", lecture="§9.4, S&B Figs. 13.1–13.2",
-                   intro="What bias and variance of §9.3–9.4 mean for learning: J of the iterate vs episodes.",
-                   figures=[Figure(curves_svg, cap), Figure(sbfig, cap_sb)], tables=[table])
+    rows += [
+        [
+            f"S&B {c['figure']}: {c['label']}",
+            iv_or_point(c["final_value"]),
+            f"{h['short_corridor_optimum']:.3f} (figure: approaches v* within 1000 episodes)",
+        ]
+        for c in sbr["configs"]
+    ]
+    table = Table(
+        "Short corridor: exact value of the final policy (mean [95% t CI] over seeds) beside the "
+        "published optimum v* = −11.657 (S&B Example 13.1).",
+        ["learner", "final J", "published"],
+        rows,
+    )
+    return Section(
+        id="learning-curves",
+        title="Learning with the estimators",
+        lecture="§9.4, S&B Figs. 13.1–13.2",
+        intro="What bias and variance of §9.3–9.4 mean for learning: J of the iterate vs episodes.",
+        figures=[Figure(curves_svg, cap), Figure(sbfig, cap_sb)],
+        tables=[table],
+    )

@@ -10,10 +10,27 @@ line style tells families apart where they share a panel.
 
 from __future__ import annotations
 
-OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73", "yellow": "#F0E442",
-             "blue": "#0072B2", "vermillion": "#D55E00", "purple": "#CC79A7"}
-TOL_MUTED = {"rose": "#CC6677", "indigo": "#332288", "sand": "#DDCC77", "green": "#117733", "cyan": "#88CCEE",
-             "wine": "#882255", "teal": "#44AA99", "olive": "#999933", "purple": "#AA4499"}
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky": "#56B4E9",
+    "green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "purple": "#CC79A7",
+}
+TOL_MUTED = {
+    "rose": "#CC6677",
+    "indigo": "#332288",
+    "sand": "#DDCC77",
+    "green": "#117733",
+    "cyan": "#88CCEE",
+    "wine": "#882255",
+    "teal": "#44AA99",
+    "olive": "#999933",
+    "purple": "#AA4499",
+}
 NEUTRAL = "#777777"
 
 COLORS = {
@@ -53,8 +70,12 @@ FAMILIES = {
     "critic": ["ac_q", "ac_advantage", "ac_td", "ac_compatible", "ac_generic"],
     "finite differences": ["fd_forward", "fd_central", "fd_lstsq", "fd_lstsq_joint", "fd_kohl_stone"],
 }
-FAMILY_COLORS = {"score function": OKABE_ITO["blue"], "critic": OKABE_ITO["orange"],
-                 "finite differences": OKABE_ITO["green"], "other": NEUTRAL}
+FAMILY_COLORS = {
+    "score function": OKABE_ITO["blue"],
+    "critic": OKABE_ITO["orange"],
+    "finite differences": OKABE_ITO["green"],
+    "other": NEUTRAL,
+}
 FAMILY_STYLES = {"score function": "-", "critic": "--", "finite differences": ":", "other": "-"}
 # Fallback cycle for series without a fixed colour (e.g. step sizes): distinct, safe, in this order.
 CYCLE = [OKABE_ITO[k] for k in ("blue", "vermillion", "green", "orange", "purple", "sky", "black")]

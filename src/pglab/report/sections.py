@@ -30,18 +30,18 @@ Builder = Callable[[Tracked], Section | None]
 
 SUMMARY: Builder = claims_section
 SECTIONS: list[Builder] = [
-    stochastic_section,       # §9.1
-    gaussian_section,         # §9.2
-    ground_truth,             # §9.3, Theorem 9.1
-    baseline_vs_none,         # §9.4
-    all_estimators,           # §9.2–9.4
-    compatible_vs_generic,    # Theorem 9.2
-    fd_vs_score_function,     # §9.2.1
-    critic_variants,          # §9.4
-    discount_weight,          # §9.3–9.4
+    stochastic_section,  # §9.1
+    gaussian_section,  # §9.2
+    ground_truth,  # §9.3, Theorem 9.1
+    baseline_vs_none,  # §9.4
+    all_estimators,  # §9.2–9.4
+    compatible_vs_generic,  # Theorem 9.2
+    fd_vs_score_function,  # §9.2.1
+    critic_variants,  # §9.4
+    discount_weight,  # §9.3–9.4
     learning_curves_section,  # learning with the estimators, after their bias and variance
-    gait_section,             # §9.5.1
-    go_phase1_section,        # §9.5.2 phase 1
-    go_rl_section,            # §9.5.2 phases 2–3
-    go_eval_section,          # §9.5.2 search
+    gait_section,  # §9.5.1
+    go_phase1_section,  # §9.5.2 phase 1
+    go_rl_section,  # §9.5.2 phases 2–3
+    go_eval_section,  # §9.5.2 search
 ]

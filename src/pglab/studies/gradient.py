@@ -29,7 +29,6 @@ from pglab.estimators.tasks import Task, kind
 from pglab.mdp import exact, library
 from pglab.units import StageWork, Unit
 
-
 ENV_STUDY_KEYS = ("mdp", "theta", "estimators", "budgets")
 """Keys of an env entry that are not arguments of its builder."""
 
@@ -83,9 +82,18 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     for env, spec, est, budget in plan(section):
         env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
         args = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
-        meta = {"tags": {"env": env, "estimator": est, "budget": budget, "family": get(est).family},
-                "params": {"env": env, "estimator": est, "budget": budget, "repetitions": section["repetitions"],
-                           "mdp": spec["mdp"], "seed": seed, "cell_seed": cell_seed(seed, env, est, budget)}}
+        meta = {
+            "tags": {"env": env, "estimator": est, "budget": budget, "family": get(est).family},
+            "params": {
+                "env": env,
+                "estimator": est,
+                "budget": budget,
+                "repetitions": section["repetitions"],
+                "mdp": spec["mdp"],
+                "seed": seed,
+                "cell_seed": cell_seed(seed, env, est, budget),
+            },
+        }
         out.append(Unit(cell_key(env, est, budget), run_cell, args, meta=meta))
     return out
 
@@ -250,7 +258,10 @@ def unbiasedness(cells: list[Cell]) -> dict[str, dict[str, dict[str, Any]]]:
         prev = out.get(c.env, {}).get(c.estimator)
         if prev is None or c.budget > prev["budget"]:
             out.setdefault(c.env, {})[c.estimator] = {
-                "budget": c.budget, "t2": c.t2, "p_value": c.p_value, "rank": c.rank,
+                "budget": c.budget,
+                "t2": c.t2,
+                "p_value": c.p_value,
+                "rank": c.rank,
                 "claimed_unbiased": get(c.estimator).unbiased,
             }
     return out
@@ -285,5 +296,7 @@ def pgt_vs_autograd(spec: dict[str, Any]) -> float:
     from pglab.mdp import lqr
 
     eye = torch.eye(theta.numel(), dtype=torch.float64)
-    fd = torch.stack([(lqr.J(mdp, mdp.gain(theta + 1e-5 * e)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * e))) / 2e-5 for e in eye])
+    fd = torch.stack(
+        [(lqr.J(mdp, mdp.gain(theta + 1e-5 * e)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * e))) / 2e-5 for e in eye]
+    )
     return float((mdp.grad(theta) - fd).abs().max())

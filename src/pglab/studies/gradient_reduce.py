@@ -22,8 +22,14 @@ FD_ESTIMATORS = ["fd_forward", "fd_central", "fd_lstsq", "fd_lstsq_joint", "fd_k
 SF_REFERENCE = "reinforce_baseline"
 """The score-function estimator the FD estimators are compared with (both cost-adjusted)."""
 
-HEADLINE_BY_ENV = ("baseline_variance_ratio", "optimal_baseline_variance_ratio", "compatible_rel_bias",
-                   "generic_rel_bias", "natural_gradient_cosine", "no_discount_weight_rel_bias")
+HEADLINE_BY_ENV = (
+    "baseline_variance_ratio",
+    "optimal_baseline_variance_ratio",
+    "compatible_rel_bias",
+    "generic_rel_bias",
+    "natural_gradient_cosine",
+    "no_discount_weight_rel_bias",
+)
 """Headline entries that map env -> interval (their values also go to the parent MLflow run)."""
 
 RATIO_COLUMNS = ["env", "budget", "value", "lo", "hi"]
@@ -42,8 +48,10 @@ class Reduced:
 
 def _at_top_budget(ratios: dict[str, dict[str, dict]]) -> dict[str, dict]:
     """Per env, the ratio at its largest budget, with that budget."""
-    return {env: {**by_budget[max(by_budget, key=int)], "budget": int(max(by_budget, key=int))}
-            for env, by_budget in ratios.items()}
+    return {
+        env: {**by_budget[max(by_budget, key=int)], "budget": int(max(by_budget, key=int))}
+        for env, by_budget in ratios.items()
+    }
 
 
 def _rel_bias_at_top_budget(cells: list[Cell], estimator: str) -> dict[str, dict[str, float]]:
@@ -62,8 +70,9 @@ def tables(cells: list[Cell], section: dict[str, Any], seed: int) -> dict[str, d
     return {
         "baseline": study.baseline_variance_ratios(cells, resamples, seed),
         "optimal": study.variance_ratios(cells, "reinforce", "reinforce_optimal_baseline", resamples, seed),
-        "fd_over_sf": study.fd_over_sf_mse_per_step([c for c in cells if c.env in garnets], FD_ESTIMATORS,
-                                                    SF_REFERENCE, resamples, seed),
+        "fd_over_sf": study.fd_over_sf_mse_per_step(
+            [c for c in cells if c.env in garnets], FD_ESTIMATORS, SF_REFERENCE, resamples, seed
+        ),
     }
 
 
@@ -80,8 +89,9 @@ def headline(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, di
         "compatible_rel_bias": _rel_bias_at_top_budget(cells, "ac_compatible"),
         "generic_rel_bias": _rel_bias_at_top_budget(cells, "ac_generic"),
         # keyed by d, the parameter dimension of the garnet (one garnet per d)
-        "fd_over_sf_mse_per_step": {str(next(iter(by_fd.values()))["d"]): by_fd
-                                    for by_fd in by_budget["fd_over_sf"].values()},
+        "fd_over_sf_mse_per_step": {
+            str(next(iter(by_fd.values()))["d"]): by_fd for by_fd in by_budget["fd_over_sf"].values()
+        },
         "natural_gradient_cosine": natural,
         "no_discount_weight_rel_bias": _rel_bias_at_top_budget(cells, "reinforce_no_discount_weight"),
         "budget": max(c.budget for c in cells),
@@ -108,6 +118,7 @@ def results(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, dic
 
 def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[list[dict], list[str] | None]]:
     """plots/gradient_study/<name>.csv: name -> (rows, columns; columns given where a series may be empty)."""
+
     def ratio_rows(ratios: dict) -> list[dict]:
         return [{"env": env, "budget": int(b), **iv} for env, r in ratios.items() for b, iv in r.items()]
 
@@ -117,8 +128,10 @@ def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[lis
         # empty without the pair of estimators
         "ratios": (ratio_rows(by_budget["baseline"]), RATIO_COLUMNS),
         "optimal_ratios": (ratio_rows(by_budget["optimal"]), RATIO_COLUMNS),
-        "fd_vs_sf": ([{"env": env, "estimator": fd, **iv} for env, r in by_budget["fd_over_sf"].items()
-                      for fd, iv in r.items()], FD_COLUMNS),
+        "fd_vs_sf": (
+            [{"env": env, "estimator": fd, **iv} for env, r in by_budget["fd_over_sf"].items() for fd, iv in r.items()],
+            FD_COLUMNS,
+        ),
     }
 
 

@@ -1,14 +1,32 @@
 """Tracking: MLflow runs and DVC metrics/plots. The only package that logs."""
 
 from pglab.tracking.dvc_outputs import (
-    metric_view, metrics_path, read_stage_results, results_path, series_path, stage_metric_view, write_series,
+    metric_view,
+    metrics_path,
+    read_stage_results,
+    results_path,
+    series_path,
+    stage_metric_view,
+    write_series,
     write_stage_metrics,
 )
 from pglab.tracking.mlflow_tracker import Run, StageTracker, TrackingError, tracking_uri
 from pglab.tracking.provenance import git_commit, git_dirty, repo_root
 
 __all__ = [
-    "Run", "StageTracker", "TrackingError", "git_commit", "git_dirty", "metric_view", "metrics_path",
-    "read_stage_results", "repo_root", "results_path", "series_path", "stage_metric_view", "tracking_uri",
-    "write_series", "write_stage_metrics",
+    "Run",
+    "StageTracker",
+    "TrackingError",
+    "git_commit",
+    "git_dirty",
+    "metric_view",
+    "metrics_path",
+    "read_stage_results",
+    "repo_root",
+    "results_path",
+    "series_path",
+    "stage_metric_view",
+    "tracking_uri",
+    "write_series",
+    "write_stage_metrics",
 ]

@@ -31,8 +31,14 @@ NOT_MEASURED_HERE = ("paper", "source", "ci")
 # The headline tables (dicts keyed by env, estimator, method, entrant ...) that a stage's metric view lists,
 # one number (the point estimate) per entry.  A table not named here stays in results/<stage>.json only.
 METRIC_TABLES: dict[str, tuple[str, ...]] = {
-    "gradient_study": ("baseline_variance_ratio", "optimal_baseline_variance_ratio", "compatible_rel_bias",
-                       "generic_rel_bias", "natural_gradient_cosine", "no_discount_weight_rel_bias"),
+    "gradient_study": (
+        "baseline_variance_ratio",
+        "optimal_baseline_variance_ratio",
+        "compatible_rel_bias",
+        "generic_rel_bias",
+        "natural_gradient_cosine",
+        "no_discount_weight_rel_bias",
+    ),
     "learning": ("short_corridor_final_value", "sutton_barto_final_value", "inverted_pendulum_final_return"),
     "gait": ("learned_speed_mm_s", "improvement_ratio", "fall_rate"),
     "go_eval": ("elo",),

@@ -115,13 +115,19 @@ def _unreachable(error: BaseException) -> bool:
     return False
 
 
-REASONS = (("refused", "connection refused"), ("reset", "connection reset"), ("timed out", "timed out"),
-           ("timeout", "timed out"), ("Name or service not known", "unknown host"),
-           ("Remote end closed", "the server closed the connection"), ("too many 5", "server errors"),
-           ("Max retries exceeded", "no answer"))
+REASONS = (
+    ("refused", "connection refused"),
+    ("reset", "connection reset"),
+    ("timed out", "timed out"),
+    ("timeout", "timed out"),
+    ("Name or service not known", "unknown host"),
+    ("Remote end closed", "the server closed the connection"),
+    ("too many 5", "server errors"),
+    ("Max retries exceeded", "no answer"),
+)
 
 
-def _server_gone(uri: str, error: BaseException) -> "TrackingError":
+def _server_gone(uri: str, error: BaseException) -> TrackingError:
     text = str(error)
     reason = next((short for pattern, short in REASONS if pattern in text), type(error).__name__)
     tries = int(os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES", HTTP_DEFAULTS["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])) + 1
@@ -129,7 +135,8 @@ def _server_gone(uri: str, error: BaseException) -> "TrackingError":
         f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
         "Its local outputs are kept (every file is written whole, metrics last) and the units finished so far stay "
         "in its unit store: rerun it when the server is back, or with MLFLOW_TRACKING_URI unset (the local store), "
-        "and it reuses them.")
+        "and it reuses them."
+    )
 
 
 def _send(uri: str, fn: Callable[[], T]) -> T:
@@ -198,7 +205,8 @@ def _check_artifact_location(uri: str, experiment: str, location: str) -> None:
     raise TrackingError(
         f"{db}: experiment {experiment!r} keeps its artifacts in {location.removeprefix('file://')}, not beside this "
         f"store ({expected.removeprefix('file://')}): the store was copied from another checkout. Move it away "
-        f"(mv {db} {db}.copied) to start a fresh one here, or point MLFLOW_TRACKING_URI at the original's store.")
+        f"(mv {db} {db}.copied) to start a fresh one here, or point MLFLOW_TRACKING_URI at the original's store."
+    )
 
 
 def _damaged(uri: str, error: Exception) -> TrackingError:
@@ -206,8 +214,13 @@ def _damaged(uri: str, error: Exception) -> TrackingError:
     where = str(db) if db else uri
     return TrackingError(
         f"{where}: the MLflow store cannot be read ({type(error).__name__}: {str(error).splitlines()[0][:200]}). "
-        + (f"If the file is damaged, move it away (mv {db} {db}.damaged) to start a fresh store; the runs in it "
-           "are lost, metrics/, plots/ and data/ are not." if db else "Is the tracking server up?"))
+        + (
+            f"If the file is damaged, move it away (mv {db} {db}.damaged) to start a fresh store; the runs in it "
+            "are lost, metrics/, plots/ and data/ are not."
+            if db
+            else "Is the tracking server up?"
+        )
+    )
 
 
 @contextmanager
@@ -331,7 +344,7 @@ class StageTracker:
         self._open: list[Run] = []
         self._previous_sigterm = None
 
-    def __enter__(self) -> "StageTracker":
+    def __enter__(self) -> StageTracker:
         from mlflow.tracking import MlflowClient
 
         self._scope = ExitStack()
@@ -356,9 +369,10 @@ class StageTracker:
         except Exception as e:  # sqlite "database disk image is malformed", "file is not a database", ...
             raise _damaged(self.uri, e) from e
         run = _send(
-            self.uri, lambda: self.client.create_run(
+            self.uri,
+            lambda: self.client.create_run(
                 self.experiment_id, run_name=f"{self.stage}", tags={**self.tags, "pglab.role": "parent"}
-            )
+            ),
         )
         self.parent = Run(self.client, run.info.run_id, self.uri)
         self.parent.log_params(_flatten(self.params))
@@ -388,8 +402,12 @@ class StageTracker:
         if exp is None:
             location = _artifact_location(self.uri, self.experiment)
             try:
-                experiment_id = _send(self.uri, lambda: self.client.create_experiment(
-                    self.experiment, artifact_location=location, tags=dict([EXPERIMENT_KIND])))
+                experiment_id = _send(
+                    self.uri,
+                    lambda: self.client.create_experiment(
+                        self.experiment, artifact_location=location, tags=dict([EXPERIMENT_KIND])
+                    ),
+                )
                 return experiment_id
             except TrackingError:
                 raise
@@ -405,9 +423,10 @@ class StageTracker:
         """Mark KILLED the RUNNING runs of this stage whose process is gone (kill -9, power loss)."""
         host = socket.gethostname()
         runs = _send(
-            self.uri, lambda: self.client.search_runs(
+            self.uri,
+            lambda: self.client.search_runs(
                 [self.experiment_id], filter_string="attributes.status = 'RUNNING'", max_results=5000
-            )
+            ),
         )
         for run in runs:
             tags = run.data.tags

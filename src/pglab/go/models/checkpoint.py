@@ -10,6 +10,7 @@ whose weights do not fit its network raises :class:`pglab.errors.UserError`
 (a ValueError) naming the file and what to do.  Files written before the
 digest existed load unchecked.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -35,8 +36,9 @@ def _fix(kind: str | None) -> str:
     stage = PRODUCERS.get(kind or "")
     if stage is None:
         return "delete it and write it again with the stage that made it (dvc repro)"
-    return f"delete it and run {stage} again (dvc repro {stage.split(' or ')[0]}" + \
-        (", or the other)" if " or " in stage else ")")
+    return f"delete it and run {stage} again (dvc repro {stage.split(' or ')[0]}" + (
+        ", or the other)" if " or " in stage else ")"
+    )
 
 
 def payload_digest(payload: dict) -> str:
@@ -61,8 +63,7 @@ def save_checkpoint(path: str | os.PathLike, model: nn.Module, meta: dict | None
     kind = getattr(model, "kind", None)
     if kind not in KINDS:
         raise ValueError(f"model kind must be one of {KINDS}, got {kind!r}")
-    payload = {"kind": kind, "config": dict(model.config), "state_dict": model.state_dict(),
-               "meta": dict(meta or {})}
+    payload = {"kind": kind, "config": dict(model.config), "state_dict": model.state_dict(), "meta": dict(meta or {})}
     payload["sha256"] = payload_digest(payload)
     buf = io.BytesIO()
     torch.save(payload, buf)
@@ -73,19 +74,29 @@ def _check_payload(path: Path, payload: object, kind: str | None) -> dict:
     """``payload`` if it is an intact pglab checkpoint, else the UserError saying why."""
     if not isinstance(payload, dict) or not {"kind", "config", "state_dict"} <= set(payload):
         raise corrupt("checkpoint file", path, "not a pglab checkpoint", _fix(kind))
-    if not isinstance(payload["config"], dict) or not isinstance(payload["state_dict"], dict) \
-            or not all(isinstance(t, torch.Tensor) for t in payload["state_dict"].values()):
+    if (
+        not isinstance(payload["config"], dict)
+        or not isinstance(payload["state_dict"], dict)
+        or not all(isinstance(t, torch.Tensor) for t in payload["state_dict"].values())
+    ):
         raise corrupt("checkpoint file", path, "its config or weights are not what pglab writes", _fix(kind))
     try:
         intact = "sha256" not in payload or payload["sha256"] == payload_digest(payload)
     except Exception as err:  # a flipped stride or size in the pickle makes a tensor torch cannot even view
         raise corrupt("checkpoint file", path, f"a tensor is malformed ({one_line(err, 80)})", _fix(kind)) from None
     if not intact:
-        raise corrupt("checkpoint file", path, "its content does not match its SHA-256 (bit flip or truncation)",
-                      _fix(payload["kind"] if payload["kind"] in KINDS else kind))
+        raise corrupt(
+            "checkpoint file",
+            path,
+            "its content does not match its SHA-256 (bit flip or truncation)",
+            _fix(payload["kind"] if payload["kind"] in KINDS else kind),
+        )
     if kind is not None and payload["kind"] != kind:
-        raise UserError(f"checkpoint file {path} holds a {payload['kind']!r} model, expected {kind!r}", path,
-                        f"pass a {kind} checkpoint (written by {PRODUCERS.get(kind, 'its stage')})")
+        raise UserError(
+            f"checkpoint file {path} holds a {payload['kind']!r} model, expected {kind!r}",
+            path,
+            f"pass a {kind} checkpoint (written by {PRODUCERS.get(kind, 'its stage')})",
+        )
     return payload
 
 
@@ -104,8 +115,11 @@ def load_checkpoint(path: str | os.PathLike, kind: str | None = None) -> dict:
     """The checkpoint dict; UserError naming the file if missing, corrupt or of another kind."""
     path = Path(path)
     if not path.is_file():
-        raise UserError(f"checkpoint file {path} does not exist", path,
-                        "check the path, or " + _fix(kind).replace("delete it and ", ""))
+        raise UserError(
+            f"checkpoint file {path} does not exist",
+            path,
+            "check the path, or " + _fix(kind).replace("delete it and ", ""),
+        )
     try:
         with warnings.catch_warnings():  # a damaged file adds torch's warnings to its error
             warnings.simplefilter("ignore")
@@ -128,6 +142,7 @@ def load_model(path: str | os.PathLike, kind: str | None = None) -> nn.Module:
         model = cls(**payload["config"])
         model.load_state_dict(payload["state_dict"])
     except Exception as err:  # wrong keys or shapes (TypeError, RuntimeError), or a config no network accepts
-        raise corrupt("checkpoint file", path, f"its weights do not fit a {payload['kind']} network: {err}",
-                      _fix(payload["kind"])) from None
+        raise corrupt(
+            "checkpoint file", path, f"its weights do not fit a {payload['kind']} network: {err}", _fix(payload["kind"])
+        ) from None
     return model.eval()

@@ -21,6 +21,7 @@ Planes (``bins`` = B, default 4, the last bin meaning ">= B"):
     Extended Data Table 2). The policy planes leave it out (the default).
 AlphaGo's ladder planes are left out (ladders are short on 9x9).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,11 +43,17 @@ COLOUR_PLANE = "black_to_play"
 def plane_names(bins: int = 4, colour: bool = False) -> list[str]:
     def binned(prefix):
         return [f"{prefix}_{k}" for k in range(1, bins)] + [f"{prefix}_{bins}+"]
-    return (["player", "opponent", "empty", "ones"]
-            + [f"turns_since_{k}" for k in range(1, bins + 1)]
-            + binned("liberties") + binned("capture_size")
-            + binned("self_atari_size") + binned("liberties_after") + ["sensible"]
-            + ([COLOUR_PLANE] if colour else []))
+
+    return (
+        ["player", "opponent", "empty", "ones"]
+        + [f"turns_since_{k}" for k in range(1, bins + 1)]
+        + binned("liberties")
+        + binned("capture_size")
+        + binned("self_atari_size")
+        + binned("liberties_after")
+        + ["sensible"]
+        + ([COLOUR_PLANE] if colour else [])
+    )
 
 
 def num_planes(bins: int = 4, colour: bool = False) -> int:
@@ -92,14 +99,14 @@ def _tables(board_size: int):
 class Tactics:
     """Tactical facts for the player to move, arrays (B, P) over positions and points."""
 
-    group_libs: np.ndarray      # liberties of the group on each stone (0 on empty points)
-    capture_size: np.ndarray    # opponent stones captured by playing here
-    libs_after: np.ndarray      # liberties of the own group after playing here
-    merged_size: np.ndarray     # size of the own group after playing here
-    legal: np.ndarray           # empty and not suicide (ko not checked)
-    eye: np.ndarray             # playing here would fill an own eye
-    saves_atari: np.ndarray     # joins an own group in atari and gets it >= 2 liberties
-    makes_atari: np.ndarray     # leaves an adjacent opponent group with one liberty
+    group_libs: np.ndarray  # liberties of the group on each stone (0 on empty points)
+    capture_size: np.ndarray  # opponent stones captured by playing here
+    libs_after: np.ndarray  # liberties of the own group after playing here
+    merged_size: np.ndarray  # size of the own group after playing here
+    legal: np.ndarray  # empty and not suicide (ko not checked)
+    eye: np.ndarray  # playing here would fill an own eye
+    saves_atari: np.ndarray  # joins an own group in atari and gets it >= 2 liberties
+    makes_atari: np.ndarray  # leaves an adjacent opponent group with one liberty
 
 
 def _or4(v: np.ndarray) -> np.ndarray:
@@ -139,13 +146,13 @@ def tactics_batch(boards: np.ndarray, to_play) -> Tactics:
     labels_b, kb = ndimage.label(boards == BLACK, structure=_STACKED)
     labels_w, kw = ndimage.label(boards == WHITE, structure=_STACKED)
     gid = np.where(labels_b > 0, labels_b - 1, np.where(labels_w > 0, labels_w - 1 + kb, -1)).reshape(nbatch, p)
-    g = kb + kw                                    # sentinel group index = g
+    g = kb + kw  # sentinel group index = g
     color = np.concatenate([np.full(kb, BLACK), np.full(kw, WHITE), [EMPTY]]).astype(np.int8)
     sb, sp = np.nonzero(gid >= 0)
     sid = gid[sb, sp]
 
     empty_ext = np.concatenate([is_empty, np.zeros((nbatch, 1), bool)], axis=1)
-    empty_nbr_bits = _or4(np.where(empty_ext[:, nb, None], bits[nb][None], np.uint64(0)))   # (B, P, W)
+    empty_nbr_bits = _or4(np.where(empty_ext[:, nb, None], bits[nb][None], np.uint64(0)))  # (B, P, W)
     words = bits.shape[1]
     lib_bits = np.zeros((g + 1, words), dtype=np.uint64)
     stone_bits = np.zeros((g + 1, words), dtype=np.uint64)
@@ -157,7 +164,7 @@ def tactics_batch(boards: np.ndarray, to_play) -> Tactics:
     sizes = np.bincount(sid, minlength=g + 1).astype(np.int32)
 
     gid_ext = np.concatenate([gid, np.full((nbatch, 1), -1, gid.dtype)], axis=1)
-    nbg = gid_ext[:, nb]                            # (B, P, 4) neighbouring group ids
+    nbg = gid_ext[:, nb]  # (B, P, 4) neighbouring group ids
     nbg[nbg < 0] = g
     first = np.ones(nbg.shape, dtype=bool)
     for j in range(1, 4):
@@ -218,8 +225,14 @@ def _one_hot_bins(values: np.ndarray, bins: int, mask: np.ndarray) -> np.ndarray
     return (v[:, None, :] == np.arange(1, bins + 1)[None, :, None]) & mask[:, None, :]
 
 
-def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
-                 legal: np.ndarray | None = None, bins: int = 4, colour: bool = False) -> np.ndarray:
+def encode_batch(
+    boards: np.ndarray,
+    to_play,
+    history: np.ndarray | None = None,
+    legal: np.ndarray | None = None,
+    bins: int = 4,
+    colour: bool = False,
+) -> np.ndarray:
     """Input planes of B positions, uint8 (B, C, N, N) with C = num_planes(bins, colour).
 
     Args:
@@ -253,13 +266,13 @@ def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
             rows = rows[flat[rows, a[rows]] != EMPTY]
             planes[rows, 4 + k, a[rows]] = 1
     i = 4 + bins
-    planes[:, i:i + bins] = _one_hot_bins(t.group_libs, bins, flat != EMPTY)
+    planes[:, i : i + bins] = _one_hot_bins(t.group_libs, bins, flat != EMPTY)
     i += bins
-    planes[:, i:i + bins] = _one_hot_bins(t.capture_size, bins, is_legal)
+    planes[:, i : i + bins] = _one_hot_bins(t.capture_size, bins, is_legal)
     i += bins
-    planes[:, i:i + bins] = _one_hot_bins(t.merged_size, bins, is_legal & (t.libs_after == 1))
+    planes[:, i : i + bins] = _one_hot_bins(t.merged_size, bins, is_legal & (t.libs_after == 1))
     i += bins
-    planes[:, i:i + bins] = _one_hot_bins(t.libs_after, bins, is_legal)
+    planes[:, i : i + bins] = _one_hot_bins(t.libs_after, bins, is_legal)
     i += bins
     planes[:, i] = is_legal & ~t.eye
     planes = planes.reshape(nbatch, -1, n, n)
@@ -268,8 +281,7 @@ def encode_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
     return planes
 
 
-def encode(board: np.ndarray, to_play: int, history=(), legal: np.ndarray | None = None,
-           bins: int = 4) -> np.ndarray:
+def encode(board: np.ndarray, to_play: int, history=(), legal: np.ndarray | None = None, bins: int = 4) -> np.ndarray:
     """Input planes of one position, uint8 (C, N, N); see ``encode_batch``."""
     board = np.asarray(board, dtype=np.int8)
     if board.ndim != 2:

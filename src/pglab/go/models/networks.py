@@ -10,6 +10,7 @@ a fully connected layer of ``hidden`` units and a single tanh output.
 Shapes: input float (B, C, N, N) planes from ``features``; policy logits
 (B, N*N + 1), pass last; value (B,) in [-1, 1] from the player to move's view.
 """
+
 from __future__ import annotations
 
 import torch
@@ -47,12 +48,14 @@ class PolicyNet(nn.Module):
 
     kind = "policy"
 
-    def __init__(self, board_size: int = 9, in_planes: int = 25, filters: int = 64, layers: int = 6,
-                 first_kernel: int = 5):
+    def __init__(
+        self, board_size: int = 9, in_planes: int = 25, filters: int = 64, layers: int = 6, first_kernel: int = 5
+    ):
         super().__init__()
         _check(board_size, in_planes, filters, layers, first_kernel)
-        self.config = dict(board_size=board_size, in_planes=in_planes, filters=filters,
-                           layers=layers, first_kernel=first_kernel)
+        self.config = dict(
+            board_size=board_size, in_planes=in_planes, filters=filters, layers=layers, first_kernel=first_kernel
+        )
         self.board_size = board_size
         self.trunk = Trunk(in_planes, filters, layers - 1, first_kernel)
         self.head = nn.Conv2d(filters, 1, 1, bias=False)
@@ -84,16 +87,32 @@ class ValueNet(nn.Module):
 
     kind = "value"
 
-    def __init__(self, board_size: int = 9, in_planes: int = 25, filters: int = 64, layers: int = 6,
-                 first_kernel: int = 5, hidden: int = 256, colour_plane: bool = False, bottleneck_relu: bool = True):
+    def __init__(
+        self,
+        board_size: int = 9,
+        in_planes: int = 25,
+        filters: int = 64,
+        layers: int = 6,
+        first_kernel: int = 5,
+        hidden: int = 256,
+        colour_plane: bool = False,
+        bottleneck_relu: bool = True,
+    ):
         super().__init__()
         _check(board_size, in_planes, filters, layers, first_kernel)
         if hidden < 1:
             raise ValueError(f"hidden must be >= 1, got {hidden}")
         self.colour_plane, self.bottleneck_relu = bool(colour_plane), bool(bottleneck_relu)
-        self.config = dict(board_size=board_size, in_planes=in_planes, filters=filters, layers=layers,
-                           first_kernel=first_kernel, hidden=hidden, colour_plane=self.colour_plane,
-                           bottleneck_relu=self.bottleneck_relu)
+        self.config = dict(
+            board_size=board_size,
+            in_planes=in_planes,
+            filters=filters,
+            layers=layers,
+            first_kernel=first_kernel,
+            hidden=hidden,
+            colour_plane=self.colour_plane,
+            bottleneck_relu=self.bottleneck_relu,
+        )
         self.trunk = Trunk(in_planes + int(self.colour_plane), filters, layers - 1, first_kernel)
         self.reduce = nn.Conv2d(filters, 1, 1)
         self.fc = nn.Linear(board_size * board_size, hidden)

@@ -22,6 +22,7 @@ API (used by the MCTS of phase 3):
     .playout(state, seed) -> +1 / -1 / 0 for Black;  .playout_many(states, seed) -> array
     .playout_boards(stack, count, seed) -> array (from compiled boards, ``fast_board.new_stack``)
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,8 +47,9 @@ def _uniform(rs) -> float:
 
 
 @njit(cache=True)
-def _fill_logits(color, head, npl, lsum, lsum2, code, info, chg, nb4, diag, edge, wpat, wline, wlast, wprev, wpass,
-                 pw, out, legal) -> int:
+def _fill_logits(
+    color, head, npl, lsum, lsum2, code, info, chg, nb4, diag, edge, wpat, wline, wlast, wprev, wpass, pw, out, legal
+) -> int:
     p = color.shape[0]
     # pw[c - 1, q] caches wpat[c - 1, code[q]]: the 4^8 tables are too big for the
     # cache, so only the points whose pattern changed are looked up again.
@@ -121,13 +123,41 @@ def _logits(b, g, w, out, legal) -> int:
     """
     pw = np.empty((2, b[0].shape[0]))
     b[10][0] = b[10].shape[0]  # a fresh cache: read every weight
-    return _fill_logits(b[0], b[1], b[4], b[5], b[6], b[7], b[8], b[10], g[0], g[2], g[3], w[0], w[1], w[2], w[3],
-                        w[4], pw, out, legal)
+    return _fill_logits(
+        b[0], b[1], b[4], b[5], b[6], b[7], b[8], b[10], g[0], g[2], g[3], w[0], w[1], w[2], w[3], w[4], pw, out, legal
+    )
 
 
 @njit(cache=True)
-def _run_arrays(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4, nb8, diag, edge, pow4, zobrist,
-                max_len, wpat, wline, wlast, wprev, wpass, komi, inv_t, rs, record) -> tuple:
+def _run_arrays(
+    color,
+    head,
+    nxt,
+    nst,
+    npl,
+    lsum,
+    lsum2,
+    code,
+    info,
+    hashes,
+    chg,
+    nb4,
+    nb8,
+    diag,
+    edge,
+    pow4,
+    zobrist,
+    max_len,
+    wpat,
+    wline,
+    wlast,
+    wprev,
+    wpass,
+    komi,
+    inv_t,
+    rs,
+    record,
+) -> tuple:
     p = color.shape[0]
     z = np.empty(p + 1)
     legal = np.empty(p + 1, np.bool_)
@@ -137,8 +167,27 @@ def _run_arrays(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg
     chg[0] = chg.shape[0]
     moves = 0
     while not fb._is_terminal(info, p, max_len):
-        n = _fill_logits(color, head, npl, lsum, lsum2, code, info, chg, nb4, diag, edge, wpat, wline, wlast, wprev,
-                         wpass, pw, z, legal)
+        n = _fill_logits(
+            color,
+            head,
+            npl,
+            lsum,
+            lsum2,
+            code,
+            info,
+            chg,
+            nb4,
+            diag,
+            edge,
+            wpat,
+            wline,
+            wlast,
+            wprev,
+            wpass,
+            pw,
+            z,
+            legal,
+        )
         action = p
         if n > 0:
             k = 0
@@ -174,16 +223,42 @@ def _run_arrays(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg
 @njit(cache=True)
 def _run(b, g, w, komi, inv_t, rs, record) -> tuple:
     """Play p_pi from the current position to the end; (outcome for Black, moves played)."""
-    return _run_arrays(b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10],
-                       g[0], g[1], g[2], g[3], g[4], g[5], g[6], w[0], w[1], w[2], w[3], w[4],
-                       komi, inv_t, rs, record)
+    return _run_arrays(
+        b[0],
+        b[1],
+        b[2],
+        b[3],
+        b[4],
+        b[5],
+        b[6],
+        b[7],
+        b[8],
+        b[9],
+        b[10],
+        g[0],
+        g[1],
+        g[2],
+        g[3],
+        g[4],
+        g[5],
+        g[6],
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        w[4],
+        komi,
+        inv_t,
+        rs,
+        record,
+    )
 
 
 @njit(cache=True)
 def _playout_many(b, g, w, komi, inv_t, rs, histories, offsets, out, counts) -> None:
     record = np.empty(0, np.int64)
     for i in range(out.shape[0]):
-        fb.replay(b, g, histories[offsets[i]:offsets[i + 1]])
+        fb.replay(b, g, histories[offsets[i] : offsets[i + 1]])
         out[i], counts[i] = _run(b, g, w, komi, inv_t, rs, record)
 
 
@@ -212,7 +287,7 @@ def weight_tables(policy, board_size: int) -> tuple:
     digits = (np.arange(4**8)[:, None] // 4 ** np.arange(8)[None, :]) % 4
     swapped = np.where(digits == 1, 2, np.where(digits == 2, 1, digits))
     swap = (swapped * 4 ** np.arange(8)[None, :]).sum(1)
-    wpat = np.stack([wp[cls], wp[cls[swap]]])          # [0]: Black to play, [1]: White
+    wpat = np.stack([wp[cls], wp[cls[swap]]])  # [0]: Black to play, [1]: White
     _, line, dist = _geometry(board_size)
     col = {name: i for i, name in enumerate(DENSE_FEATURES)}
     wline = np.where(line == 0, wd[col["line_1"]], 0.0) + np.where(line == 1, wd[col["line_2"]], 0.0)
@@ -247,11 +322,11 @@ class FastRollout:
         """moves played by the playouts so far (for µs-per-move timings)"""
 
     @classmethod
-    def from_policy(cls, policy, board_size: int = 9, komi: float = 7.5, temperature: float = 1.0) -> "FastRollout":
+    def from_policy(cls, policy, board_size: int = 9, komi: float = 7.5, temperature: float = 1.0) -> FastRollout:
         return cls(weight_tables(policy, board_size), board_size, komi, temperature)
 
     @classmethod
-    def from_checkpoint(cls, path, komi: float = 7.5, board_size: int = 9, temperature: float = 1.0) -> "FastRollout":
+    def from_checkpoint(cls, path, komi: float = 7.5, board_size: int = 9, temperature: float = 1.0) -> FastRollout:
         from pglab.go.models.checkpoint import load_model
 
         return cls.from_policy(load_model(path, "rollout"), board_size, komi, temperature)
@@ -259,8 +334,10 @@ class FastRollout:
     def _check(self, state: pyspiel.State) -> None:
         game = state.get_game()
         if game_board_size(game) != self.board_size or game_komi(game) != self.komi:
-            raise ValueError(f"state is {game_board_size(game)}x{game_board_size(game)} komi {game_komi(game)}, "
-                             f"FastRollout is {self.board_size}x{self.board_size} komi {self.komi}")
+            raise ValueError(
+                f"state is {game_board_size(game)}x{game_board_size(game)} komi {game_komi(game)}, "
+                f"FastRollout is {self.board_size}x{self.board_size} komi {self.komi}"
+            )
 
     def _load(self, state: pyspiel.State) -> None:
         fb.replay(self.b, self.g, np.asarray(state.history(), dtype=np.int64))
@@ -280,8 +357,9 @@ class FastRollout:
         flat = np.concatenate(hist) if hist else np.zeros(0, np.int64)
         out = np.zeros(len(states))
         counts = np.zeros(len(states), dtype=np.int64)
-        _playout_many(self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed),
-                      flat, offsets, out, counts)
+        _playout_many(
+            self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed), flat, offsets, out, counts
+        )
         self.moves_played += int(counts.sum())
         return out
 
@@ -291,12 +369,13 @@ class FastRollout:
         ``stack`` is ``fast_board.new_stack(board_size, K)`` (the search's leaf boards): no pyspiel
         state and no replay; the boards are not modified. One random stream seeded by ``seed``.
         """
-        if stack[0].shape[1] != self.board_size ** 2:
+        if stack[0].shape[1] != self.board_size**2:
             raise ValueError(f"boards are not {self.board_size}x{self.board_size}")
         out = np.zeros(count)
         moves = np.zeros(count, dtype=np.int64)
-        _playout_stack(stack, count, self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed),
-                       out, moves)
+        _playout_stack(
+            stack, count, self.b, self.g, self.w, self.komi, 1.0 / self.temperature, _seed_state(seed), out, moves
+        )
         self.moves_played += int(moves.sum())
         return out
 
@@ -316,7 +395,7 @@ class FastRollout:
         """
         self._check(state)
         self._load(state)
-        p = self.board_size ** 2
+        p = self.board_size**2
         z = np.empty(p + 1)
         legal = np.empty(p + 1, dtype=bool)
         _logits(self.b, self.g, self.w, z, legal)
@@ -330,8 +409,9 @@ class FastRollout:
         return e / e.sum()
 
 
-def playouts_per_second(fast: FastRollout, board_size: int = 9, komi: float = 7.5, n: int = 200,
-                        seed: int = 0) -> tuple[float, float]:
+def playouts_per_second(
+    fast: FastRollout, board_size: int = 9, komi: float = 7.5, n: int = 200, seed: int = 0
+) -> tuple[float, float]:
     """(playouts/s, µs per move) of ``n`` playouts from the empty board (a benchmark helper)."""
     import time
 

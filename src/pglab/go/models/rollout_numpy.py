@@ -10,6 +10,7 @@ atari, puts an opponent group in atari, self-atari, two liberties after. Pass ha
 bias, plus a weight for "the opponent just passed"). AlphaGo's version ran
 in 2 µs (C++, incremental); this one is vectorised numpy, batched over games.
 """
+
 from __future__ import annotations
 
 import time
@@ -21,12 +22,25 @@ import numpy as np
 import torch
 from torch import nn
 
-from pglab.go.rules.board import EMPTY, board_from_state, color_of_player
 from pglab.go.models.features import eyes_batch, tactics_batch
+from pglab.go.rules.board import EMPTY, board_from_state, color_of_player
 
-DENSE_FEATURES = ("capture", "capture_2plus", "saves_atari", "makes_atari", "self_atari",
-                  "two_libs_after", "last_d1", "last_d2", "last_d3", "last_d4",
-                  "prev_d1", "prev_d2", "line_1", "line_2")
+DENSE_FEATURES = (
+    "capture",
+    "capture_2plus",
+    "saves_atari",
+    "makes_atari",
+    "self_atari",
+    "two_libs_after",
+    "last_d1",
+    "last_d2",
+    "last_d3",
+    "last_d4",
+    "prev_d1",
+    "prev_d2",
+    "line_1",
+    "line_2",
+)
 _OFFSETS8 = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 
 
@@ -69,8 +83,9 @@ def _geometry(board_size: int):
     return nb8, line, dist
 
 
-def rollout_features_batch(boards: np.ndarray, to_play, history: np.ndarray | None = None,
-                           tactical: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def rollout_features_batch(
+    boards: np.ndarray, to_play, history: np.ndarray | None = None, tactical: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pattern classes (B, P) int32, dense features (B, P, D) float32, last-move-was-pass (B,)."""
     boards = np.asarray(boards, dtype=np.int8)
     nbatch, n = boards.shape[0], boards.shape[1]
@@ -131,8 +146,10 @@ class RolloutPolicy(nn.Module):
 
     def refresh(self) -> None:
         """Re-read the weights into the numpy fast path (after training or loading)."""
-        self._numpy = tuple(w.detach().cpu().numpy().astype(np.float64)
-                            for w in (self.pattern_weights, self.dense_weights, self.pass_weights))
+        self._numpy = tuple(
+            w.detach().cpu().numpy().astype(np.float64)
+            for w in (self.pattern_weights, self.dense_weights, self.pass_weights)
+        )
 
     def load_state_dict(self, *args, **kwargs):
         out = super().load_state_dict(*args, **kwargs)
@@ -153,8 +170,9 @@ class RolloutPolicy(nn.Module):
         return self.logits_batch(np.asarray(board)[None], to_play, hist)[0]
 
 
-def playout_batch(policy: "RolloutPolicy", states: list, rng: np.random.Generator,
-                  temperature: float = 1.0) -> np.ndarray:
+def playout_batch(
+    policy: RolloutPolicy, states: list, rng: np.random.Generator, temperature: float = 1.0
+) -> np.ndarray:
     """Play every state to the end with moves sampled from p_pi, all games batched per move.
 
     The states are advanced in place. Own-eye fills are never played; pass
@@ -208,8 +226,13 @@ class RolloutConfig:
 
 def _tensors(table, tactical: bool):
     pat, dense, last_pass = rollout_features_batch(table.boards, table.to_play, table.history, tactical)
-    return (torch.from_numpy(pat).long(), torch.from_numpy(dense), torch.from_numpy(last_pass),
-            torch.from_numpy(table.legal), torch.from_numpy(table.moves.astype(np.int64)))
+    return (
+        torch.from_numpy(pat).long(),
+        torch.from_numpy(dense),
+        torch.from_numpy(last_pass),
+        torch.from_numpy(table.legal),
+        torch.from_numpy(table.moves.astype(np.int64)),
+    )
 
 
 def _accuracy(policy: RolloutPolicy, data, batch: int = 4096) -> tuple[float, float]:
@@ -248,8 +271,14 @@ def fit_rollout(policy: RolloutPolicy, train, test, config: RolloutConfig) -> It
         policy.eval()
         train_acc, train_loss = _accuracy(policy, tr)
         test_acc, test_loss = _accuracy(policy, te)
-        yield {"epoch": epoch, "train_loss": train_loss, "train_accuracy": train_acc,
-               "test_loss": test_loss, "test_accuracy": test_acc, "seconds": time.perf_counter() - start}
+        yield {
+            "epoch": epoch,
+            "train_loss": train_loss,
+            "train_accuracy": train_acc,
+            "test_loss": test_loss,
+            "test_accuracy": test_acc,
+            "seconds": time.perf_counter() - start,
+        }
     policy.refresh()
 
 

@@ -9,6 +9,7 @@ Generator. Policies follow Silver et al. 2016: p_sigma (SL network), p_pi
 Sensibleness (AlphaGo's rollout/"sensible" rule): by default agents never
 fill their own eyes; they pass when no other legal move is left.
 """
+
 from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
@@ -17,8 +18,8 @@ import numpy as np
 import pyspiel
 import torch
 
-from pglab.go.rules.board import board_from_state, game_board_size, to_play
 from pglab.go.models.features import encode, eyes_batch
+from pglab.go.rules.board import board_from_state, game_board_size, to_play
 
 
 @runtime_checkable
@@ -62,8 +63,7 @@ class RandomAgent:
         return int(self.rng.choice(np.flatnonzero(legal_mask(state, self.sensible))))
 
 
-def _choose(logits: np.ndarray, legal: np.ndarray, greedy: bool, temperature: float,
-            rng: np.random.Generator) -> int:
+def _choose(logits: np.ndarray, legal: np.ndarray, greedy: bool, temperature: float, rng: np.random.Generator) -> int:
     z = np.where(legal, logits, -np.inf)
     if greedy:
         return int(np.argmax(z))
@@ -83,8 +83,16 @@ class SLAgent:
     Pass is allowed when the network prefers it over every sensible move.
     """
 
-    def __init__(self, net: torch.nn.Module, seed=0, greedy: bool = True, temperature: float = 1.0,
-                 bins: int = 4, sensible: bool = True, name: str = "sl"):
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        seed=0,
+        greedy: bool = True,
+        temperature: float = 1.0,
+        bins: int = 4,
+        sensible: bool = True,
+        name: str = "sl",
+    ):
         if temperature <= 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.net = net.eval()
@@ -117,8 +125,16 @@ class RolloutAgent:
     ``sensible=False`` uses the numpy path.
     """
 
-    def __init__(self, policy, seed=0, greedy: bool = False, temperature: float = 1.0,
-                 sensible: bool = True, name: str = "rollout", fast: bool = True):
+    def __init__(
+        self,
+        policy,
+        seed=0,
+        greedy: bool = False,
+        temperature: float = 1.0,
+        sensible: bool = True,
+        name: str = "rollout",
+        fast: bool = True,
+    ):
         if temperature <= 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         self.policy = policy
@@ -129,8 +145,8 @@ class RolloutAgent:
         self._fast: dict = {}
 
     def _compiled(self, state: pyspiel.State):
-        from pglab.go.rules.board import game_komi
         from pglab.go.models.rollout_compiled import FastRollout
+        from pglab.go.rules.board import game_komi
 
         game = state.get_game()
         key = (game_board_size(game), game_komi(game))
@@ -152,9 +168,18 @@ class RolloutAgent:
 AGENT_KINDS = ("random", "rollout", "sl", "mcts")
 
 
-def make_agent(kind: str, checkpoint: str | None = None, seed=0, greedy: bool | None = None,
-               value_checkpoint: str | None = None, rollout_checkpoint: str | None = None,
-               lam: float = 0.5, simulations: int = 200, c_puct: float = 5.0, batch_size: int = 8) -> Agent:
+def make_agent(
+    kind: str,
+    checkpoint: str | None = None,
+    seed=0,
+    greedy: bool | None = None,
+    value_checkpoint: str | None = None,
+    rollout_checkpoint: str | None = None,
+    lam: float = 0.5,
+    simulations: int = 200,
+    c_puct: float = 5.0,
+    batch_size: int = 8,
+) -> Agent:
     """An agent by name: 'random', 'rollout', 'sl' or 'mcts' (all but 'random' need a checkpoint).
 
     'mcts' is PUCT search (``pglab.go.search.mcts``) with p_sigma priors from ``checkpoint``, leaf value
@@ -174,10 +199,14 @@ def make_agent(kind: str, checkpoint: str | None = None, seed=0, greedy: bool | 
             raise ValueError(f"agent 'mcts' with lambda {lam:g} < 1 needs a value checkpoint")
         if lam > 0 and rollout_checkpoint is None:
             raise ValueError(f"agent 'mcts' with lambda {lam:g} > 0 needs a rollout checkpoint")
-        mcts = build_mcts(load_model(checkpoint, "policy"),
-                          load_model(value_checkpoint, "value") if lam < 1 else None,
-                          load_model(rollout_checkpoint, "rollout") if lam > 0 else None, lam,
-                          MCTSConfig(simulations=simulations, c_puct=c_puct, batch_size=batch_size), seed)
+        mcts = build_mcts(
+            load_model(checkpoint, "policy"),
+            load_model(value_checkpoint, "value") if lam < 1 else None,
+            load_model(rollout_checkpoint, "rollout") if lam > 0 else None,
+            lam,
+            MCTSConfig(simulations=simulations, c_puct=c_puct, batch_size=batch_size),
+            seed,
+        )
         return MCTSAgent(mcts, name=f"mcts_lambda_{lam:g}")
     if kind not in AGENT_KINDS:
         raise ValueError(f"unknown agent {kind!r}: expected one of {', '.join(AGENT_KINDS)}")

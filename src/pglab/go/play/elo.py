@@ -14,6 +14,7 @@ puts the anchor player at its fixed rating. CIs: percentile bootstrap over
 games (resample the games with replacement, refit, re-anchor); the anchor's
 own interval is a point by construction.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -33,8 +34,15 @@ def _arrays(games: Sequence[tuple[int, int, float]]) -> tuple[np.ndarray, np.nda
     return i, j, s
 
 
-def fit_theta(i: np.ndarray, j: np.ndarray, s: np.ndarray, n_players: int, ridge: float = 1e-3,
-              tol: float = 1e-10, max_iter: int = 100) -> np.ndarray:
+def fit_theta(
+    i: np.ndarray,
+    j: np.ndarray,
+    s: np.ndarray,
+    n_players: int,
+    ridge: float = 1e-3,
+    tol: float = 1e-10,
+    max_iter: int = 100,
+) -> np.ndarray:
     """MLE of the Bradley-Terry strengths θ (nats) with ridge ρ, by Newton's method."""
     if ridge <= 0:
         raise ValueError(f"ridge must be positive (it keeps unbeaten players finite), got {ridge}")
@@ -57,17 +65,29 @@ def fit_theta(i: np.ndarray, j: np.ndarray, s: np.ndarray, n_players: int, ridge
     return theta
 
 
-def fit_elo(games: Sequence[tuple[int, int, float]], n_players: int, anchor: int = 0,
-            anchor_rating: float = 0.0, ridge: float = 1e-3) -> np.ndarray:
+def fit_elo(
+    games: Sequence[tuple[int, int, float]],
+    n_players: int,
+    anchor: int = 0,
+    anchor_rating: float = 0.0,
+    ridge: float = 1e-3,
+) -> np.ndarray:
     """Elo ratings of ``n_players`` from games (i, j, score of i), player ``anchor`` at ``anchor_rating``."""
     i, j, s = _arrays(games)
     elo = fit_theta(i, j, s, n_players, ridge) * ELO_PER_NAT
     return elo - elo[anchor] + anchor_rating
 
 
-def bootstrap_elo(games: Sequence[tuple[int, int, float]], n_players: int, anchor: int = 0,
-                  anchor_rating: float = 0.0, ridge: float = 1e-3, n_boot: int = 1000, seed: int = 0,
-                  level: float = 0.95) -> dict[str, np.ndarray]:
+def bootstrap_elo(
+    games: Sequence[tuple[int, int, float]],
+    n_players: int,
+    anchor: int = 0,
+    anchor_rating: float = 0.0,
+    ridge: float = 1e-3,
+    n_boot: int = 1000,
+    seed: int = 0,
+    level: float = 0.95,
+) -> dict[str, np.ndarray]:
     """Point ratings and percentile bootstrap intervals: {'elo', 'lo', 'hi', 'boot'}."""
     if n_boot < 1:
         raise ValueError(f"n_boot must be >= 1, got {n_boot}")

@@ -10,6 +10,7 @@ shell strings.
 GNU Go notes: its default komi is 0 (always send ``komi``), the same ``--seed``
 gives the same game, ``final_score`` is meaningful only for finished games.
 """
+
 from __future__ import annotations
 
 import os
@@ -70,13 +71,30 @@ def gnugo_available() -> bool:
     return True
 
 
-def gnugo_argv(level: int = 1, seed: int = 0, board_size: int = 9, komi: float = 7.5,
-               chinese_rules: bool = True, binary: str | None = None) -> list[str]:
+def gnugo_argv(
+    level: int = 1,
+    seed: int = 0,
+    board_size: int = 9,
+    komi: float = 7.5,
+    chinese_rules: bool = True,
+    binary: str | None = None,
+) -> list[str]:
     """``gnugo --mode gtp --boardsize N --komi K --level L --seed S [--chinese-rules]``."""
     if not 0 <= int(level) <= 10:
         raise ValueError(f"GNU Go level must be in [0, 10], got {level}")
-    argv = [binary or find_gnugo(), "--mode", "gtp", "--boardsize", str(int(board_size)),
-            "--komi", f"{float(komi):g}", "--level", str(int(level)), "--seed", str(int(seed))]
+    argv = [
+        binary or find_gnugo(),
+        "--mode",
+        "gtp",
+        "--boardsize",
+        str(int(board_size)),
+        "--komi",
+        f"{float(komi):g}",
+        "--level",
+        str(int(level)),
+        "--seed",
+        str(int(seed)),
+    ]
     if chinese_rules:
         argv.append("--chinese-rules")
     return argv
@@ -93,8 +111,14 @@ class GtpClient:
         env: the engine's environment (default: this process's).
     """
 
-    def __init__(self, argv: Sequence[str], timeout: float = 30.0, max_restarts: int = 5,
-                 name: str | None = None, env: dict[str, str] | None = None):
+    def __init__(
+        self,
+        argv: Sequence[str],
+        timeout: float = 30.0,
+        max_restarts: int = 5,
+        name: str | None = None,
+        env: dict[str, str] | None = None,
+    ):
         if not argv:
             raise ValueError("argv must name the engine binary")
         if timeout <= 0:
@@ -115,11 +139,23 @@ class GtpClient:
         self._start()
 
     @classmethod
-    def gnugo(cls, level: int = 1, seed: int = 0, board_size: int = 9, komi: float = 7.5,
-              chinese_rules: bool = True, timeout: float = 30.0, max_restarts: int = 5) -> "GtpClient":
+    def gnugo(
+        cls,
+        level: int = 1,
+        seed: int = 0,
+        board_size: int = 9,
+        komi: float = 7.5,
+        chinese_rules: bool = True,
+        timeout: float = 30.0,
+        max_restarts: int = 5,
+    ) -> GtpClient:
         """Start GNU Go and set its board (its default komi 0 is overridden)."""
-        client = cls(gnugo_argv(level, seed, board_size, komi, chinese_rules), timeout=timeout,
-                     max_restarts=max_restarts, name=f"gnugo-l{level}")
+        client = cls(
+            gnugo_argv(level, seed, board_size, komi, chinese_rules),
+            timeout=timeout,
+            max_restarts=max_restarts,
+            name=f"gnugo-l{level}",
+        )
         client.new_game(board_size, komi)
         return client
 
@@ -133,9 +169,14 @@ class GtpClient:
 
     def _start(self) -> None:
         try:
-            self._proc = subprocess.Popen(self.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                          stderr=subprocess.DEVNULL, start_new_session=True,
-                                          env=self.env)
+            self._proc = subprocess.Popen(
+                self.argv,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+                env=self.env,
+            )
         except OSError as err:
             raise GtpEngineError(f"cannot start GTP engine {self.argv[0]!r}: {err}") from err
         self._buf = b""
@@ -183,7 +224,7 @@ class GtpClient:
                 pass
         self._kill()
 
-    def __enter__(self) -> "GtpClient":
+    def __enter__(self) -> GtpClient:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -39,6 +39,7 @@ Commands (``list_commands``):
                      if the engine runs with ``--use-time``, so by default a
                      game does not depend on the machine's speed.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,16 +54,24 @@ import numpy as np
 from scipy import ndimage
 
 from pglab.go.play.agents import AGENT_KINDS, Agent, make_agent
-from pglab.go.rules.board import (BLACK, GTP_COLUMNS, MAX_BOARD_SIZE, WHITE, action_to_gtp, area_score, board_from_state,
-                    result_string)
 from pglab.go.play.gtp_state import Position
+from pglab.go.rules.board import (
+    BLACK,
+    GTP_COLUMNS,
+    MAX_BOARD_SIZE,
+    WHITE,
+    action_to_gtp,
+    area_score,
+    board_from_state,
+    result_string,
+)
 
 MAX_LINE_BYTES = 65536
 """longest command line accepted (GTP commands are a few dozen bytes)"""
 MAX_MESSAGE = 200
 """error messages are cut to this many characters (they may quote the input)"""
 
-_CONTROL = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f]")   # every control character but HT
+_CONTROL = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f]")  # every control character but HT
 _ID = re.compile("[0-9]+")
 _INT = re.compile("[+-]?[0-9]{1,12}")
 _FLOAT = re.compile(r"[+-]?([0-9]{1,30}\.?[0-9]{0,30}|\.[0-9]{1,30})([eE][+-]?[0-9]{1,5})?")
@@ -140,8 +149,9 @@ class Clock:
     @property
     def unlimited(self) -> bool:
         """GTP: byo-yomi time > 0 with 0 stones means no limit; no time at all is read the same way."""
-        return (self.byo_yomi_time > 0 and self.byo_yomi_stones == 0) or \
-               (self.main_time == 0 and self.byo_yomi_time == 0)
+        return (self.byo_yomi_time > 0 and self.byo_yomi_stones == 0) or (
+            self.main_time == 0 and self.byo_yomi_time == 0
+        )
 
 
 MAX_SECONDS = 1e9
@@ -226,8 +236,8 @@ def capturing_move(state) -> int | None:
 # ------------------------------------------------------------------ engine
 @dataclass(frozen=True)
 class Command:
-    run: Callable[["GtpEngine", list[str]], str]
-    args: tuple[int, int]     # least and most arguments
+    run: Callable[[GtpEngine, list[str]], str]
+    args: tuple[int, int]  # least and most arguments
     usage: str
 
 
@@ -238,14 +248,18 @@ class GtpEngine:
     and ``time_left``; commands replace them with new values only on success.
     """
 
-    def __init__(self, agent: Agent, board_size: int = 9, komi: float = 7.5, name: str | None = None,
-                 use_time: bool = False):
+    def __init__(
+        self, agent: Agent, board_size: int = 9, komi: float = 7.5, name: str | None = None, use_time: bool = False
+    ):
         self.agent = agent
         self.name = name or f"pglab-{agent.name}"
         self.sizes = playable_sizes(agent)
         if not self._playable(board_size):
-            why = (f"its networks are for {self._sizes_text()}" if self.sizes is not None
-                   else f"sizes are 2 to {MAX_BOARD_SIZE}")
+            why = (
+                f"its networks are for {self._sizes_text()}"
+                if self.sizes is not None
+                else f"sizes are 2 to {MAX_BOARD_SIZE}"
+            )
             raise ValueError(f"agent {agent.name!r} cannot play on a {board_size}x{board_size} board ({why})")
         self.position = Position.empty(board_size, komi)
         self.clock: Clock | None = None
@@ -304,7 +318,7 @@ class GtpEngine:
     def _failure(cmd_id: str, reason: str) -> str:
         reason = ascii_text(reason).replace("\n", " ")
         if len(reason) > MAX_MESSAGE:
-            reason = reason[:MAX_MESSAGE - 3] + "..."
+            reason = reason[: MAX_MESSAGE - 3] + "..."
         return f"?{cmd_id} {reason or 'failed'}\n\n"
 
     def _dispatch(self, name: str, args: list[str]) -> str:
@@ -331,8 +345,10 @@ class GtpEngine:
         try:
             position = Position.empty(size, self.komi)
         except ValueError:
-            raise ValueError(f"unacceptable size (komi {self.komi:g} is more than a {size}x{size} board's "
-                             f"{size * size} points: set komi first)") from None
+            raise ValueError(
+                f"unacceptable size (komi {self.komi:g} is more than a {size}x{size} board's "
+                f"{size * size} points: set komi first)"
+            ) from None
         self.position = position
         self._reset_agent()
         return ""
@@ -344,7 +360,7 @@ class GtpEngine:
 
     def cmd_komi(self, args: list[str]) -> str:
         komi = parse_number(args[0], "komi")
-        points = self.board_size ** 2
+        points = self.board_size**2
         if abs(komi) > points:
             size = self.board_size
             raise ValueError(f"komi {komi:g} is more than the {size}x{size} board's {points} points")
@@ -373,8 +389,10 @@ class GtpEngine:
         n, board = self.board_size, self.position.board()
         columns = "   " + " ".join(GTP_COLUMNS[:n])
         symbols = {BLACK: "X", WHITE: "O", 0: "."}
-        rows = [f"{row + 1:2d} " + " ".join(symbols[int(v)] for v in board[row]) + f" {row + 1}"
-                for row in range(n - 1, -1, -1)]
+        rows = [
+            f"{row + 1:2d} " + " ".join(symbols[int(v)] for v in board[row]) + f" {row + 1}"
+            for row in range(n - 1, -1, -1)
+        ]
         to_play = "black" if self.position.to_play == BLACK else "white"
         footer = f"komi {self.komi:g}, {to_play} to play, {len(self.position.moves)} moves"
         return "\n" + "\n".join([columns, *rows, columns, footer])
@@ -388,8 +406,7 @@ class GtpEngine:
             raise ValueError("syntax error: status must be alive, dead or seki")
         if status != "alive":
             return ""
-        return "\n".join(" ".join(action_to_gtp(int(a), self.board_size) for a in string)
-                         for string in self._strings())
+        return "\n".join(" ".join(action_to_gtp(int(a), self.board_size) for a in string) for string in self._strings())
 
     def cmd_time_settings(self, args: list[str]) -> str:
         main_time = parse_number(args[0], "main time")
@@ -455,7 +472,7 @@ class GtpEngine:
         budget = None
         if self.use_time and hasattr(config, "max_seconds"):
             color = BLACK if state.current_player() == 0 else WHITE
-            moves_to_go = max(10, (self.board_size ** 2 - len(self.position.moves)) // 2)
+            moves_to_go = max(10, (self.board_size**2 - len(self.position.moves)) // 2)
             budget = move_budget(self.clock, self.time_left.get(color), moves_to_go)
         if budget is None:
             return int(self.agent.select_action(state.clone()))
@@ -529,21 +546,32 @@ COMMANDS: dict[str, Command] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pglab go gtp", description="Serve a pglab Go agent over GTP on stdin/stdout.")
+    parser = argparse.ArgumentParser(
+        prog="pglab go gtp", description="Serve a pglab Go agent over GTP on stdin/stdout."
+    )
     parser.add_argument("--agent", choices=AGENT_KINDS, default="sl", help="which policy plays (default: sl)")
     parser.add_argument("--checkpoint", help="checkpoint file for the sl / rollout agents (the priors of mcts)")
-    parser.add_argument("--board-size", type=int, default=None,
-                        help="initial board size (default: the networks' size, 9 for the random agent)")
+    parser.add_argument(
+        "--board-size",
+        type=int,
+        default=None,
+        help="initial board size (default: the networks' size, 9 for the random agent)",
+    )
     parser.add_argument("--komi", type=float, default=7.5, help="initial komi (default: 7.5)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the agent's sampling (default: 0)")
     parser.add_argument("--sample", action="store_true", help="sample moves instead of playing the policy's argmax")
-    parser.add_argument("--use-time", action="store_true",
-                        help="let the mcts search cap its time per move from time_settings / time_left "
-                             "(off by default: then a game does not depend on the machine's speed)")
+    parser.add_argument(
+        "--use-time",
+        action="store_true",
+        help="let the mcts search cap its time per move from time_settings / time_left "
+        "(off by default: then a game does not depend on the machine's speed)",
+    )
     mcts = parser.add_argument_group("mcts agent (PUCT search with the --checkpoint policy as priors)")
     mcts.add_argument("--value-checkpoint", help="value network v_theta (needed if --lam < 1)")
-    mcts.add_argument("--rollout-checkpoint", help="rollout policy p_pi, e.g. data/go/rollout/rollout_policy.pt "
-                      "from stage go_rollout (needed if --lam > 0)")
+    mcts.add_argument(
+        "--rollout-checkpoint",
+        help="rollout policy p_pi, e.g. data/go/rollout/rollout_policy.pt from stage go_rollout (needed if --lam > 0)",
+    )
     mcts.add_argument("--lam", type=float, default=0.5, help="leaf value (1 - lam) v + lam z (default: 0.5)")
     mcts.add_argument("--simulations", type=int, default=200, help="simulations per move (default: 200)")
     mcts.add_argument("--c-puct", type=float, default=5.0, help="PUCT exploration constant (default: 5)")
@@ -556,8 +584,14 @@ def build_engine(args: argparse.Namespace) -> GtpEngine:
     greedy = None if args.agent == "random" else not args.sample
     extra = {}
     if args.agent == "mcts":
-        extra = dict(value_checkpoint=args.value_checkpoint, rollout_checkpoint=args.rollout_checkpoint,
-                     lam=args.lam, simulations=args.simulations, c_puct=args.c_puct, batch_size=args.batch_size)
+        extra = dict(
+            value_checkpoint=args.value_checkpoint,
+            rollout_checkpoint=args.rollout_checkpoint,
+            lam=args.lam,
+            simulations=args.simulations,
+            c_puct=args.c_puct,
+            batch_size=args.batch_size,
+        )
     agent = make_agent(args.agent, args.checkpoint, seed=args.seed, greedy=greedy, **extra)
     board_size = args.board_size
     if board_size is None:

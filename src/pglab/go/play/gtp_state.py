@@ -26,6 +26,7 @@ which positional superko forbids).
 Every method that changes something returns a new ``Position`` (or raises
 ``ValueError`` and leaves this one as it was): commands validate, then apply.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -97,7 +98,7 @@ class Position:
     state: pyspiel.State = field(default=None, compare=False, repr=False)
 
     @classmethod
-    def empty(cls, board_size: int, komi: float) -> "Position":
+    def empty(cls, board_size: int, komi: float) -> Position:
         """An empty board; ValueError (from ``make_game``) for a bad size or a komi it cannot hold."""
         game = make_game(board_size, komi)
         return cls(int(board_size), float(komi), (), (), game.new_initial_state())
@@ -158,12 +159,12 @@ class Position:
             raise ValueError("illegal move (it repeats an earlier board: positional superko)")
         return after, state
 
-    def play(self, color: int, action: int) -> "Position":
+    def play(self, color: int, action: int) -> Position:
         """This position after ``color`` plays ``action`` (pass = N*N); ValueError if illegal."""
         actions, state = self.check_move(color, action)
         return Position(self.board_size, self.komi, self.moves + ((color, int(action)),), actions, state)
 
-    def undo(self) -> "Position":
+    def undo(self) -> Position:
         """The position before the last move; ValueError at the start of the game."""
         if not self.moves:
             raise ValueError("cannot undo")
@@ -171,10 +172,10 @@ class Position:
         actions = realize(moves, self.pass_action)
         return Position(self.board_size, self.komi, moves, actions, self._state_of(actions))
 
-    def with_komi(self, komi: float) -> "Position":
+    def with_komi(self, komi: float) -> Position:
         """The same moves under another komi; ValueError if the board cannot take it."""
         game = make_game(self.board_size, komi)
         return Position(self.board_size, float(komi), self.moves, self.actions, _replay(game, self.actions))
 
-    def cleared(self) -> "Position":
+    def cleared(self) -> Position:
         return Position.empty(self.board_size, self.komi)

@@ -9,6 +9,7 @@ like a finished game, ``info['end'] = 'move cap'``). A finished game is
 scored by a GTP scorer's ``final_score`` (GNU Go removes dead stones first),
 or, without one, by Tromp-Taylor area on the board as it stands.
 """
+
 from __future__ import annotations
 
 from typing import Protocol
@@ -16,9 +17,17 @@ from typing import Protocol
 import numpy as np
 
 from pglab.go.play.agents import Agent
-from pglab.go.rules.board import (BLACK, WHITE, action_to_gtp, area_score, board_from_state, color_of_player,
-                    make_game, result_string)
 from pglab.go.play.gtp_client import RESIGN, GtpClient, GtpError
+from pglab.go.rules.board import (
+    BLACK,
+    WHITE,
+    action_to_gtp,
+    area_score,
+    board_from_state,
+    color_of_player,
+    make_game,
+    result_string,
+)
 from pglab.go.rules.record import GameRecord
 
 
@@ -84,8 +93,14 @@ def gtp_score(client: GtpClient, record: GameRecord) -> str:
     return client.final_score()
 
 
-def play_game(black: Player, white: Player, board_size: int = 9, komi: float = 7.5,
-              scorer: GtpClient | None = None, max_moves: int = 0) -> GameRecord:
+def play_game(
+    black: Player,
+    white: Player,
+    board_size: int = 9,
+    komi: float = 7.5,
+    scorer: GtpClient | None = None,
+    max_moves: int = 0,
+) -> GameRecord:
     """Referee one game (at most ``max_moves`` moves if > 0); returns the record with the result and info['end']."""
     state = make_game(board_size, komi).new_initial_state()
     record = GameRecord(board_size=board_size, komi=komi, black=black.name, white=white.name)
@@ -117,7 +132,7 @@ def play_game(black: Player, white: Player, board_size: int = 9, komi: float = 7
             record.info["end"] = f"{other.name} rejected {action_to_gtp(action, board_size)}: {err}"
             return record
     passes = record.moves[-2:] == [board_size * board_size] * 2
-    record.info["end"] = ("passes" if passes else "length limit" if state.is_terminal() else "move cap")
+    record.info["end"] = "passes" if passes else "length limit" if state.is_terminal() else "move cap"
     if scorer is not None:
         record.result = gtp_score(scorer, record)
         record.info["scorer"] = scorer.name

@@ -4,6 +4,7 @@ against GNU Go without search, with Wilson 95% intervals.
 
 AlphaGo anchors: p_sigma 55.7% (prior art 44.4%) in 3 ms, p_pi 24.2% in 2 µs.
 """
+
 from __future__ import annotations
 
 import time
@@ -13,13 +14,13 @@ import numpy as np
 import pyspiel
 import torch
 
+from pglab.go.models.rollout_numpy import RolloutPolicy
 from pglab.go.play.agents import Agent
-from pglab.go.rules.board import BLACK, WHITE, make_game
-from pglab.go.training.positions import PositionTable
 from pglab.go.play.gtp_client import GtpClient
 from pglab.go.play.match import AgentPlayer, GtpPlayer, play_game, wilson_interval
-from pglab.go.models.rollout_numpy import RolloutPolicy
+from pglab.go.rules.board import BLACK, WHITE, make_game
 from pglab.go.training.expert_games import game_seed
+from pglab.go.training.positions import PositionTable
 from pglab.go.training.sl import evaluate
 
 
@@ -39,8 +40,9 @@ def rollout_accuracy(policy: RolloutPolicy, table: PositionTable, batch: int = 4
     return correct / max(1, len(table))
 
 
-def sample_states(n_states: int, board_size: int = 9, komi: float = 7.5, seed: int = 0,
-                  max_moves: int = 60) -> list[pyspiel.State]:
+def sample_states(
+    n_states: int, board_size: int = 9, komi: float = 7.5, seed: int = 0, max_moves: int = 60
+) -> list[pyspiel.State]:
     """Mid-game positions from uniformly random play (for timing)."""
     rng = np.random.default_rng(seed)
     game = make_game(board_size, komi)
@@ -67,8 +69,15 @@ def us_per_move(agent: Agent, states: Sequence[pyspiel.State], repeats: int = 1)
     return (time.perf_counter() - start) / (repeats * len(states)) * 1e6
 
 
-def winrate_vs_gnugo(make: Callable[[int], Agent], n_games: int, level: int = 1, board_size: int = 9,
-                     komi: float = 7.5, seed: int = 0, timeout: float = 60.0) -> dict:
+def winrate_vs_gnugo(
+    make: Callable[[int], Agent],
+    n_games: int,
+    level: int = 1,
+    board_size: int = 9,
+    komi: float = 7.5,
+    seed: int = 0,
+    timeout: float = 60.0,
+) -> dict:
     """Play ``n_games`` against GNU Go at ``level``, alternating colors (game 0: agent is Black).
 
     Args:
@@ -110,14 +119,30 @@ def winrate_vs_gnugo(make: Callable[[int], Agent], n_games: int, level: int = 1,
         won, played = by_color[c]
         return won / played if played else float("nan")
 
-    return {"wins": wins, "losses": losses, "draws": draws, "games": n_games, "winrate": score / n_games,
-            "ci_low": lo, "ci_high": hi, "black_winrate": rate(BLACK), "white_winrate": rate(WHITE),
-            "records": records}
+    return {
+        "wins": wins,
+        "losses": losses,
+        "draws": draws,
+        "games": n_games,
+        "winrate": score / n_games,
+        "ci_low": lo,
+        "ci_high": hi,
+        "black_winrate": rate(BLACK),
+        "white_winrate": rate(WHITE),
+        "records": records,
+    }
 
 
-def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: PositionTable, n_games: int = 20,
-                   level: int = 1, seed: int = 0, timing_states: int = 100,
-                   compiled: bool = True) -> tuple[dict, dict]:
+def phase1_metrics(
+    sl_net: torch.nn.Module,
+    rollout: RolloutPolicy,
+    test: PositionTable,
+    n_games: int = 20,
+    level: int = 1,
+    seed: int = 0,
+    timing_states: int = 100,
+    compiled: bool = True,
+) -> tuple[dict, dict]:
     """Every phase-1 number of the issue, named for metrics files, plus the game records.
 
     Returns (metrics, records): metrics has sl_test_accuracy,
@@ -150,8 +175,9 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
     if compiled and not rollout.tactical:
         from pglab.go.models.rollout_compiled import FastRollout, playouts_per_second
 
-        rate, us = playouts_per_second(FastRollout.from_policy(rollout, n, komi), n, komi,
-                                       n=max(20, timing_states), seed=seed)
+        rate, us = playouts_per_second(
+            FastRollout.from_policy(rollout, n, komi), n, komi, n=max(20, timing_states), seed=seed
+        )
         metrics["rollout_playouts_per_second"] = rate
         metrics["rollout_us_per_move_playout"] = us
         metrics["sl_over_rollout_playout_time"] = metrics["sl_us_per_move"] / us
@@ -159,13 +185,16 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
     if n_games:
         from concurrent.futures import ThreadPoolExecutor
 
-        makers = (("sl", lambda i: SLAgent(sl_net, seed=i)),
-                  ("rollout", lambda i: RolloutAgent(rollout, seed=i, fast=compiled)))
+        makers = (
+            ("sl", lambda i: SLAgent(sl_net, seed=i)),
+            ("rollout", lambda i: RolloutAgent(rollout, seed=i, fast=compiled)),
+        )
         # The two matches are independent (own GNU Go process, own seeds), so they run
         # side by side: GNU Go thinks in its own process while the GIL is free.
         with ThreadPoolExecutor(len(makers)) as pool:
-            futures = [(name, pool.submit(winrate_vs_gnugo, make, n_games, level, n, komi, seed))
-                       for name, make in makers]
+            futures = [
+                (name, pool.submit(winrate_vs_gnugo, make, n_games, level, n, komi, seed)) for name, make in makers
+            ]
         for name, fut in futures:
             r = fut.result()
             records[name] = r.pop("records")
@@ -178,8 +207,13 @@ def phase1_metrics(sl_net: torch.nn.Module, rollout: RolloutPolicy, test: Positi
 def epoch_metrics(rec: dict) -> dict:
     """One epoch of ``fit_sl`` / ``fit_rollout`` under the MLflow names p_sigma and p_pi share,
     so that their child runs compare side by side in the UI."""
-    return {"go/train_accuracy": rec["train_accuracy"], "go/test_accuracy": rec["test_accuracy"],
-            "go/loss": rec["train_loss"], "go/test_loss": rec["test_loss"], "go/seconds": rec["seconds"]}
+    return {
+        "go/train_accuracy": rec["train_accuracy"],
+        "go/test_accuracy": rec["test_accuracy"],
+        "go/loss": rec["train_loss"],
+        "go/test_loss": rec["test_loss"],
+        "go/seconds": rec["seconds"],
+    }
 
 
 def untimed(history: list[dict]) -> list[dict]:

@@ -34,6 +34,7 @@ gnugo, ...}`` with ``level`` for GNU Go and ``lam`` / ``prior`` (``sl`` or
 ``uniform``) / ``simulations`` for MCTS. Games are scored by GNU Go's
 ``final_score`` (dead stones removed) on a separate scorer engine.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -43,9 +44,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pglab.executor import cached
-from pglab.units import StageWork, Unit, file_digest
-
 from pglab.go.rules.record import GameRecord
+from pglab.units import StageWork, Unit, file_digest
 
 AGENT_KINDS = ("random", "rollout", "sl", "rl", "mcts", "gnugo")
 
@@ -71,12 +71,12 @@ class Setup:
     checkpoints: dict[str, str]
     board_size: int = 9
     komi: float = 7.5
-    mcts: dict = field(default_factory=dict)      # MCTSConfig kwargs shared by all MCTS entrants
-    policy_sampling: bool = True                  # p_sigma / p_rho sample their moves (AlphaGo's evaluation)
+    mcts: dict = field(default_factory=dict)  # MCTSConfig kwargs shared by all MCTS entrants
+    policy_sampling: bool = True  # p_sigma / p_rho sample their moves (AlphaGo's evaluation)
     scorer_level: int = 1
-    rollout_impl: str = "numpy"                   # "numpy": rollout.playout_batch; "fast": fast_rollout.FastRollout
+    rollout_impl: str = "numpy"  # "numpy": rollout.playout_batch; "fast": fast_rollout.FastRollout
     gtp_timeout: float = 60.0
-    max_moves: int = 0                            # 0: OpenSpiel's length limit only; else the game stops (and is scored) here
+    max_moves: int = 0  # 0: OpenSpiel's length limit only; else the game stops (and is scored) here
 
     def for_game(self, job: Job) -> Setup:
         """Only what decides ``job``: its two entrants, the checkpoints they load, MCTS settings if searched.
@@ -87,9 +87,12 @@ class Setup:
         names = (job.black, job.white)
         used = set().union(*(models_of(self.entrants[n]) for n in names))
         searched = any(self.entrants[n]["kind"] == "mcts" for n in names)
-        return dataclasses.replace(self, entrants={n: self.entrants[n] for n in names},
-                                   checkpoints={k: v for k, v in self.checkpoints.items() if k in used},
-                                   mcts=dict(self.mcts) if searched else {})
+        return dataclasses.replace(
+            self,
+            entrants={n: self.entrants[n] for n in names},
+            checkpoints={k: v for k, v in self.checkpoints.items() if k in used},
+            mcts=dict(self.mcts) if searched else {},
+        )
 
 
 def models_of(entrant: dict) -> set[str]:
@@ -100,8 +103,11 @@ def models_of(entrant: dict) -> set[str]:
     if kind != "mcts":
         return set()
     lam = float(entrant.get("lam", 0.5))
-    return (({"sl"} if entrant.get("prior", "sl") == "sl" else set()) | ({"value"} if lam < 1 else set())
-            | ({"rollout"} if lam > 0 else set()))
+    return (
+        ({"sl"} if entrant.get("prior", "sl") == "sl" else set())
+        | ({"value"} if lam < 1 else set())
+        | ({"rollout"} if lam > 0 else set())
+    )
 
 
 def entrants(p: dict) -> dict[str, dict]:
@@ -122,13 +128,26 @@ def needed_checkpoints(p: dict) -> dict[str, str]:
 
 def setup_from_params(p: dict, board_size: int, komi: float, root: str | Path = ".") -> Setup:
     """The tournament's Setup: checkpoint paths resolved under ``root``, GNU Go's lowest level scores."""
-    return Setup(entrants=entrants(p), checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
-                 board_size=board_size, komi=komi, mcts=dict(p["mcts"]), policy_sampling=p["policy_sampling"],
-                 scorer_level=min(p["gnugo_levels"]), rollout_impl=p["rollout_impl"], max_moves=p["max_moves"])
+    return Setup(
+        entrants=entrants(p),
+        checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
+        board_size=board_size,
+        komi=komi,
+        mcts=dict(p["mcts"]),
+        policy_sampling=p["policy_sampling"],
+        scorer_level=min(p["gnugo_levels"]),
+        rollout_impl=p["rollout_impl"],
+        max_moves=p["max_moves"],
+    )
 
 
-def schedule(names: Sequence[str], games_per_pair: int, seed: int, featured_games: int = 0,
-             featured_pairs: Sequence[Sequence[str]] = ()) -> list[Job]:
+def schedule(
+    names: Sequence[str],
+    games_per_pair: int,
+    seed: int,
+    featured_games: int = 0,
+    featured_pairs: Sequence[Sequence[str]] = (),
+) -> list[Job]:
     """Every unordered pair plays ``games_per_pair`` games; each featured pair plays ``featured_games`` in all.
 
     The round robin comes first (indices 0 .. P·games_per_pair − 1, pairs in
@@ -143,8 +162,9 @@ def schedule(names: Sequence[str], games_per_pair: int, seed: int, featured_game
     if games_per_pair < 1:
         raise ValueError(f"games_per_pair must be >= 1, got {games_per_pair}")
     order = {n: k for k, n in enumerate(names)}
-    rounds = [((names[a], names[b]), range(games_per_pair))
-              for a in range(len(names)) for b in range(a + 1, len(names))]
+    rounds = [
+        ((names[a], names[b]), range(games_per_pair)) for a in range(len(names)) for b in range(a + 1, len(names))
+    ]
     for pair in featured_pairs:
         a, b = sorted(pair, key=order.__getitem__)
         rounds.append(((a, b), range(games_per_pair, featured_games)))
@@ -167,12 +187,14 @@ def schedule_from_params(p: dict, seed: int) -> list[Job]:
 
 def cost(setup: Setup, job: Job) -> float:
     """A rough relative cost: the plan puts the slow (MCTS) games first, so no worker idles at the end."""
+
     def one(name):
         e = setup.entrants[name]
         if e["kind"] != "mcts":
             return 1.0
         sims = e.get("simulations", setup.mcts.get("simulations", 1))
         return 1.0 + sims * (5.0 if e.get("lam", 0.5) > 0 else 1.0)
+
     return one(job.black) + one(job.white)
 
 
@@ -197,8 +219,10 @@ def _engine(setup: Setup, level: int, role: str):
     from pglab.go.play.gtp_client import GtpClient
 
     key = ("gnugo", int(level), setup.board_size, float(setup.komi), setup.gtp_timeout, role)
-    client = cached(key, lambda: GtpClient.gnugo(level=level, board_size=setup.board_size, komi=setup.komi,
-                                                 timeout=setup.gtp_timeout))
+    client = cached(
+        key,
+        lambda: GtpClient.gnugo(level=level, board_size=setup.board_size, komi=setup.komi, timeout=setup.gtp_timeout),
+    )
     client.new_game(setup.board_size, setup.komi)
     return client
 
@@ -210,8 +234,10 @@ def _playout_many(setup: Setup):
     from pglab.go.models.rollout_compiled import FastRollout  # the compiled rollout of branch gofast
 
     path = setup.checkpoints["rollout"]
-    fast = cached(("fast_rollout", path, file_digest(path), float(setup.komi)),
-                  lambda: FastRollout.from_checkpoint(path, komi=setup.komi))
+    fast = cached(
+        ("fast_rollout", path, file_digest(path), float(setup.komi)),
+        lambda: FastRollout.from_checkpoint(path, komi=setup.komi),
+    )
     return fast.playout_many
 
 
@@ -238,9 +264,18 @@ def make_player(setup: Setup, name: str, seed: int):
         lam = float(e.get("lam", 0.5))
         prior = _model(setup, "sl") if e.get("prior", "sl") == "sl" else None
         fast = _playout_many(setup) if lam > 0 else None
-        agent = MCTSAgent(build_mcts(prior, _model(setup, "value") if lam < 1 else None,
-                                     _model(setup, "rollout") if lam > 0 and fast is None else None, lam, cfg, seed,
-                                     playout_many=fast), name=name)
+        agent = MCTSAgent(
+            build_mcts(
+                prior,
+                _model(setup, "value") if lam < 1 else None,
+                _model(setup, "rollout") if lam > 0 and fast is None else None,
+                lam,
+                cfg,
+                seed,
+                playout_many=fast,
+            ),
+            name=name,
+        )
     else:
         raise ValueError(f"unknown entrant kind {kind!r}: expected one of {', '.join(AGENT_KINDS)}")
     player = AgentPlayer(agent)
@@ -284,11 +319,19 @@ def play_tournament_game(setup: Setup, job: Job) -> GameRecord:
     scorer = _engine(setup, setup.scorer_level, "scorer")
     scorer.set_random_seed(job.seed)
     record = play_game(black, white, setup.board_size, setup.komi, scorer=scorer, max_moves=setup.max_moves)
-    record.info.update(index=job.index, seed=job.seed, seconds=round(time.perf_counter() - start, 3),
-                       black_seconds=round(black.seconds, 3), white_seconds=round(white.seconds, 3),
-                       black_cpu_seconds=round(black.cpu_seconds, 3), white_cpu_seconds=round(white.cpu_seconds, 3),
-                       black_sims=black.simulations, white_sims=white.simulations,
-                       black_moves=(len(record.moves) + 1) // 2, white_moves=len(record.moves) // 2)
+    record.info.update(
+        index=job.index,
+        seed=job.seed,
+        seconds=round(time.perf_counter() - start, 3),
+        black_seconds=round(black.seconds, 3),
+        white_seconds=round(white.seconds, 3),
+        black_cpu_seconds=round(black.cpu_seconds, 3),
+        white_cpu_seconds=round(white.cpu_seconds, 3),
+        black_sims=black.simulations,
+        white_sims=white.simulations,
+        black_moves=(len(record.moves) + 1) // 2,
+        white_moves=len(record.moves) // 2,
+    )
     return record
 
 
@@ -305,9 +348,15 @@ def plan_games(setup: Setup, jobs: Sequence[Job]) -> list[Unit]:
     units = []
     for job in sorted(jobs, key=lambda j: -cost(setup, j)):
         game_setup = setup.for_game(job)
-        units.append(Unit(unit_key(job), play_tournament_game, (game_setup, job),
-                          reads=tuple(sorted(game_setup.checkpoints.values())),
-                          meta={"index": job.index, "black": job.black, "white": job.white}))
+        units.append(
+            Unit(
+                unit_key(job),
+                play_tournament_game,
+                (game_setup, job),
+                reads=tuple(sorted(game_setup.checkpoints.values())),
+                meta={"index": job.index, "black": job.black, "white": job.white},
+            )
+        )
     return units
 
 
@@ -337,6 +386,7 @@ def game_cost(p: dict, black: str, white: str) -> float:
     game's moves, :data:`MOVES_PER_GAME` by the pair's kinds. Only ratios
     matter (``pglab plan`` scales a measured seconds-per-game by them).
     """
+
     def kind(name):
         return "mcts" if name.startswith("mcts_lambda_") else "gnugo" if name.startswith("gnugo_l") else name
 

@@ -15,22 +15,26 @@ rollouts + value + policy > rollouts + policy > value + policy > policy
 alone) are read against GNU Go level 1: MCTS λ = 0.5 (≈ rvp), λ = 1 (≈ rp),
 λ = 0 (≈ vp) and p_σ without search (≈ p).
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
 
-from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
 from pglab.go.play.elo import bootstrap_elo
 from pglab.go.play.match import wilson_interval
-from pglab.go.rules.record import GameRecord
 from pglab.go.play.tournament import Job, Setup, mcts_name, score_of, sgf_name
+from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
+from pglab.go.rules.record import GameRecord
 
 PAPER = {
     "elo": {"rvp": 2890, "rp": 2416, "vp": 2177, "rv": 2077, "v": 1655, "p": 1517, "r": 1457},
     "order": ["rvp", "rp", "vp", "rv", "v", "p", "r"],
-    "best_lambda": 0.5, "c_puct": 5.0, "rl_vs_pachi_winrate": 0.85, "rl_vs_sl_winrate": 0.8,
+    "best_lambda": 0.5,
+    "c_puct": 5.0,
+    "rl_vs_pachi_winrate": 0.85,
+    "rl_vs_sl_winrate": 0.8,
     "source": "Silver et al. 2016, Extended Data Table 7 (single machine, 19x19, 5 s per move)",
 }
 """AlphaGo's ablation (r = rollouts, v = value net, p = policy-net priors), λ = 0.5 best, p_rho beat Pachi 85%."""
@@ -47,15 +51,25 @@ def final_board(rec: GameRecord) -> list[str]:
     return board_to_ascii(board_from_state(state, rec.board_size)).splitlines()
 
 
-def fit_elo(names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord], anchor: str,
-            elo_params: dict, seed: int) -> dict[str, dict]:
+def fit_elo(
+    names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord], anchor: str, elo_params: dict, seed: int
+) -> dict[str, dict]:
     """Each entrant's Elo with its bootstrap interval: name -> {value, lo, hi}."""
     index = {n: k for k, n in enumerate(names)}
     games = [(index[j.black], index[j.white], score_of(records[j.index], j.black)) for j in jobs]
-    fit = bootstrap_elo(games, len(names), anchor=index[anchor], anchor_rating=elo_params["anchor_rating"],
-                        ridge=elo_params["ridge"], n_boot=elo_params["bootstrap"], seed=seed)
-    return {n: {"value": float(fit["elo"][k]), "lo": float(fit["lo"][k]), "hi": float(fit["hi"][k])}
-            for n, k in index.items()}
+    fit = bootstrap_elo(
+        games,
+        len(names),
+        anchor=index[anchor],
+        anchor_rating=elo_params["anchor_rating"],
+        ridge=elo_params["ridge"],
+        n_boot=elo_params["bootstrap"],
+        seed=seed,
+    )
+    return {
+        n: {"value": float(fit["elo"][k]), "lo": float(fit["lo"][k]), "hi": float(fit["hi"][k])}
+        for n, k in index.items()
+    }
 
 
 def pair_table(names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict[str, dict]:
@@ -78,8 +92,7 @@ def winrate_vs(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int
     return {"value": score / len(recs) if recs else float("nan"), "lo": lo, "hi": hi, "games": len(recs)}
 
 
-def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int,
-                      z: float = 1.96) -> tuple[float, float]:
+def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int, z: float = 1.96) -> tuple[float, float]:
     """95 % CI of p_1 − p_2 for two independent proportions: Newcombe's hybrid score interval.
 
     Newcombe (1998), "Interval estimation for the difference between
@@ -108,8 +121,7 @@ def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, Ga
     return sum(score_of(r, agent) for r in recs), len(recs)
 
 
-def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job],
-                records: dict[int, GameRecord]) -> dict:
+def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
     """Win rate of ``searcher`` minus that of ``policy``, both against ``opponent``, with Newcombe's 95 % CI."""
     w1, n1 = _score(searcher, opponent, jobs, records)
     w2, n2 = _score(policy, opponent, jobs, records)
@@ -118,8 +130,9 @@ def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job],
     return {"value": value, "lo": lo, "hi": hi, "games": n1 + n2, "games_search": n1, "games_policy": n2}
 
 
-def lambda_table(names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[Job],
-                 records: dict[int, GameRecord]) -> dict | None:
+def lambda_table(
+    names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[Job], records: dict[int, GameRecord]
+) -> dict | None:
     """The MCTS mixes and p_σ alone against GNU Go level 1, beside AlphaGo's ablation (Fig. 4b).
 
     rows: entrant -> {alphago (its AlphaGo variant), alphago_elo, winrate
@@ -132,14 +145,25 @@ def lambda_table(names: Sequence[str], lambdas: Sequence[float], jobs: Sequence[
     entrants = [(mcts_name(lam), OURS_TO_PAPER[float(lam)]) for lam in lambdas if float(lam) in OURS_TO_PAPER]
     if "sl" in names:
         entrants.append(("sl", "p"))
-    rows = {n: {"alphago": v, "alphago_elo": PAPER["elo"][v],
-                "winrate": winrate_vs(n, LAMBDA_TABLE_OPPONENT, jobs, records)} for n, v in entrants}
+    rows = {
+        n: {
+            "alphago": v,
+            "alphago_elo": PAPER["elo"][v],
+            "winrate": winrate_vs(n, LAMBDA_TABLE_OPPONENT, jobs, records),
+        }
+        for n, v in entrants
+    }
     order = sorted(rows, key=lambda n: -rows[n]["winrate"]["value"])
     alphago_order = sorted(rows, key=lambda n: -rows[n]["alphago_elo"])
     points = [rows[n]["winrate"]["value"] for n in order]
     strict = all(a > b for a, b in zip(points, points[1:]))  # a tie orders nothing
-    return {"opponent": LAMBDA_TABLE_OPPONENT, "rows": rows, "order": order, "alphago_order": alphago_order,
-            "same_order_as_alphago": strict and order == alphago_order}
+    return {
+        "opponent": LAMBDA_TABLE_OPPONENT,
+        "rows": rows,
+        "order": order,
+        "alphago_order": alphago_order,
+        "same_order_as_alphago": strict and order == alphago_order,
+    }
 
 
 def headline_winrates(p: dict, names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
@@ -162,14 +186,21 @@ def sample_game(best: str, anchor: str, jobs: Sequence[Job], records: dict[int, 
     for j in jobs:
         if {j.black, j.white} == {best, anchor}:
             rec = records[j.index]
-            return {"agent": best, "opponent": anchor, "agent_color": "black" if j.black == best else "white",
-                    "result": rec.result, "moves": list(rec.moves), "final_board": final_board(rec),
-                    "sgf": sgf_name(j)}
+            return {
+                "agent": best,
+                "opponent": anchor,
+                "agent_color": "black" if j.black == best else "white",
+                "result": rec.result,
+                "moves": list(rec.moves),
+                "final_board": final_board(rec),
+                "sgf": sgf_name(j),
+            }
     return None
 
 
-def tournament_metrics(p: dict, setup: Setup, names: Sequence[str], jobs: Sequence[Job],
-                       records: dict[int, GameRecord], seed: int) -> tuple[dict, dict, dict]:
+def tournament_metrics(
+    p: dict, setup: Setup, names: Sequence[str], jobs: Sequence[Job], records: dict[int, GameRecord], seed: int
+) -> tuple[dict, dict, dict]:
     """The go_eval section ``p`` and its games (by schedule index) -> (headline, results, elo by entrant)."""
     levels = sorted(p["gnugo_levels"])
     anchor = f"gnugo_l{levels[0]}"
@@ -177,27 +208,43 @@ def tournament_metrics(p: dict, setup: Setup, names: Sequence[str], jobs: Sequen
     best = max((n for n in names if not n.startswith("gnugo_")), key=lambda n: elo[n]["value"])
     headline = headline_winrates(p, names, jobs, records)
     headline.update({f"{n}_elo": elo[n] for n in names if n.startswith("mcts_lambda_")})
-    headline.update({
-        "best_agent": best,
-        "elo": elo,
-        "ranking": sorted(names, key=lambda n: -elo[n]["value"]),
-        "anchor": {"entrant": anchor, "rating": p["elo"]["anchor_rating"]},
-        "games": len(jobs), "games_per_pair": p["games_per_pair"], "featured": p["featured"],
-        "simulations": p["mcts"]["simulations"], "max_moves": p["max_moves"],
-        "board_size": setup.board_size, "komi": setup.komi,
-        "paper": PAPER,
-        "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
-        "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "
-              "win rates: Wilson 95%% (a draw counts 1/2); search_gain_over_sl: Newcombe's hybrid score interval "
-              "(method 10) of a difference of two independent win rates" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
-    })
+    headline.update(
+        {
+            "best_agent": best,
+            "elo": elo,
+            "ranking": sorted(names, key=lambda n: -elo[n]["value"]),
+            "anchor": {"entrant": anchor, "rating": p["elo"]["anchor_rating"]},
+            "games": len(jobs),
+            "games_per_pair": p["games_per_pair"],
+            "featured": p["featured"],
+            "simulations": p["mcts"]["simulations"],
+            "max_moves": p["max_moves"],
+            "board_size": setup.board_size,
+            "komi": setup.komi,
+            "paper": PAPER,
+            "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
+            "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "
+            "win rates: Wilson 95%% (a draw counts 1/2); search_gain_over_sl: Newcombe's hybrid score interval "
+            "(method 10) of a difference of two independent win rates" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
+        }
+    )
     results = {
         "entrants": setup.entrants,
         "pairs": pair_table(names, jobs, records),
-        "best_agent_winrates": {f"gnugo_l{level}": winrate_vs(best, f"gnugo_l{level}", jobs, records)
-                                for level in levels},
-        "games": [{"index": j.index, "black": j.black, "white": j.white, "result": records[j.index].result,
-                   "moves": len(records[j.index].moves), "end": records[j.index].info.get("end")} for j in jobs],
+        "best_agent_winrates": {
+            f"gnugo_l{level}": winrate_vs(best, f"gnugo_l{level}", jobs, records) for level in levels
+        },
+        "games": [
+            {
+                "index": j.index,
+                "black": j.black,
+                "white": j.white,
+                "result": records[j.index].result,
+                "moves": len(records[j.index].moves),
+                "end": records[j.index].info.get("end"),
+            }
+            for j in jobs
+        ],
         "sample_game": sample_game(best, anchor, jobs, records),
     }
     return headline, results, elo
@@ -205,8 +252,17 @@ def tournament_metrics(p: dict, setup: Setup, names: Sequence[str], jobs: Sequen
 
 def elo_rows(names: Sequence[str], setup: Setup, elo: dict[str, dict]) -> list[dict]:
     """plots/go_eval/elo.csv: one row per entrant."""
-    return [{"entrant": n, "kind": setup.entrants[n]["kind"], "lam": setup.entrants[n].get("lam", ""),
-             "elo": elo[n]["value"], "lo": elo[n]["lo"], "hi": elo[n]["hi"]} for n in names]
+    return [
+        {
+            "entrant": n,
+            "kind": setup.entrants[n]["kind"],
+            "lam": setup.entrants[n].get("lam", ""),
+            "elo": elo[n]["value"],
+            "lo": elo[n]["lo"],
+            "hi": elo[n]["hi"],
+        }
+        for n in names
+    ]
 
 
 def timing(setup: Setup, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:

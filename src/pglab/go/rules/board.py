@@ -7,6 +7,7 @@ Conventions (shared by every module of ``pglab.go``):
       WHITE = -1, EMPTY = 0; sgfmill's (row, col) points use the same axes.
     * ``to_play`` is BLACK or WHITE; pyspiel player 0 is Black.
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterable

@@ -24,6 +24,7 @@ does the same:
 The kernels work on a tuple of arrays (``new_arrays``); ``FastBoard`` is the
 small Python wrapper used by tests and by ``models.rollout_compiled``.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -75,9 +76,19 @@ def new_arrays(board_size: int) -> tuple:
     """
     p = board_size * board_size
     _, _, _, _, _, _, max_len = geometry(board_size)
-    arrays = (np.zeros(p, np.int8), np.zeros(p, np.int64), np.zeros(p, np.int64), np.zeros(p, np.int64),
-              np.zeros(p, np.int64), np.zeros(p, np.int64), np.zeros(p, np.int64), np.zeros(p, np.int64),
-              np.zeros(_INFO, np.int64), np.zeros(max_len + 2, np.int64), np.zeros(8 * p + 2, np.int64))
+    arrays = (
+        np.zeros(p, np.int8),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(p, np.int64),
+        np.zeros(_INFO, np.int64),
+        np.zeros(max_len + 2, np.int64),
+        np.zeros(8 * p + 2, np.int64),
+    )
     reset(arrays, geometry(board_size))
     return arrays
 
@@ -410,21 +421,24 @@ class FastBoard:
         self.b = new_arrays(self.board_size)
 
     @classmethod
-    def from_moves(cls, moves, board_size: int = 9, komi: float = 7.5) -> "FastBoard":
+    def from_moves(cls, moves, board_size: int = 9, komi: float = 7.5) -> FastBoard:
         fb = cls(board_size, komi)
         replay(fb.b, fb.g, np.asarray(list(moves), dtype=np.int64))
         return fb
 
     def play(self, action: int) -> int:
         """Play a legal action; returns the stones captured."""
-        p = self.board_size ** 2
-        if not 0 <= action <= p or self.is_terminal() or (action < p and not is_legal(
-                self.b, self.g, int(action), int(self.b[8][TO_PLAY]))):
+        p = self.board_size**2
+        if (
+            not 0 <= action <= p
+            or self.is_terminal()
+            or (action < p and not is_legal(self.b, self.g, int(action), int(self.b[8][TO_PLAY])))
+        ):
             raise ValueError(f"action {action} is illegal here")
         return int(play(self.b, self.g, int(action)))
 
     def legal_actions_mask(self) -> np.ndarray:
-        out = np.zeros(self.board_size ** 2 + 1, dtype=bool)
+        out = np.zeros(self.board_size**2 + 1, dtype=bool)
         legal_mask(self.b, self.g, out)
         return out
 
@@ -470,31 +484,92 @@ def _copy_arrays(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, d0, d1, d2, d3, d4, d5,
     d6[:] = s6
     d7[:] = s7
     d8[:] = s8
-    d9[:s8[NHASH]] = s9[:s8[NHASH]]
+    d9[: s8[NHASH]] = s9[: s8[NHASH]]
     d10[0] = d10.shape[0]
 
 
 @njit(cache=True)
 def copy_board(src, dst) -> None:
     """dst := src (two tuples from ``new_arrays`` of one board size)."""
-    _copy_arrays(src[0], src[1], src[2], src[3], src[4], src[5], src[6], src[7], src[8], src[9],
-                 dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7], dst[8], dst[9], dst[10])
+    _copy_arrays(
+        src[0],
+        src[1],
+        src[2],
+        src[3],
+        src[4],
+        src[5],
+        src[6],
+        src[7],
+        src[8],
+        src[9],
+        dst[0],
+        dst[1],
+        dst[2],
+        dst[3],
+        dst[4],
+        dst[5],
+        dst[6],
+        dst[7],
+        dst[8],
+        dst[9],
+        dst[10],
+    )
 
 
 @njit(cache=True)
 def store_row(src, stack, i) -> None:
     """Board i of ``stack`` (``new_stack``) := the board ``src``."""
-    _copy_arrays(src[0], src[1], src[2], src[3], src[4], src[5], src[6], src[7], src[8], src[9],
-                 stack[0][i], stack[1][i], stack[2][i], stack[3][i], stack[4][i], stack[5][i], stack[6][i],
-                 stack[7][i], stack[8][i], stack[9][i], stack[10][i])
+    _copy_arrays(
+        src[0],
+        src[1],
+        src[2],
+        src[3],
+        src[4],
+        src[5],
+        src[6],
+        src[7],
+        src[8],
+        src[9],
+        stack[0][i],
+        stack[1][i],
+        stack[2][i],
+        stack[3][i],
+        stack[4][i],
+        stack[5][i],
+        stack[6][i],
+        stack[7][i],
+        stack[8][i],
+        stack[9][i],
+        stack[10][i],
+    )
 
 
 @njit(cache=True)
 def load_row(stack, i, dst) -> None:
     """The board ``dst`` := board i of ``stack``."""
-    _copy_arrays(stack[0][i], stack[1][i], stack[2][i], stack[3][i], stack[4][i], stack[5][i], stack[6][i],
-                 stack[7][i], stack[8][i], stack[9][i],
-                 dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7], dst[8], dst[9], dst[10])
+    _copy_arrays(
+        stack[0][i],
+        stack[1][i],
+        stack[2][i],
+        stack[3][i],
+        stack[4][i],
+        stack[5][i],
+        stack[6][i],
+        stack[7][i],
+        stack[8][i],
+        stack[9][i],
+        dst[0],
+        dst[1],
+        dst[2],
+        dst[3],
+        dst[4],
+        dst[5],
+        dst[6],
+        dst[7],
+        dst[8],
+        dst[9],
+        dst[10],
+    )
 
 
 @njit(cache=True)
@@ -508,6 +583,9 @@ def sensible_mask(b, g, out) -> None:
     term = _is_terminal(info, p, g[6])
     c = info[TO_PLAY]
     for q in range(p):
-        out[q] = ((not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, c)
-                  and not _is_eye(color, g[0], g[2], g[3], q, c))
+        out[q] = (
+            (not term)
+            and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, c)
+            and not _is_eye(color, g[0], g[2], g[3], q, c)
+        )
     out[p] = not term

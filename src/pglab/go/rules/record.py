@@ -1,5 +1,6 @@
 """The record of one game, shared by the SGF writer, the match referee and the
 expert-data generator."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -10,6 +10,7 @@ SHA-256 of the game as it parses back.  ``read_sgf`` recomputes it and refuses
 a file whose game no longer matches (damaged, or edited by hand: deleting the
 property accepts the edit); files from elsewhere, without it, are read as they are.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -19,21 +20,29 @@ from pathlib import Path
 from sgfmill import sgf
 
 from pglab.errors import UserError, corrupt, one_line
-from pglab.io import atomic_write_bytes
 from pglab.go.rules.board import action_to_point, check_board_size, point_to_action
 from pglab.go.rules.record import GameRecord
-
+from pglab.io import atomic_write_bytes
 
 DIGEST = "PGSHA"
 """The private root property holding the SHA-256 of the game the file parses to."""
-FIX = ("if it was edited on purpose, delete its PGSHA[...] property; otherwise regenerate it with the stage "
-       "that wrote it (dvc repro)")
+FIX = (
+    "if it was edited on purpose, delete its PGSHA[...] property; otherwise regenerate it with the stage "
+    "that wrote it (dvc repro)"
+)
 
 
 def record_digest(record: GameRecord) -> str:
     """SHA-256 of what a game record says (size, komi, moves, result, players, info)."""
-    fields = (record.board_size, float(record.komi), [int(m) for m in record.moves], record.result,
-              record.black, record.white, sorted((str(k), repr(v)) for k, v in record.info.items()))
+    fields = (
+        record.board_size,
+        float(record.komi),
+        [int(m) for m in record.moves],
+        record.result,
+        record.black,
+        record.white,
+        sorted((str(k), repr(v)) for k, v in record.info.items()),
+    )
     return hashlib.sha256(repr(fields).encode()).hexdigest()
 
 
@@ -138,6 +147,9 @@ def read_sgf(path: str | os.PathLike) -> GameRecord:
     try:
         data = path.read_bytes()
     except OSError as err:
-        raise UserError(f"cannot read SGF file {path}: {err.strerror or err}", path,
-                        "check the path (SGF games are under data/go/...)") from None
+        raise UserError(
+            f"cannot read SGF file {path}: {err.strerror or err}",
+            path,
+            "check the path (SGF games are under data/go/...)",
+        ) from None
     return sgf_to_record(data, name=str(path))

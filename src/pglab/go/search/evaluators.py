@@ -17,6 +17,7 @@ outcome for Black: +1 / -1 / 0; the state is not modified) or a batched
 ``playout_many(states, seed) -> array``: the default wraps the numpy
 ``pglab.go.models.rollout_numpy.playout_batch``, a faster C-level one can be dropped in.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -27,9 +28,9 @@ import numpy as np
 import pyspiel
 import torch
 
-from pglab.go.rules.board import BLACK, board_from_state, game_board_size
 from pglab.go.models.features import encode_batch, eyes_batch, num_planes
 from pglab.go.models.rollout_numpy import playout_batch
+from pglab.go.rules.board import BLACK, board_from_state, game_board_size
 
 Playout = Callable[[pyspiel.State, int], float]
 PlayoutMany = Callable[[Sequence[pyspiel.State], int], np.ndarray]
@@ -49,9 +50,17 @@ class Positions:
         self._planes: dict[tuple[int, bool], np.ndarray] = {}
 
     @classmethod
-    def from_arrays(cls, n: int, boards: np.ndarray, to_play: np.ndarray, legal: np.ndarray,
-                    sensible: np.ndarray, history: np.ndarray, leaves: tuple | None = None,
-                    make_states: Callable[[], list] | None = None) -> "Positions":
+    def from_arrays(
+        cls,
+        n: int,
+        boards: np.ndarray,
+        to_play: np.ndarray,
+        legal: np.ndarray,
+        sensible: np.ndarray,
+        history: np.ndarray,
+        leaves: tuple | None = None,
+        make_states: Callable[[], list] | None = None,
+    ) -> Positions:
         """Positions already computed on compiled boards (the tree search's leaves).
 
         ``boards`` (B, N, N) int8, ``to_play`` (B,), ``legal`` / ``sensible`` (B, N*N + 1) bool,
@@ -83,8 +92,7 @@ class Positions:
     def to_play(self) -> np.ndarray:
         """(B,) BLACK / WHITE."""
         if self._to_play is None:
-            self._to_play = np.array([BLACK if s.current_player() == 0 else -BLACK for s in self.states],
-                                     dtype=np.int8)
+            self._to_play = np.array([BLACK if s.current_player() == 0 else -BLACK for s in self.states], dtype=np.int8)
         return self._to_play
 
     @property
@@ -108,8 +116,9 @@ class Positions:
         """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves, and
         the colour-to-play plane if ``colour``)."""
         if (bins, colour) not in self._planes:
-            self._planes[bins, colour] = encode_batch(self.boards, self.to_play, self.history(bins), self.legal, bins,
-                                                      colour)
+            self._planes[bins, colour] = encode_batch(
+                self.boards, self.to_play, self.history(bins), self.legal, bins, colour
+            )
         return torch.from_numpy(self._planes[bins, colour]).float()
 
     def history(self, length: int) -> np.ndarray:
@@ -119,7 +128,7 @@ class Positions:
         hist = np.full((len(self), length), -1, dtype=np.int64)
         for i, s in enumerate(self.states):
             h = s.history()[::-1][:length]
-            hist[i, :len(h)] = h
+            hist[i, : len(h)] = h
         return hist
 
 
@@ -128,8 +137,9 @@ def bins_of(net: torch.nn.Module) -> int:
     planes = int(net.config["in_planes"])
     bins = (planes - 5) // 5
     if bins < 1 or num_planes(bins) != planes:
-        raise ValueError(f"a network with {planes} input planes does not match pglab.go.models.features "
-                         "(expected 5 * bins + 5)")
+        raise ValueError(
+            f"a network with {planes} input planes does not match pglab.go.models.features (expected 5 * bins + 5)"
+        )
     return bins
 
 
@@ -245,12 +255,12 @@ class RolloutEvaluator:
         self.playout_many, self.playout = playout_many, playout
 
     @classmethod
-    def random(cls) -> "RolloutEvaluator":
+    def random(cls) -> RolloutEvaluator:
         """Uniformly random sensible playouts (AlphaGo's baseline has none; the floor of rollouts)."""
         return cls(batch_playout(UniformRolloutPolicy()))
 
     @classmethod
-    def policy(cls, rollout_policy) -> "RolloutEvaluator":
+    def policy(cls, rollout_policy) -> RolloutEvaluator:
         """Playouts sampled from p_pi (``pglab.go.models.rollout_numpy.RolloutPolicy``)."""
         return cls(batch_playout(rollout_policy))
 

@@ -29,6 +29,7 @@ leaves and the backups are compiled calls; Python only calls the networks
 and the playouts once per batch. ``search`` returns a ``NodeView`` of the
 root (``actions``, ``P``, ``N``, ``W``, ``children`` as in a tree of nodes).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -76,7 +77,7 @@ class NodeView:
 
     __slots__ = ("mcts", "index")
 
-    def __init__(self, mcts: "MCTS", index: int):
+    def __init__(self, mcts: MCTS, index: int):
         self.mcts, self.index = mcts, index
 
     def _edges(self, field: int) -> np.ndarray:
@@ -129,7 +130,7 @@ class NodeView:
         return self._edges(T.VALUE)
 
     @property
-    def children(self) -> list["NodeView | None"]:
+    def children(self) -> list[NodeView | None]:
         return [None if c < 0 else self.mcts.view(int(c)) for c in self._edges(T.CHILD)]
 
 
@@ -142,12 +143,12 @@ class MCTS:
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         self.tree = T.Tree()
         self.root: NodeView | None = None
-        self.root_history: list[int] | None = None   # the moves from the empty board to the root
+        self.root_history: list[int] | None = None  # the moves from the empty board to the root
         self._root_state: pyspiel.State | None = None
         self._views: dict[int, NodeView] = {}
         self._board_key = None
-        self.simulations_run = 0     # over the search's life (for simulations / s)
-        self.evaluations = 0         # leaves sent to the evaluator
+        self.simulations_run = 0  # over the search's life (for simulations / s)
+        self.evaluations = 0  # leaves sent to the evaluator
         self.network_calls = 0
 
     def view(self, index: int) -> NodeView:
@@ -165,10 +166,15 @@ class MCTS:
         if key == self._board_key:
             return
         fast = getattr(getattr(self.evaluator, "rollout", self.evaluator), "fast", None)
-        if fast is not None and hasattr(fast, "playout_boards") and (
-                fast.board_size != board_size or fast.komi != komi):
-            raise ValueError(f"the compiled rollouts are for {fast.board_size}x{fast.board_size} komi {fast.komi}, "
-                             f"the game is {board_size}x{board_size} komi {komi}")
+        if (
+            fast is not None
+            and hasattr(fast, "playout_boards")
+            and (fast.board_size != board_size or fast.komi != komi)
+        ):
+            raise ValueError(
+                f"the compiled rollouts are for {fast.board_size}x{fast.board_size} komi {fast.komi}, "
+                f"the game is {board_size}x{board_size} komi {komi}"
+            )
         self._board_key = key
         self.n, self.komi, self.k = board_size, komi, k
         p = board_size * board_size
@@ -197,7 +203,7 @@ class MCTS:
         actions = self.tree.edges[T.ACTION]
         by_leaf = {}
         for j in range(self._k_batch):
-            by_leaf.setdefault(int(self.path_leaf[j]), actions[self.path_edge[j, :self.path_len[j]]].tolist())
+            by_leaf.setdefault(int(self.path_leaf[j]), actions[self.path_edge[j, : self.path_len[j]]].tolist())
         return [by_leaf[int(self.leaf_node[i])] for i in range(count)]
 
     def _evaluate(self, count: int, root_only: bool = False) -> None:
@@ -223,10 +229,15 @@ class MCTS:
             every = rows is None
             rows = np.arange(count) if every else np.flatnonzero(rows)
             return Positions.from_arrays(
-                self.n, self.in_boards[rows].reshape(len(rows), self.n, self.n), self.in_to_play[rows],
-                self.in_legal[rows], self.in_sensible[rows], self.leaf_hist[rows],
+                self.n,
+                self.in_boards[rows].reshape(len(rows), self.n, self.n),
+                self.in_to_play[rows],
+                self.in_legal[rows],
+                self.in_sensible[rows],
+                self.leaf_hist[rows],
                 leaves=self.leaves if every else None,
-                make_states=(lambda: [s for i, s in enumerate(make_states()) if i in set(rows.tolist())]))
+                make_states=(lambda: [s for i, s in enumerate(make_states()) if i in set(rows.tolist())]),
+            )
 
         p1 = self.n * self.n + 1
         priors = np.zeros((count, p1))
@@ -251,9 +262,18 @@ class MCTS:
             if lam > 0:
                 values = values + lam * np.asarray(ev.rollout(positions(None), self.rng), dtype=np.float64)
         self.tree.reserve(0, count * p1)
-        T.expand_leaves(self.tree.nodes, self.tree.edges, self.tree.used, self.leaf_node, count,
-                        np.ascontiguousarray(priors), self.in_sensible, np.ascontiguousarray(values), expand,
-                        np.ascontiguousarray(vnet))
+        T.expand_leaves(
+            self.tree.nodes,
+            self.tree.edges,
+            self.tree.used,
+            self.leaf_node,
+            count,
+            np.ascontiguousarray(priors),
+            self.in_sensible,
+            np.ascontiguousarray(values),
+            expand,
+            np.ascontiguousarray(vnet),
+        )
         self.evaluations += count
         self.network_calls += 1
 
@@ -263,10 +283,10 @@ class MCTS:
         old = self.root_history
         if not self.config.reuse_tree or old is None or not self.tree.nodes[T.EXPANDED][0]:
             return None
-        if len(history) < len(old) or history[:len(old)] != old:
+        if len(history) < len(old) or history[: len(old)] != old:
             return None
         node = 0
-        for a in history[len(old):]:
+        for a in history[len(old) :]:
             if not self.tree.nodes[T.EXPANDED][node]:
                 return None
             s = self.tree.edge_slice(node)
@@ -295,7 +315,7 @@ class MCTS:
         fb.replay(self.root_board, self.g, np.asarray(history, dtype=np.int64))
         self.root_history = history
         self._root_state = state.clone()
-        self.root_recent = np.asarray(history[::-1][:T.HISTORY], dtype=np.int64)
+        self.root_recent = np.asarray(history[::-1][: T.HISTORY], dtype=np.int64)
 
     def search(self, state: pyspiel.State) -> NodeView:
         """Run ``simulations`` simulations from ``state`` (not modified); returns the root."""
@@ -310,7 +330,7 @@ class MCTS:
             self.leaf_node[0] = 0
             self.leaf_kind[0] = T.NEW_EXPAND
             self.leaf_hist[0, :] = -1
-            self.leaf_hist[0, :len(self.root_recent)] = self.root_recent
+            self.leaf_hist[0, : len(self.root_recent)] = self.root_recent
             self._evaluate(1, root_only=True)
         deadline = time.perf_counter() + cfg.max_seconds if cfg.max_seconds > 0 else math.inf
         c_puct, vl = float(cfg.c_puct), float(cfg.virtual_loss)
@@ -319,14 +339,31 @@ class MCTS:
             k = min(self.k, cfg.simulations - done)
             self._k_batch = k
             tree.reserve(k, 0)
-            count = T.descend_batch(tree.nodes, tree.edges, tree.used, self.root_board, self.scratch, self.g,
-                                    self.komi, k, c_puct, vl, self.leaves, self.leaf_node, self.leaf_hist,
-                                    self.root_recent, self.path_node, self.path_edge, self.path_len, self.path_leaf,
-                                    int(cfg.expand_threshold), self.leaf_kind)
+            count = T.descend_batch(
+                tree.nodes,
+                tree.edges,
+                tree.used,
+                self.root_board,
+                self.scratch,
+                self.g,
+                self.komi,
+                k,
+                c_puct,
+                vl,
+                self.leaves,
+                self.leaf_node,
+                self.leaf_hist,
+                self.root_recent,
+                self.path_node,
+                self.path_edge,
+                self.path_len,
+                self.path_leaf,
+                int(cfg.expand_threshold),
+                self.leaf_kind,
+            )
             if count:
                 self._evaluate(count)
-            T.backup_paths(tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf,
-                           k, vl)
+            T.backup_paths(tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf, k, vl)
             done += k
         self.simulations_run += done
         self.root = self.view(0)
@@ -361,9 +398,17 @@ class MCTSAgent:
         return self.mcts.best_action(self.mcts.search(state))
 
 
-def build_mcts(prior_net=None, value_net=None, rollout_policy=None, lam: float = 0.5,
-               config: MCTSConfig | None = None, seed=0, random_rollouts: bool = False,
-               playout=None, playout_many=None) -> MCTS:
+def build_mcts(
+    prior_net=None,
+    value_net=None,
+    rollout_policy=None,
+    lam: float = 0.5,
+    config: MCTSConfig | None = None,
+    seed=0,
+    random_rollouts: bool = False,
+    playout=None,
+    playout_many=None,
+) -> MCTS:
     """The search of AlphaGo's variants from models (None = leave that component out).
 
     ``prior_net`` None gives uniform priors (AlphaGo's "no policy network"
@@ -374,8 +419,14 @@ def build_mcts(prior_net=None, value_net=None, rollout_policy=None, lam: float =
     a ``FastRollout``'s method runs from the tree's compiled boards as well.
     """
     from pglab.go.models.rollout_compiled import FastRollout
-    from pglab.go.search.evaluators import (CompiledRolloutEvaluator, MixEvaluator, PolicyPrior, RolloutEvaluator,
-                                            UniformPrior, ValueNetEvaluator)
+    from pglab.go.search.evaluators import (
+        CompiledRolloutEvaluator,
+        MixEvaluator,
+        PolicyPrior,
+        RolloutEvaluator,
+        UniformPrior,
+        ValueNetEvaluator,
+    )
 
     prior = PolicyPrior(prior_net, optimize=True) if prior_net is not None else UniformPrior()
     value = ValueNetEvaluator(value_net, optimize=True) if value_net is not None else None

@@ -25,6 +25,7 @@ for the batch's evaluation and are backed up with
 The root is always node 0: moving the root to a subtree (tree reuse)
 compacts that subtree into fresh arrays.
 """
+
 from __future__ import annotations
 
 import math
@@ -45,14 +46,28 @@ HISTORY = 8
 
 
 def new_nodes(capacity: int) -> tuple:
-    return (np.zeros(capacity, np.int64), np.zeros(capacity, np.int64), np.zeros(capacity, np.int8),
-            np.zeros(capacity, np.int8), np.zeros(capacity, np.int8), np.zeros(capacity), np.zeros(capacity),
-            np.full(capacity, -1, np.int64), np.zeros(capacity, np.int64), np.zeros(capacity))
+    return (
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity, np.int8),
+        np.zeros(capacity, np.int8),
+        np.zeros(capacity, np.int8),
+        np.zeros(capacity),
+        np.zeros(capacity),
+        np.full(capacity, -1, np.int64),
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity),
+    )
 
 
 def new_edges(capacity: int) -> tuple:
-    return (np.zeros(capacity, np.int64), np.zeros(capacity), np.zeros(capacity), np.zeros(capacity),
-            np.full(capacity, -1, np.int64))
+    return (
+        np.zeros(capacity, np.int64),
+        np.zeros(capacity),
+        np.zeros(capacity),
+        np.zeros(capacity),
+        np.full(capacity, -1, np.int64),
+    )
 
 
 @njit(cache=True, inline="always")
@@ -85,8 +100,28 @@ def _backup(nodes, edges, path_node, path_edge, depth, vb, vl) -> None:
 
 
 @njit(cache=True)
-def descend_batch(nodes, edges, used, root_board, scratch, g, komi, k, c_puct, vl, leaves, leaf_node, leaf_hist,
-                  root_recent, path_node, path_edge, path_len, path_leaf, threshold, leaf_kind) -> int:
+def descend_batch(
+    nodes,
+    edges,
+    used,
+    root_board,
+    scratch,
+    g,
+    komi,
+    k,
+    c_puct,
+    vl,
+    leaves,
+    leaf_node,
+    leaf_hist,
+    root_recent,
+    path_node,
+    path_edge,
+    path_len,
+    path_leaf,
+    threshold,
+    leaf_kind,
+) -> int:
     """K descents from node 0 with virtual loss; returns the number of new leaves (their boards in ``leaves``).
 
     ``used`` = [nodes used, edges used]; the caller guarantees room for K new nodes.
@@ -178,8 +213,19 @@ def leaf_inputs(leaves, count, g, boards, to_play, legal, sensible) -> None:
         for q in range(p):
             c = color[q]
             boards[i, q] = 1 if c == 1 else (-1 if c == 2 else 0)
-        b = (leaves[0][i], leaves[1][i], leaves[2][i], leaves[3][i], leaves[4][i], leaves[5][i], leaves[6][i],
-             leaves[7][i], leaves[8][i], leaves[9][i], leaves[10][i])
+        b = (
+            leaves[0][i],
+            leaves[1][i],
+            leaves[2][i],
+            leaves[3][i],
+            leaves[4][i],
+            leaves[5][i],
+            leaves[6][i],
+            leaves[7][i],
+            leaves[8][i],
+            leaves[9][i],
+            leaves[10][i],
+        )
         to_play[i] = 1 if b[8][fb.TO_PLAY] == 1 else -1
         fb.legal_mask(b, g, legal[i])
         fb.sensible_mask(b, g, sensible[i])
@@ -323,6 +369,6 @@ def _grow(arrays: tuple, need: int) -> tuple:
     out = []
     for a in arrays:
         b = np.full(size, -1 if a.dtype == np.int64 and a is arrays[-1] else 0, a.dtype)
-        b[:len(a)] = a
+        b[: len(a)] = a
         out.append(b)
     return tuple(out)

@@ -13,6 +13,7 @@ game (GNU Go with one seed replays the same game).
 * reduce: :func:`save_tables` writes the train/test position tables (split
   by game) and :func:`expert_metrics` the stage's headline and results.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -21,13 +22,20 @@ from pathlib import Path
 import numpy as np
 
 from pglab.executor import cached
-from pglab.units import StageWork, Unit
-
-from pglab.go.rules.board import BLACK, WHITE, action_to_gtp, board_from_state, board_to_ascii, color_of_player, make_game, \
-    state_from_moves
-from pglab.go.training.positions import positions_from_records, save_table, split_by_game
 from pglab.go.play.gtp_client import RESIGN, GtpClient, GtpTimeout, find_gnugo
+from pglab.go.rules.board import (
+    BLACK,
+    WHITE,
+    action_to_gtp,
+    board_from_state,
+    board_to_ascii,
+    color_of_player,
+    make_game,
+    state_from_moves,
+)
 from pglab.go.rules.record import GameRecord
+from pglab.go.training.positions import positions_from_records, save_table, split_by_game
+from pglab.units import StageWork, Unit
 
 GTP_TIMEOUT = 60.0
 """Seconds GNU Go may think about one move before the client restarts it."""
@@ -38,8 +46,9 @@ def game_seed(seed: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] % (2**31 - 1))
 
 
-def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int] = (2, 4),
-                     level: int | None = None) -> GameRecord:
+def play_expert_game(
+    client: GtpClient, seed: int, opening_moves: tuple[int, int] = (2, 4), level: int | None = None
+) -> GameRecord:
     """One GNU Go self-play game on ``client``'s board size and komi.
 
     The first k ~ U{opening_moves} moves are uniformly random legal points off
@@ -57,12 +66,18 @@ def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int
     state = game.new_initial_state()
     client.clear_board()
     client.set_random_seed(seed)
-    record = GameRecord(board_size=n, komi=komi, black=client.name, white=client.name,
-                        info={"seed": seed, "level": level, "opening_moves": 0})
+    record = GameRecord(
+        board_size=n,
+        komi=komi,
+        black=client.name,
+        white=client.name,
+        info={"seed": seed, "level": level, "opening_moves": 0},
+    )
     for _ in range(int(rng.integers(lo, hi + 1))):
         rows_cols = [divmod(a, n) for a in state.legal_actions() if a < n * n]
-        inner = [r * n + c for r, c in rows_cols if 0 < r < n - 1 and 0 < c < n - 1] or \
-                [r * n + c for r, c in rows_cols]
+        inner = [r * n + c for r, c in rows_cols if 0 < r < n - 1 and 0 < c < n - 1] or [
+            r * n + c for r, c in rows_cols
+        ]
         if not inner:
             break
         action = int(rng.choice(inner))
@@ -92,12 +107,15 @@ def play_expert_game(client: GtpClient, seed: int, opening_moves: tuple[int, int
 
 def expert_engine(level: int, board_size: int, komi: float) -> GtpClient:
     """This worker's GNU Go for these settings, started once and reused by its games."""
-    return cached(("gnugo", int(level), int(board_size), float(komi)),
-                  lambda: GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=GTP_TIMEOUT))
+    return cached(
+        ("gnugo", int(level), int(board_size), float(komi)),
+        lambda: GtpClient.gnugo(level=level, board_size=board_size, komi=komi, timeout=GTP_TIMEOUT),
+    )
 
 
-def play_game_unit(seed: int, index: int, level: int, board_size: int, komi: float,
-                   opening_moves: tuple[int, int]) -> GameRecord:
+def play_game_unit(
+    seed: int, index: int, level: int, board_size: int, komi: float, opening_moves: tuple[int, int]
+) -> GameRecord:
     """Expert game ``index`` of the stage seeded ``seed``: the unit of go_expert_data.
 
     The reused engine is reset first (board size, empty board, komi; then
@@ -114,8 +132,9 @@ def unit_key(index: int) -> str:
     return f"game/{index:05d}"
 
 
-def plan_games(n_games: int, level: int, board_size: int, komi: float, seed: int,
-               opening_moves: Sequence[int] = (2, 4)) -> list[Unit]:
+def plan_games(
+    n_games: int, level: int, board_size: int, komi: float, seed: int, opening_moves: Sequence[int] = (2, 4)
+) -> list[Unit]:
     """One unit per game, in game-index order (the order of the tables' game ids)."""
     if n_games < 1:
         raise ValueError(f"n_games must be >= 1, got {n_games}")
@@ -124,8 +143,15 @@ def plan_games(n_games: int, level: int, board_size: int, komi: float, seed: int
         raise ValueError(f"opening_moves must be (lo, hi) with 0 <= lo <= hi, got {opening_moves}")
     find_gnugo()  # fail before planning with the install hint
     opening = (int(lo), int(hi))
-    return [Unit(unit_key(i), play_game_unit, (int(seed), i, int(level), int(board_size), float(komi), opening),
-                 meta={"index": i}) for i in range(n_games)]
+    return [
+        Unit(
+            unit_key(i),
+            play_game_unit,
+            (int(seed), i, int(level), int(board_size), float(komi), opening),
+            meta={"index": i},
+        )
+        for i in range(n_games)
+    ]
 
 
 def work(params: dict) -> StageWork:
@@ -138,8 +164,13 @@ def sgf_path(out_dir: str | Path, index: int) -> Path:
     return Path(out_dir) / "sgf" / f"game_{index:05d}.sgf"
 
 
-def save_tables(records: Sequence[GameRecord], out_dir: str | Path, seed: int, test_fraction: float = 0.2,
-                opening_in_tables: bool = True) -> dict:
+def save_tables(
+    records: Sequence[GameRecord],
+    out_dir: str | Path,
+    seed: int,
+    test_fraction: float = 0.2,
+    opening_in_tables: bool = True,
+) -> dict:
     """Write ``out_dir``/train.npz and test.npz from the games in index order; their counts and paths.
 
     Games without a usable result (OpenSpiel rejected a move) are kept as SGF
@@ -153,16 +184,24 @@ def save_tables(records: Sequence[GameRecord], out_dir: str | Path, seed: int, t
     train, test = split_by_game(table, test_fraction, seed)
     save_table(out / "train.npz", train)
     save_table(out / "test.npz", test)
-    return {"n_usable_games": len(usable), "n_positions_train": len(train), "n_positions_test": len(test),
-            "paths": {"sgf": out / "sgf", "train": out / "train.npz", "test": out / "test.npz"}}
+    return {
+        "n_usable_games": len(usable),
+        "n_positions_train": len(train),
+        "n_positions_test": len(test),
+        "paths": {"sgf": out / "sgf", "train": out / "train.npz", "test": out / "test.npz"},
+    }
 
 
 def sample_game(record: GameRecord, index: int = 0) -> dict:
     """A game's moves, result and final position (ASCII rows) for the report's board diagram."""
     state = state_from_moves(make_game(record.board_size, record.komi), record.moves)
-    return {"game": index, "result": record.result, "moves": list(record.moves),
-            "opening_moves": record.info.get("opening_moves"),
-            "final_board": board_to_ascii(board_from_state(state, record.board_size)).splitlines()}
+    return {
+        "game": index,
+        "result": record.result,
+        "moves": list(record.moves),
+        "opening_moves": record.info.get("opening_moves"),
+        "final_board": board_to_ascii(board_from_state(state, record.board_size)).splitlines(),
+    }
 
 
 def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, board_size: int) -> tuple[dict, dict]:
@@ -179,6 +218,8 @@ def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, boar
         "board_size": board_size,
         "gnugo_level": level,
     }
-    results = {"white_win_rate": float(np.mean(winners == WHITE)) if usable else float("nan"),
-               "sample_game": sample_game(records[0])}
+    results = {
+        "white_win_rate": float(np.mean(winners == WHITE)) if usable else float("nan"),
+        "sample_game": sample_game(records[0]),
+    }
     return headline, results

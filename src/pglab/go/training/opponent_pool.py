@@ -7,6 +7,7 @@ of opponents ... Every 500 iterations, we added the current parameters rho to
 the opponent pool." Sampling uniformly from all earlier snapshots stops p_rho
 from overfitting to (and cycling against) its latest self.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -11,6 +11,7 @@ Arrays (n positions, P = N*N, H = history length):
 Features are computed from these (``features.encode_batch``), so the table
 does not change when the planes do.
 """
+
 from __future__ import annotations
 
 import io
@@ -22,10 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from pglab.errors import UserError, corrupt
-from pglab.io import atomic_write_bytes
-from pglab.go.rules.board import board_from_state, make_game, to_play
 from pglab.go.models.features import encode_batch
+from pglab.go.rules.board import board_from_state, make_game, to_play
 from pglab.go.rules.record import GameRecord
+from pglab.io import atomic_write_bytes
 
 HISTORY = 8
 
@@ -45,9 +46,10 @@ class PositionTable:
     def __len__(self) -> int:
         return int(self.moves.shape[0])
 
-    def subset(self, index: np.ndarray) -> "PositionTable":
-        arrays = {f.name: getattr(self, f.name)[index] for f in fields(self)
-                  if isinstance(getattr(self, f.name), np.ndarray)}
+    def subset(self, index: np.ndarray) -> PositionTable:
+        arrays = {
+            f.name: getattr(self, f.name)[index] for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)
+        }
         return PositionTable(board_size=self.board_size, komi=self.komi, **arrays)
 
     def features(self, bins: int = 4) -> np.ndarray:
@@ -59,8 +61,12 @@ class PositionTable:
         return (self.result * self.to_play).astype(np.int8)
 
 
-def positions_from_records(records: Iterable[GameRecord], game_ids: Iterable[int] | None = None,
-                           history: int = HISTORY, skip_opening: bool = False) -> PositionTable:
+def positions_from_records(
+    records: Iterable[GameRecord],
+    game_ids: Iterable[int] | None = None,
+    history: int = HISTORY,
+    skip_opening: bool = False,
+) -> PositionTable:
     """Replay the games in OpenSpiel and tabulate every position before each move.
 
     With ``skip_opening`` the first ``info['opening_moves']`` moves of each game
@@ -102,8 +108,9 @@ def positions_from_records(records: Iterable[GameRecord], game_ids: Iterable[int
             rows["legal"].append(legal[: p + 1])
             state.apply_action(int(action))
             past.append(int(action))
-    dtypes = dict(boards=np.int8, to_play=np.int8, moves=np.int16, game_id=np.int32,
-                  result=np.int8, history=np.int16, legal=bool)
+    dtypes = dict(
+        boards=np.int8, to_play=np.int8, moves=np.int16, game_id=np.int32, result=np.int8, history=np.int16, legal=bool
+    )
     arrays = {k: np.asarray(v, dtype=dtypes[k]) for k, v in rows.items()}
     return PositionTable(board_size=n, komi=float(komi), **arrays)
 
@@ -125,8 +132,12 @@ def split_by_game(table: PositionTable, test_fraction: float, seed: int) -> tupl
 def save_table(path: str | os.PathLike, table: PositionTable) -> Path:
     """Write a compressed .npz atomically."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, board_size=table.board_size, komi=table.komi,
-                        **{f.name: getattr(table, f.name) for f in fields(table) if f.name not in ("board_size", "komi")})
+    np.savez_compressed(
+        buf,
+        board_size=table.board_size,
+        komi=table.komi,
+        **{f.name: getattr(table, f.name) for f in fields(table) if f.name not in ("board_size", "komi")},
+    )
     return atomic_write_bytes(path, buf.getvalue())
 
 

@@ -20,6 +20,7 @@ Randomness is drawn from generators seeded by (seed, iteration, purpose,
 chunk), so an iteration replays identically after a resume; the games, the
 updates and the loop over iterations are units of work in ``rl_units``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -100,8 +101,13 @@ class _ZeroCritic(nn.Module):
 def reinforce_loss(net: nn.Module) -> ReinforceLoss:
     """TorchRL's ReinforceLoss over p_rho = ``net``: masked categorical over sensible moves, zero critic."""
     module = TensorDictModule(_Planes(net), in_keys=["planes"], out_keys=["logits"])
-    actor = ProbabilisticActor(module, in_keys={"logits": "logits", "mask": "mask"}, out_keys=["action"],
-                               distribution_class=MaskedCategorical, return_log_prob=False)
+    actor = ProbabilisticActor(
+        module,
+        in_keys={"logits": "logits", "mask": "mask"},
+        out_keys=["action"],
+        distribution_class=MaskedCategorical,
+        return_log_prob=False,
+    )
     critic = ValueOperator(_ZeroCritic(), in_keys=["planes"])
     return ReinforceLoss(actor, critic, functional=False)
 
@@ -111,14 +117,16 @@ def color_split(games: int) -> torch.Tensor:
     return torch.tensor([BLACK] * (games // 2) + [WHITE] * (games - games // 2), dtype=torch.int64)
 
 
-def play_match(a: nn.Module, b: nn.Module, games: int, board_size: int, komi: float, seed: int,
-               bins: int = 4) -> tuple[TensorDict, torch.Tensor, torch.Tensor]:
+def play_match(
+    a: nn.Module, b: nn.Module, games: int, board_size: int, komi: float, seed: int, bins: int = 4
+) -> tuple[TensorDict, torch.Tensor, torch.Tensor]:
     """``games`` games of ``a`` against ``b`` (``a`` Black in the first half): (rollout td, a's color, winner)."""
     env = HistoryGoEnv(games, board_size, komi, history=bins)
     color = color_split(games)
     gen = torch.Generator().manual_seed(seed)
-    policy = MixedPolicy(env, [a, b], lambda td: (td["to_play"][:, 0].to(torch.int64) != color).to(torch.int64),
-                         gen, bins)
+    policy = MixedPolicy(
+        env, [a, b], lambda td: (td["to_play"][:, 0].to(torch.int64) != color).to(torch.int64), gen, bins
+    )
     td = play(env, policy)
     winner, _ = game_results(td)
     return td, color, winner
@@ -134,7 +142,9 @@ def entropy_sum(net: nn.Module, planes: torch.Tensor, mask: torch.Tensor, batch:
     total = 0.0
     with torch.inference_mode():
         for i in range(0, len(planes), batch):
-            logp = torch.log_softmax(net(planes[i:i + batch].float()).masked_fill(~mask[i:i + batch], float("-inf")), 1)
+            logp = torch.log_softmax(
+                net(planes[i : i + batch].float()).masked_fill(~mask[i : i + batch], float("-inf")), 1
+            )
             total += float(-(logp.exp() * logp.nan_to_num(0.0, 0.0, 0.0)).sum())
     return total
 

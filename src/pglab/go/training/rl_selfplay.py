@@ -21,6 +21,7 @@ Moves follow ``agents.SLAgent``: legal, never filling one's own eye, pass always
 allowed; sampled from softmax(logits) at temperature 1 (AlphaGo samples both
 players in self-play).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
@@ -30,9 +31,9 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded
 
+from pglab.go.models.features import encode_batch, eyes_batch, num_planes
 from pglab.go.rules.board import BLACK
 from pglab.go.training.selfplay_env import GoSelfPlayEnv
-from pglab.go.models.features import encode_batch, eyes_batch, num_planes
 
 RANDOM = -1
 """``assign`` value: a uniform random sensible move (not pass unless nothing else is legal)."""
@@ -51,10 +52,10 @@ class HistoryGoEnv(GoSelfPlayEnv):
         super().__init__(num_envs, board_size, komi)
         self.history_len = history
         b = num_envs
-        self.observation_spec["history"] = Bounded(low=-1, high=self.num_actions - 1, shape=(b, history),
-                                                   dtype=torch.int64)
-        self.observation_spec["ply"] = Bounded(low=0, high=self.game.max_game_length(), shape=(b, 1),
-                                               dtype=torch.int64)
+        self.observation_spec["history"] = Bounded(
+            low=-1, high=self.num_actions - 1, shape=(b, history), dtype=torch.int64
+        )
+        self.observation_spec["ply"] = Bounded(low=0, high=self.game.max_game_length(), shape=(b, 1), dtype=torch.int64)
 
     @property
     def max_game_length(self) -> int:
@@ -67,8 +68,8 @@ class HistoryGoEnv(GoSelfPlayEnv):
         for i, s in enumerate(self.states):
             h = s.history()
             ply[i, 0] = len(h)
-            last = h[::-1][:self.history_len]
-            hist[i, :len(last)] = last
+            last = h[::-1][: self.history_len]
+            hist[i, : len(last)] = last
         obs["history"] = torch.from_numpy(hist)
         obs["ply"] = torch.from_numpy(ply)
         return obs
@@ -103,8 +104,14 @@ class MixedPolicy:
     ``DONE`` for finished games) into the tensordict.
     """
 
-    def __init__(self, env: HistoryGoEnv, nets: Sequence[torch.nn.Module],
-                 assign: Callable[[TensorDictBase], torch.Tensor], generator: torch.Generator, bins: int = 4):
+    def __init__(
+        self,
+        env: HistoryGoEnv,
+        nets: Sequence[torch.nn.Module],
+        assign: Callable[[TensorDictBase], torch.Tensor],
+        generator: torch.Generator,
+        bins: int = 4,
+    ):
         self.env, self.nets, self.assign, self.generator, self.bins = env, list(nets), assign, generator, bins
 
     def __call__(self, td: TensorDictBase) -> TensorDictBase:

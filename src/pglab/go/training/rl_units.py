@@ -19,6 +19,7 @@ coming from the stored ``update/<i>``) and computes from where it stopped.
 Every chunk is seeded from (seed, iteration, purpose, chunk) only, so the
 chain is the same on any executor and any number of workers.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -30,15 +31,25 @@ import torch
 from tensordict import TensorDict
 
 from pglab.executor import Shared, cached
-from pglab.units import StageWork, Unit, file_digest
-
 from pglab.go.models.checkpoint import load_model
-from pglab.go.play.match import wilson_interval
 from pglab.go.models.networks import PolicyNet
+from pglab.go.play.match import wilson_interval
 from pglab.go.training.opponent_pool import OpponentPool
-from pglab.go.training.rl import (PURPOSE_EVAL, PURPOSE_FINAL, PURPOSE_POOL, PURPOSE_TRAIN, RLConfig, entropy_sum, stream_seed,
-                 make_optimizer, play_match, reinforce_step, score)
+from pglab.go.training.rl import (
+    PURPOSE_EVAL,
+    PURPOSE_FINAL,
+    PURPOSE_POOL,
+    PURPOSE_TRAIN,
+    RLConfig,
+    entropy_sum,
+    make_optimizer,
+    play_match,
+    reinforce_step,
+    score,
+    stream_seed,
+)
 from pglab.go.training.rl_selfplay import game_results, live_steps, outcome_for_mover
+from pglab.units import StageWork, Unit, file_digest
 
 GAMES_PER_CHUNK = 16
 """Games per self-play or evaluation unit (even: half with each color). Batched play costs ~0.09 s
@@ -81,26 +92,34 @@ def _sigma(sl_path: str) -> PolicyNet:
     return cached(("policy", sl_path, file_digest(sl_path)), lambda: load_model(sl_path, "policy"))
 
 
-def selfplay_chunk(rho: Shared, opponent: Shared, config: dict, games: int, board_size: int, komi: float,
-                   seed: int, bins: int) -> dict:
+def selfplay_chunk(
+    rho: Shared, opponent: Shared, config: dict, games: int, board_size: int, komi: float, seed: int, bins: int
+) -> dict:
     """One unit: ``games`` games of rho vs the opponent; p_rho's moves for the update and the scores.
 
     The planes are 0/1, so they travel bit-packed along the plane axis (8x
     smaller); z is +-1 (int8) and actions fit int16.
     """
-    td, color, winner = play_match(_policy(config, rho), _policy(config, opponent), games, board_size, komi, seed,
-                                   bins)
+    td, color, winner = play_match(_policy(config, rho), _policy(config, opponent), games, board_size, komi, seed, bins)
     z = outcome_for_mover(td, winner)
-    own = live_steps(td) & (td["actor"] == 0)          # p_rho's moves only
+    own = live_steps(td) & (td["actor"] == 0)  # p_rho's moves only
     planes = td["planes"][own].numpy()
     _, length = game_results(td)
-    return {"planes": np.packbits(planes, axis=1), "channels": planes.shape[1], "mask": td["mask"][own].numpy(),
-            "action": td["action"][own].numpy().astype(np.int16), "z": z[own].numpy().astype(np.int8),
-            "score": score(color, winner), "games": games, "lengths": length.numpy().astype(np.int32)}
+    return {
+        "planes": np.packbits(planes, axis=1),
+        "channels": planes.shape[1],
+        "mask": td["mask"][own].numpy(),
+        "action": td["action"][own].numpy().astype(np.int16),
+        "z": z[own].numpy().astype(np.int8),
+        "score": score(color, winner),
+        "games": games,
+        "lengths": length.numpy().astype(np.int32),
+    }
 
 
-def update_step(rho: Shared, optimizer_state: dict | None, chunks: list[dict], config: dict, optimizer: str,
-                lr: float) -> dict:
+def update_step(
+    rho: Shared, optimizer_state: dict | None, chunks: list[dict], config: dict, optimizer: str, lr: float
+) -> dict:
     """One unit: the REINFORCE step of one iteration on its chunks' moves (in chunk order).
 
     Returns rho_{i+1} (numpy weights), the optimizer's state after the step
@@ -114,15 +133,31 @@ def update_step(rho: Shared, optimizer_state: dict | None, chunks: list[dict], c
     planes = np.concatenate([np.unpackbits(c["planes"], axis=1, count=channels) for c in chunks])
     z = torch.from_numpy(np.concatenate([c["z"] for c in chunks]).astype(np.float32)).unsqueeze(-1)
     mask = np.concatenate([c["mask"] for c in chunks])
-    batch = TensorDict({"planes": torch.from_numpy(planes), "mask": torch.from_numpy(mask),
-                        "action": torch.from_numpy(np.concatenate([c["action"] for c in chunks]).astype(np.int64)),
-                        "advantage": z, "value_target": z}, batch_size=[len(z)])
+    batch = TensorDict(
+        {
+            "planes": torch.from_numpy(planes),
+            "mask": torch.from_numpy(mask),
+            "action": torch.from_numpy(np.concatenate([c["action"] for c in chunks]).astype(np.int64)),
+            "advantage": z,
+            "value_target": z,
+        },
+        batch_size=[len(z)],
+    )
     loss = reinforce_step(net, step, batch)
     return {"rho": weights_of(net), "optimizer": step.state_dict(), "loss": loss, "moves": len(z)}
 
 
-def evaluation_chunk(rho: Shared, config: dict, sl_path: str, games: int, board_size: int, komi: float, seed: int,
-                     bins: int, entropies: bool) -> dict:
+def evaluation_chunk(
+    rho: Shared,
+    config: dict,
+    sl_path: str,
+    games: int,
+    board_size: int,
+    komi: float,
+    seed: int,
+    bins: int,
+    entropies: bool,
+) -> dict:
     """One unit: ``games`` fresh games of rho vs p_sigma (rho Black in the first half): its score.
 
     With ``entropies``, also the sums of both policies' entropies over the
@@ -134,8 +169,11 @@ def evaluation_chunk(rho: Shared, config: dict, sl_path: str, games: int, board_
     if entropies:
         live = live_steps(td)
         planes, mask = td["planes"][live], td["mask"][live]
-        out.update(positions=len(planes), entropy_rho=entropy_sum(rho_net, planes, mask),
-                   entropy_sigma=entropy_sum(sigma, planes, mask))
+        out.update(
+            positions=len(planes),
+            entropy_rho=entropy_sum(rho_net, planes, mask),
+            entropy_sigma=entropy_sum(sigma, planes, mask),
+        )
     return out
 
 
@@ -149,9 +187,11 @@ def winrate_of(chunks: list[dict]) -> dict:
 def final_of(chunks: list[dict]) -> dict:
     """The headline evaluation: win rate, and both policies' mean entropy per position (chunk order)."""
     positions = sum(c["positions"] for c in chunks)
-    return {**winrate_of(chunks),
-            "entropy_rho": sum(c["entropy_rho"] for c in chunks) / max(1, positions),
-            "entropy_sigma": sum(c["entropy_sigma"] for c in chunks) / max(1, positions)}
+    return {
+        **winrate_of(chunks),
+        "entropy_rho": sum(c["entropy_rho"] for c in chunks) / max(1, positions),
+        "entropy_sigma": sum(c["entropy_sigma"] for c in chunks) / max(1, positions),
+    }
 
 
 def evaluation_iterations(config: RLConfig) -> list[int]:
@@ -185,8 +225,8 @@ class SelfPlayTraining:
         self.pool = OpponentPool()
         self.pool.add_weights(self.rho, 0)
         self._rho_shared: Shared | None = None  # rho_i as shipped for the current iteration
-        self._opponent = 0                    # the pool index drawn for the current iteration
-        self._selfplay: list[dict] = []       # the current iteration's self-play chunks
+        self._opponent = 0  # the pool index drawn for the current iteration
+        self._selfplay: list[dict] = []  # the current iteration's self-play chunks
         self.final_keys: list[str] = []
 
     def done(self) -> bool:
@@ -195,14 +235,35 @@ class SelfPlayTraining:
     def _eval_units(self, rho: Shared) -> list[Unit]:
         if self.iteration not in evaluation_iterations(self.config):
             return []
-        return [self._evaluation(f"eval/{self.iteration:04d}/{c:02d}", rho, games,
-                                 stream_seed(self.config.seed, self.iteration, PURPOSE_EVAL, c), entropies=False)
-                for c, games in enumerate(chunk_sizes(self.config.eval_games))]
+        return [
+            self._evaluation(
+                f"eval/{self.iteration:04d}/{c:02d}",
+                rho,
+                games,
+                stream_seed(self.config.seed, self.iteration, PURPOSE_EVAL, c),
+                entropies=False,
+            )
+            for c, games in enumerate(chunk_sizes(self.config.eval_games))
+        ]
 
     def _evaluation(self, key: str, rho: Shared, games: int, seed: int, entropies: bool) -> Unit:
-        return Unit(key, evaluation_chunk, (rho, self.net_config, str(self.sl_path), games, self.board_size,
-                                            self.komi, seed, self.config.bins, entropies),
-                    reads=(self.sl_path,), meta={"iteration": self.iteration})
+        return Unit(
+            key,
+            evaluation_chunk,
+            (
+                rho,
+                self.net_config,
+                str(self.sl_path),
+                games,
+                self.board_size,
+                self.komi,
+                seed,
+                self.config.bins,
+                entropies,
+            ),
+            reads=(self.sl_path,),
+            meta={"iteration": self.iteration},
+        )
 
     def iteration_units(self, share: Callable[[object], Shared]) -> list[Unit]:
         """Wave i: the self-play chunks vs the opponent drawn for i, and the evaluation if one is due."""
@@ -210,10 +271,24 @@ class SelfPlayTraining:
         self._opponent = self.pool.sample(np.random.default_rng(stream_seed(cfg.seed, it, PURPOSE_POOL)))
         rho, opponent = share(self.rho), share(self.pool.snapshots[self._opponent])
         self._rho_shared = rho
-        selfplay = [Unit(f"selfplay/{it:04d}/{c:02d}", selfplay_chunk,
-                         (rho, opponent, self.net_config, games, self.board_size, self.komi,
-                          stream_seed(cfg.seed, it, PURPOSE_TRAIN, c), cfg.bins), meta={"iteration": it})
-                    for c, games in enumerate(chunk_sizes(cfg.games))]
+        selfplay = [
+            Unit(
+                f"selfplay/{it:04d}/{c:02d}",
+                selfplay_chunk,
+                (
+                    rho,
+                    opponent,
+                    self.net_config,
+                    games,
+                    self.board_size,
+                    self.komi,
+                    stream_seed(cfg.seed, it, PURPOSE_TRAIN, c),
+                    cfg.bins,
+                ),
+                meta={"iteration": it},
+            )
+            for c, games in enumerate(chunk_sizes(cfg.games))
+        ]
         return selfplay + self._eval_units(rho)
 
     def record_evaluation(self, results: dict) -> dict | None:
@@ -230,10 +305,12 @@ class SelfPlayTraining:
         prefix = f"selfplay/{self.iteration:04d}/"
         chunks = [r for k, r in results.items() if k.startswith(prefix)]
         self._selfplay = chunks
-        return Unit(f"update/{self.iteration:04d}", update_step,
-                    (self._rho_shared, self.optimizer_state, chunks, self.net_config, self.config.optimizer,
-                     self.config.lr),
-                    meta={"iteration": self.iteration})
+        return Unit(
+            f"update/{self.iteration:04d}",
+            update_step,
+            (self._rho_shared, self.optimizer_state, chunks, self.net_config, self.config.optimizer, self.config.lr),
+            meta={"iteration": self.iteration},
+        )
 
     def apply_update(self, update: dict) -> dict:
         """rho_{i+1} and the optimizer state from ``update/<i>``; a snapshot every k; the iteration's record."""
@@ -244,18 +321,31 @@ class SelfPlayTraining:
             self.pool.add_weights(self.rho, self.iteration)
         chunks = self._selfplay
         lengths = np.concatenate([c["lengths"] for c in chunks])
-        rec = {"iteration": self.iteration, "opponent": self.pool.iterations[self._opponent],
-               "train_winrate": sum(c["score"] for c in chunks) / cfg.games, "loss": update["loss"],
-               "moves": update["moves"], "mean_length": float(lengths.mean()), "pool_size": len(self.pool)}
+        rec = {
+            "iteration": self.iteration,
+            "opponent": self.pool.iterations[self._opponent],
+            "train_winrate": sum(c["score"] for c in chunks) / cfg.games,
+            "loss": update["loss"],
+            "moves": update["moves"],
+            "mean_length": float(lengths.mean()),
+            "pool_size": len(self.pool),
+        }
         self.history.append(rec)
         return rec
 
     def final_units(self, share: Callable[[object], Shared]) -> list[Unit]:
         """The last wave: the evaluation at the end (if due) and the headline games of the final rho."""
         rho = share(self.rho)
-        final = [self._evaluation(f"eval/final/{c:02d}", rho, games,
-                                  stream_seed(self.config.seed, self.iteration, PURPOSE_FINAL, c), entropies=True)
-                 for c, games in enumerate(chunk_sizes(self.final_games))]
+        final = [
+            self._evaluation(
+                f"eval/final/{c:02d}",
+                rho,
+                games,
+                stream_seed(self.config.seed, self.iteration, PURPOSE_FINAL, c),
+                entropies=True,
+            )
+            for c, games in enumerate(chunk_sizes(self.final_games))
+        ]
         self.final_keys = [u.key for u in final]
         return self._eval_units(rho) + final
 
@@ -268,8 +358,13 @@ class SelfPlayTraining:
         return policy_from(self.net_config, self.rho)
 
 
-def train(training: SelfPlayTraining, run: Callable[[list[Unit], str], dict], share: Callable[[object], Shared],
-          on_iteration: Callable[[dict], None], on_evaluation: Callable[[dict], None]) -> dict:
+def train(
+    training: SelfPlayTraining,
+    run: Callable[[list[Unit], str], dict],
+    share: Callable[[object], Shared],
+    on_iteration: Callable[[dict], None],
+    on_evaluation: Callable[[dict], None],
+) -> dict:
     """All iterations then the final evaluation, each wave through ``run(units, desc) -> results by key``.
 
     Returns the final evaluation; ``training`` holds rho, the pool and the records.
@@ -293,13 +388,20 @@ def headline(training: SelfPlayTraining, final: dict, paper: dict) -> dict:
     """The stage's headline: the final win rate vs p_sigma with its CI, entropies, sizes, the paper's anchors."""
     cfg, evals = training.config, training.evals
     return {
-        "rl_vs_sl_winrate": final["winrate"], "rl_vs_sl_ci_low": final["ci_low"], "rl_vs_sl_ci_high": final["ci_high"],
+        "rl_vs_sl_winrate": final["winrate"],
+        "rl_vs_sl_ci_low": final["ci_low"],
+        "rl_vs_sl_ci_high": final["ci_high"],
         "rl_vs_sl_games": final["games"],
-        "entropy_rho": final["entropy_rho"], "entropy_sigma": final["entropy_sigma"],
+        "entropy_rho": final["entropy_rho"],
+        "entropy_sigma": final["entropy_sigma"],
         "initial_vs_sl_winrate": evals[0]["winrate"] if evals and evals[0]["iteration"] == 0 else None,
-        "iterations": training.iteration, "games_per_iteration": cfg.games,
-        "training_games": training.iteration * cfg.games, "pool_size": len(training.pool),
-        "snapshot_every": cfg.snapshot_every, "board_size": training.board_size, "komi": training.komi,
+        "iterations": training.iteration,
+        "games_per_iteration": cfg.games,
+        "training_games": training.iteration * cfg.games,
+        "pool_size": len(training.pool),
+        "snapshot_every": cfg.snapshot_every,
+        "board_size": training.board_size,
+        "komi": training.komi,
         "paper": paper,
         "ci": "Wilson 95% score intervals (a draw counts 1/2); colors split evenly; both players sample",
     }
@@ -307,8 +409,12 @@ def headline(training: SelfPlayTraining, final: dict, paper: dict) -> dict:
 
 def results_of(training: SelfPlayTraining, final: dict) -> dict:
     """The metrics file's results: per-iteration records, evaluations, the final one, the pool."""
-    return {"history": training.history, "evaluations": training.evals, "final": final,
-            "pool_iterations": list(training.pool.iterations)}
+    return {
+        "history": training.history,
+        "evaluations": training.evals,
+        "final": final,
+        "pool_iterations": list(training.pool.iterations),
+    }
 
 
 def winrate_rows(training: SelfPlayTraining) -> list[dict]:
@@ -329,11 +435,13 @@ def work(params: dict) -> StageWork:
     net = params["go_sl"]["sl"]
     # the policy net's multiply-adds per position grow with filters^2 x layers x points
     per_position = net["filters"] ** 2 * net["layers"] * params["go_expert_data"]["board_size"] ** 2
-    return StageWork({"selfplay": cfg.iterations * len(chunk_sizes(cfg.games)),
-                      "eval": evals * len(chunk_sizes(cfg.eval_games))
-                      + len(chunk_sizes(int(section["final_eval_games"]))),
-                      "update": cfg.iterations},
-                     waves=cfg.iterations + 1, serial_kinds=("update",),
-                     size_by_kind={"selfplay": per_position, "eval": per_position,
-                                   "update": per_position * cfg.games})
-
+    return StageWork(
+        {
+            "selfplay": cfg.iterations * len(chunk_sizes(cfg.games)),
+            "eval": evals * len(chunk_sizes(cfg.eval_games)) + len(chunk_sizes(int(section["final_eval_games"]))),
+            "update": cfg.iterations,
+        },
+        waves=cfg.iterations + 1,
+        serial_kinds=("update",),
+        size_by_kind={"selfplay": per_position, "eval": per_position, "update": per_position * cfg.games},
+    )

@@ -14,6 +14,7 @@ TensorDict keys (batch B, P = N*N):
     done / terminated / truncated  bool (B, 1)
 An illegal action raises ValueError naming the env index.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -41,14 +42,16 @@ class GoSelfPlayEnv(EnvBase):
             board=Bounded(low=-1, high=1, shape=(b, n, n), dtype=torch.int8),
             to_play=Bounded(low=-1, high=1, shape=(b, 1), dtype=torch.int8),
             action_mask=Binary(n=a, shape=(b, a), dtype=torch.bool),
-            shape=(b,))
+            shape=(b,),
+        )
         self.action_spec = Categorical(n=a, shape=(b,), dtype=torch.int64)
         self.reward_spec = Unbounded(shape=(b, 1), dtype=torch.float32)
         self.done_spec = Composite(
             done=Binary(n=1, shape=(b, 1), dtype=torch.bool),
             terminated=Binary(n=1, shape=(b, 1), dtype=torch.bool),
             truncated=Binary(n=1, shape=(b, 1), dtype=torch.bool),
-            shape=(b,))
+            shape=(b,),
+        )
 
     def _observe(self) -> dict:
         b, n = len(self.states), self.board_size
@@ -69,8 +72,7 @@ class GoSelfPlayEnv(EnvBase):
         spec_mask = mask_t.clone()
         spec_mask[~spec_mask.any(1), -1] = True
         self.action_spec.update_mask(spec_mask)
-        return {"board": torch.from_numpy(board), "to_play": torch.from_numpy(to_play),
-                "action_mask": mask_t}
+        return {"board": torch.from_numpy(board), "to_play": torch.from_numpy(to_play), "action_mask": mask_t}
 
     def _reset(self, tensordict: TensorDict | None = None, **kwargs) -> TensorDict:
         which = None
@@ -80,8 +82,10 @@ class GoSelfPlayEnv(EnvBase):
             if which is None or which[i]:
                 self.states[i] = self.game.new_initial_state()
         done = torch.tensor([[s.is_terminal()] for s in self.states])
-        return TensorDict({**self._observe(), "done": done, "terminated": done.clone(),
-                           "truncated": torch.zeros_like(done)}, batch_size=self.batch_size)
+        return TensorDict(
+            {**self._observe(), "done": done, "terminated": done.clone(), "truncated": torch.zeros_like(done)},
+            batch_size=self.batch_size,
+        )
 
     def _step(self, tensordict: TensorDict) -> TensorDict:
         actions = tensordict["action"].reshape(-1).tolist()
@@ -96,9 +100,16 @@ class GoSelfPlayEnv(EnvBase):
             if s.is_terminal():
                 reward[i, 0] = float(np.sign(s.returns()[mover]))
         done = torch.tensor([[s.is_terminal()] for s in self.states])
-        return TensorDict({**self._observe(), "reward": torch.from_numpy(reward), "done": done,
-                           "terminated": done.clone(), "truncated": torch.zeros_like(done)},
-                          batch_size=self.batch_size)
+        return TensorDict(
+            {
+                **self._observe(),
+                "reward": torch.from_numpy(reward),
+                "done": done,
+                "terminated": done.clone(),
+                "truncated": torch.zeros_like(done),
+            },
+            batch_size=self.batch_size,
+        )
 
     def _set_seed(self, seed: int | None) -> None:
         """The rules are deterministic: the seed only matters to the policy."""

@@ -11,6 +11,7 @@ logging or file I/O; per-epoch metrics are yielded to the caller.
 Data: ``x`` uint8 (n, C, N, N) planes from ``features.encode_batch`` and
 ``y`` int (n,) actions (pass = N*N).
 """
+
 from __future__ import annotations
 
 import time
@@ -86,8 +87,8 @@ def evaluate(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int = 102
     correct, loss = 0, 0.0
     with torch.inference_mode():
         for i in range(0, len(y), batch_size):
-            xb = torch.from_numpy(x[i:i + batch_size]).float()
-            yb = torch.from_numpy(np.asarray(y[i:i + batch_size], dtype=np.int64))
+            xb = torch.from_numpy(x[i : i + batch_size]).float()
+            yb = torch.from_numpy(np.asarray(y[i : i + batch_size], dtype=np.int64))
             z = net(xb)
             loss += float(nn.functional.cross_entropy(z, yb, reduction="sum"))
             correct += int((z.argmax(1) == yb).sum())
@@ -100,8 +101,8 @@ def correct_moves(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int 
     hits = []
     with torch.inference_mode():
         for i in range(0, len(y), batch_size):
-            z = net(torch.from_numpy(x[i:i + batch_size]).float())
-            hits.append((z.argmax(1) == torch.from_numpy(np.asarray(y[i:i + batch_size], dtype=np.int64))).numpy())
+            z = net(torch.from_numpy(x[i : i + batch_size]).float())
+            hits.append((z.argmax(1) == torch.from_numpy(np.asarray(y[i : i + batch_size], dtype=np.int64))).numpy())
     return np.concatenate(hits) if hits else np.zeros(0, dtype=bool)
 
 
@@ -124,12 +125,13 @@ def clustered_accuracy(correct: np.ndarray, game_id: np.ndarray, z: float = 1.96
     n, games = float(sizes.sum()), len(sizes)
     p = float(hits.sum() / n)
     var = games / max(1, games - 1) * float(np.sum((hits - p * sizes) ** 2)) / n**2
-    half = z * var ** 0.5
+    half = z * var**0.5
     return {"value": p, "lo": max(0.0, p - half), "hi": min(1.0, p + half), "n": int(n), "games": games}
 
 
-def fit_sl(net: nn.Module, x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
-           config: SLConfig) -> Iterator[dict]:
+def fit_sl(
+    net: nn.Module, x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, config: SLConfig
+) -> Iterator[dict]:
     """Train ``net`` in place; yield {epoch, train_loss, train_accuracy, test_loss,
     test_accuracy, seconds, examples} after every epoch."""
     if len(y_train) == 0 or len(y_test) == 0:
@@ -167,19 +169,31 @@ def fit_sl(net: nn.Module, x_train: np.ndarray, y_train: np.ndarray, x_test: np.
                 break
         seen += count
         test_acc, test_loss = evaluate(net, x_test, y_test)
-        yield {"epoch": epoch, "train_loss": total / count, "train_accuracy": correct / count,
-               "test_loss": test_loss, "test_accuracy": test_acc,
-               "seconds": time.perf_counter() - start, "examples": seen}
+        yield {
+            "epoch": epoch,
+            "train_loss": total / count,
+            "train_accuracy": correct / count,
+            "test_loss": test_loss,
+            "test_accuracy": test_acc,
+            "seconds": time.perf_counter() - start,
+            "examples": seen,
+        }
         if out_of_time:
             return
 
 
-def train_sl(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
-             config: SLConfig | None = None) -> tuple[PolicyNet, list[dict]]:
+def train_sl(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray, config: SLConfig | None = None
+) -> tuple[PolicyNet, list[dict]]:
     """A new p_sigma trained on the expert moves; returns it and the per-epoch metrics."""
     config = config or SLConfig()
     torch.manual_seed(config.seed)
-    net = PolicyNet(board_size=x_train.shape[-1], in_planes=x_train.shape[1], filters=config.filters,
-                    layers=config.layers, first_kernel=config.first_kernel)
+    net = PolicyNet(
+        board_size=x_train.shape[-1],
+        in_planes=x_train.shape[1],
+        filters=config.filters,
+        layers=config.layers,
+        first_kernel=config.first_kernel,
+    )
     history = list(fit_sl(net, x_train, y_train, x_test, y_test, config))
     return net.eval(), history

@@ -24,6 +24,7 @@ mover's view and do not say it; ``inputs(colour=True)`` appends it as
 to it (``moves``: the U actions of plies 0 .. U-1, padded with -1), so that
 the noise floor can replay the position and continue it (``value_floor``).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -32,7 +33,15 @@ import numpy as np
 import torch
 from torch import nn
 
-from pglab.go.training.rl_selfplay import RANDOM, HistoryGoEnv, MixedPolicy, game_results, live_steps, outcome_for_mover, play
+from pglab.go.training.rl_selfplay import (
+    RANDOM,
+    HistoryGoEnv,
+    MixedPolicy,
+    game_results,
+    live_steps,
+    outcome_for_mover,
+    play,
+)
 
 
 @dataclass
@@ -54,10 +63,15 @@ class ValueSet:
     def __len__(self) -> int:
         return len(self.z)
 
-    def subset(self, rows: np.ndarray) -> "ValueSet":
-        return ValueSet(self.planes[rows], self.z[rows], self.game[rows], self.ply[rows],
-                        to_play=None if self.to_play is None else self.to_play[rows],
-                        moves=None if self.moves is None else self.moves[rows])
+    def subset(self, rows: np.ndarray) -> ValueSet:
+        return ValueSet(
+            self.planes[rows],
+            self.z[rows],
+            self.game[rows],
+            self.ply[rows],
+            to_play=None if self.to_play is None else self.to_play[rows],
+            moves=None if self.moves is None else self.moves[rows],
+        )
 
     def inputs(self, colour: bool = False) -> np.ndarray:
         """The value net's input planes uint8 (M, C, N, N): the policy planes, plus the colour plane if asked."""
@@ -69,7 +83,7 @@ class ValueSet:
             raise ValueError("this position set does not record the colour to play")
         return np.concatenate([self.planes, colour_planes(self.to_play, self.planes.shape[-1])], axis=1)
 
-    def split_by_game(self, test_fraction: float, seed: int) -> tuple["ValueSet", "ValueSet"]:
+    def split_by_game(self, test_fraction: float, seed: int) -> tuple[ValueSet, ValueSet]:
         """Train/test by game (no game straddles the split); about ``test_fraction`` of the positions in test."""
         games = np.unique(self.game)
         if len(games) < 2:
@@ -89,14 +103,17 @@ class ValueSet:
 
 def _assign_scheme(u: torch.Tensor):
     """Network per game at each step: 1 (p_sigma) before ply U-1, random at U-1, 0 (p_rho) after."""
+
     def assign(td):
         ply = td["ply"][:, 0]
         return torch.where(ply < u - 1, 1, torch.where(ply == u - 1, RANDOM, 0)).to(torch.int64)
+
     return assign
 
 
-def play_scheme_batch(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
-                      seed: int, bins: int = 4):
+def play_scheme_batch(
+    rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int, seed: int, bins: int = 4
+):
     """``games`` games of the AlphaGo scheme at once: (rollout td, U (B,), z (B, T) for the mover)."""
     gen = torch.Generator().manual_seed(seed)
     u = torch.randint(1, u_max + 1, (games,), generator=gen)
@@ -106,8 +123,17 @@ def play_scheme_batch(rho: nn.Module, sigma: nn.Module, games: int, board_size: 
     return td, u, outcome_for_mover(td, winner)
 
 
-def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
-                 seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+def one_per_game(
+    rho: nn.Module,
+    sigma: nn.Module,
+    games: int,
+    board_size: int,
+    komi: float,
+    u_max: int,
+    seed: int,
+    first_game: int = 0,
+    bins: int = 4,
+) -> ValueSet:
     """One position s_{U+1} per game of ``games`` games played at once (fewer if some end before U).
 
     Games are numbered ``first_game``, ``first_game + 1``, ... (their index in the whole set).
@@ -128,13 +154,29 @@ def one_per_game(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, 
         colour.append(int(td["to_play"][i, t, 0]))
         moves[i, :t] = td["action"][i, :t].numpy()
     kept = np.asarray(game, np.int64) - first_game
-    return ValueSet(_stack(planes, board_size, bins), np.asarray(z, np.float32), np.asarray(game, np.int64),
-                    np.asarray(ply, np.int64), dropped=dropped, games_played=games,
-                    to_play=np.asarray(colour, np.int8), moves=moves[kept])
+    return ValueSet(
+        _stack(planes, board_size, bins),
+        np.asarray(z, np.float32),
+        np.asarray(game, np.int64),
+        np.asarray(ply, np.int64),
+        dropped=dropped,
+        games_played=games,
+        to_play=np.asarray(colour, np.int8),
+        moves=moves[kept],
+    )
 
 
-def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int, komi: float, u_max: int,
-                  seed: int, first_game: int = 0, bins: int = 4) -> ValueSet:
+def all_positions(
+    rho: nn.Module,
+    sigma: nn.Module,
+    games: int,
+    board_size: int,
+    komi: float,
+    u_max: int,
+    seed: int,
+    first_game: int = 0,
+    bins: int = 4,
+) -> ValueSet:
     """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
     planes, z, game, ply, colour = [], [], [], [], []
     td, _, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
@@ -146,8 +188,14 @@ def all_positions(rho: nn.Module, sigma: nn.Module, games: int, board_size: int,
         game.append(np.full(steps.size, first_game + i, dtype=np.int64))
         ply.append(steps)
         colour.append(td["to_play"][i, steps, 0].numpy().astype(np.int8))
-    return ValueSet(np.concatenate(planes), np.concatenate(z).astype(np.float32), np.concatenate(game),
-                    np.concatenate(ply).astype(np.int64), games_played=games, to_play=np.concatenate(colour))
+    return ValueSet(
+        np.concatenate(planes),
+        np.concatenate(z).astype(np.float32),
+        np.concatenate(game),
+        np.concatenate(ply).astype(np.int64),
+        games_played=games,
+        to_play=np.concatenate(colour),
+    )
 
 
 def _joined(parts: list[ValueSet], name: str) -> np.ndarray | None:
@@ -157,10 +205,16 @@ def _joined(parts: list[ValueSet], name: str) -> np.ndarray | None:
 
 def concatenate(parts: list[ValueSet]) -> ValueSet:
     """The parts one after another (chunks in game order): positions, dropped and played games add up."""
-    return ValueSet(np.concatenate([p.planes for p in parts]), np.concatenate([p.z for p in parts]),
-                    np.concatenate([p.game for p in parts]), np.concatenate([p.ply for p in parts]),
-                    dropped=sum(p.dropped for p in parts), games_played=sum(p.games_played for p in parts),
-                    to_play=_joined(parts, "to_play"), moves=_joined(parts, "moves"))
+    return ValueSet(
+        np.concatenate([p.planes for p in parts]),
+        np.concatenate([p.z for p in parts]),
+        np.concatenate([p.game for p in parts]),
+        np.concatenate([p.ply for p in parts]),
+        dropped=sum(p.dropped for p in parts),
+        games_played=sum(p.games_played for p in parts),
+        to_play=_joined(parts, "to_play"),
+        moves=_joined(parts, "moves"),
+    )
 
 
 def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
@@ -173,8 +227,16 @@ def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
     if len(s) < n_positions:
         raise ValueError(f"{len(s)} positions, {n_positions} needed: play more games")
     cut = s.subset(np.arange(n_positions))
-    return ValueSet(cut.planes, cut.z, cut.game, cut.ply, games_played=s.games_played,
-                    info={"games_used": int(len(np.unique(cut.game)))}, to_play=cut.to_play, moves=cut.moves)
+    return ValueSet(
+        cut.planes,
+        cut.z,
+        cut.game,
+        cut.ply,
+        games_played=s.games_played,
+        info={"games_used": int(len(np.unique(cut.game)))},
+        to_play=cut.to_play,
+        moves=cut.moves,
+    )
 
 
 def _stack(planes: list, board_size: int, bins: int) -> np.ndarray:

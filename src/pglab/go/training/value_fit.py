@@ -13,6 +13,7 @@ Early stopping (``validation_fraction > 0``): a share of the *training* games
 is held out (never the test set); after the last epoch the net goes back to
 the epoch of the lowest validation MSE.
 """
+
 from __future__ import annotations
 
 import time
@@ -53,7 +54,7 @@ def predict(net: nn.Module, x: np.ndarray, batch_size: int = 1024) -> np.ndarray
     """v(s) float32 (M,) in eval mode."""
     net.eval()
     with torch.inference_mode():
-        parts = [net(torch.from_numpy(x[i:i + batch_size]).float()) for i in range(0, len(x), batch_size)]
+        parts = [net(torch.from_numpy(x[i : i + batch_size]).float()) for i in range(0, len(x), batch_size)]
     return torch.cat(parts).numpy() if parts else np.zeros(0, np.float32)
 
 
@@ -73,8 +74,16 @@ def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
     return out
 
 
-def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: np.ndarray, z_test: np.ndarray,
-              config: ValueConfig, x_val: np.ndarray | None = None, z_val: np.ndarray | None = None) -> Iterator[dict]:
+def fit_value(
+    net: nn.Module,
+    x_train: np.ndarray,
+    z_train: np.ndarray,
+    x_test: np.ndarray,
+    z_test: np.ndarray,
+    config: ValueConfig,
+    x_val: np.ndarray | None = None,
+    z_val: np.ndarray | None = None,
+) -> Iterator[dict]:
     """Train ``net`` in place; yield {epoch, train_mse, test_mse, seconds} (+ val_mse) after every epoch.
 
     With a validation set, the net ends with the weights of the epoch of the
@@ -97,8 +106,12 @@ def fit_value(net: nn.Module, x_train: np.ndarray, z_train: np.ndarray, x_test: 
             opt.zero_grad()
             loss.backward()
             opt.step()
-        record = {"epoch": epoch, "train_mse": mse(net, x_train, z_train), "test_mse": mse(net, x_test, z_test),
-                  "seconds": time.perf_counter() - start}
+        record = {
+            "epoch": epoch,
+            "train_mse": mse(net, x_train, z_train),
+            "test_mse": mse(net, x_test, z_test),
+            "seconds": time.perf_counter() - start,
+        }
         if z_val is not None and len(z_val):
             record["val_mse"] = mse(net, x_val, z_val)
             if record["val_mse"] < best[0]:

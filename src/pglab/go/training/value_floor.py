@@ -25,6 +25,7 @@ normal 95% interval from their standard deviation.
 
 A draw (z = 0) has z^2 = 0, not 1; with a fractional komi there is none.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -54,8 +55,9 @@ class ContinuationEnv(HistoryGoEnv):
         return out.update({**self._observe(), "done": done, "terminated": done.clone()})
 
 
-def continuations(rho: nn.Module, moves: np.ndarray, per_position: int, board_size: int, komi: float, seed: int,
-                  bins: int = 4) -> np.ndarray:
+def continuations(
+    rho: nn.Module, moves: np.ndarray, per_position: int, board_size: int, komi: float, seed: int, bins: int = 4
+) -> np.ndarray:
     """z int8 (P, M): M = ``per_position`` games of p_rho against itself from each of P positions, played at once.
 
     z[p, j] = ±1 is the outcome for the player to move in position p (0 for a
@@ -79,7 +81,7 @@ def floor_terms(z: np.ndarray) -> np.ndarray:
     if m < 2:
         raise ValueError(f"the floor needs at least 2 continuations per position, got {m}")
     v_hat = z.mean(1)
-    return (1.0 - v_hat ** 2) * m / (m - 1)
+    return (1.0 - v_hat**2) * m / (m - 1)
 
 
 def mean_ci(values: np.ndarray) -> dict:

@@ -26,6 +26,7 @@ chunks; if they still fall short, the next chunk indices are played (more
 waves).  The set is then the first positions in game order
 (``value_data.first_positions``): whatever was planned, the same positions.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,18 +37,20 @@ import numpy as np
 import torch
 
 from pglab.executor import cached
-from pglab.units import StageWork, Unit, file_digest
-
 from pglab.go.models.checkpoint import load_model
 from pglab.go.models.networks import ValueNet
-from pglab.go.training.value_fit import ValueConfig, clustered_mean, constant_predictor, fit_value, predict
 from pglab.go.training.value_data import ValueSet, all_positions, concatenate, first_positions, one_per_game
+from pglab.go.training.value_fit import ValueConfig, clustered_mean, constant_predictor, fit_value, predict
 from pglab.go.training.value_floor import continuations, floor_terms, mean_ci, noise_floor
+from pglab.units import StageWork, Unit, file_digest
 
 DATASETS = ("one_per_game", "all_positions")
-PAPER = {"one_per_game": {"train_mse": 0.226, "test_mse": 0.234},
-         "all_positions": {"train_mse": 0.19, "test_mse": 0.37},
-         "positions": 30_000_000, "source": "Silver et al. 2016 (19x19; all positions = KGS games)"}
+PAPER = {
+    "one_per_game": {"train_mse": 0.226, "test_mse": 0.234},
+    "all_positions": {"train_mse": 0.19, "test_mse": 0.37},
+    "positions": 30_000_000,
+    "source": "Silver et al. 2016 (19x19; all positions = KGS games)",
+}
 """AlphaGo's phase-3 anchors: MSE train/test 0.19/0.37 on all positions of KGS games vs 0.226/0.234 on one per game."""
 PERSPECTIVE = "player to move"
 BINS = 4
@@ -80,48 +83,97 @@ def _policy(path: str):
     return cached(("policy", path, file_digest(path)), lambda: load_model(path, "policy"))
 
 
-def play_chunk(dataset: str, sl_path: str, rl_path: str, games: int, first_game: int, board_size: int,
-               komi: float, u_max: int, seed: int) -> ValueSet:
+def play_chunk(
+    dataset: str,
+    sl_path: str,
+    rl_path: str,
+    games: int,
+    first_game: int,
+    board_size: int,
+    komi: float,
+    u_max: int,
+    seed: int,
+) -> ValueSet:
     """One unit: ``games`` games of the value-data scheme, one or all positions each (planes uint8)."""
     sigma, rho = _policy(sl_path), _policy(rl_path)
     play = one_per_game if dataset == "one_per_game" else all_positions
     return play(rho, sigma, games, board_size, komi, u_max, seed, first_game=first_game, bins=BINS)
 
 
-def _chunk_unit(dataset: str, chunk: int, chunk_games: int, games: int, section: dict, seed: int, board_size: int,
-                komi: float, sl_path: Path, rl_path: Path) -> Unit:
+def _chunk_unit(
+    dataset: str,
+    chunk: int,
+    chunk_games: int,
+    games: int,
+    section: dict,
+    seed: int,
+    board_size: int,
+    komi: float,
+    sl_path: Path,
+    rl_path: Path,
+) -> Unit:
     first = chunk * chunk_games
-    return Unit(f"{dataset}/{chunk:04d}", play_chunk,
-                (dataset, str(sl_path), str(rl_path), games, first, board_size, komi, int(section["u_max"]),
-                 chunk_seed(seed, dataset, chunk)),
-                reads=(sl_path, rl_path), meta={"dataset": dataset, "games": games})
+    return Unit(
+        f"{dataset}/{chunk:04d}",
+        play_chunk,
+        (
+            dataset,
+            str(sl_path),
+            str(rl_path),
+            games,
+            first,
+            board_size,
+            komi,
+            int(section["u_max"]),
+            chunk_seed(seed, dataset, chunk),
+        ),
+        reads=(sl_path, rl_path),
+        meta={"dataset": dataset, "games": games},
+    )
 
 
-def one_per_game_units(section: dict, seed: int, board_size: int, komi: float, sl_path: Path,
-                       rl_path: Path) -> list[Unit]:
+def one_per_game_units(
+    section: dict, seed: int, board_size: int, komi: float, sl_path: Path, rl_path: Path
+) -> list[Unit]:
     """``games`` games in chunks of ``batch`` (the last one shorter)."""
     total, batch = int(section["games"]), int(section["batch"])
-    return [_chunk_unit("one_per_game", c, batch, min(batch, total - c * batch), section, seed, board_size, komi,
-                        sl_path, rl_path) for c in range(math.ceil(total / batch))]
+    return [
+        _chunk_unit(
+            "one_per_game", c, batch, min(batch, total - c * batch), section, seed, board_size, komi, sl_path, rl_path
+        )
+        for c in range(math.ceil(total / batch))
+    ]
 
 
-def all_positions_units(first_chunk: int, chunks: int, section: dict, seed: int, board_size: int, komi: float,
-                        sl_path: Path, rl_path: Path) -> list[Unit]:
+def all_positions_units(
+    first_chunk: int, chunks: int, section: dict, seed: int, board_size: int, komi: float, sl_path: Path, rl_path: Path
+) -> list[Unit]:
     size = all_positions_chunk(section)
-    return [_chunk_unit("all_positions", c, size, size, section, seed, board_size, komi, sl_path, rl_path)
-            for c in range(first_chunk, first_chunk + chunks)]
+    return [
+        _chunk_unit("all_positions", c, size, size, section, seed, board_size, komi, sl_path, rl_path)
+        for c in range(first_chunk, first_chunk + chunks)
+    ]
 
 
-def generation_units(section: dict, seed: int, board_size: int, komi: float, sl_path: Path,
-                     rl_path: Path) -> list[Unit]:
+def generation_units(
+    section: dict, seed: int, board_size: int, komi: float, sl_path: Path, rl_path: Path
+) -> list[Unit]:
     """The first wave: every one-per-game chunk and the all-positions chunks planned for ``games`` positions."""
     planned = all_positions_chunks_for(int(section["games"]), section, board_size)
-    return (one_per_game_units(section, seed, board_size, komi, sl_path, rl_path)
-            + all_positions_units(0, planned, section, seed, board_size, komi, sl_path, rl_path))
+    return one_per_game_units(section, seed, board_size, komi, sl_path, rl_path) + all_positions_units(
+        0, planned, section, seed, board_size, komi, sl_path, rl_path
+    )
 
 
-def value_sets(section: dict, seed: int, board_size: int, komi: float, sl_path: Path, rl_path: Path,
-               run: Callable[[list[Unit]], dict]) -> dict[str, ValueSet]:
+def value_sets(
+    section: dict,
+    seed: int,
+    board_size: int,
+    komi: float,
+    sl_path: Path,
+    rl_path: Path,
+    run: Callable[[list[Unit]], dict],
+) -> dict[str, ValueSet]:
     """Both position sets, played by ``run(units) -> results by key`` (the stage's executor).
 
     The all-positions set is cut to the one-per-game set's size; chunks are
@@ -133,8 +185,16 @@ def value_sets(section: dict, seed: int, board_size: int, komi: float, sl_path: 
     parts = [results[u.key] for u in first if u.meta["dataset"] == "all_positions"]
     while sum(len(p) for p in parts) < len(one):
         missing = len(one) - sum(len(p) for p in parts)
-        more = all_positions_units(len(parts), all_positions_chunks_for(missing, section, board_size), section,
-                                   seed, board_size, komi, sl_path, rl_path)
+        more = all_positions_units(
+            len(parts),
+            all_positions_chunks_for(missing, section, board_size),
+            section,
+            seed,
+            board_size,
+            komi,
+            sl_path,
+            rl_path,
+        )
         extra = run(more)
         parts += [extra[u.key] for u in more]
     return {"one_per_game": one, "all_positions": first_positions(concatenate(parts), len(one))}
@@ -144,8 +204,9 @@ def _squared_errors(v: np.ndarray, z: np.ndarray) -> np.ndarray:
     return (np.asarray(z, np.float64) - np.asarray(v, np.float64)) ** 2
 
 
-def fit_value_net(train: ValueSet, test: ValueSet, net_config: dict, train_config: dict, seed: int,
-                  board_size: int) -> dict:
+def fit_value_net(
+    train: ValueSet, test: ValueSet, net_config: dict, train_config: dict, seed: int, board_size: int
+) -> dict:
     """One unit: v_theta fit on ``train`` (per-epoch train/test MSE), then its clustered MSEs on both sets.
 
     With ``validation_fraction`` > 0 that share of the training games picks
@@ -165,19 +226,34 @@ def fit_value_net(train: ValueSet, test: ValueSet, net_config: dict, train_confi
     if config.validation_fraction > 0 and len(np.unique(train.game)) >= MIN_GAMES_FOR_VALIDATION:
         fitted, val = train.split_by_game(config.validation_fraction, seed + 1)
     x_test = test.inputs(colour)
-    history = list(fit_value(net, fitted.inputs(colour), fitted.z, x_test, test.z, config,
-                             None if val is None else val.inputs(colour), None if val is None else val.z))
+    history = list(
+        fit_value(
+            net,
+            fitted.inputs(colour),
+            fitted.z,
+            x_test,
+            test.z,
+            config,
+            None if val is None else val.inputs(colour),
+            None if val is None else val.z,
+        )
+    )
     net.eval()
     v_test = predict(net, x_test)
     c = constant_predictor(train.z)
     err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), c), test.z)
-    return {"state_dict": {k: v.detach().numpy().copy() for k, v in net.state_dict().items()},
-            "config": dict(net.config), "history": history, "test_v": v_test,
-            "train_games": int(len(np.unique(train.game))),
-            "mse_train": clustered_mean(_squared_errors(predict(net, fitted.inputs(colour)), fitted.z), fitted.game),
-            "mse_test": clustered_mean(err_net, test.game),
-            "constant": c, "mse_constant": clustered_mean(err_const, test.game),
-            "gain_over_constant": clustered_mean(err_net - err_const, test.game)}
+    return {
+        "state_dict": {k: v.detach().numpy().copy() for k, v in net.state_dict().items()},
+        "config": dict(net.config),
+        "history": history,
+        "test_v": v_test,
+        "train_games": int(len(np.unique(train.game))),
+        "mse_train": clustered_mean(_squared_errors(predict(net, fitted.inputs(colour)), fitted.z), fitted.game),
+        "mse_test": clustered_mean(err_net, test.game),
+        "constant": c,
+        "mse_constant": clustered_mean(err_const, test.game),
+        "gain_over_constant": clustered_mean(err_net - err_const, test.game),
+    }
 
 
 def split_sets(sets: dict[str, ValueSet], section: dict, seed: int) -> dict[str, tuple[ValueSet, ValueSet]]:
@@ -199,13 +275,20 @@ def nested_subset(train: ValueSet, games: int, seed: int) -> ValueSet:
 def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed: int, board_size: int) -> list[Unit]:
     """One fit per dataset and per smaller curve size, same net config and schedule, stored one by one."""
     net, train = dict(section["net"]), dict(section["train"])
-    units = [Unit(f"fit/{name}", fit_value_net, (tr, te, net, train, seed, board_size), meta={"dataset": name})
-             for name, (tr, te) in splits.items()]
+    units = [
+        Unit(f"fit/{name}", fit_value_net, (tr, te, net, train, seed, board_size), meta={"dataset": name})
+        for name, (tr, te) in splits.items()
+    ]
     tr, te = splits["one_per_game"]
     for n in curve_sizes(len(np.unique(tr.game)), section["curve"]):
-        units.append(Unit(f"fit/one_per_game/games={n}", fit_value_net,
-                          (nested_subset(tr, n, seed), te, net, train, seed, board_size),
-                          meta={"dataset": "curve", "games": n}))
+        units.append(
+            Unit(
+                f"fit/one_per_game/games={n}",
+                fit_value_net,
+                (nested_subset(tr, n, seed), te, net, train, seed, board_size),
+                meta={"dataset": "curve", "games": n},
+            )
+        )
     return units
 
 
@@ -226,14 +309,21 @@ def floor_units(test: ValueSet, section: dict, seed: int, board_size: int, komi:
     m = int(section["floor"]["continuations"])
     per_unit = max(1, int(section["batch"]) // m)
     moves = floor_positions(test, section).moves
-    return [Unit(f"floor/{c:04d}", play_continuations,
-                 (str(rl_path), moves[i:i + per_unit], m, board_size, komi, chunk_seed(seed, "floor", c)),
-                 reads=(rl_path,), meta={"dataset": "floor"})
-            for c, i in enumerate(range(0, len(moves), per_unit))]
+    return [
+        Unit(
+            f"floor/{c:04d}",
+            play_continuations,
+            (str(rl_path), moves[i : i + per_unit], m, board_size, komi, chunk_seed(seed, "floor", c)),
+            reads=(rl_path,),
+            meta={"dataset": "floor"},
+        )
+        for c, i in enumerate(range(0, len(moves), per_unit))
+    ]
 
 
-def play_continuations(rl_path: str, moves: np.ndarray, per_position: int, board_size: int, komi: float,
-                       seed: int) -> np.ndarray:
+def play_continuations(
+    rl_path: str, moves: np.ndarray, per_position: int, board_size: int, komi: float, seed: int
+) -> np.ndarray:
     """One unit: z int8 (P, M) of p_rho's continuations from P positions (``value_floor.continuations``)."""
     return continuations(_policy(rl_path), moves, per_position, board_size, komi, seed, bins=BINS)
 
@@ -242,33 +332,51 @@ def floor_summary(test: ValueSet, fit: dict, z: np.ndarray) -> dict:
     """The floor, and the excess MSE_net - floor paired on the floor's positions (independent games)."""
     rows = len(z)
     excess = _squared_errors(fit["test_v"][:rows], test.z[:rows]) - floor_terms(z)
-    return {"floor": noise_floor(z), "excess": mean_ci(excess),
-            "v_hat": z.astype(np.float64).mean(1).round(6).tolist()}
+    return {"floor": noise_floor(z), "excess": mean_ci(excess), "v_hat": z.astype(np.float64).mean(1).round(6).tolist()}
 
 
 def curve_rows(fits: dict[str, dict]) -> list[dict]:
     """plots/go_value/mse_vs_games.csv: test MSE (one per game) with its CI per number of training games."""
     points = [f for k, f in fits.items() if k == "one_per_game" or k.startswith("one_per_game/games=")]
-    return [{"games": f["train_games"], "mse": f["mse_test"]["value"], "lo": f["mse_test"]["lo"],
-             "hi": f["mse_test"]["hi"]} for f in sorted(points, key=lambda f: f["train_games"])]
+    return [
+        {"games": f["train_games"], "mse": f["mse_test"]["value"], "lo": f["mse_test"]["lo"], "hi": f["mse_test"]["hi"]}
+        for f in sorted(points, key=lambda f: f["train_games"])
+    ]
 
 
 def dataset_summary(s: ValueSet, train: ValueSet, test: ValueSet, fit: dict) -> dict:
     """What the metrics file says of one dataset and its fit."""
-    return {"mse_train": fit["mse_train"], "mse_test": fit["mse_test"],
-            "mse_constant": fit["mse_constant"], "constant": fit["constant"],
-            "gain_over_constant": fit["gain_over_constant"],
-            "gap": fit["mse_test"]["value"] - fit["mse_train"]["value"],
-            "positions": len(s), "positions_train": len(train), "positions_test": len(test),
-            "games": int(len(np.unique(s.game))), "games_played": s.games_played, "games_dropped": s.dropped,
-            "mean_z": float(s.z.mean()),
-            "history": [{k: v for k, v in r.items() if k != "seconds"} for r in fit["history"]]}
+    return {
+        "mse_train": fit["mse_train"],
+        "mse_test": fit["mse_test"],
+        "mse_constant": fit["mse_constant"],
+        "constant": fit["constant"],
+        "gain_over_constant": fit["gain_over_constant"],
+        "gap": fit["mse_test"]["value"] - fit["mse_train"]["value"],
+        "positions": len(s),
+        "positions_train": len(train),
+        "positions_test": len(test),
+        "games": int(len(np.unique(s.game))),
+        "games_played": s.games_played,
+        "games_dropped": s.dropped,
+        "mean_z": float(s.z.mean()),
+        "history": [{k: v for k, v in r.items() if k != "seconds"} for r in fit["history"]],
+    }
 
 
 def mse_rows(fits: dict[str, dict]) -> list[dict]:
     """plots/go_value/mse.csv: train/test MSE per dataset and epoch."""
-    return [{"dataset": name, "epoch": r["epoch"], "train_mse": r["train_mse"], "test_mse": r["test_mse"],
-             "seconds": r["seconds"]} for name in DATASETS for r in fits[name]["history"]]
+    return [
+        {
+            "dataset": name,
+            "epoch": r["epoch"],
+            "train_mse": r["train_mse"],
+            "test_mse": r["test_mse"],
+            "seconds": r["seconds"],
+        }
+        for name in DATASETS
+        for r in fits[name]["history"]
+    ]
 
 
 def _interval(d: dict, n_key: str = "games") -> dict:
@@ -288,16 +396,25 @@ def headline(summary: dict, floor: dict, board_size: int, komi: float, checkpoin
         "value_mse_train_one_per_game": one["mse_train"]["value"],
         "value_mse_train_all_positions": allp["mse_train"]["value"],
         "value_mse_test_all_positions": allp["mse_test"]["value"],
-        "value_mse_ci": {name: {"train": [summary[name]["mse_train"]["lo"], summary[name]["mse_train"]["hi"]],
-                                "test": [summary[name]["mse_test"]["lo"], summary[name]["mse_test"]["hi"]]}
-                         for name in DATASETS},
-        "gap_one_per_game": one["gap"], "gap_all_positions": allp["gap"],
-        "positions": one["positions"], "games_one_per_game": one["games"], "games_all_positions": allp["games"],
-        "board_size": board_size, "komi": komi, "perspective": PERSPECTIVE,
+        "value_mse_ci": {
+            name: {
+                "train": [summary[name]["mse_train"]["lo"], summary[name]["mse_train"]["hi"]],
+                "test": [summary[name]["mse_test"]["lo"], summary[name]["mse_test"]["hi"]],
+            }
+            for name in DATASETS
+        },
+        "gap_one_per_game": one["gap"],
+        "gap_all_positions": allp["gap"],
+        "positions": one["positions"],
+        "games_one_per_game": one["games"],
+        "games_all_positions": allp["games"],
+        "board_size": board_size,
+        "komi": komi,
+        "perspective": PERSPECTIVE,
         "checkpoint": checkpoint,
         "paper": PAPER,
         "ci": "95% intervals: MSE +- 1.96 standard errors clustered by game; the floor and the excess over it:"
-              " +- 1.96 sd / sqrt(positions) over independent held-out positions",
+        " +- 1.96 sd / sqrt(positions) over independent held-out positions",
     }
 
 
@@ -308,15 +425,24 @@ def work(params: dict) -> StageWork:
     policy, value = params["go_sl"]["sl"], section["net"]
     games = int(section["games"])
     # multiply-adds per position: filters^2 x layers x points (self-play runs the policy nets, a fit the value net)
-    play = policy["filters"] ** 2 * policy["layers"] * board_size ** 2
-    fit = value["filters"] ** 2 * value["layers"] * board_size ** 2 * section["train"]["epochs"] * games
+    play = policy["filters"] ** 2 * policy["layers"] * board_size**2
+    fit = value["filters"] ** 2 * value["layers"] * board_size**2 * section["train"]["epochs"] * games
     # planned from the expected sizes: the test set's games and the training games (drops are few)
     test_games = max(1, round(section["test_fraction"] * games))
     m = int(section["floor"]["continuations"])
     floor_chunks = math.ceil(min(test_games, int(section["floor"]["positions"])) / max(1, int(section["batch"]) // m))
     curve = len(curve_sizes(games - test_games, section["curve"]))
-    return StageWork({"one_per_game": math.ceil(games / int(section["batch"])),
-                      "all_positions": all_positions_chunks_for(games, section, board_size),
-                      "floor": floor_chunks, "fit": len(DATASETS) + curve},
-                     size_by_kind={"one_per_game": play * section["batch"], "all_positions": play,
-                                   "floor": play * max(1, int(section["batch"]) // m) * m // 2, "fit": fit})
+    return StageWork(
+        {
+            "one_per_game": math.ceil(games / int(section["batch"])),
+            "all_positions": all_positions_chunks_for(games, section, board_size),
+            "floor": floor_chunks,
+            "fit": len(DATASETS) + curve,
+        },
+        size_by_kind={
+            "one_per_game": play * section["batch"],
+            "all_positions": play,
+            "floor": play * max(1, int(section["batch"]) // m) * m // 2,
+            "fit": fit,
+        },
+    )
