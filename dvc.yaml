@@ -1,5 +1,5 @@
 # The pipeline: params.yaml (+ experiments/profiles/<profile>.yaml) -> experiments/*.py -> results, metrics, plots -> reports.
-# results/<stage>.json is a stage's whole document; metrics/<stage>.json (the DVC metric) only its headline numbers.
+# results/<stage>.json is a stage's whole document; metrics/<stage>/ (the DVC metric) only its headline numbers, one file per number.
 # Each stage lists its params by key, so changing one stage's params reruns only it and what follows.
 # Every out is `persist: true`: DVC would otherwise delete it before running the stage, and a stage that
 # then fails (bad params, a kill) would lose the last good result.  The drivers replace outs atomically.
@@ -33,8 +33,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/gradient_study.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/gradient_study:
           cache: false
           persist: true
     plots:
@@ -112,8 +112,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/learning.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/learning:
           cache: false
           persist: true
     plots:
@@ -190,8 +190,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/gait.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/gait:
           cache: false
           persist: true
     plots:
@@ -238,8 +238,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_expert_data.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_expert_data:
           cache: false
           persist: true
 
@@ -268,8 +268,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_rollout.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_rollout:
           cache: false
           persist: true
     plots:
@@ -309,8 +309,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_sl.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_sl:
           cache: false
           persist: true
     plots:
@@ -352,8 +352,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_rl.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_rl:
           cache: false
           persist: true
     plots:
@@ -405,8 +405,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_value.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_value:
           cache: false
           persist: true
     plots:
@@ -459,8 +459,8 @@ stages:
           cache: false
           persist: true
     metrics:
-      # the metric view of the headline (pglab.tracking.metric_view)
-      - metrics/go_eval.json:
+      # the metric view of the headline, one file per number (pglab.tracking.metric_view)
+      - metrics/go_eval:
           cache: false
           persist: true
     plots:
@@ -527,7 +527,7 @@ stages:
           cache: false
           persist: true
     metrics:
-      # per claim its value and verdict_rank, the count of each verdict (claims_metric_view)
-      - metrics/claims.json:
+      # one file per claim (value, lo, hi, verdict_rank) and per verdict count (claims_metric_view)
+      - metrics/claims:
           cache: false
           persist: true

@@ -2,9 +2,9 @@
 
 Never re-runs an experiment: reads results/<stage>.json and plots/.  Its figures
 are also logged as MLflow artifacts.  results/claims.json holds each claim's
-number, CI, null and verdict; metrics/claims.json (the DVC metric) its number
-and verdict_rank and the count of each verdict, so ``dvc metrics diff`` shows a
-verdict changing.
+number, CI, null and verdict; metrics/claims/ (the DVC metric) one file per claim
+with its number, CI and verdict_rank and one per verdict with its count, so
+``dvc metrics diff`` shows a verdict changing.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from pglab.io import write_json
 from pglab.report.build import build
 from pglab.report.claims import claims_metric_view
 from pglab.stage import StageContext, run_stage
+from pglab.tracking import write_metric_view
 
 STAGE = "report"
 EXPERIMENT_STAGES = [
@@ -43,7 +44,7 @@ def body(ctx: StageContext) -> None:
     )
     # the whole evaluation first, then its metric view (never newer than what it is derived from)
     claims = write_json(ctx.root / "results" / "claims.json", out["claims"])
-    write_json(ctx.root / "metrics" / "claims.json", claims_metric_view(out["claims"]))
+    write_metric_view(ctx.root / "metrics" / "claims", claims_metric_view(out["claims"]))
     ctx.tracker.parent.log_artifact(out["html"])
     ctx.tracker.parent.log_artifact(claims)
     ctx.tracker.parent.log_artifact(out["pdf"])

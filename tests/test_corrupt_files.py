@@ -380,7 +380,7 @@ def test_go_rollout_with_a_truncated_train_table_exits_1_with_one_line(tmp_path,
     code = run_driver("go_rollout", directory)
     assert_one_error_line(code, capfd.readouterr().err, "go_rollout", train)
     assert not (directory / "data" / "go" / "rollout" / "rollout_policy.pt").exists()
-    assert not (directory / "metrics" / "go_rollout.json").exists()
+    assert not (directory / "metrics" / "go_rollout").exists()
     assert not (directory / "results" / "go_rollout.json").exists()
 
 

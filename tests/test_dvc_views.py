@@ -1,5 +1,6 @@
-"""DVC's own views stay readable: metrics/<stage>.json is the metric view of the headline (a few dozen numbers,
-names without spaces or dots), results/<stage>.json the whole document; every plot draws one line per group."""
+"""DVC's own views stay readable: metrics/<stage>/ is the metric view of the headline (a few dozen numbers, one
+file each with the same keys value, lo, hi, names without spaces), results/<stage>.json the whole document, so
+`dvc metrics show` and `dvc metrics diff` are narrow tables; every plot draws one line per group."""
 
 from __future__ import annotations
 
@@ -22,8 +23,10 @@ from pglab.tracking.dvc_outputs import (
     metric_name,
     metric_view,
     metrics_path,
+    read_metric_view,
     results_path,
     stage_metric_view,
+    write_metric_view,
     write_stage_metrics,
 )
 
@@ -32,6 +35,8 @@ DVC = Path(sys.executable).parent / "dvc"
 STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
 MAX_METRICS_PER_STAGE = 40
 NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+ROW_KEYS = {"value", "lo", "hi"}
+TERMINAL = 160  # columns: what `dvc metrics show` and `dvc metrics diff` must fit
 
 
 def leaves(view: dict, prefix: str = ""):
@@ -47,15 +52,13 @@ def is_number(x) -> bool:
 
 
 def tracked_documents() -> dict[str, dict]:
-    """Every stage's committed document: results/<stage>.json, or, in a checkout whose pipeline has not run
-    since the split, the legacy metrics/<stage>.json that still held {headline, results, run}."""
+    """Every stage's committed document, results/<stage>.json."""
     out = {}
     for stage in STAGES:
-        for path in (results_path(ROOT, stage), metrics_path(ROOT, stage)):
-            doc = json.loads(path.read_text()) if path.is_file() else {}
-            if "headline" in doc:
-                out[stage] = doc
-                break
+        path = results_path(ROOT, stage)
+        doc = json.loads(path.read_text()) if path.is_file() else {}
+        if "headline" in doc:
+            out[stage] = doc
     return out
 
 
@@ -78,17 +81,15 @@ HEADLINE = {
 def test_the_metric_view_keeps_the_numbers_with_their_ci_and_only_the_declared_tables():
     view = metric_view(HEADLINE, tables=["elo"])
     assert view == {
-        "ratio": 2.5,
-        "ratio_lo": 1.5,
-        "ratio_hi": 3.5,  # an interval's counts (n, budget) stay in results
-        "games": 138,
-        "elo": {"mcts_lambda_0_5": -439.5, "gnugo_l1": 0.0},  # a declared table: point estimates only
-        "baseline_alpha_theta_2_-9_alpha_w_2_-6": -12.3,
-        "baseline_alpha_theta_2_-9_alpha_w_2_-6_lo": -12.8,
-        "baseline_alpha_theta_2_-9_alpha_w_2_-6_hi": -11.7,
+        "ratio": {"value": 2.5, "lo": 1.5, "hi": 3.5},  # an interval's counts (n, budget) stay in results
+        "games": {"value": 138},
+        "elo.mcts_lambda_0_5": {"value": -439.5, "lo": -1472.4, "hi": -244.1},  # a declared table: a row per entry
+        "elo.gnugo_l1": {"value": 0.0},
+        "baseline_alpha_theta_2_-9_alpha_w_2_-6": {"value": -12.3, "lo": -12.8, "hi": -11.7},
     }
     assert "per_budget" not in metric_view(HEADLINE, tables=["elo"])  # an undeclared table is left out
-    assert metric_view(HEADLINE)["games"] == 138 and "elo" not in metric_view(HEADLINE)
+    assert metric_view(HEADLINE)["games"] == {"value": 138}
+    assert not [name for name in metric_view(HEADLINE) if name.startswith("elo")]
 
 
 def test_metric_names_have_no_spaces_and_no_dots():
@@ -104,22 +105,22 @@ def test_every_stage_view_of_the_tracked_headlines_is_a_few_dozen_numbers():
         pytest.skip("the committed results of every stage are needed")
     for stage, doc in docs.items():
         view = stage_metric_view(stage, doc["headline"])
-        names = dict(leaves(view))
-        assert 0 < count_metrics(view) == len(names) <= MAX_METRICS_PER_STAGE, (stage, len(names))
-        assert all(is_number(v) for v in names.values()), stage
-        assert all(all(NAME.match(part) for part in name.split(".")) for name in names), stage
+        assert 0 < count_metrics(view) == len(view) <= MAX_METRICS_PER_STAGE, (stage, len(view))
+        for name, row in view.items():
+            assert "value" in row and set(row) <= ROW_KEYS and all(is_number(v) for v in row.values()), name
+            assert all(NAME.match(part) for part in name.split(".")), (stage, name)
         for table in METRIC_TABLES.get(stage, ()):
             assert table in doc["headline"], f"{stage}: declared table {table} is not in its headline"
 
 
 def test_a_tracked_metric_view_is_the_view_of_its_results_headline():
-    """Once the pipeline has written results/, metrics/<stage>.json is exactly the view of its headline."""
-    stages = [s for s in STAGES if results_path(ROOT, s).is_file()]
+    """metrics/<stage>/ holds exactly the view of results/<stage>.json's headline, a file per row."""
+    stages = [s for s in STAGES if metrics_path(ROOT, s).is_dir()]
     if not stages:
-        pytest.skip("results/ not written yet (the pipeline has not run since the split)")
+        pytest.skip("metrics/ not written in the long format yet (the pipeline has not run since)")
     for stage in stages:
         doc = json.loads(results_path(ROOT, stage).read_text())
-        assert json.loads(metrics_path(ROOT, stage).read_text()) == stage_metric_view(stage, doc["headline"])
+        assert read_metric_view(metrics_path(ROOT, stage)) == stage_metric_view(stage, doc["headline"]), stage
 
 
 def test_write_stage_metrics_writes_the_document_then_its_view(tmp_path):
@@ -128,7 +129,10 @@ def test_write_stage_metrics_writes_the_document_then_its_view(tmp_path):
     assert write_stage_metrics(tmp_path, "gait", HEADLINE, results, run) == results_path(tmp_path, "gait")
     doc = json.loads(results_path(tmp_path, "gait").read_text())
     assert doc["headline"]["best_agent"] == "rl" and doc["results"] == results and doc["run"] == run
-    assert json.loads(metrics_path(tmp_path, "gait").read_text()) == stage_metric_view("gait", HEADLINE)
+    assert read_metric_view(metrics_path(tmp_path, "gait")) == stage_metric_view("gait", HEADLINE)
+    # a second write with fewer numbers leaves no stale row behind
+    write_stage_metrics(tmp_path, "gait", {"games": 3}, results, run)
+    assert read_metric_view(metrics_path(tmp_path, "gait")) == {"games": {"value": 3}}
 
 
 def test_a_write_cut_short_leaves_each_file_whole_and_the_view_never_newer(tmp_path, monkeypatch):
@@ -136,7 +140,7 @@ def test_a_write_cut_short_leaves_each_file_whole_and_the_view_never_newer(tmp_p
     import pglab.io
 
     write_stage_metrics(tmp_path, "gait", {"games": 1}, {}, {})
-    old_view = metrics_path(tmp_path, "gait").read_bytes()
+    old_view = read_metric_view(metrics_path(tmp_path, "gait"))
     real_replace = pglab.io.os.replace
 
     def replace(src, dst):
@@ -148,27 +152,26 @@ def test_a_write_cut_short_leaves_each_file_whole_and_the_view_never_newer(tmp_p
     with pytest.raises(KeyboardInterrupt):
         write_stage_metrics(tmp_path, "gait", {"games": 2}, {}, {})
     assert json.loads(results_path(tmp_path, "gait").read_text())["headline"] == {"games": 2}
-    assert metrics_path(tmp_path, "gait").read_bytes() == old_view
-    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+    assert read_metric_view(metrics_path(tmp_path, "gait")) == old_view == {"games": {"value": 1}}
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith((".tmp", ".old"))]
 
 
 def test_the_claims_metric_is_numbers_only():
     docs = tracked_documents()
     claims = claims_json(docs)
     view = claims_metric_view(claims)
-    names = dict(leaves(view))
-    assert all(is_number(v) for v in names.values())
-    assert {n for n in names if n.startswith("verdicts.")} == {f"verdicts.{v}" for v in claims["verdicts"]}
-    assert sum(1 for n in names if n.endswith(".verdict_rank")) == len(claims["claims"])
+    assert all(is_number(v) for row in view.values() for v in row.values())
+    assert {n for n in view if n.startswith("verdicts.")} == {f"verdicts.{v}" for v in claims["verdicts"]}
+    assert sum(1 for row in view.values() if "verdict_rank" in row) == len(claims["claims"])
+    assert set().union(*view.values()) <= ROW_KEYS | {"verdict_rank"}  # four columns in all
 
 
 def dvc_repo(path: Path, views: dict[str, dict]) -> Path:
     """A git + DVC repository whose only stage declares ``views`` (name -> metric view) as its metrics."""
     path.mkdir(parents=True)
     for name, view in views.items():
-        (path / "metrics").mkdir(exist_ok=True)
-        (path / "metrics" / f"{name}.json").write_text(json.dumps(view, indent=2))
-    stage = {"cmd": "true", "metrics": [{f"metrics/{name}.json": {"cache": False}} for name in views]}
+        write_metric_view(path / "metrics" / name, view)
+    stage = {"cmd": "true", "metrics": [{f"metrics/{name}": {"cache": False}} for name in views]}
     (path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"views": stage}}))
     env = {"DVC_NO_ANALYTICS": "1", "PATH": f"{DVC.parent}:/usr/bin:/bin", "HOME": str(path)}
     for cmd in (
@@ -196,15 +199,15 @@ def test_dvc_metrics_show_and_diff_of_the_tracked_views_are_readable(tmp_path):
     repo = dvc_repo(tmp_path / "repo", views)
     (revision,) = json.loads(dvc(repo, "metrics", "show", "--json")).values()  # the workspace only
     shown = revision["data"]
-    assert set(shown) == {f"metrics/{name}.json" for name in views}
+    assert set(shown) == {f"metrics/{name}/{row}.json" for name, view in views.items() for row in view}
     for path, entry in shown.items():
-        names = dict(leaves(entry["data"]))
-        assert names and all(" " not in n for n in names), path
-        assert all(is_number(v) for v in names.values()), path
-    # the long format (one row per metric) fits a 160-column terminal
-    rows = dvc(repo, "metrics", "diff", "--all", "HEAD").splitlines()
-    assert len(rows) > len(views)
-    assert max(len(row.rstrip()) for row in rows) <= 160, max(rows, key=len)
+        assert " " not in path and set(entry["data"]) <= ROW_KEYS | {"verdict_rank"}, path
+        assert all(is_number(v) for v in entry["data"].values()), path
+    # both views are long tables (a row per number, four value columns) that fit a terminal
+    for command in (["metrics", "show"], ["metrics", "diff", "--all", "HEAD"]):
+        rows = dvc(repo, *command).splitlines()
+        assert len(rows) > sum(len(view) for view in views.values()), command
+        assert max(len(row.rstrip()) for row in rows) <= TERMINAL, (command, max(rows, key=len))
 
 
 def dvc_yaml_plots() -> list[tuple[str, str, dict]]:
@@ -260,3 +263,22 @@ def test_every_plot_declares_x_y_titles_and_groups_by_columns_of_its_series():
 
 def test_dvc_plots_output_is_ignored():
     assert "/dvc_plots/" in (ROOT / ".gitignore").read_text().split()
+
+
+def test_a_view_swap_cut_between_its_renames_puts_the_old_view_back(tmp_path, monkeypatch):
+    """The second rename (new tree into place) failing: the old view is moved back, whole, and no temp stays."""
+    import pglab.io
+
+    write_stage_metrics(tmp_path, "gait", {"games": 1}, {}, {})
+    real_replace = pglab.io.os.replace
+
+    def replace(src, dst):
+        if Path(src).name == ".gait.tmp":
+            raise KeyboardInterrupt
+        real_replace(src, dst)
+
+    monkeypatch.setattr(pglab.io.os, "replace", replace)
+    with pytest.raises(KeyboardInterrupt):
+        write_stage_metrics(tmp_path, "gait", {"games": 2}, {}, {})
+    assert read_metric_view(metrics_path(tmp_path, "gait")) == {"games": {"value": 1}}
+    assert sorted(p.name for p in (tmp_path / "metrics").iterdir()) == ["gait"]

@@ -144,7 +144,7 @@ def test_kill_then_rerun_gives_exactly_the_uninterrupted_metrics(uninterrupted, 
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
-    assert not results_file(tmp_path, "gait").exists() and not (tmp_path / "metrics" / "gait.json").exists()
+    assert not results_file(tmp_path, "gait").exists() and not (tmp_path / "metrics" / "gait").exists()
 
     assert run_in_process(tmp_path) == 0
     resumed, full = metrics(tmp_path), metrics(uninterrupted)

@@ -342,7 +342,7 @@ def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkey
         run_driver("go_rl", tmp_path)
     units = tmp_path / "data" / "go" / "rl" / "units"
     assert any(p.name.startswith("update_0002") for p in units.iterdir())
-    assert not (tmp_path / "metrics" / "go_rl.json").exists()
+    assert not (tmp_path / "metrics" / "go_rl").exists()
     monkeypatch.setattr(SelfPlayTraining, "apply_update", real_apply)
     assert run_driver("go_rl", tmp_path) == 0
     resumed, clean = metrics(tmp_path, "go_rl"), metrics(stages, "go_rl")

@@ -246,14 +246,16 @@ def check_no_partial_output(root: Path, stage: str) -> list[Path]:
     """Every visible output of ``stage`` and every results/metrics file reads whole; returns leftover temps.
 
     A write the kill cut short is a hidden ``.name.*.tmp`` beside its target
-    (pglab.io.atomic_write_bytes): readers never see it and the next write of
-    the target leaves none of its own; the target itself is the old or the new
-    file, whole.
+    (pglab.io.atomic_write_bytes), or a hidden ``.name.tmp``/``.name.old`` tree
+    beside a metric view (pglab.io.atomic_write_tree): readers never see it and
+    the next write of the target leaves none of its own; the target itself is
+    the old or the new file, whole.
     """
     temps = []
-    every_json = [*sorted((root / "results").glob("*.json")), *sorted((root / "metrics").glob("*.json"))]
+    every_json = [*sorted((root / "results").glob("*.json")), *sorted((root / "metrics").rglob("*.json"))]
     for path in [*stage_outputs(root, stage), *every_json]:
-        if path.name.startswith(".") and path.name.endswith(".tmp"):
+        hidden_tree = any(part.startswith(".") and part.endswith((".tmp", ".old")) for part in path.parent.parts)
+        if hidden_tree or (path.name.startswith(".") and path.name.endswith(".tmp")):
             temps.append(path)
             continue
         try:

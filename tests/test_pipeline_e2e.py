@@ -56,23 +56,26 @@ def test_tiny_repro_runs_every_stage_within_budget(repo):
 
 
 def test_dvc_metrics_show_lists_only_the_headline_numbers(repo):
-    """Every stage's DVC metric is the view of its headline: numbers only, names without spaces."""
-    from test_dvc_views import MAX_METRICS_PER_STAGE, is_number, leaves
+    """Every stage's DVC metric is the view of its headline: a file per number, numbers only, no spaces."""
+    from test_dvc_views import MAX_METRICS_PER_STAGE, ROW_KEYS, is_number
 
     from pglab.tracking.dvc_outputs import stage_metric_view
 
     (revision,) = json.loads(
         run([str(BIN / "dvc"), "metrics", "show", "--json"], repo["path"], repo["env"]).stdout
     ).values()
-    shown = {Path(path).stem: entry["data"] for path, entry in revision["data"].items()}
+    shown: dict[str, dict] = {}
+    for path, entry in revision["data"].items():
+        stage, name = Path(path).parent.name, Path(path).stem
+        shown.setdefault(stage, {})[name] = entry["data"]
     stages = [s for s in yaml.safe_load((repo["path"] / "dvc.yaml").read_text())["stages"] if s != "report"]
     assert set(shown) == {*stages, "claims"}
     for stage in stages:
         assert shown[stage] == stage_metric_view(stage, read_stage_results(repo["path"], stage)["headline"]), stage
     for name, view in shown.items():
-        names = dict(leaves(view))
-        assert all(" " not in n for n in names) and all(is_number(v) for v in names.values()), name
-        assert name == "claims" or len(names) <= MAX_METRICS_PER_STAGE, (name, len(names))
+        assert all(" " not in row for row in view), name
+        assert all(set(r) <= ROW_KEYS | {"verdict_rank"} and all(map(is_number, r.values())) for r in view.values())
+        assert name == "claims" or len(view) <= MAX_METRICS_PER_STAGE, (name, len(view))
 
 
 def test_go_eval_writes_mcts_elo_with_cis(repo):

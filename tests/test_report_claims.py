@@ -1,4 +1,4 @@
-"""The verdict rule of the claims table, the claims' paths into the metrics, and metrics/claims.json."""
+"""The verdict rule of the claims table, the claims' paths into the metrics, and metrics/claims/."""
 
 from __future__ import annotations
 

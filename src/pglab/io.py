@@ -11,6 +11,7 @@ import io
 import json
 import math
 import os
+import shutil
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -41,6 +42,35 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode())
 
 
+def atomic_write_tree(directory: str | Path, files: Mapping[str, bytes]) -> Path:
+    """Replace ``directory`` by one holding exactly ``files`` (name -> bytes).
+
+    The new tree is written beside it (``.<name>.tmp``), then swapped in with two renames; a kill leaves
+    either the old tree or the new one whole at ``directory`` (or, between the renames, the old one at
+    ``.<name>.old``), never a mix, and a failed write removes its temp tree.
+    """
+    directory = Path(directory)
+    directory.parent.mkdir(parents=True, exist_ok=True)
+    tmp = directory.with_name(f".{directory.name}.tmp")
+    old = directory.with_name(f".{directory.name}.old")
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        tmp.mkdir()
+        for name, data in files.items():
+            (tmp / name).write_bytes(data)
+        shutil.rmtree(old, ignore_errors=True)
+        if directory.exists():
+            os.replace(directory, old)
+        os.replace(tmp, directory)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old.exists() and not directory.exists():
+            os.replace(old, directory)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    return directory
+
+
 def _clean(value: Any) -> Any:
     """JSON has no NaN/inf: write them as null so every reader can parse the file."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -52,8 +82,13 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def json_bytes(obj: Any) -> bytes:
+    """``obj`` as the project's JSON (indented, NaN/inf as null, newline-terminated)."""
+    return (json.dumps(_clean(obj), indent=2, sort_keys=False) + "\n").encode()
+
+
 def write_json(path: str | Path, obj: Any) -> Path:
-    return atomic_write_text(path, json.dumps(_clean(obj), indent=2, sort_keys=False) + "\n")
+    return atomic_write_bytes(path, json_bytes(obj))
 
 
 def read_json(path: str | Path) -> Any:

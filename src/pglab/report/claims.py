@@ -418,12 +418,17 @@ def claims_json(metrics: dict[str, Any]) -> dict[str, Any]:
     return {"claims": out, "verdicts": counts}
 
 
-def claims_metric_view(claims: dict[str, Any]) -> dict[str, Any]:
-    """metrics/claims.json (the DVC metric) from :func:`claims_json`: per claim its value and verdict_rank
-    (DVC shows ``<claim>.value``, ``<claim>.verdict_rank``), and the count of each verdict (``verdicts.<v>``).
-    The CIs, nulls and verdicts' words stay in results/claims.json; a claim not measured has no value."""
-    view: dict[str, Any] = {}
+def claims_metric_view(claims: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """metrics/claims/ (the DVC metric) from :func:`claims_json`, one row per claim: its value, lo, hi (the
+    numbers that are measured) and verdict_rank; and a row ``verdicts.<v>`` per verdict with its count.  The
+    nulls and the verdicts' words stay in results/claims.json."""
+
+    def number(x: Any) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and x == x and abs(x) != float("inf")
+
+    view: dict[str, dict[str, Any]] = {}
     for key, r in claims["claims"].items():
-        number = r["value"] if isinstance(r["value"], (int, float)) and r["value"] == r["value"] else None
-        view[key] = {**({"value": number} if number is not None else {}), "verdict_rank": r["verdict_rank"]}
-    return {**view, "verdicts": dict(claims["verdicts"])}
+        view[key] = {**{k: r[k] for k in ("value", "lo", "hi") if number(r.get(k))}, "verdict_rank": r["verdict_rank"]}
+    for verdict, count in claims["verdicts"].items():
+        view[f"verdicts.{verdict}"] = {"value": count}
+    return view

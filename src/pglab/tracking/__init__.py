@@ -3,10 +3,12 @@
 from pglab.tracking.dvc_outputs import (
     metric_view,
     metrics_path,
+    read_metric_view,
     read_stage_results,
     results_path,
     series_path,
     stage_metric_view,
+    write_metric_view,
     write_series,
     write_stage_metrics,
 )
@@ -21,12 +23,14 @@ __all__ = [
     "git_dirty",
     "metric_view",
     "metrics_path",
+    "read_metric_view",
     "read_stage_results",
     "repo_root",
     "results_path",
     "series_path",
     "stage_metric_view",
     "tracking_uri",
+    "write_metric_view",
     "write_series",
     "write_stage_metrics",
 ]

@@ -1,4 +1,4 @@
-"""DVC outputs of a stage: ``results/<stage>.json``, its metric view ``metrics/<stage>.json`` and
+"""DVC outputs of a stage: ``results/<stage>.json``, its metric view ``metrics/<stage>/`` and
 ``plots/<stage>/<series>.csv``.
 
 ``results/<stage>.json`` is the stage's whole document, in three parts:
@@ -9,10 +9,12 @@
   run ids, wall time, git commit, unit costs).  The reproducibility test
   compares ``headline`` and ``results`` and ignores ``run``.
 
-``metrics/<stage>.json`` (the DVC metric: what ``dvc metrics show/diff`` and
-``dvc exp show`` print) is :func:`metric_view` of the headline and nothing else,
-so those views stay a few dozen numbers per stage.  Everything that reads a
-stage's numbers reads ``results/<stage>.json`` (:func:`read_stage_results`).
+``metrics/<stage>/`` (the DVC metric: what ``dvc metrics show/diff`` and ``dvc exp show`` print) is
+:func:`metric_view` of the headline and nothing else, in the long format: one file per headline number,
+``<name>.json`` = ``{"value": ..., "lo": ..., "hi": ...}``.  DVC prints one table whose columns are the
+union of every metric file's keys, so every file having the same three keys keeps ``dvc metrics show``
+a narrow table of one row per number (docs/DESIGN.md, "Metrics layout").  Everything that reads a stage's
+numbers reads ``results/<stage>.json`` (:func:`read_stage_results`).
 """
 
 from __future__ import annotations
@@ -23,13 +25,13 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pglab.io import read_json, write_csv, write_json
+from pglab.io import atomic_write_tree, json_bytes, read_json, write_csv, write_json
 
 # Headline keys that are not this run's numbers: published anchors and prose.
 NOT_MEASURED_HERE = ("paper", "source", "ci")
 
 # The headline tables (dicts keyed by env, estimator, method, entrant ...) that a stage's metric view lists,
-# one number (the point estimate) per entry.  A table not named here stays in results/<stage>.json only.
+# one row ``<table>.<entry>`` per entry.  A table not named here stays in results/<stage>.json only.
 METRIC_TABLES: dict[str, tuple[str, ...]] = {
     "gradient_study": (
         "baseline_variance_ratio",
@@ -50,7 +52,8 @@ def results_path(root: Path, stage: str) -> Path:
 
 
 def metrics_path(root: Path, stage: str) -> Path:
-    return Path(root) / "metrics" / f"{stage}.json"
+    """The stage's metric view: a directory of one ``<name>.json`` per headline number."""
+    return Path(root) / "metrics" / stage
 
 
 def series_path(root: Path, stage: str, name: str) -> Path:
@@ -75,63 +78,73 @@ def _is_interval(x: Any) -> bool:
     return isinstance(x, Mapping) and "value" in x
 
 
-def _entry(name: str, x: Any, with_ci: bool) -> dict[str, float | int]:
-    """One headline entry: a number -> {name: x}; an interval {value, lo, hi, ...} -> name, name_lo, name_hi
-    (``with_ci``) or name alone; its counts (n, games, budget, d) stay in the results file."""
+def _row(x: Any) -> dict[str, float | int] | None:
+    """One headline entry as a metric row: a number -> {value}; an interval {value, lo, hi, ...} -> {value,
+    lo, hi} (its counts, n, games, budget, d, stay in the results file); anything else -> None."""
     if _is_interval(x):
-        parts = {name: x.get("value")}
-        if with_ci:
-            parts.update({f"{name}_lo": x.get("lo"), f"{name}_hi": x.get("hi")})
-        return {k: v for k, v in parts.items() if _number(v) is not None}
+        row = {k: x.get(k) for k in ("value", "lo", "hi")}
+        row = {k: v for k, v in row.items() if _number(v) is not None}
+        return row if "value" in row else None
     v = _number(x)
-    return {} if v is None else {name: v}
+    return None if v is None else {"value": v}
 
 
-def metric_view(headline: Mapping[str, Any], tables: Iterable[str] = ()) -> dict[str, Any]:
-    """The DVC metric view of a headline: its numbers and nothing else.
+def metric_view(headline: Mapping[str, Any], tables: Iterable[str] = ()) -> dict[str, dict[str, float | int]]:
+    """The DVC metric view of a headline: its numbers and nothing else, one row per number.
 
-    - a number -> ``<name>``; an interval {value, lo, hi, ...} -> ``<name>``, ``<name>_lo``, ``<name>_hi``;
-    - a table (any other dict) named in ``tables`` -> {``<name>``: {``<key>``: point estimate}} (DVC shows
-      ``<name>.<key>``; the entries' CIs stay in the results file); any other table is left out;
+    - a number -> ``<name>: {value}``; an interval {value, lo, hi, ...} -> ``<name>: {value, lo, hi}``;
+    - a table (any other dict) named in ``tables`` -> a row ``<name>.<key>`` per entry; any other table is
+      left out;
     - strings, bools, lists, nulls and the keys of :data:`NOT_MEASURED_HERE` are left out;
     - names are :func:`metric_name` of the keys.
     """
     tables = set(tables)
-    view: dict[str, Any] = {}
+    view: dict[str, dict[str, float | int]] = {}
     for key, x in headline.items():
         if key in NOT_MEASURED_HERE:
             continue
         name = metric_name(key)
         if isinstance(x, Mapping) and not _is_interval(x):
             if key in tables:
-                table = {}
-                for k, v in x.items():
-                    table.update(_entry(metric_name(k), v, with_ci=False))
-                if table:
-                    view[name] = table
+                for entry, y in x.items():
+                    row = _row(y)
+                    if row is not None:
+                        view[f"{name}.{metric_name(entry)}"] = row
             continue
-        view.update(_entry(name, x, with_ci=True))
+        row = _row(x)
+        if row is not None:
+            view[name] = row
     return view
 
 
-def stage_metric_view(stage: str, headline: Mapping[str, Any]) -> dict[str, Any]:
+def stage_metric_view(stage: str, headline: Mapping[str, Any]) -> dict[str, dict[str, float | int]]:
     """:func:`metric_view` with the stage's declared tables (:data:`METRIC_TABLES`)."""
     return metric_view(headline, METRIC_TABLES.get(stage, ()))
 
 
 def count_metrics(view: Mapping[str, Any]) -> int:
-    """How many numbers a metric view holds (the columns it adds to ``dvc metrics show``)."""
-    return sum(count_metrics(v) if isinstance(v, Mapping) else 1 for v in view.values())
+    """How many rows a metric view adds to ``dvc metrics show``."""
+    return len(view)
+
+
+def write_metric_view(directory: Path, view: Mapping[str, Mapping[str, Any]]) -> Path:
+    """``directory`` replaced atomically by one ``<name>.json`` per row of ``view``."""
+    return atomic_write_tree(directory, {f"{name}.json": json_bytes(dict(row)) for name, row in view.items()})
+
+
+def read_metric_view(directory: Path) -> dict[str, dict[str, Any]]:
+    """A metric view written by :func:`write_metric_view` (name -> row)."""
+    return {path.stem: read_json(path) for path in sorted(Path(directory).glob("*.json"))}
 
 
 def write_stage_metrics(
     root: Path, stage: str, headline: Mapping[str, Any], results: Mapping[str, Any], run: Mapping[str, Any]
 ) -> Path:
-    """results/<stage>.json (the whole document), then metrics/<stage>.json (its metric view); returns the
-    results path.  Each file is replaced atomically; the view is written second, so a view is never newer
+    """results/<stage>.json (the whole document), then metrics/<stage>/ (its metric view); returns the
+    results path.  Each is replaced atomically; the view is written second, so a view is never newer
     than the document it is derived from."""
     path = write_json(results_path(root, stage), {"headline": headline, "results": results, "run": run})
-    write_json(metrics_path(root, stage), stage_metric_view(stage, headline))
+    write_metric_view(metrics_path(root, stage), stage_metric_view(stage, headline))
     return path
 
 
