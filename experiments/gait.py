@@ -7,7 +7,7 @@ executor the environment names.  A finished search is stored under
 recomputes only those that were in flight, so it writes exactly the metrics
 of an uninterrupted run.
 
-Writes metrics/gait.json, plots/gait/{curves,params}.csv, data/gait/runs.json,
+Writes results/gait.json, plots/gait/{curves,params}.csv, data/gait/runs.json,
 data/gait/learned/<method>_s<seed>.json and reports/figures/gait_filmstrip.png;
 one MLflow child run per (method, seed), logged as its search arrives, with
 per-iteration metrics (step = traversals used).

@@ -16,7 +16,7 @@ games that were in flight. Elo and win rates: ``pglab.go.play.tournament_reduce`
 (Bradley-Terry with bootstrap CIs, GNU Go at the lowest level anchored at
 ``elo.anchor_rating``).
 
-Writes data/go/eval/sgf/*.sgf, metrics/go_eval.json (headline: MCTS λ = 0.5's
+Writes data/go/eval/sgf/*.sgf, results/go_eval.json (headline: MCTS λ = 0.5's
 win rate against each GNU Go level (Wilson 95 %), the search's gain over p_σ
 alone against GNU Go level 1 (Newcombe 95 %), the λ table beside AlphaGo's
 ablation, the Elo of every entrant with bootstrap CIs; wall-clock numbers

@@ -8,7 +8,7 @@ store (data/go/expert/units/), so a re-run after a kill plays only the games
 that were in flight, and writes the same tables and metrics.
 
 Writes data/go/expert/{sgf/, train.npz, test.npz} (split by game) and
-metrics/go_expert_data.json.
+results/go_expert_data.json.
 """
 
 from __future__ import annotations

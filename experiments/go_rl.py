@@ -17,7 +17,7 @@ stored chain and resumes where it stopped, with the same metrics (every
 chunk is seeded by (seed, iteration, chunk)). After a successful run the
 per-iteration units are dropped; only the final evaluation's stay.
 
-Writes data/go/rl/rl_policy.pt, metrics/go_rl.json,
+Writes data/go/rl/rl_policy.pt, results/go_rl.json,
 plots/go_rl/{winrate.csv, training.csv}.
 """
 

@@ -10,7 +10,7 @@ per-epoch metric names go_sl's ``sl`` child uses (``go/train_accuracy``,
 
 Writes data/go/rollout/rollout_policy.pt (its meta holds the per-epoch
 history, read by go_sl, which times p_pi beside p_sigma and plays both against
-GNU Go), metrics/go_rollout.json and plots/go_rollout/accuracy.csv.  Training
+GNU Go), results/go_rollout.json and plots/go_rollout/accuracy.csv.  Training
 takes seconds, so a killed run simply starts again (every file is replaced
 atomically).
 """

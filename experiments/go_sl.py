@@ -12,7 +12,7 @@ number of epochs; ``max_seconds`` is only a safety cap the profiles never reach)
 batch 1 and win rates against GNU Go without search (Wilson 95% CIs); p_sigma's
 test accuracy carries a game-clustered 95% CI (``sl.clustered_accuracy``).
 
-Writes data/go/sl/{sl_policy.pt, games_vs_gnugo/*.sgf}, metrics/go_sl.json
+Writes data/go/sl/{sl_policy.pt, games_vs_gnugo/*.sgf}, results/go_sl.json
 and plots/go_sl/accuracy.csv (p_sigma's epochs; p_pi's are in
 plots/go_rollout/accuracy.csv).  Training takes a few minutes, so a killed run
 simply starts again (no partial outs are left: every file is replaced

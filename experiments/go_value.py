@@ -29,7 +29,7 @@ fixed-size chunks and each fit is a unit (``pglab.go.training.value_units``), st
 they finish: a run killed during training replays no game, and one killed
 after the first fit keeps it.
 
-Writes data/go/value/*, metrics/go_value.json, plots/go_value/mse.csv,
+Writes data/go/value/*, results/go_value.json, plots/go_value/mse.csv,
 plots/go_value/mse_vs_games.csv.
 """
 

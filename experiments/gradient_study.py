@@ -1,6 +1,6 @@
 """DVC stage ``gradient_study``: bias and variance of every estimator against the exact gradient.
 
-Reads ``gradient_study`` from params.yaml; writes metrics/gradient_study.json (headline
+Reads ``gradient_study`` from params.yaml; writes results/gradient_study.json (headline
 numbers of docs/DESIGN.md, "The gradient study", with 95% CIs, per-estimator unbiasedness tests), plots/gradient_study/
 {quality,cost,ratios,optimal_ratios,fd_vs_sf}.csv and data/gradient_study/estimates.npz;
 one MLflow child run per (env, estimator, budget), all with the same metric names.

@@ -1,6 +1,6 @@
 """DVC stage ``learning``: what the estimators do when they learn (docs/DESIGN.md, "Learning experiments"; lecture §9.1-9.4).
 
-Reads ``learning`` from params.yaml; writes metrics/learning.json,
+Reads ``learning`` from params.yaml; writes results/learning.json,
 plots/learning/{curves,sutton_barto,aliased,pennies,pendulum}.csv and
 data/learning/units.json (every unit's full result, trajectories included).  Units of
 work (:mod:`pglab.learning.plan`): the exact optimum per env, learning curves per

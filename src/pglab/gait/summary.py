@@ -20,7 +20,7 @@ AT_BOUND = 0.01
 
 
 def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dict, dict]:
-    """headline and results parts of metrics/gait.json (pure functions of the runs)."""
+    """headline and results parts of results/gait.json (pure functions of the runs)."""
     by = {m: [r for r in results if r["method"] == m] for m in methods}
     start = t_interval([r["speed_start"] for r in by[methods[0]]])  # the same traversals for every method
     span = UPPER - LOWER

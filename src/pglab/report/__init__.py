@@ -1,4 +1,4 @@
-"""The report: reports/index.html and reports/report.pdf built from metrics/<stage>.json and plots/<stage>/*.csv.
+"""The report: reports/index.html and reports/report.pdf built from results/<stage>.json and plots/<stage>/*.csv.
 
 :mod:`pglab.report.base` holds what every section builds (Section, Figure,
 Table, Tracked, formatting), :mod:`pglab.report.claims` the lecture's claims

@@ -1,6 +1,6 @@
 """Report section "baseline vs none": REINFORCE with and without b(s) = V(s; w) (lecture §9.4).
 
-Reads metrics/gradient_study.json and plots/gradient_study/{quality,ratios}.csv only.
+Reads results/gradient_study.json and plots/gradient_study/{quality,ratios}.csv only.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Build reports/index.html and reports/report.pdf from the tracked metrics and series.
 
 The report never re-runs an experiment: it reads ``results/<stage>.json`` (each
-stage's whole document; ``metrics/<stage>.json`` is only its DVC metric view) and
+stage's whole document; ``metrics/<stage>/`` is only its DVC metric view) and
 ``plots/<stage>/*.csv``, renders the claims summary and the sections of
 :mod:`pglab.report.sections` with Jinja2 (figures inline as SVG, so the HTML
 renders offline) and prints the same HTML to PDF with WeasyPrint.  Every

@@ -66,7 +66,7 @@ def claims_section(t: Tracked) -> Section | None:
         tables=[
             Table(
                 f"The {len(CLAIMS)} claims of the lecture and its papers that a stage measures: {summary} "
-                "(also in metrics/claims.json).",
+                "(also in results/claims.json; the DVC metric metrics/claims/).",
                 ["claim", "ours [95% CI]", "claimed vs null", "published anchor", "verdict"],
                 rows,
             )

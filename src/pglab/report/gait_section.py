@@ -1,6 +1,6 @@
 """Report section for stage ``gait``: Kohl & Stone's Aibo walk in MuJoCo (lecture §9.5.1).
 
-Reads metrics/gait.json, plots/gait/{curves,params}.csv and the filmstrip PNG
+Reads results/gait.json, plots/gait/{curves,params}.csv and the filmstrip PNG
 the stage rendered; draws speed and fall rate vs traversals (mean over seeds,
 95% Student-t bands), our numbers beside the paper's, the learned parameters
 beside the start ones, and embeds the filmstrip as a base64 PNG so the HTML

@@ -1,6 +1,6 @@
 """Report section for stage ``go_eval``: AlphaGo's search and its tournament on a small board (lecture §9.5.2).
 
-Reads metrics/go_eval.json and plots/go_eval/elo.csv only: the search's gain
+Reads results/go_eval.json and plots/go_eval/elo.csv only: the search's gain
 as a figure (win rates against GNU Go level 1 with Wilson CIs of p_σ alone and
 MCTS at λ = 0, 0.5, 1 in AlphaGo's ablation order, Silver et al. 2016 Fig. 4b,
 beside the gain's Newcombe CI), the headline win rates as a table, the Elo

@@ -1,6 +1,6 @@
 """Report section for stages ``go_rl`` and ``go_value``: AlphaGo phases 2-3 on a small board (docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
 
-Reads metrics/go_rl.json, metrics/go_value.json, plots/go_rl/winrate.csv,
+Reads results/go_rl.json, results/go_value.json, plots/go_rl/winrate.csv,
 plots/go_value/mse.csv and plots/go_value/mse_vs_games.csv only; draws the win
 rate of p_rho vs p_sigma over the REINFORCE iterations (Wilson 95% bands), the
 value nets' train/test MSE per epoch for the one-position-per-game and the

@@ -1,6 +1,6 @@
 """Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board (docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
 
-Reads metrics/go_expert_data.json, metrics/go_sl.json,
+Reads results/go_expert_data.json, results/go_sl.json,
 plots/go_sl/accuracy.csv (p_sigma's epochs) and plots/go_rollout/accuracy.csv
 (p_pi's epochs) only; draws the per-epoch accuracy of p_sigma and
 p_pi beside AlphaGo's anchors, tabulates accuracy and time per move beside the

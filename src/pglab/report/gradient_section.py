@@ -1,6 +1,6 @@
 """Report sections for the comparisons of stage ``gradient_study`` (docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
 
-Reads metrics/gradient_study.json (headline numbers with CIs, per-estimator
+Reads results/gradient_study.json (headline numbers with CIs, per-estimator
 unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_sf}.csv.
 One section per comparison: all estimators (MSE and cosine vs budget in one row
 per estimator family, the unbiasedness p-values as a heatmap, cost per estimate

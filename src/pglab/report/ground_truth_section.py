@@ -1,6 +1,6 @@
 """Report section "ground truth": the short corridor solved exactly and Theorem 9.1 against autograd (lecture §9.3).
 
-Reads metrics/gradient_study.json (results.exact_checks) only.
+Reads results/gradient_study.json (results.exact_checks) only.
 """
 
 from __future__ import annotations

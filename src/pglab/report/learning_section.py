@@ -1,7 +1,7 @@
 """Report sections for stage ``learning`` (docs/DESIGN.md, "Learning experiments"): §9.1 aliasing and matching pennies, §9.2 Gaussian
 policies on InvertedPendulum, §9.4 learning curves and Sutton & Barto Figs. 13.1/13.2.
 
-Reads metrics/learning.json and plots/learning/*.csv only.
+Reads results/learning.json and plots/learning/*.csv only.
 """
 
 from __future__ import annotations
