@@ -8,8 +8,10 @@ The Python API, in a few lines::
     g = pglab.exact_gradient(mdp, theta)                                       # Theorem 9.1
     est = pglab.estimate(mdp, theta, "reinforce_baseline", episodes=100)       # TorchRL sampling
     est.g[0], est.env_steps[0]
+    df = pglab.compare({"mine": (mdp, theta)}, ["reinforce", "mypkg.estimators:my_reinforce"], budgets=[16, 64])
 
-Attributes are imported lazily so that ``pglab --help`` stays fast.
+``__all__`` is the public API (the README lists it).  Attributes are imported
+lazily so that ``pglab --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -24,6 +26,15 @@ _LAZY = {
     "solve": ("pglab.mdp.exact", "solve"),
     "estimate": ("pglab.estimators.registry", "estimate"),
     "ESTIMATORS": ("pglab.estimators.registry", "ESTIMATORS"),
+    "MDPS": ("pglab.mdp.library", "MDPS"),
+    "Estimates": ("pglab.estimators.score_function", "Estimates"),
+    "EstimatorInfo": ("pglab.estimators.registry", "EstimatorInfo"),
+    "estimator": ("pglab.estimators.registry", "estimator"),
+    "get_estimator": ("pglab.estimators.registry", "get"),
+    "get_builder": ("pglab.mdp.library", "get_builder"),
+    "load_npz": ("pglab.mdp.npz", "load_npz"),
+    "save_npz": ("pglab.mdp.npz", "save_npz"),
+    "compare": ("pglab.comparison", "compare"),
 }
 
 __all__ = sorted(_LAZY)

@@ -11,8 +11,8 @@ from pglab.config.go_rl_schema import GO_RL, GO_VALUE
 from pglab.config.go_schema import GO_EXPERT_DATA, GO_ROLLOUT, GO_SL
 from pglab.config.learning_schema import LEARNING
 from pglab.config.validate import Custom, Dict, Float, Int, List, Map, OneOf, ParamsError, Str
-from pglab.estimators.registry import ESTIMATORS
-from pglab.mdp.library import MDPS
+from pglab.estimators.registry import get
+from pglab.mdp.library import get_builder
 
 PROFILES = ("default", "tiny", "paper")
 
@@ -24,7 +24,17 @@ THETA = OneOf(
 )
 
 
-ESTIMATOR_NAMES = List(Str(choices=lambda: sorted(ESTIMATORS)), min_len=1, unique=True)
+def _check_estimator(value: Any, path: str) -> str:
+    """A built-in estimator name, an import path ``module:attr`` or an entry point (registry.get)."""
+    Str().check(value, path)
+    try:
+        get(value)
+    except KeyError as e:
+        raise ParamsError(f"{path}: {e}") from None
+    return value
+
+
+ESTIMATOR_NAMES = List(Custom(_check_estimator), min_len=1, unique=True)
 BUDGETS = List(Int(min=1), min_len=1, unique=True)
 ENV_OVERRIDES = {"estimators": ESTIMATOR_NAMES, "budgets": BUDGETS}
 
@@ -35,9 +45,11 @@ def _check_env(value: Any, path: str) -> dict:
         raise ParamsError(f"{path}: must be a mapping, got {value!r}")
     label = path.rsplit(".", 1)[-1]
     name = value.get("mdp", label)
-    if name not in MDPS:
-        raise ParamsError(f"{path}.mdp: must be one of {', '.join(sorted(MDPS))}, got {name!r}")
-    signature = inspect.signature(MDPS[name])
+    try:
+        builder = get_builder(name)
+    except KeyError as e:
+        raise ParamsError(f"{path}.mdp: {e}") from None
+    signature = inspect.signature(builder)
     out = {"mdp": name}
     for key, v in value.items():
         if key == "mdp":
@@ -58,24 +70,26 @@ def _check_env(value: Any, path: str) -> dict:
             out[key] = Float(min=0.0, max=1.0, min_exclusive=True).check(v, f"{path}.{key}")
         elif key == "sigma":
             out[key] = Float(min=0.0, min_exclusive=True).check(v, f"{path}.{key}")
+        elif isinstance(default, str) or signature.parameters[key].annotation in (str, "str"):
+            out[key] = Str().check(v, f"{path}.{key}")  # e.g. the path of an mdp: file
         elif isinstance(default, int):
             out[key] = Int(min=0 if key == "seed" else 1).check(v, f"{path}.{key}")
         else:
             out[key] = Float().check(v, f"{path}.{key}")
     if "theta" not in out:
         raise ParamsError(f"{path}.theta: missing (required): the theta at which the gradient is measured")
-    if (
-        out.get("horizon", signature.parameters.get("horizon").default if "horizon" in signature.parameters else None)
-        is None
-    ):
-        raise ParamsError(f"{path}.horizon: missing (required): sampling needs a finite horizon")
+    for key, parameter in signature.parameters.items():
+        if parameter.default is inspect.Parameter.empty and key not in out:
+            raise ParamsError(f"{path}.{key}: missing (required by {name})")
     # Building the MDP is cheap: errors that only its builder can see (garnet's
-    # branching > n_states, ...) and theta's length are caught here, before any work.
+    # branching > n_states, a bad array of an mdp: file, ...) and theta's length are caught here, before any work.
     kwargs = {k: v for k, v in out.items() if k not in ("mdp", "theta", *ENV_OVERRIDES)}
     try:
-        mdp = MDPS[name](**kwargs)
+        mdp = builder(**kwargs)
     except ValueError as e:
         raise ParamsError(f"{path}: {e}") from None
+    if getattr(mdp, "horizon", None) is None:
+        raise ParamsError(f"{path}.horizon: missing (required): sampling needs a finite horizon")
     theta = out["theta"]
     if isinstance(theta, list) and len(theta) != mdp.n_features:
         raise ParamsError(f"{path}.theta: must have {mdp.n_features} entries for {name}, got {theta!r}")

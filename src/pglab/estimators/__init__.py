@@ -1,6 +1,6 @@
 """Every gradient estimator of the lecture, each mapping (theta, budget, seed) to g_hat."""
 
-from pglab.estimators.registry import ESTIMATORS, EstimatorInfo, estimate, get
+from pglab.estimators.registry import ESTIMATORS, EstimatorInfo, available, estimate, estimator, get
 from pglab.estimators.score_function import (
     Estimates,
     reinforce,
@@ -13,7 +13,9 @@ __all__ = [
     "ESTIMATORS",
     "EstimatorInfo",
     "Estimates",
+    "available",
     "estimate",
+    "estimator",
     "get",
     "reinforce",
     "reinforce_baseline",

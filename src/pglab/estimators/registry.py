@@ -1,8 +1,16 @@
-"""The estimators by name, so that params, the CLI and the study can name any of them."""
+"""The estimators by name, so that params, the CLI and the study can name any of them.
+
+``ESTIMATORS`` holds the built-in ones.  Anything else is named by an import path
+(``mypkg.estimators:my_reinforce``) or by an entry point of the group
+``pglab.estimators`` of an installed package, and is a function decorated with
+:func:`estimator` (or an :class:`EstimatorInfo`); :func:`get` is the one lookup
+for all three (docs/DESIGN.md, *The estimator contract*).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import torch
@@ -30,6 +38,9 @@ class EstimatorInfo:
         summary: one line for --help and the report.
         tasks: the task kinds it applies to ("tabular", "lqr": see pglab.estimators.tasks).
         discounted_only: meaningful only for gamma < 1 (for gamma = 1 it equals another estimator).
+        name: the name it was looked up by (filled in by :func:`get`).
+        origin: "built-in", "import path" or "entry point <distribution>".
+        source: the file defining a plugin (its content enters the study's unit fingerprints).
     """
 
     fn: Callable[..., Estimates]
@@ -38,6 +49,9 @@ class EstimatorInfo:
     summary: str
     tasks: tuple[str, ...] = ("tabular",)
     discounted_only: bool = False
+    name: str = ""
+    origin: str = "built-in"
+    source: str | None = None
 
     def applies(self, task) -> bool:
         """Whether the study should run this estimator on ``task``."""
@@ -99,15 +113,104 @@ ESTIMATORS: dict[str, EstimatorInfo] = {
 }
 
 
+FAMILIES = ("score_function", "actor_critic", "finite_difference", "other")
+TASK_KINDS = ("tabular", "lqr")
+ENTRY_POINT_GROUP = "pglab.estimators"
+ATTRIBUTE = "pglab_estimator"
+"""The attribute :func:`estimator` sets on the function it decorates (its :class:`EstimatorInfo`)."""
+
+
+def estimator(
+    name: str | None = None,
+    *,
+    family: str,
+    unbiased: bool,
+    summary: str = "",
+    tasks: tuple[str, ...] = ("tabular",),
+    discounted_only: bool = False,
+):
+    """Declare a function ``(task, theta, episodes, repetitions, seed) -> Estimates`` an estimator.
+
+    The function is returned unchanged (still callable) with its :class:`EstimatorInfo`
+    as the attribute ``pglab_estimator``; params, the CLI and :func:`pglab.compare` then
+    accept it by import path (``module:function``) or, if a package declares it in the
+    entry-point group ``pglab.estimators``, by that name.  ``unbiased`` is the claim the
+    gradient study tests (Hotelling's T^2), not an assumption.  ``summary`` defaults to
+    the first line of the docstring.
+    """
+    if family not in FAMILIES:
+        raise ValueError(f"@estimator: family must be one of {', '.join(FAMILIES)}, got {family!r}")
+    tasks = tuple(tasks)
+    if not tasks or any(t not in TASK_KINDS for t in tasks):
+        raise ValueError(f"@estimator: tasks must be a non-empty subset of {', '.join(TASK_KINDS)}, got {tasks!r}")
+    if not isinstance(unbiased, bool):
+        raise ValueError(f"@estimator: unbiased must be True or False, got {unbiased!r}")
+
+    def wrap(fn: Callable[..., Estimates]) -> Callable[..., Estimates]:
+        doc = (fn.__doc__ or "").strip().splitlines()
+        info = EstimatorInfo(
+            fn,
+            family,
+            unbiased,
+            summary or (doc[0] if doc else fn.__name__),
+            tasks,
+            discounted_only,
+            name=name or fn.__name__,
+            origin="import path",
+        )
+        setattr(fn, ATTRIBUTE, info)
+        return fn
+
+    return wrap
+
+
 def get(name: str) -> EstimatorInfo:
-    """The estimator called ``name``; an unknown name lists the known ones."""
-    if name not in ESTIMATORS:
-        raise KeyError(f"unknown estimator {name!r}; known: {', '.join(sorted(ESTIMATORS))}")
-    return ESTIMATORS[name]
+    """The estimator called ``name``: a built-in name, ``module:attr`` or an entry point of ``pglab.estimators``.
+
+    The attribute must be a function decorated with :func:`estimator` or an
+    :class:`EstimatorInfo`.  Anything else raises :class:`pglab.plugins.UnknownName`
+    (a KeyError) naming ``name``, why, and the built-in names.
+    """
+    from pglab import plugins
+
+    found = plugins.resolve(name, ESTIMATORS, ENTRY_POINT_GROUP, "estimator")
+    obj = found.obj
+    info = obj if isinstance(obj, EstimatorInfo) else getattr(obj, ATTRIBUTE, None)
+    if not isinstance(info, EstimatorInfo):
+        raise plugins.UnknownName(
+            f"estimator {name!r} ({found.origin}) is a {type(obj).__name__} not registered with the decorator "
+            f"@pglab.estimators.estimator(family=..., unbiased=...); built-in: {', '.join(sorted(ESTIMATORS))}"
+        )
+    if found.origin == plugins.BUILT_IN:
+        return info if info.name == name else dataclasses.replace(info, name=name)
+    return dataclasses.replace(info, name=name, origin=found.origin, source=found.source)
+
+
+def available() -> Iterator[EstimatorInfo]:
+    """Every estimator a bare name reaches: the built-in ones, then the installed packages' entry points.
+
+    An entry point that does not load, or whose name a built-in already has, is
+    yielded with its origin saying so and ``fn`` None (for ``pglab estimators``).
+    """
+    from pglab import plugins
+
+    for name in ESTIMATORS:
+        yield get(name)
+    for name, ep in plugins.entry_points(ENTRY_POINT_GROUP).items():
+        dist = plugins.distribution_of(ep)
+        if name in ESTIMATORS:
+            yield EstimatorInfo(
+                None, "?", False, f"shadowed by the built-in {name}", (), name=name, origin=f"entry point {dist}"
+            )
+            continue
+        try:
+            yield get(name)
+        except KeyError as e:
+            yield EstimatorInfo(None, "?", False, f"does not load: {e}", (), name=name, origin=f"entry point {dist}")
 
 
 def estimate(
     mdp: Task, theta: torch.Tensor, estimator: str, episodes: int, repetitions: int = 1, seed: int = 0
 ) -> Estimates:
-    """K = ``repetitions`` independent estimates of grad J(theta) by the named estimator."""
+    """K = ``repetitions`` independent estimates of grad J(theta) by the estimator :func:`get` finds for the name."""
     return get(estimator).fn(mdp, theta, episodes, repetitions=repetitions, seed=seed)

@@ -15,7 +15,8 @@ from pglab.mdp.exact import (
     score,
     solve,
 )
-from pglab.mdp.library import MDPS, aliased_gridworld, garnet, make, short_corridor
+from pglab.mdp.library import MDPS, aliased_gridworld, garnet, get_builder, make, short_corridor
+from pglab.mdp.npz import load_npz, save_npz
 from pglab.mdp.tabular import TabularMDP
 
 __all__ = [
@@ -28,13 +29,16 @@ __all__ = [
     "compatible_gradient",
     "fisher",
     "garnet",
+    "get_builder",
     "grad_autograd",
     "grad_central_differences",
     "grad_pgt",
+    "load_npz",
     "make",
     "natural_gradient",
     "optimal_state_baseline",
     "policy_probs",
+    "save_npz",
     "score",
     "short_corridor",
     "solve",

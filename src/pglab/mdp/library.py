@@ -1,7 +1,11 @@
 """The lecture's MDPs, and random ones: ``short_corridor``, ``aliased_gridworld``, ``garnet``; and ``lqr``.
 
 Each builder returns a :class:`TabularMDP` in float64; :func:`make` builds one
-by name from keyword arguments (what params.yaml and the CLI use).
+by name from keyword arguments (what params.yaml and the CLI use).  ``MDPS``
+holds the built-in builders; :func:`get_builder` is the one lookup, which also
+takes ``file`` (a ``.npz`` of the arrays, :mod:`pglab.mdp.npz`), an import path
+``module:builder`` and the entry points of the group ``pglab.mdps``
+(docs/DESIGN.md, *Plugins*).
 """
 
 from __future__ import annotations
@@ -158,8 +162,50 @@ MDPS: dict[str, Callable[..., TabularMDP | LQR]] = {
 }
 
 
+ENTRY_POINT_GROUP = "pglab.mdps"
+FILE = "file"
+"""The built-in name of the builder that reads a .npz of TabularMDP arrays (argument ``path``)."""
+
+
+def file(path: str) -> TabularMDP:
+    """The TabularMDP stored in the .npz ``path`` (arrays and checks: :mod:`pglab.mdp.npz`)."""
+    from pglab.mdp.npz import load_npz
+
+    return load_npz(path)
+
+
+def builtin_names() -> list[str]:
+    """The names :func:`get_builder` knows without importing anything: ``MDPS`` and ``file``."""
+    return [*MDPS, FILE]
+
+
+def get_builder(name: str) -> Callable[..., TabularMDP | LQR]:
+    """The builder called ``name``: built-in (``MDPS``, ``file``), ``module:attr`` or an entry point of ``pglab.mdps``.
+
+    A builder is any callable whose keyword arguments are the keys an env entry of
+    params may set and which returns a TabularMDP (or an LQR).  An unknown or bad
+    name raises :class:`pglab.plugins.UnknownName` (a KeyError) naming it, why,
+    and the built-in names.
+    """
+    from pglab import plugins
+
+    builtins = {**MDPS, FILE: file}
+    found = plugins.resolve(name, builtins, ENTRY_POINT_GROUP, "MDP")
+    return plugins.check_callable(found, name, "MDP builder", builtins)
+
+
+def builder_source(name: str) -> str | None:
+    """The file defining a plugin builder (None for the built-in ones), for unit fingerprints."""
+    from pglab import plugins
+
+    builtins = {**MDPS, FILE: file}
+    found = plugins.resolve(name, builtins, ENTRY_POINT_GROUP, "MDP")
+    return None if found.origin == plugins.BUILT_IN else found.source
+
+
 def make(name: str, **kwargs) -> TabularMDP | LQR:
-    """Build a registered MDP by name; an unknown name lists the known ones."""
-    if name not in MDPS:
-        raise KeyError(f"unknown MDP {name!r}; known: {', '.join(sorted(MDPS))}")
-    return MDPS[name](**kwargs)
+    """Build an MDP by any name :func:`get_builder` takes; an unknown name lists the built-in ones."""
+    mdp = get_builder(name)(**kwargs)
+    if not hasattr(mdp, "n_features"):
+        raise TypeError(f"MDP builder {name!r} returned a {type(mdp).__name__}, not a TabularMDP or LQR")
+    return mdp

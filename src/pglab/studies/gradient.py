@@ -24,7 +24,7 @@ from pglab.analysis.gradient_quality import (
     ratio_interval,
     variance_ratio,
 )
-from pglab.estimators.registry import estimate, get
+from pglab.estimators.registry import EstimatorInfo, get
 from pglab.estimators.tasks import Task, kind
 from pglab.mdp import exact, library
 from pglab.units import StageWork, Unit
@@ -34,18 +34,26 @@ ENV_STUDY_KEYS = ("mdp", "theta", "estimators", "budgets")
 
 
 def build_env(spec: dict[str, Any]) -> tuple[Task, torch.Tensor]:
-    """The task (tabular MDP or LQR) and the theta of a validated env entry of params."""
+    """The task (tabular MDP or LQR) and the theta of a validated env entry of params.
+
+    ``spec["mdp"]`` is any name :func:`pglab.mdp.library.get_builder` takes (built-in,
+    ``file`` with ``path``, ``module:builder``, an entry point of ``pglab.mdps``).
+    """
     kwargs = {k: v for k, v in spec.items() if k not in ENV_STUDY_KEYS}
     mdp = library.make(spec["mdp"], **kwargs)
-    theta = spec["theta"]
+    return mdp, theta_of(mdp, spec["theta"], spec["mdp"])
+
+
+def theta_of(mdp: Task, theta: Any, label: str) -> torch.Tensor:
+    """theta from params: a list of d numbers, or {seed, scale} for scale * N(0, I_d) drawn from that seed."""
     if isinstance(theta, dict):
         g = torch.Generator().manual_seed(theta["seed"])
         theta = theta["scale"] * torch.randn(mdp.n_features, generator=g, dtype=torch.float64)
     else:
         theta = torch.tensor(theta, dtype=torch.float64)
         if theta.shape != (mdp.n_features,):
-            raise ValueError(f"{spec['mdp']}: theta must have {mdp.n_features} entries, got {theta.numel()}")
-    return mdp, theta
+            raise ValueError(f"{label}: theta must have {mdp.n_features} entries, got {theta.numel()}")
+    return theta
 
 
 def exact_gradient(task: Task, theta: torch.Tensor) -> torch.Tensor:
@@ -83,7 +91,13 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
         env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
         args = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
         meta = {
-            "tags": {"env": env, "estimator": est, "budget": budget, "family": get(est).family},
+            "tags": {
+                "env": env,
+                "estimator": est,
+                "budget": budget,
+                "family": get(est).family,
+                "origin": get(est).origin,
+            },
             "params": {
                 "env": env,
                 "estimator": est,
@@ -94,8 +108,20 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
                 "cell_seed": cell_seed(seed, env, est, budget),
             },
         }
-        out.append(Unit(cell_key(env, est, budget), run_cell, args, meta=meta))
+        out.append(Unit(cell_key(env, est, budget), run_cell, args, reads=cell_reads(env_spec, est), meta=meta))
     return out
+
+
+def cell_reads(spec: dict[str, Any], estimator: str) -> tuple[str, ...]:
+    """The files a cell's result depends on beyond the pglab source (docs/DESIGN.md, *Plugins*).
+
+    A plugin estimator's or MDP builder's module file and an ``mdp: file``'s .npz enter the
+    unit's fingerprint, so editing them recomputes the cell instead of reusing a stored one.
+    """
+    files = [get(estimator).source, library.builder_source(spec["mdp"])]
+    if spec["mdp"] == library.FILE:
+        files.append(spec["path"])
+    return tuple(str(f) for f in files if f)
 
 
 def work(params: dict[str, Any]) -> StageWork:
@@ -156,12 +182,35 @@ class Cell:
 def run_cell(
     env_label: str, spec: dict[str, Any], estimator: str, budget: int, repetitions: int, bootstrap: int, seed: int
 ) -> Cell:
-    """Draw K = ``repetitions`` estimates with ``budget`` episodes each and measure them."""
-    get(estimator)  # unknown names fail before any sampling
+    """Draw K = ``repetitions`` estimates with ``budget`` episodes each and measure them.
+
+    ``estimator`` is a name (built-in, import path or entry point): it is resolved
+    here, in the worker, so a spawned process imports a plugin itself.
+    """
+    info = get(estimator)  # unknown names fail before any sampling
     mdp, theta = build_env(spec)
+    return measure_cell(env_label, mdp, theta, estimator, info, budget, repetitions, bootstrap, seed)
+
+
+def measure_cell(
+    env_label: str,
+    mdp: Task,
+    theta: torch.Tensor,
+    estimator: str,
+    info: EstimatorInfo,
+    budget: int,
+    repetitions: int,
+    bootstrap: int,
+    seed: int,
+) -> Cell:
+    """One cell on a task already built: K estimates by ``info.fn`` and their quality against the exact grad J.
+
+    The cell's random streams come from (seed, env_label, estimator, budget) only
+    (:func:`cell_seed`); :func:`run_cell` and :func:`pglab.compare` both end here.
+    """
     grad = exact_gradient(mdp, theta).numpy()
     s = cell_seed(seed, env_label, estimator, budget)
-    est = estimate(mdp, theta, estimator, episodes=budget, repetitions=repetitions, seed=s)
+    est = info.fn(mdp, theta, budget, repetitions=repetitions, seed=s)
     G = est.g.numpy()
     rng = np.random.default_rng(s)
     quality = gradient_quality(G, grad, n_boot=bootstrap, rng=rng)
