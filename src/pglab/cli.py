@@ -1,8 +1,9 @@
 """pglab: the command line of the workbench (every command has --help).
 
     pglab exact     --env short_corridor --theta 0 0.5      exact J and grad J
-    pglab estimate  --env short_corridor --estimator reinforce_baseline --episodes 100
-    pglab estimators                                         list the estimators
+    pglab estimate  --env short_corridor --horizon 50 --estimator reinforce_baseline --episodes 100
+                                                             bias and variance with CIs beside the exact grad J
+    pglab estimators                                         list the estimators (built-in and plugins)
     pglab validate  [params.yaml]                            check params before a run
     pglab plan      --profile paper --workers 2 16 128       units and wall time per stage on N workers
     pglab go gtp    --agent sl --checkpoint sl.pt            any Go agent as a GTP engine
@@ -22,6 +23,18 @@ from pglab.errors import UserError, one_line
 
 ENVS = ("short_corridor", "aliased_gridworld", "garnet", "lqr")
 """The names of pglab.mdp.library.MDPS, spelled out: importing it would load torch for every command."""
+
+
+def _unknown(kind: str, option: str, name: str, error: KeyError, built_in: list[str], group: str) -> UserError:
+    """The one-line error of a name registry.get / library.get_builder refused (bare unknown names as before)."""
+    from pglab import plugins
+
+    if ":" not in name and name not in plugins.entry_points(group):
+        return UserError(
+            f"{option}: unknown {kind} {name!r}; known: {', '.join(built_in)}, an import path module:attr or "
+            f"an entry point of {group!r} (see pglab {'estimators' if kind == 'estimator' else 'exact --help'})"
+        )
+    return UserError(f"{option}: {error}")
 
 
 class Parser(argparse.ArgumentParser):
@@ -91,10 +104,12 @@ def _mdp_and_theta(args):
 
     from pglab.mdp import library
 
-    if args.env not in library.MDPS:
-        raise UserError(f"--env: unknown MDP {args.env!r}; known: {', '.join(library.MDPS)}")
+    try:
+        builder = library.get_builder(args.env)
+    except KeyError as e:
+        raise _unknown("MDP", "--env", args.env, e, library.builtin_names(), library.ENTRY_POINT_GROUP) from None
     kwargs = _env_kwargs(args.set)
-    _check_builder_args(args.env, library.MDPS[args.env], kwargs)
+    _check_builder_args(args.env, builder, kwargs)
     try:
         mdp = library.make(args.env, **kwargs)
         if args.horizon is not None:
@@ -180,22 +195,59 @@ def cmd_exact(args) -> int:
     return 0
 
 
+def _interval(iv) -> dict:
+    return {"value": iv.value, "lo": iv.lo, "hi": iv.hi}
+
+
+def estimate_summary(G, g, bootstrap: int, seed: int) -> dict:
+    """Bias (per coordinate and its norm), variance (trace), MSE and cosine of G [K, d] against g, with 95% CIs.
+
+    Per coordinate: mean_i - g_i +- t_{K-1} sd_i / sqrt(K); the norm, the variance
+    tr Cov, the MSE and the mean cosine are those of the gradient study
+    (:func:`pglab.analysis.gradient_quality.gradient_quality`: debiased bias,
+    percentile bootstrap; docs/DESIGN.md, *The gradient study*).  K = 1 gives no spread: None.
+    """
+    import numpy as np
+    from scipy import stats
+
+    from pglab.analysis.gradient_quality import gradient_quality
+
+    K = G.shape[0]
+    diff = G.mean(0) - g
+    out = {"bias": diff.tolist(), "bias_lo": None, "bias_hi": None, "bias_norm": None, "variance": None}
+    if K < 2:
+        out["note"] = "bias CIs and variance need --repetitions >= 2"
+        return out
+    half = stats.t.ppf(0.975, K - 1) * G.std(0, ddof=1) / np.sqrt(K)
+    quality = gradient_quality(G, g, n_boot=bootstrap, rng=np.random.default_rng(seed))
+    out.update(
+        bias_lo=(diff - half).tolist(),
+        bias_hi=(diff + half).tolist(),
+        bias_norm=_interval(quality["bias"]),
+        variance=_interval(quality["variance"]),
+        mse_ci=_interval(quality["mse"]),
+        cosine=_interval(quality["cosine"]),
+    )
+    return out
+
+
 def cmd_estimate(args) -> int:
     import torch
 
-    from pglab.estimators import ESTIMATORS, estimate
+    from pglab.estimators import get
+    from pglab.estimators.registry import ENTRY_POINT_GROUP, ESTIMATORS
     from pglab.mdp import exact
 
     torch.set_num_threads(1)
-    if args.estimator not in ESTIMATORS:
-        raise UserError(
-            f"--estimator: unknown estimator {args.estimator!r}; known: {', '.join(ESTIMATORS)} (see pglab estimators)"
-        )
+    try:
+        info = get(args.estimator)
+    except KeyError as e:
+        raise _unknown("estimator", "--estimator", args.estimator, e, list(ESTIMATORS), ENTRY_POINT_GROUP) from None
     mdp, theta = _mdp_and_theta(args)
     if mdp.horizon is None:
         raise UserError(f"{mdp.name} has no horizon; pass --horizon T")
     try:
-        est = estimate(mdp, theta, args.estimator, episodes=args.episodes, repetitions=args.repetitions, seed=args.seed)
+        est = info.fn(mdp, theta, args.episodes, repetitions=args.repetitions, seed=args.seed)
     except KeyError as e:
         raise UserError(str(e.args[0])) from None
     except ValueError as e:  # e.g. an actor-critic estimator on the LQR
@@ -205,10 +257,13 @@ def cmd_estimate(args) -> int:
     out = {
         "env": mdp.name,
         "estimator": args.estimator,
+        "origin": info.origin,
+        "claimed_unbiased": info.unbiased,
         "episodes": est.episodes,
         "repetitions": est.g.shape[0],
-        "estimate_mean": mean.tolist(),
         "exact_grad": g.tolist(),
+        "estimate_mean": mean.tolist(),
+        **estimate_summary(est.g.double().numpy(), g.double().numpy(), args.bootstrap, args.seed),
         "cosine_of_mean": float(mean @ g / (mean.norm() * g.norm()).clamp_min(1e-300)),
         "mse": float(((est.g - g) ** 2).sum(-1).mean()),
         "env_steps_per_estimate": float(est.env_steps.double().mean()),
@@ -219,10 +274,23 @@ def cmd_estimate(args) -> int:
 
 
 def cmd_estimators(args) -> int:
-    from pglab.estimators import ESTIMATORS
+    from pglab.estimators import available, get
+    from pglab.estimators.registry import ENTRY_POINT_GROUP, ESTIMATORS
 
-    for name, info in ESTIMATORS.items():
-        print(f"{name:28s} {info.family:18s} {'unbiased' if info.unbiased else 'biased  '}  {info.summary}")
+    if args.names:
+        infos = []
+        for name in args.names:
+            try:
+                infos.append(get(name))
+            except KeyError as e:
+                raise _unknown("estimator", "estimators", name, e, list(ESTIMATORS), ENTRY_POINT_GROUP) from None
+    else:
+        infos = list(available())
+    width = max(28, *(len(info.name) + 1 for info in infos))
+    print(f"{'name':{width}s} {'family':18s} {'claim':9s} {'origin':28s} summary")
+    for info in infos:
+        claim = "unbiased" if info.unbiased else ("biased" if info.fn is not None else "?")
+        print(f"{info.name:{width}s} {info.family:18s} {claim:9s} {info.origin:28s} {info.summary}")
     return 0
 
 
@@ -271,7 +339,12 @@ def _positive_int(text: str) -> int:
 
 
 def _add_env_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--env", required=True, help=f"a built-in MDP: {', '.join(ENVS)}")
+    p.add_argument(
+        "--env",
+        required=True,
+        help=f"an MDP: built-in ({', '.join(ENVS)}), file (--set path=mdp.npz), an import path "
+        "module:builder, or a builder an installed package declares in the entry-point group pglab.mdps",
+    )
     p.add_argument(
         "--set",
         nargs="*",
@@ -297,15 +370,38 @@ def build_parser() -> argparse.ArgumentParser:
     _add_env_args(p)
     p.set_defaults(fn=cmd_exact)
 
-    p = sub.add_parser("estimate", help="estimate grad J with a named estimator and compare with the exact one")
+    p = sub.add_parser(
+        "estimate",
+        help="K estimates of grad J by an estimator: bias and variance with 95%% CIs beside the exact gradient",
+        description="K = --repetitions independent estimates of grad J, each from --episodes episodes, printed "
+        "as JSON beside the exact gradient: the bias per coordinate (mean - grad J, t interval) and its norm, "
+        "the variance tr Cov and the MSE (bootstrap CIs, the gradient study's statistics).",
+    )
     _add_env_args(p)
-    p.add_argument("--estimator", required=True, help="an estimator name (see `pglab estimators`)")
+    p.add_argument(
+        "--estimator",
+        required=True,
+        help="an estimator: a built-in name, an import path module:function (decorated with "
+        "@pglab.estimators.estimator) or an entry point of pglab.estimators (see `pglab estimators`)",
+    )
     p.add_argument("--episodes", type=_positive_int, default=100, help="episodes per estimate (default 100)")
-    p.add_argument("--repetitions", type=_positive_int, default=1, help="independent estimates (default 1)")
+    p.add_argument(
+        "--repetitions",
+        type=_positive_int,
+        default=20,
+        help="independent estimates K (default 20; bias CIs and variance need >= 2)",
+    )
+    p.add_argument("--bootstrap", type=_positive_int, default=1000, help="bootstrap resamples of the CIs")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(fn=cmd_estimate)
 
-    p = sub.add_parser("estimators", help="list the gradient estimators")
+    p = sub.add_parser(
+        "estimators",
+        help="list the gradient estimators: built-in and plugins (entry points), with family, claim and origin",
+        description="Every estimator a bare name reaches (built-in, then the entry points of pglab.estimators), "
+        "or the ones named (import paths module:function too): name, family, claimed unbiased, origin.",
+    )
+    p.add_argument("names", nargs="*", help="show only these (built-in names, import paths, entry points)")
     p.set_defaults(fn=cmd_estimators)
 
     p = sub.add_parser("validate", help="validate params.yaml (with its profile) before a run")

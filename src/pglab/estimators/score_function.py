@@ -29,6 +29,7 @@ features [x_i x_j, 1]): see :mod:`pglab.estimators.tasks`.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -194,3 +195,39 @@ def reinforce_no_discount_weight(
     estimates sum_t E[Q_t psi] rather than grad J = sum_t gamma^t E[Q_t psi].
     """
     return _reinforce(mdp, theta, episodes, repetitions, seed, baseline="none", discount_weight=False)
+
+
+def score_function_estimate(
+    mdp: Task,
+    theta: torch.Tensor,
+    episodes: int,
+    repetitions: int,
+    seed: int,
+    signal: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+) -> Estimates:
+    """A score-function estimator built from a signal of the returns: the entry point for plugins.
+
+    g_hat = (1/N) sum_episodes sum_t gamma^t U_t grad log pi(a_t|s_t), U = signal(G, mask)
+    with G [k, N, T] the return-to-go G_t of each step and mask [k, N, T] (bool) the
+    steps of the complete episodes (docs/DESIGN.md, *The estimator contract*).
+    ``signal = lambda G, mask: G`` is :func:`reinforce`; subtracting any b that does not
+    depend on the episode's own actions keeps it unbiased (lecture §9.4), e.g. a constant
+    fitted on the other fold (:func:`pglab.estimators.least_squares.cross_fit`).  Sampling,
+    the complete-episode mask and the 1/N scale are those of the built-in estimators.
+    """
+    check_estimate_args(mdp, theta, episodes, repetitions)
+    start = time.perf_counter()
+    parts = []
+    discard = tasks.distribution_keys(mdp) + ("state_features",)
+    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, ()):
+        loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)
+        with torch.no_grad():
+            loss.value_estimator(td)  # value_target = advantage = G_t (the critic is 0)
+            mask = td[MASK_KEY].squeeze(-1)
+            returns = td["value_target"].squeeze(-1)
+            advantage = signal(returns, mask).to(returns.dtype).reshape(returns.shape)
+            if mdp.gamma != 1.0:
+                advantage = advantage * mdp.gamma ** td["step_count"].squeeze(-1).to(returns.dtype)
+            td["advantage"] = advantage.unsqueeze(-1)
+        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
+    return estimates_from(parts, episodes, start)
