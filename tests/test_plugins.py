@@ -281,6 +281,7 @@ def _tiny_section() -> dict:
     return section
 
 
+@pytest.mark.slow  # the tiny profile's whole gradient_study and its report section (≈ 40 s idle)
 def test_the_tiny_study_runs_a_plugin_and_the_report_shows_it(tmp_path, monkeypatch, on_path):
     from pglab.report.build import build
 

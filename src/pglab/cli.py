@@ -75,6 +75,9 @@ def _check_builder_args(env: str, builder, kwargs: dict) -> None:
     import inspect
 
     params = inspect.signature(builder).parameters
+    for key, parameter in params.items():
+        if parameter.default is inspect.Parameter.empty and key not in kwargs:
+            raise UserError(f"--set {key}=...: {env} needs the argument {key!r} (e.g. --env file --set path=mdp.npz)")
     for key, value in kwargs.items():
         if key not in params:
             raise UserError(f"--set {key}: {env} has no argument {key!r}; its arguments: {', '.join(params)}")
