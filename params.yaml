@@ -9,6 +9,10 @@ gradient_study:
   # Each env: `mdp` (default: the label) and its builder's arguments, plus the
   # theta at which the gradient is measured (a list, or {seed, scale} for
   # theta ~ scale * N(0, I)), and optionally its own `estimators` / `budgets`.
+  # `mdp` is a built-in builder, `file` (with `path: <arrays>.npz`), an import path
+  # `module:builder` or an entry point of `pglab.mdps`; an estimator is a built-in
+  # name, `module:function` or an entry point of `pglab.estimators` (README,
+  # "Bring your own estimator or MDP"; examples/).
   # The horizon is part of the task: the exact solver uses the same T as the
   # sampler.  Estimators that do not apply to an env are skipped (actor-critic
   # and FD on the LQR, the gamma^t-dropping variant where gamma = 1).
