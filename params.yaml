@@ -94,7 +94,7 @@ learning:
     # InvertedPendulum-v5 (TorchRL GymEnv + DoubleToFloat), u ~ N(-K x, sigma^2) from K = 0.  The episodes
     # of one update run as one in-process vector env (~1 ms TorchRL overhead per batched step, ~0.1-0.2 ms
     # MuJoCo per env step: see src/pglab/learning/pendulum.py); ~10 s CPU per (method, seed).
-    methods: [reinforce, reinforce_baseline, actor_critic]
+    methods: [reinforce, reinforce_baseline, actor_critic_gae]
     seeds: 3
     iterations: 1000   # upper bound; max_env_steps ends the run first
     episodes: 16       # per update, stepped as one batched env
@@ -104,6 +104,11 @@ learning:
     lr: 0.1            # Adam on K
     gamma: 0.99
     final_episodes: 5  # mean-action episodes scoring the learned K
+    critic:            # actor_critic_gae only: TorchRL GAE with an MLP ValueOperator (docs/DESIGN.md)
+      lmbda: 0.95      # GAE's lambda in (0, 1]: 0 is the one-step TD error, 1 the Monte-Carlo return minus V
+      width: 64        # units in each of the critic's two tanh hidden layers
+      lr: 0.01         # Adam on the critic's weights
+      epochs: 20       # full-batch Adam steps on the critic per update, fitting GAE's value targets
 
 gait:
   # Kohl & Stone (2004), lecture §9.5.1: the 12-parameter Aibo trot learned by

@@ -125,6 +125,7 @@ PENDULUM = Dict(
         "lr": POS,
         "gamma": Float(min=0.0, max=1.0, min_exclusive=True),
         "final_episodes": Int(min=1),
+        "critic": Dict({"lmbda": PROB, "width": Int(min=1), "lr": POS, "epochs": Int(min=1)}),
     }
 )
 

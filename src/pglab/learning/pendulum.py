@@ -54,8 +54,51 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-METHODS = ("reinforce", "reinforce_baseline", "actor_critic")
+METHODS = ("reinforce", "reinforce_baseline", "actor_critic_gae")
 MAX_RETURN = 1000.0
+
+
+@dataclass(frozen=True)
+class Critic:
+    """The GAE actor-critic's critic: lambda, an MLP of two tanh layers of ``width``, Adam(``lr``), ``epochs``."""
+
+    lmbda: float = 0.95
+    width: int = 64
+    lr: float = 0.01
+    epochs: int = 20
+
+
+def _stream_seed(seed: int, *names) -> int:
+    """A 31-bit seed from the run's seed and the unit's name (the units' rule: (seed, unit key) only)."""
+    import zlib
+
+    return (seed * 1_000_003 + zlib.crc32("/".join(map(str, names)).encode())) % 2**31
+
+
+def make_critic(n_obs: int, width: int, gamma: float, seed: int):
+    """V(x; phi): a TorchRL ``ValueOperator`` on ``observation`` -> ``state_value``.
+
+    An MLP [n_obs, width, width, 1] with tanh hidden units whose output is
+    scaled by 1 / (1 - gamma), the largest discounted return of reward 1 per
+    step, so the net itself fits V (1 - gamma) in [0, 1].  Its initial weights
+    come from a torch generator seeded with ``seed`` (the global stream, which
+    samples the actions, is left as it was).
+    """
+    from torchrl.modules import MLP, ValueOperator
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        net = MLP(in_features=n_obs, out_features=1, num_cells=[width, width], activation_class=torch.nn.Tanh)
+    return ValueOperator(torch.nn.Sequential(net, _Scale(1.0 / (1.0 - gamma))), in_keys=["observation"])
+
+
+class _Scale(torch.nn.Module):
+    def __init__(self, factor: float):
+        super().__init__()
+        self.factor = factor
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x * self.factor
 
 
 def _sync_gym_env_class():
@@ -117,6 +160,7 @@ class PendulumRun:
     K: list[float]
     final_return: float
     final_returns: list[float]
+    critic_error: list[float]  # actor_critic_gae: per update, the critic's relative error before its fit
 
 
 def train(
@@ -130,6 +174,7 @@ def train(
     final_episodes: int,
     max_env_steps: int | None = None,
     horizon: int = int(MAX_RETURN),
+    critic: Critic = Critic(),
 ) -> PendulumRun:
     """Train a linear Gaussian policy from K = 0; score it on ``final_episodes`` fresh episodes.
 
@@ -152,6 +197,15 @@ def train(
     K = actor_K(actor)
     opt = torch.optim.Adam([K], lr=lr)
     w = None
+    if method == "actor_critic_gae":
+        from torchrl.objectives.value import GAE
+
+        value_net = make_critic(n, critic.width, gamma, _stream_seed(seed, "pendulum", method, "critic"))
+        # average_gae: the advantages are standardised over the batch's valid steps (see the module docstring)
+        gae = GAE(gamma=gamma, lmbda=critic.lmbda, value_network=value_net, average_gae=True)
+        gae.set_keys(valid="valid")
+        critic_opt = torch.optim.Adam(value_net.parameters(), lr=critic.lr)
+    critic_error = []
     returns, steps = [], []
     used = 0
     for _ in range(iterations):
@@ -162,23 +216,26 @@ def train(
         r = td["next", "reward"].squeeze(-1).to(torch.float64)
         G = _returns_to_go(r, mask, gamma)
         X = _critic_features(td["observation"])
-        if method == "reinforce" or w is None:
+        if method == "actor_critic_gae":
+            td.set("valid", mask.unsqueeze(-1))
+            with torch.no_grad():
+                gae(td)
+            A = td["advantage"].squeeze(-1).to(torch.float64)
+        elif method == "reinforce" or w is None:
             A = G
         else:
             V = X @ w
             if method == "reinforce_baseline":
                 A = G - V
-            else:
-                V_next = _critic_features(td["next", "observation"]) @ w
-                fell = td["next", "terminated"].squeeze(-1)
-                A = r + gamma * torch.where(fell, 0.0, V_next) - V
         # The rollout ran without grad: recompute log pi(u|x; K) through the actor with it.
         logp = actor.get_dist(td).log_prob(td["action"])
         loss = -(torch.where(mask, A, 0.0).to(logp.dtype) * logp).sum() / episodes
         opt.zero_grad()
         loss.backward()
         opt.step()
-        if method != "reinforce":
+        if method == "actor_critic_gae":
+            critic_error.append(_fit_critic(value_net, critic_opt, td[mask], critic.epochs))
+        elif method != "reinforce":
             Xm, y = X[mask], G[mask]
             w = torch.linalg.solve(Xm.T @ Xm + 1e-3 * torch.eye(Xm.shape[1], dtype=Xm.dtype), Xm.T @ y)
         used += int(mask.sum())
@@ -192,7 +249,27 @@ def train(
         K=K.detach().flatten().tolist(),
         final_return=float(np.mean(final)),
         final_returns=final,
+        critic_error=critic_error,
     )
+
+
+def _fit_critic(value_net, opt, batch, epochs: int) -> float:
+    """``epochs`` full-batch Adam steps on mean (V(x_t; phi) - target_t)^2, GAE's targets held fixed.
+
+    Returns the critic's error on this batch before the fit, relative to the
+    targets' variance (1 - explained variance: 0 is a perfect critic, 1 no
+    better than the batch mean).
+    """
+    obs = batch.select("observation")
+    target = batch["value_target"].detach()
+    with torch.no_grad():
+        before = float(((value_net(obs.clone())["state_value"] - target) ** 2).mean() / target.var().clamp_min(1e-8))
+    for _ in range(epochs):
+        loss = ((value_net(obs.clone())["state_value"] - target) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return before
 
 
 def evaluate(actor, env_seed: int, episodes: int) -> list[float]:

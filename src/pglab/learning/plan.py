@@ -47,6 +47,11 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     curves = section["curves"]
     curve_params = {k: curves[k] for k in CURVE_KEYS}
     pendulum = {k: v for k, v in section["pendulum"].items() if k not in ("methods", "seeds")}
+
+    def pendulum_params(method: str) -> dict[str, Any]:
+        # only the GAE actor-critic reads the critic's params
+        return pendulum if method == "actor_critic_gae" else {k: v for k, v in pendulum.items() if k != "critic"}
+
     return [
         *(
             Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
@@ -54,7 +59,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
         ),
         Unit("sutton_barto/all", unit_fns.sutton_barto_unit, (section["sutton_barto"], seed)),
         *(
-            Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum))
+            Unit(f"pendulum/{method}/s{run_seed}", unit_fns.pendulum_unit, (method, run_seed, pendulum_params(method)))
             for method in section["pendulum"]["methods"]
             for run_seed in pendulum_seeds(section, seed)
         ),

@@ -258,7 +258,8 @@ def pennies_unit(p: dict, seed: int) -> dict:
 
 
 def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
-    """§9.2: one (method, seed) Gaussian-policy run on InvertedPendulum-v5."""
+    """§9.2: one (method, seed) Gaussian-policy run on InvertedPendulum-v5 (``p['critic']``: actor_critic_gae's)."""
+    critic = pendulum.Critic(**p["critic"]) if method == "actor_critic_gae" else pendulum.Critic()
     r = pendulum.train(
         method,
         run_seed,
@@ -270,8 +271,9 @@ def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
         p["final_episodes"],
         p["max_env_steps"],
         p["horizon"],
+        critic,
     )
-    return {
+    out = {
         "method": method,
         "seed": run_seed,
         "returns": r.returns,
@@ -279,3 +281,6 @@ def pendulum_unit(method: str, run_seed: int, p: dict) -> dict:
         "K": r.K,
         "final_return": r.final_return,
     }
+    if r.critic_error:
+        out["critic_error"] = r.critic_error
+    return out
