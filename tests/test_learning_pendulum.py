@@ -73,12 +73,103 @@ def test_reinforce_baseline_learns_in_the_tiny_profile(tiny):
 
 
 def test_same_seed_same_run():
-    a, b = (pendulum.train("actor_critic", 5, 3, 4, 0.5, 0.1, 0.99, 2, horizon=30) for _ in range(2))
+    a, b = (pendulum.train("actor_critic_gae", 5, 3, 4, 0.5, 0.1, 0.99, 2, horizon=30) for _ in range(2))
     assert a == b
+    assert len(a.critic_error) == len(a.returns) == 3
+
+
+def _batch(seed: int, episodes: int, horizon: int):
+    """One seeded batch of the zero-gain policy's episodes: (tensordict [N, T], in-episode mask)."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    torch.manual_seed(seed)
+    env = pendulum.make_env(seed, num_envs=episodes, horizon=horizon)
+    actor = gaussian_actor(torch.zeros(1, 4), 0.5, action_spec=env.action_spec)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        td, mask = pendulum._episodes(env, actor, horizon)
+    env.close()
+    return td, mask
+
+
+def test_gae_advantages_follow_the_definition_on_a_masked_batch():
+    # A_t = sum_l (gamma lambda)^l delta_{t+l}, delta_t = r_t + gamma V(x_{t+1}) (0 after a fall) - V(x_t),
+    # the sum stopping at the episode's end (a fall or the horizon), then standardised over the valid steps:
+    # recomputed here by the backward recursion, with the steps after each episode's end left out.
+    gamma, lmbda, horizon = 0.9, 0.8, 12
+    td, mask = _batch(1, 6, horizon)
+    assert (~mask).any() and mask.sum(-1).eq(horizon).any()  # both falls and horizon cuts in the batch
+    critic = pendulum.make_critic(4, 16, gamma, seed=3)
+    A = pendulum.gae_advantages(pendulum.gae_estimator(critic, gamma, lmbda), td, mask).double()
+    with torch.no_grad():
+        V = critic.module(td["observation"]).squeeze(-1).double()
+        V_next = critic.module(td["next", "observation"]).squeeze(-1).double()
+    r = td["next", "reward"].squeeze(-1).double()
+    fell = td["next", "terminated"].squeeze(-1)
+    delta = r + gamma * torch.where(fell, 0.0, V_next) - V
+    expected = torch.zeros_like(delta)
+    for i, L in enumerate(mask.sum(-1).tolist()):
+        acc = 0.0
+        for t in range(L - 1, -1, -1):
+            acc = delta[i, t] + gamma * lmbda * acc
+            expected[i, t] = acc
+    valid = expected[mask]
+    expected = torch.where(mask, (expected - valid.mean()) / valid.std(), 0.0)
+    assert torch.allclose(A, expected, atol=1e-4), (A - expected).abs().max()
+    # the value targets the critic is fitted to: the unstandardised advantage plus V
+    target = td["value_target"].squeeze(-1).double()
+    raw = valid.std() * expected + valid.mean()
+    assert torch.allclose(target[mask], (raw + V)[mask], atol=1e-3)
+
+
+def test_gae_actor_critic_step_moves_K_and_the_critic_error_falls_on_a_fixed_batch():
+    td, mask = _batch(2, 8, 40)
+    critic = pendulum.make_critic(4, 32, 0.99, seed=4)
+    pendulum.gae_advantages(pendulum.gae_estimator(critic, 0.99, 0.95), td, mask)
+    opt = torch.optim.Adam(critic.parameters(), lr=0.01)
+    before = pendulum._fit_critic(critic, opt, td[mask], epochs=20)
+    after = pendulum._fit_critic(critic, opt, td[mask], epochs=1)  # error on the same batch after the 20 steps
+    assert after < before / 2, (before, after)
+    # one update of the full method moves K away from 0
+    run = pendulum.train("actor_critic_gae", 2, 1, 8, 0.5, 0.1, 0.99, 1, horizon=40)
+    assert np.abs(run.K).min() > 0
+
+
+def test_critic_init_is_seeded_and_leaves_the_global_stream_alone():
+    torch.manual_seed(0)
+    a = pendulum.make_critic(4, 8, 0.99, seed=7)
+    drawn = torch.rand(3)
+    torch.manual_seed(0)
+    b = pendulum.make_critic(4, 8, 0.99, seed=7)
+    assert torch.equal(drawn, torch.rand(3))  # the actions' stream is the same with or without the critic
+    c = pendulum.make_critic(4, 8, 0.99, seed=8)
+    pa, pb, pc = (torch.cat([q.flatten() for q in m.parameters()]) for m in (a, b, c))
+    assert torch.equal(pa, pb) and not torch.equal(pa, pc)
+    # the run's critic seed is its (seed, method) stream: other seeds, other streams
+    assert pendulum._stream_seed(0, "pendulum", "actor_critic_gae", "critic") != pendulum._stream_seed(
+        1, "pendulum", "actor_critic_gae", "critic"
+    )
+
+
+def test_only_the_gae_units_read_the_critic_params():
+    from pglab.learning import plan
+
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    args = {u.key: u.args for u in plan.units(section, 0) if u.key.startswith("pendulum/")}
+    assert set(args) == {f"pendulum/{m}/s{k}" for m in pendulum.METHODS for k in range(section["pendulum"]["seeds"])}
+    for key, (method, _, p) in args.items():
+        assert ("critic" in p) == (method == "actor_critic_gae"), key
 
 
 def test_horizon_is_validated(tiny):
     section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
     section["pendulum"]["horizon"] = 2000
     with pytest.raises(ParamsError, match=r"learning\.pendulum\.horizon"):
+        LEARNING.check(section, "learning")
+
+
+@pytest.mark.parametrize(("key", "bad"), [("lmbda", 1.5), ("width", 0), ("lr", 0.0), ("epochs", 0)])
+def test_critic_params_are_validated(key, bad):
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    section["pendulum"]["critic"][key] = bad
+    with pytest.raises(ParamsError, match=rf"learning\.pendulum\.critic\.{key}"):
         LEARNING.check(section, "learning")

@@ -198,12 +198,8 @@ def train(
     opt = torch.optim.Adam([K], lr=lr)
     w = None
     if method == "actor_critic_gae":
-        from torchrl.objectives.value import GAE
-
         value_net = make_critic(n, critic.width, gamma, _stream_seed(seed, "pendulum", method, "critic"))
-        # average_gae: the advantages are standardised over the batch's valid steps (see the module docstring)
-        gae = GAE(gamma=gamma, lmbda=critic.lmbda, value_network=value_net, average_gae=True)
-        gae.set_keys(valid="valid")
+        gae = gae_estimator(value_net, gamma, critic.lmbda)
         critic_opt = torch.optim.Adam(value_net.parameters(), lr=critic.lr)
     critic_error = []
     returns, steps = [], []
@@ -217,10 +213,7 @@ def train(
         G = _returns_to_go(r, mask, gamma)
         X = _critic_features(td["observation"])
         if method == "actor_critic_gae":
-            td.set("valid", mask.unsqueeze(-1))
-            with torch.no_grad():
-                gae(td)
-            A = td["advantage"].squeeze(-1).to(torch.float64)
+            A = gae_advantages(gae, td, mask).to(torch.float64)
         elif method == "reinforce" or w is None:
             A = G
         else:
@@ -251,6 +244,26 @@ def train(
         final_returns=final,
         critic_error=critic_error,
     )
+
+
+def gae_estimator(value_net, gamma: float, lmbda: float):
+    """TorchRL's ``GAE`` on ``value_net``, the steps after an episode's end marked invalid (key ``valid``).
+
+    ``average_gae``: the advantages are standardised over the batch's valid steps.
+    """
+    from torchrl.objectives.value import GAE
+
+    gae = GAE(gamma=gamma, lmbda=lmbda, value_network=value_net, average_gae=True)
+    gae.set_keys(valid="valid")
+    return gae
+
+
+def gae_advantages(gae, td, mask: torch.Tensor) -> torch.Tensor:
+    """A_t [N, T] of the batch (0 outside an episode); writes ``advantage`` and ``value_target`` into ``td``."""
+    td.set("valid", mask.unsqueeze(-1))
+    with torch.no_grad():
+        gae(td)
+    return torch.where(mask, td["advantage"].squeeze(-1), 0.0)
 
 
 def _fit_critic(value_net, opt, batch, epochs: int) -> float:
