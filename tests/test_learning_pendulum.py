@@ -173,3 +173,36 @@ def test_critic_params_are_validated(key, bad):
     section["pendulum"]["critic"][key] = bad
     with pytest.raises(ParamsError, match=rf"learning\.pendulum\.critic\.{key}"):
         LEARNING.check(section, "learning")
+
+
+def test_report_section_names_gae_and_the_critic_error():
+    import pandas as pd
+
+    from pglab.report.base import Tracked
+    from pglab.report.learning_section import gaussian_section
+
+    rows = [
+        {"method": m, "seed": s, "env_steps": 100 * (i + 1), "return": 10.0 * (i + s + 1)}
+        for m in ("reinforce", "actor_critic_gae")
+        for s in (0, 1)
+        for i in range(3)
+    ]
+    iv = {"value": 1000.0, "lo": 1000.0, "hi": 1000.0, "n": 2}
+    metrics = {
+        "headline": {
+            "inverted_pendulum_final_return": {"reinforce": iv, "actor_critic_gae": {**iv, "value": 900.0}},
+            "inverted_pendulum_max_return": 1000.0,
+        },
+        "results": {
+            "pendulum": [
+                {"method": "actor_critic_gae", "seed": 0, "critic_error_median": 0.4},
+                {"method": "actor_critic_gae", "seed": 1, "critic_error_median": 0.7},
+                {"method": "reinforce", "seed": 0},
+            ]
+        },
+    }
+    section = gaussian_section(Tracked({"learning": metrics}, {"learning": {"pendulum": pd.DataFrame(rows)}}))
+    caption = section.figures[0].caption
+    assert "GAE" in caption and "(γλ)^l" in caption
+    assert "0.40, 0.70" in caption
+    assert "within 5% of the maximum: reinforce" in caption

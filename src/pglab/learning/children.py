@@ -123,17 +123,23 @@ class ChildRuns:
 
     def _pendulum(self, res: dict) -> list[ChildRun]:
         pp = self.section["pendulum"]
+        params = {
+            "sigma": pp["sigma"],
+            "lr": pp["lr"],
+            "episodes": pp["episodes"],
+            "max_env_steps": pp["max_env_steps"],
+        }
+        steps = [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])]
+        if "critic_error" in res:  # actor_critic_gae: its critic's params and per-update relative error
+            params.update({f"critic_{k}": v for k, v in pp["critic"].items()})
+            for (_, metrics), err in zip(steps, res["critic_error"]):
+                metrics["learning/critic_error"] = err
         return [
             ChildRun(
                 f"pendulum/{res['method']}/s{res['seed']}",
                 {"experiment": "pendulum", "method": res["method"], "seeds": str(res["seed"])},
-                {
-                    "sigma": pp["sigma"],
-                    "lr": pp["lr"],
-                    "episodes": pp["episodes"],
-                    "max_env_steps": pp["max_env_steps"],
-                },
+                params,
                 {"learning/final_return": res["final_return"]},
-                [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])],
+                steps,
             )
         ]

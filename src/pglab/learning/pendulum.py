@@ -14,11 +14,31 @@ with A_t one of (lecture §9.4):
 - ``reinforce_baseline`` G_t - V(x_t; w), w fitted by least squares to the
   returns of the *previous* batch (so the baseline does not depend on the
   actions it scores);
-- ``actor_critic``       the TD error r_t + gamma V(x_{t+1}; w) - V(x_t; w)
-  (0 bootstrap after a fall), same critic.
+- ``actor_critic_gae``   the generalised advantage estimate (Schulman et al. 2016;
+  docs/DESIGN.md, "Learning experiments") of TorchRL's ``GAE``,
 
-V(x; w) is linear in [x, x*x, 1].  The return is the undiscounted episode
+      A_t = sum_{l>=0} (gamma lambda)^l delta_{t+l},
+      delta_t = r_t + gamma V(x_{t+1}; phi) - V(x_t; phi)   (V(x_{t+1}) = 0 after a fall),
+
+  the sum stopping at the episode's end (a fall, or the training horizon,
+  where V(x_{t+1}) bootstraps the cut-off tail), standardised over the batch.
+  V(x; phi) is a small MLP (:func:`make_critic`, a TorchRL ``ValueOperator``)
+  with its own Adam, fitted after the actor's step by ``epochs`` full-batch
+  steps on (V(x_t; phi) - (A_t + V(x_t; phi_old)))^2, GAE's lambda-return
+  targets: so, as for the baseline, the critic that scores a batch was fitted
+  on the earlier batches only.  lambda = 0 is the one-step TD actor-critic,
+  lambda = 1 REINFORCE with the baseline V.
+
+The baseline's V(x; w) is linear in [x, x*x, 1].  The return is the undiscounted episode
 length (reward 1 per step); the task's maximum is 1000.
+
+Why standardised advantages.  Adam's step is nearly invariant to a constant
+scale of the gradient but not to a scale that drifts from batch to batch; the
+raw A_t's scale follows the critic's error, which is large while the critic
+is young and shrinks as it fits.  Standardising fixes the scale per batch and
+subtracts the batch mean (a constant baseline, which leaves the gradient's
+expectation unchanged up to the O(1/batch) dependence of the mean on the
+batch).
 
 Batched sampling.  Per env step, measured with ``time.process_time`` on one
 thread on the shared 2-core machine (loaded; ``python benchmarks/pendulum_step_cost.py``):

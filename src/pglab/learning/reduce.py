@@ -121,8 +121,16 @@ def results(out: Outcomes, aggregate: dict[str, dict]) -> dict[str, Any]:
             k: ({kk: vv for kk, vv in v.items() if "trajectory" not in kk} if isinstance(v, dict) else v)
             for k, v in pn.items()
         },
-        "pendulum": [{k: v for k, v in r.items() if k not in ("returns", "env_steps")} for r in out.pendulum],
+        "pendulum": [_pendulum_result(r) for r in out.pendulum],
     }
+
+
+def _pendulum_result(r: dict) -> dict:
+    """A pendulum run without its per-update series; the GAE critic's error as its median over updates."""
+    out = {k: v for k, v in r.items() if k not in ("returns", "env_steps", "critic_error")}
+    if "critic_error" in r:
+        out["critic_error_median"] = float(np.median(r["critic_error"]))
+    return out
 
 
 def series(out: Outcomes) -> dict[str, tuple[list[dict], list[str] | None]]:

@@ -158,6 +158,18 @@ def _seed_bands(df: pd.DataFrame, x: str, y: str, group: str, grid: int = 40) ->
     return pd.DataFrame(rows)
 
 
+def _critic_note(t: Tracked) -> str:
+    """The GAE critic's median relative error (1 − explained variance on each new batch) per seed, if it ran."""
+    runs = [r for r in t.metrics["learning"].get("results", {}).get("pendulum", []) if "critic_error_median" in r]
+    if not runs:
+        return ""
+    errs = ", ".join(f"{r['critic_error_median']:.2f}" for r in runs)
+    return (
+        f" The critic's error on each new batch before its fit, relative to the targets' variance (median over "
+        f"updates, per seed): {errs} (0 a perfect critic, 1 no better than the batch mean)."
+    )
+
+
 def gaussian_section(t: Tracked) -> Section | None:
     """§9.2: Gaussian policies on InvertedPendulum-v5."""
     if not t.has("learning") or "pendulum" not in t.series.get("learning", {}):
@@ -181,8 +193,11 @@ def gaussian_section(t: Tracked) -> Section | None:
         "the mean action for the task's 1000 steps. Final return (max 1000): "
         + "; ".join(f"{k} {iv_or_point(v)}" for k, v in final.items())
         + f". Best: {best}; within 5% of the maximum: {', '.join(solved) or 'none'}. A stabilising linear feedback "
-        "exists; the actor-critic scores actions with a one-step TD error from a linear critic in [x, x², 1] (biased "
-        "where the critic is wrong), the REINFORCE variants with Monte-Carlo returns (unbiased)."
+        "exists. The REINFORCE variants score actions with Monte-Carlo returns (unbiased; the baseline is linear in "
+        "[x, x², 1], fitted on the previous batch); actor_critic_gae with TorchRL's GAE, "
+        "Â_t = Σ_l (γλ)^l δ_{t+l}, δ_t = r_t + γV(x_{t+1}) − V(x_t), standardised over the batch, V a small tanh "
+        "MLP (a TorchRL ValueOperator) fitted to GAE's value targets after each update (biased where V is wrong; "
+        "λ = 0 would be the one-step TD actor-critic, λ = 1 REINFORCE with baseline V)." + _critic_note(t)
     )
     table = Table(
         "Final return (mean-action episodes) vs the task's maximum.",
