@@ -206,3 +206,32 @@ def test_report_section_names_gae_and_the_critic_error():
     assert "GAE" in caption and "(γλ)^l" in caption
     assert "0.40, 0.70" in caption
     assert "within 5% of the maximum: reinforce" in caption
+
+
+def test_the_gae_runs_critic_error_goes_to_its_child_run_and_its_median_to_results():
+    from pglab.learning import reduce
+    from pglab.learning.children import ChildRuns
+
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    res = {
+        "method": "actor_critic_gae",
+        "seed": 0,
+        "returns": [5.0, 9.0, 20.0],
+        "env_steps": [80, 224, 544],
+        "K": [0.0, -1.0, 0.0, -0.5],
+        "final_return": 31.0,
+        "critic_error": [0.9, 0.2, 0.5],
+    }
+    (child,) = ChildRuns(section).arrived("pendulum/actor_critic_gae/s0", res)
+    assert [m["learning/critic_error"] for _, m in child.steps] == [0.9, 0.2, 0.5]
+    assert child.params["critic_lmbda"] == section["pendulum"]["critic"]["lmbda"]
+    assert reduce._pendulum_result(res) == {
+        "method": "actor_critic_gae",
+        "seed": 0,
+        "K": [0.0, -1.0, 0.0, -0.5],
+        "final_return": 31.0,
+        "critic_error_median": 0.5,
+    }
+    plain = {k: v for k, v in res.items() if k != "critic_error"} | {"method": "reinforce"}
+    (child,) = ChildRuns(section).arrived("pendulum/reinforce/s0", plain)
+    assert "critic_lmbda" not in child.params and all("learning/critic_error" not in m for _, m in child.steps)

@@ -236,10 +236,8 @@ def train(
             A = gae_advantages(gae, td, mask).to(torch.float64)
         elif method == "reinforce" or w is None:
             A = G
-        else:
-            V = X @ w
-            if method == "reinforce_baseline":
-                A = G - V
+        else:  # reinforce_baseline
+            A = G - X @ w
         # The rollout ran without grad: recompute log pi(u|x; K) through the actor with it.
         logp = actor.get_dist(td).log_prob(td["action"])
         loss = -(torch.where(mask, A, 0.0).to(logp.dtype) * logp).sum() / episodes
