@@ -52,7 +52,7 @@ COLORS = {
     "fd_lstsq_joint": TOL_MUTED["green"],
     "fd_kohl_stone": OKABE_ITO["black"],
     # learners and methods named after the estimator they use
-    "actor_critic": TOL_MUTED["purple"],
+    "actor_critic_gae": TOL_MUTED["purple"],
     "kohl_stone": OKABE_ITO["black"],
     "central": TOL_MUTED["teal"],
     "lstsq_joint": TOL_MUTED["green"],
