@@ -65,6 +65,11 @@ steps carries weight gamma^300 ~ 0.05.  The final score runs the mean action
 for the task's full 1000 steps.  With N = 16, horizon 200 and 30 k env steps
 a (method, seed) run costs ~10.5 s CPU (~340 us per counted step: masked
 steps of ended episodes, the updates and the 1000-step final score included).
+The GAE actor-critic's extra work per update is the GAE call (~10 ms) and the
+critic's fit (~110 ms for 20 full-batch steps at 64 units on a full 16 x 200
+batch; early batches are far smaller): ~30 updates per run, 7.4-7.6 s CPU per
+run against 6.5-7.8 s for the TD actor-critic it replaced (same machine, load
+varying).
 """
 
 from __future__ import annotations
