@@ -73,8 +73,91 @@ def test_reinforce_baseline_learns_in_the_tiny_profile(tiny):
 
 
 def test_same_seed_same_run():
-    a, b = (pendulum.train("actor_critic", 5, 3, 4, 0.5, 0.1, 0.99, 2, horizon=30) for _ in range(2))
+    a, b = (pendulum.train("actor_critic_gae", 5, 3, 4, 0.5, 0.1, 0.99, 2, horizon=30) for _ in range(2))
     assert a == b
+    assert len(a.critic_error) == len(a.returns) == 3
+
+
+def _batch(seed: int, episodes: int, horizon: int):
+    """One seeded batch of the zero-gain policy's episodes: (tensordict [N, T], in-episode mask)."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    torch.manual_seed(seed)
+    env = pendulum.make_env(seed, num_envs=episodes, horizon=horizon)
+    actor = gaussian_actor(torch.zeros(1, 4), 0.5, action_spec=env.action_spec)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        td, mask = pendulum._episodes(env, actor, horizon)
+    env.close()
+    return td, mask
+
+
+def test_gae_advantages_follow_the_definition_on_a_masked_batch():
+    # A_t = sum_l (gamma lambda)^l delta_{t+l}, delta_t = r_t + gamma V(x_{t+1}) (0 after a fall) - V(x_t),
+    # the sum stopping at the episode's end (a fall or the horizon), then standardised over the valid steps:
+    # recomputed here by the backward recursion, with the steps after each episode's end left out.
+    gamma, lmbda, horizon = 0.9, 0.8, 12
+    td, mask = _batch(1, 6, horizon)
+    assert (~mask).any() and mask.sum(-1).eq(horizon).any()  # both falls and horizon cuts in the batch
+    critic = pendulum.make_critic(4, 16, gamma, seed=3)
+    A = pendulum.gae_advantages(pendulum.gae_estimator(critic, gamma, lmbda), td, mask).double()
+    with torch.no_grad():
+        V = critic.module(td["observation"]).squeeze(-1).double()
+        V_next = critic.module(td["next", "observation"]).squeeze(-1).double()
+    r = td["next", "reward"].squeeze(-1).double()
+    fell = td["next", "terminated"].squeeze(-1)
+    delta = r + gamma * torch.where(fell, 0.0, V_next) - V
+    expected = torch.zeros_like(delta)
+    for i, L in enumerate(mask.sum(-1).tolist()):
+        acc = 0.0
+        for t in range(L - 1, -1, -1):
+            acc = delta[i, t] + gamma * lmbda * acc
+            expected[i, t] = acc
+    valid = expected[mask]
+    expected = torch.where(mask, (expected - valid.mean()) / valid.std(), 0.0)
+    assert torch.allclose(A, expected, atol=1e-4), (A - expected).abs().max()
+    # the value targets the critic is fitted to: the unstandardised advantage plus V
+    target = td["value_target"].squeeze(-1).double()
+    raw = valid.std() * expected + valid.mean()
+    assert torch.allclose(target[mask], (raw + V)[mask], atol=1e-3)
+
+
+def test_gae_actor_critic_step_moves_K_and_the_critic_error_falls_on_a_fixed_batch():
+    td, mask = _batch(2, 8, 40)
+    critic = pendulum.make_critic(4, 32, 0.99, seed=4)
+    pendulum.gae_advantages(pendulum.gae_estimator(critic, 0.99, 0.95), td, mask)
+    opt = torch.optim.Adam(critic.parameters(), lr=0.01)
+    before = pendulum._fit_critic(critic, opt, td[mask], epochs=20)
+    after = pendulum._fit_critic(critic, opt, td[mask], epochs=1)  # error on the same batch after the 20 steps
+    assert after < before / 2, (before, after)
+    # one update of the full method moves K away from 0
+    run = pendulum.train("actor_critic_gae", 2, 1, 8, 0.5, 0.1, 0.99, 1, horizon=40)
+    assert np.abs(run.K).min() > 0
+
+
+def test_critic_init_is_seeded_and_leaves_the_global_stream_alone():
+    torch.manual_seed(0)
+    a = pendulum.make_critic(4, 8, 0.99, seed=7)
+    drawn = torch.rand(3)
+    torch.manual_seed(0)
+    b = pendulum.make_critic(4, 8, 0.99, seed=7)
+    assert torch.equal(drawn, torch.rand(3))  # the actions' stream is the same with or without the critic
+    c = pendulum.make_critic(4, 8, 0.99, seed=8)
+    pa, pb, pc = (torch.cat([q.flatten() for q in m.parameters()]) for m in (a, b, c))
+    assert torch.equal(pa, pb) and not torch.equal(pa, pc)
+    # the run's critic seed is its (seed, method) stream: other seeds, other streams
+    assert pendulum._stream_seed(0, "pendulum", "actor_critic_gae", "critic") != pendulum._stream_seed(
+        1, "pendulum", "actor_critic_gae", "critic"
+    )
+
+
+def test_only_the_gae_units_read_the_critic_params():
+    from pglab.learning import plan
+
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    args = {u.key: u.args for u in plan.units(section, 0) if u.key.startswith("pendulum/")}
+    assert set(args) == {f"pendulum/{m}/s{k}" for m in pendulum.METHODS for k in range(section["pendulum"]["seeds"])}
+    for key, (method, _, p) in args.items():
+        assert ("critic" in p) == (method == "actor_critic_gae"), key
 
 
 def test_horizon_is_validated(tiny):
@@ -82,3 +165,73 @@ def test_horizon_is_validated(tiny):
     section["pendulum"]["horizon"] = 2000
     with pytest.raises(ParamsError, match=r"learning\.pendulum\.horizon"):
         LEARNING.check(section, "learning")
+
+
+@pytest.mark.parametrize(("key", "bad"), [("lmbda", 1.5), ("width", 0), ("lr", 0.0), ("epochs", 0)])
+def test_critic_params_are_validated(key, bad):
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    section["pendulum"]["critic"][key] = bad
+    with pytest.raises(ParamsError, match=rf"learning\.pendulum\.critic\.{key}"):
+        LEARNING.check(section, "learning")
+
+
+def test_report_section_names_gae_and_the_critic_error():
+    import pandas as pd
+
+    from pglab.report.base import Tracked
+    from pglab.report.learning_section import gaussian_section
+
+    rows = [
+        {"method": m, "seed": s, "env_steps": 100 * (i + 1), "return": 10.0 * (i + s + 1)}
+        for m in ("reinforce", "actor_critic_gae")
+        for s in (0, 1)
+        for i in range(3)
+    ]
+    iv = {"value": 1000.0, "lo": 1000.0, "hi": 1000.0, "n": 2}
+    metrics = {
+        "headline": {
+            "inverted_pendulum_final_return": {"reinforce": iv, "actor_critic_gae": {**iv, "value": 900.0}},
+            "inverted_pendulum_max_return": 1000.0,
+        },
+        "results": {
+            "pendulum": [
+                {"method": "actor_critic_gae", "seed": 0, "critic_error_median": 0.4},
+                {"method": "actor_critic_gae", "seed": 1, "critic_error_median": 0.7},
+                {"method": "reinforce", "seed": 0},
+            ]
+        },
+    }
+    section = gaussian_section(Tracked({"learning": metrics}, {"learning": {"pendulum": pd.DataFrame(rows)}}))
+    caption = section.figures[0].caption
+    assert "GAE" in caption and "(γλ)^l" in caption
+    assert "0.40, 0.70" in caption
+    assert "within 5% of the maximum: reinforce" in caption
+
+
+def test_the_gae_runs_critic_error_goes_to_its_child_run_and_its_median_to_results():
+    from pglab.learning import reduce
+    from pglab.learning.children import ChildRuns
+
+    section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
+    res = {
+        "method": "actor_critic_gae",
+        "seed": 0,
+        "returns": [5.0, 9.0, 20.0],
+        "env_steps": [80, 224, 544],
+        "K": [0.0, -1.0, 0.0, -0.5],
+        "final_return": 31.0,
+        "critic_error": [0.9, 0.2, 0.5],
+    }
+    (child,) = ChildRuns(section).arrived("pendulum/actor_critic_gae/s0", res)
+    assert [m["learning/critic_error"] for _, m in child.steps] == [0.9, 0.2, 0.5]
+    assert child.params["critic_lmbda"] == section["pendulum"]["critic"]["lmbda"]
+    assert reduce._pendulum_result(res) == {
+        "method": "actor_critic_gae",
+        "seed": 0,
+        "K": [0.0, -1.0, 0.0, -0.5],
+        "final_return": 31.0,
+        "critic_error_median": 0.5,
+    }
+    plain = {k: v for k, v in res.items() if k != "critic_error"} | {"method": "reinforce"}
+    (child,) = ChildRuns(section).arrived("pendulum/reinforce/s0", plain)
+    assert "critic_lmbda" not in child.params and all("learning/critic_error" not in m for _, m in child.steps)

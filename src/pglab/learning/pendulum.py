@@ -14,11 +14,31 @@ with A_t one of (lecture §9.4):
 - ``reinforce_baseline`` G_t - V(x_t; w), w fitted by least squares to the
   returns of the *previous* batch (so the baseline does not depend on the
   actions it scores);
-- ``actor_critic``       the TD error r_t + gamma V(x_{t+1}; w) - V(x_t; w)
-  (0 bootstrap after a fall), same critic.
+- ``actor_critic_gae``   the generalised advantage estimate (Schulman et al. 2016;
+  docs/DESIGN.md, "Learning experiments") of TorchRL's ``GAE``,
 
-V(x; w) is linear in [x, x*x, 1].  The return is the undiscounted episode
+      A_t = sum_{l>=0} (gamma lambda)^l delta_{t+l},
+      delta_t = r_t + gamma V(x_{t+1}; phi) - V(x_t; phi)   (V(x_{t+1}) = 0 after a fall),
+
+  the sum stopping at the episode's end (a fall, or the training horizon,
+  where V(x_{t+1}) bootstraps the cut-off tail), standardised over the batch.
+  V(x; phi) is a small MLP (:func:`make_critic`, a TorchRL ``ValueOperator``)
+  with its own Adam, fitted after the actor's step by ``epochs`` full-batch
+  steps on (V(x_t; phi) - (A_t + V(x_t; phi_old)))^2, GAE's lambda-return
+  targets: so, as for the baseline, the critic that scores a batch was fitted
+  on the earlier batches only.  lambda = 0 is the one-step TD actor-critic,
+  lambda = 1 REINFORCE with the baseline V.
+
+The baseline's V(x; w) is linear in [x, x*x, 1].  The return is the undiscounted episode
 length (reward 1 per step); the task's maximum is 1000.
+
+Why standardised advantages.  Adam's step is nearly invariant to a constant
+scale of the gradient but not to a scale that drifts from batch to batch; the
+raw A_t's scale follows the critic's error, which is large while the critic
+is young and shrinks as it fits.  Standardising fixes the scale per batch and
+subtracts the batch mean (a constant baseline, which leaves the gradient's
+expectation unchanged up to the O(1/batch) dependence of the mean on the
+batch).
 
 Batched sampling.  Per env step, measured with ``time.process_time`` on one
 thread on the shared 2-core machine (loaded; ``python benchmarks/pendulum_step_cost.py``):
@@ -45,6 +65,11 @@ steps carries weight gamma^300 ~ 0.05.  The final score runs the mean action
 for the task's full 1000 steps.  With N = 16, horizon 200 and 30 k env steps
 a (method, seed) run costs ~10.5 s CPU (~340 us per counted step: masked
 steps of ended episodes, the updates and the 1000-step final score included).
+The GAE actor-critic's extra work per update is the GAE call (~10 ms) and the
+critic's fit (~110 ms for 20 full-batch steps at 64 units on a full 16 x 200
+batch; early batches are far smaller): ~30 updates per run, 7.4-7.6 s CPU per
+run against 6.5-7.8 s for the TD actor-critic it replaced (same machine, load
+varying).
 """
 
 from __future__ import annotations
@@ -54,8 +79,51 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-METHODS = ("reinforce", "reinforce_baseline", "actor_critic")
+METHODS = ("reinforce", "reinforce_baseline", "actor_critic_gae")
 MAX_RETURN = 1000.0
+
+
+@dataclass(frozen=True)
+class Critic:
+    """The GAE actor-critic's critic: lambda, an MLP of two tanh layers of ``width``, Adam(``lr``), ``epochs``."""
+
+    lmbda: float = 0.95
+    width: int = 64
+    lr: float = 0.01
+    epochs: int = 20
+
+
+def _stream_seed(seed: int, *names) -> int:
+    """A 31-bit seed from the run's seed and the unit's name (the units' rule: (seed, unit key) only)."""
+    import zlib
+
+    return (seed * 1_000_003 + zlib.crc32("/".join(map(str, names)).encode())) % 2**31
+
+
+def make_critic(n_obs: int, width: int, gamma: float, seed: int):
+    """V(x; phi): a TorchRL ``ValueOperator`` on ``observation`` -> ``state_value``.
+
+    An MLP [n_obs, width, width, 1] with tanh hidden units whose output is
+    scaled by 1 / (1 - gamma), the largest discounted return of reward 1 per
+    step, so the net itself fits V (1 - gamma) in [0, 1].  Its initial weights
+    come from a torch generator seeded with ``seed`` (the global stream, which
+    samples the actions, is left as it was).
+    """
+    from torchrl.modules import MLP, ValueOperator
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        net = MLP(in_features=n_obs, out_features=1, num_cells=[width, width], activation_class=torch.nn.Tanh)
+    return ValueOperator(torch.nn.Sequential(net, _Scale(1.0 / (1.0 - gamma))), in_keys=["observation"])
+
+
+class _Scale(torch.nn.Module):
+    def __init__(self, factor: float):
+        super().__init__()
+        self.factor = factor
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x * self.factor
 
 
 def _sync_gym_env_class():
@@ -117,6 +185,7 @@ class PendulumRun:
     K: list[float]
     final_return: float
     final_returns: list[float]
+    critic_error: list[float]  # actor_critic_gae: per update, the critic's relative error before its fit
 
 
 def train(
@@ -130,6 +199,7 @@ def train(
     final_episodes: int,
     max_env_steps: int | None = None,
     horizon: int = int(MAX_RETURN),
+    critic: Critic = Critic(),
 ) -> PendulumRun:
     """Train a linear Gaussian policy from K = 0; score it on ``final_episodes`` fresh episodes.
 
@@ -152,6 +222,11 @@ def train(
     K = actor_K(actor)
     opt = torch.optim.Adam([K], lr=lr)
     w = None
+    if method == "actor_critic_gae":
+        value_net = make_critic(n, critic.width, gamma, _stream_seed(seed, "pendulum", method, "critic"))
+        gae = gae_estimator(value_net, gamma, critic.lmbda)
+        critic_opt = torch.optim.Adam(value_net.parameters(), lr=critic.lr)
+    critic_error = []
     returns, steps = [], []
     used = 0
     for _ in range(iterations):
@@ -162,23 +237,21 @@ def train(
         r = td["next", "reward"].squeeze(-1).to(torch.float64)
         G = _returns_to_go(r, mask, gamma)
         X = _critic_features(td["observation"])
-        if method == "reinforce" or w is None:
+        if method == "actor_critic_gae":
+            A = gae_advantages(gae, td, mask).to(torch.float64)
+        elif method == "reinforce" or w is None:
             A = G
-        else:
-            V = X @ w
-            if method == "reinforce_baseline":
-                A = G - V
-            else:
-                V_next = _critic_features(td["next", "observation"]) @ w
-                fell = td["next", "terminated"].squeeze(-1)
-                A = r + gamma * torch.where(fell, 0.0, V_next) - V
+        else:  # reinforce_baseline
+            A = G - X @ w
         # The rollout ran without grad: recompute log pi(u|x; K) through the actor with it.
         logp = actor.get_dist(td).log_prob(td["action"])
         loss = -(torch.where(mask, A, 0.0).to(logp.dtype) * logp).sum() / episodes
         opt.zero_grad()
         loss.backward()
         opt.step()
-        if method != "reinforce":
+        if method == "actor_critic_gae":
+            critic_error.append(_fit_critic(value_net, critic_opt, td[mask], critic.epochs))
+        elif method != "reinforce":
             Xm, y = X[mask], G[mask]
             w = torch.linalg.solve(Xm.T @ Xm + 1e-3 * torch.eye(Xm.shape[1], dtype=Xm.dtype), Xm.T @ y)
         used += int(mask.sum())
@@ -192,7 +265,47 @@ def train(
         K=K.detach().flatten().tolist(),
         final_return=float(np.mean(final)),
         final_returns=final,
+        critic_error=critic_error,
     )
+
+
+def gae_estimator(value_net, gamma: float, lmbda: float):
+    """TorchRL's ``GAE`` on ``value_net``, the steps after an episode's end marked invalid (key ``valid``).
+
+    ``average_gae``: the advantages are standardised over the batch's valid steps.
+    """
+    from torchrl.objectives.value import GAE
+
+    gae = GAE(gamma=gamma, lmbda=lmbda, value_network=value_net, average_gae=True)
+    gae.set_keys(valid="valid")
+    return gae
+
+
+def gae_advantages(gae, td, mask: torch.Tensor) -> torch.Tensor:
+    """A_t [N, T] of the batch (0 outside an episode); writes ``advantage`` and ``value_target`` into ``td``."""
+    td.set("valid", mask.unsqueeze(-1))
+    with torch.no_grad():
+        gae(td)
+    return torch.where(mask, td["advantage"].squeeze(-1), 0.0)
+
+
+def _fit_critic(value_net, opt, batch, epochs: int) -> float:
+    """``epochs`` full-batch Adam steps on mean (V(x_t; phi) - target_t)^2, GAE's targets held fixed.
+
+    Returns the critic's error on this batch before the fit, relative to the
+    targets' variance (1 - explained variance: 0 is a perfect critic, 1 no
+    better than the batch mean).
+    """
+    obs = batch.select("observation")
+    target = batch["value_target"].detach()
+    with torch.no_grad():
+        before = float(((value_net(obs.clone())["state_value"] - target) ** 2).mean() / target.var().clamp_min(1e-8))
+    for _ in range(epochs):
+        loss = ((value_net(obs.clone())["state_value"] - target) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return before
 
 
 def evaluate(actor, env_seed: int, episodes: int) -> list[float]:
