@@ -28,9 +28,9 @@ from __future__ import annotations
 
 import sys
 
-from pglab.config.go_eval_schema import entrant_names
 from pglab.errors import UserError
 from pglab.go.play.tournament import (
+    entrant_names,
     needed_checkpoints,
     plan_games,
     schedule_from_params,

@@ -86,7 +86,7 @@ def stage(tmp_path_factory):
 
 def test_the_tiny_profile_has_the_headline_entrants():
     assert EVAL["lambdas"] == [0.0, 0.5, 1.0] and "sl" in EVAL["policies"] and EVAL["gnugo_levels"] == [1, 5]
-    from pglab.config.go_eval_schema import entrant_names
+    from pglab.go.play.tournament import entrant_names
 
     assert entrant_names(EVAL) == NAMES
 

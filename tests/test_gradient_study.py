@@ -14,8 +14,8 @@ import torch
 from scipy import stats
 
 from pglab.analysis.gradient_quality import hotelling_test
-from pglab.config.schema import GRADIENT_STUDY
-from pglab.config.validate import ParamsError
+from pglab.config import ParamsError
+from pglab.config.params import validate_section
 from pglab.estimators import ESTIMATORS, estimate
 from pglab.mdp import garnet, library, natural_gradient
 from pglab.studies import gradient as study
@@ -61,7 +61,8 @@ def test_estimators_that_do_not_apply_are_rejected_or_skipped():
 
 
 def test_plan_uses_per_env_estimators_and_budgets():
-    section = GRADIENT_STUDY.check(
+    section = validate_section(
+        "gradient_study",
         {
             "envs": {
                 "short_corridor": {"horizon": 10, "theta": [0.0, 0.5]},
@@ -73,7 +74,6 @@ def test_plan_uses_per_env_estimators_and_budgets():
             "repetitions": 10,
             "bootstrap": 100,
         },
-        "gradient_study",
     )
     jobs = [(env, est, b) for env, _, est, b in study.plan(section)]
     assert jobs == [
@@ -104,7 +104,7 @@ def test_bad_per_env_params_name_the_key(bad, key):
         "bootstrap": 100,
     }
     with pytest.raises(ParamsError, match=key.replace("[", r"\[").replace("]", r"\]")):
-        GRADIENT_STUDY.check(section, "gradient_study")
+        validate_section("gradient_study", section)
 
 
 def test_lqr_sigma_must_be_positive():
@@ -116,7 +116,7 @@ def test_lqr_sigma_must_be_positive():
         "bootstrap": 100,
     }
     with pytest.raises(ParamsError, match="gradient_study.envs.lqr.sigma"):
-        GRADIENT_STUDY.check(section, "gradient_study")
+        validate_section("gradient_study", section)
 
 
 def test_compatible_critic_weights_approach_the_natural_gradient():
@@ -171,7 +171,7 @@ SMALL_STUDY = {
 
 
 def test_units_are_one_cell_each_keyed_by_kind_and_counted_by_work():
-    section = GRADIENT_STUDY.check(SMALL_STUDY, "gradient_study")
+    section = validate_section("gradient_study", SMALL_STUDY)
     units = study.units(section, seed=3)
     assert [u.key for u in units] == [
         "cell/short_corridor/reinforce/N=4",

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from pglab.config import ParamsError
-from pglab.config.learning_schema import LEARNING
+from pglab.config.params import validate_section
 from pglab.learning import pendulum
 
 
@@ -16,7 +16,7 @@ def section():
 
 
 def test_default_section_is_valid(section):
-    LEARNING.check(section, "learning")
+    validate_section("learning", section)
 
 
 @pytest.mark.parametrize(
@@ -37,7 +37,7 @@ def test_bad_values_name_the_key(section, path, value, key):
         node = node[k]
     node[path[-1]] = value
     with pytest.raises(ParamsError, match=key.replace("[", r"\[").replace("]", r"\]")):
-        LEARNING.check(bad, "learning")
+        validate_section("learning", bad)
 
 
 def test_pendulum_policy_gradient_moves_K():

@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from pglab.config import ParamsError
-from pglab.config.learning_schema import LEARNING
 from pglab.config.load import deep_merge, read_yaml
+from pglab.config.params import validate_section
 from pglab.learning import pendulum
 from pglab.policies.gaussian import gaussian_actor
 
@@ -81,4 +81,4 @@ def test_horizon_is_validated(tiny):
     section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
     section["pendulum"]["horizon"] = 2000
     with pytest.raises(ParamsError, match=r"learning\.pendulum\.horizon"):
-        LEARNING.check(section, "learning")
+        validate_section("learning", section)

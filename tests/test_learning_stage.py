@@ -9,8 +9,8 @@ from pathlib import Path
 import yaml
 from stage_driver import ROOT, metrics, run_driver, save_params
 
-from pglab.config.learning_schema import LEARNING
 from pglab.config.load import deep_merge, read_yaml
+from pglab.config.params import validate_section
 from pglab.learning import plan
 from pglab.learning.children import ChildRuns
 
@@ -27,7 +27,7 @@ PLANNED = 2 + 2 * 2 + 3 + 2  # optima, curves, the three single units, pendulum 
 def small_section() -> dict:
     base = read_yaml(ROOT / "params.yaml")["learning"]
     tiny = deep_merge(base, read_yaml(ROOT / "experiments" / "profiles" / "tiny.yaml")["learning"])
-    return LEARNING.check(deep_merge(tiny, SMALL), "learning")
+    return validate_section("learning", deep_merge(tiny, SMALL))
 
 
 def test_plan_keys_start_with_their_kind_and_work_counts_them():

@@ -15,8 +15,8 @@ from typing import Any
 
 import yaml
 
-from pglab.config.schema import PARAMS, PROFILES
-from pglab.config.validate import ParamsError
+from pglab.config.fields import ParamsError
+from pglab.config.params import PROFILES, validate_params
 
 
 def read_yaml(path: Path) -> dict:
@@ -80,9 +80,9 @@ def load_params(
         profiles_dir = Path(profiles_dir) if profiles_dir else path.parent / "experiments" / "profiles"
         raw = deep_merge(raw, read_yaml(profiles_dir / f"{profile}.yaml"))
     try:
-        return PARAMS.check(raw, "params")
+        return validate_params(raw)
     except ParamsError as e:
-        raise ParamsError(f"{path} (profile {profile}): {str(e).removeprefix('params.')}") from None
+        raise ParamsError(f"{path} (profile {profile}): {e}") from None
 
 
 def params_hash(section: Any) -> str:

@@ -30,68 +30,83 @@ from __future__ import annotations
 import copy
 import functools
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Annotated, ClassVar
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
+from pydantic import AfterValidator, ConfigDict, Field, model_validator
 
+from pglab.config.fields import ALL, Float, ParamsModel, fail
 from pglab.gait.gait import clip_theta, joint_targets
 from pglab.gait.model import AiboGeometry, load_model
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 
 
-@dataclass(frozen=True)
-class EvalConfig:
-    """How a traversal is simulated and how noisy it is."""
+def _friction(bounds: tuple[float, float]) -> tuple[float, float]:
+    if not 0 < bounds[0] <= bounds[1]:
+        raise fail("must be [lo, hi] with 0 < lo <= hi", list(bounds))
+    return bounds
 
-    duration: float = 2.0
-    """Simulated seconds per traversal (settle + timed walk): 1000 traversals
-    are 2000 simulated seconds (measured 24-56 s of wall time on 2 shared cores)."""
-    settle: float = 0.6
-    """Start of the timed walk (s); the gait ramps up before it."""
-    ramp: float = 0.4
-    """Time (s) over which the gait amplitude grows from 0 to 1."""
-    timestep: float = 0.004
-    """Physics step (s)."""
-    position_noise: float = 0.01
-    """Std (m) of the start position in x and y."""
-    yaw_noise: float = 0.05
-    """Std (rad) of the start heading."""
-    joint_noise: float = 0.02
-    """Std (rad) of the start joint angles."""
-    friction_range: tuple[float, float] = (0.7, 1.1)
-    """Uniform range of the sliding friction per traversal."""
-    gain_noise: float = 0.1
-    """Relative std of each servo's kp per traversal."""
-    ctrl_bias: float = 0.01
-    """Std (rad) of a constant per-servo target offset per traversal."""
-    ctrl_noise: float = 0.02
-    """Std (rad) of white noise added to every servo target every step."""
-    fall_height: float = 0.045
-    """A torso centre below this height (m) is a fall."""
-    fall_up_min: float = 0.5
-    """Torso up-axis z component below this (tilt > 60 deg) is a fall."""
-    geometry: AiboGeometry = field(default_factory=AiboGeometry)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "friction_range", tuple(float(x) for x in self.friction_range))
-        if len(self.friction_range) != 2:
-            raise ValueError(f"friction_range must be (lo, hi), got {self.friction_range}")
-        if self.timestep <= 0:
-            raise ValueError(f"timestep must be positive, got {self.timestep}")
+class EvalSettings(ParamsModel):
+    """How a traversal is simulated and how noisy it is (``gait.evaluation``: any subset may be given)."""
+
+    model_config = ConfigDict(frozen=True)
+    params_optional: ClassVar[frozenset[str]] = ALL
+
+    duration: Annotated[float, Float(gt=0.0)] = Field(
+        2.0,
+        description="simulated seconds per traversal (settle + timed walk): 1000 traversals are 2000 simulated "
+        "seconds (measured 24-56 s of wall time on 2 shared cores)",
+    )
+    settle: Annotated[float, Float(ge=0.0)] = Field(
+        0.6, description="start of the timed walk (s); the gait ramps up before it"
+    )
+    ramp: Annotated[float, Float(ge=0.0)] = Field(
+        0.4, description="time (s) over which the gait amplitude grows from 0 to 1"
+    )
+    timestep: Annotated[float, Float(gt=0.0, le=0.02)] = Field(0.004, description="physics step (s)")
+    position_noise: Annotated[float, Float(ge=0.0)] = Field(0.01, description="std (m) of the start position in x, y")
+    yaw_noise: Annotated[float, Float(ge=0.0)] = Field(0.05, description="std (rad) of the start heading")
+    joint_noise: Annotated[float, Float(ge=0.0)] = Field(0.02, description="std (rad) of the start joint angles")
+    friction_range: Annotated[
+        tuple[Annotated[float, Float()], Annotated[float, Float()]], AfterValidator(_friction)
+    ] = Field((0.7, 1.1), description="[lo, hi], 0 < lo <= hi: uniform range of the sliding friction per traversal")
+    gain_noise: Annotated[float, Float(ge=0.0)] = Field(
+        0.1, description="relative std of each servo's kp per traversal"
+    )
+    ctrl_bias: Annotated[float, Float(ge=0.0)] = Field(
+        0.01, description="std (rad) of a constant per-servo target offset per traversal"
+    )
+    ctrl_noise: Annotated[float, Float(ge=0.0)] = Field(
+        0.02, description="std (rad) of white noise added to every servo target every step"
+    )
+    fall_height: Annotated[float, Float(ge=0.0)] = Field(
+        0.045, description="a torso centre below this height (m) is a fall"
+    )
+    fall_up_min: Annotated[float, Float(ge=-1.0, le=1.0)] = Field(
+        0.5, description="a torso up-axis z component below this (tilt > 60 deg) is a fall"
+    )
+
+    @model_validator(mode="after")
+    def _walk_window(self) -> EvalSettings:
         if not 0 <= self.ramp <= self.settle < self.duration:
             raise ValueError(
                 f"need 0 <= ramp <= settle < duration, got ramp={self.ramp}, "
                 f"settle={self.settle}, duration={self.duration}"
             )
-        lo, hi = self.friction_range
-        if not 0 < lo <= hi:
-            raise ValueError(f"friction_range must satisfy 0 < lo <= hi, got {self.friction_range}")
-        for name in ("position_noise", "yaw_noise", "joint_noise", "gain_noise", "ctrl_bias", "ctrl_noise"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        return self
+
+
+class EvalConfig(EvalSettings):
+    """How a traversal is simulated: the params' settings plus the robot's geometry."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    geometry: AiboGeometry = Field(default_factory=AiboGeometry, description="the robot's sizes, masses and servos")
 
     @property
     def n_steps(self) -> int:

@@ -27,10 +27,13 @@ from __future__ import annotations
 import base64
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import Annotated
 
 import numpy as np
 import torch
+from pydantic import ConfigDict, Field, model_validator
 
+from pglab.config.fields import Float, Int, ParamsModel
 from pglab.estimators.finite_difference import (
     fd_central,
     fd_kohl_stone,
@@ -45,43 +48,46 @@ METHODS = ("kohl_stone", "central", "lstsq_joint", "hill_climb")
 """Search methods by name."""
 
 
-@dataclass(frozen=True)
-class SearchConfig:
-    """Settings of a search (defaults: Kohl & Stone's as usually quoted)."""
+class SearchSettings(ParamsModel):
+    """The search settings params.yaml gives (``gait.search``; defaults: Kohl & Stone's as usually quoted)."""
 
-    eta: float = 2.0
-    """Step length in ε-units."""
-    n_policies: int = 15
-    """t: perturbed policies per iteration (kohl_stone, lstsq_joint, hill_climb)."""
-    repeats: int = 1
-    """Traversals averaged per policy (each counts against the budget)."""
-    epsilon: tuple[float, ...] = tuple(float(x) for x in EPSILON)
-    """Per-parameter perturbation ε_i."""
-    theta_start: tuple[float, ...] = tuple(float(x) for x in START_THETA)
-    """Start gait."""
-    monitor_repeats: int = 0
-    """If > 0, also score θ after every iteration with this many traversals
-    (not counted in the budget; own random stream, so the search path is
-    unchanged)."""
-    final_repeats: int = 0
-    """If > 0, score the start and the final θ with this many traversals at the end."""
+    model_config = ConfigDict(frozen=True)
 
-    def __post_init__(self) -> None:
-        for name in ("epsilon", "theta_start"):  # lists from a params file are fine
-            object.__setattr__(self, name, tuple(float(x) for x in getattr(self, name)))
-        if self.eta < 0:
-            raise ValueError(f"eta must be >= 0, got {self.eta}")
-        if self.n_policies < 1:
-            raise ValueError(f"n_policies must be >= 1, got {self.n_policies}")
-        if self.repeats < 1:
-            raise ValueError(f"repeats must be >= 1, got {self.repeats}")
-        if self.monitor_repeats < 0 or self.final_repeats < 0:
-            raise ValueError("monitor_repeats and final_repeats must be >= 0")
+    eta: Annotated[float, Float(ge=0.0)] = Field(
+        2.0, description="step in epsilon-units on the normalised A (as usually quoted for the paper)"
+    )
+    n_policies: Annotated[int, Int(ge=1)] = Field(
+        15, description="t: perturbed policies per iteration (kohl_stone, lstsq_joint, hill_climb; paper: 15)"
+    )
+    repeats: Annotated[int, Int(ge=1)] = Field(
+        1, description="traversals averaged per policy, each counted against the budget (the paper used 3)"
+    )
+    monitor_repeats: Annotated[int, Int(ge=0)] = Field(
+        0,
+        description="> 0: also score theta after every iteration with this many traversals (outside the budget; "
+        "own random stream, so the search path is unchanged)",
+    )
+    final_repeats: Annotated[int, Int(ge=0)] = Field(
+        0, description="> 0: fresh traversals scoring the start and the learned gait of every run at the end"
+    )
+
+
+class SearchConfig(SearchSettings):
+    """Settings of a search: the params' settings plus the perturbation sizes and the start gait."""
+
+    epsilon: tuple[Annotated[float, Float(gt=0.0)], ...] = Field(
+        tuple(float(x) for x in EPSILON), description="per-parameter perturbation epsilon_i"
+    )
+    theta_start: tuple[Annotated[float, Float()], ...] = Field(
+        tuple(float(x) for x in START_THETA), description="start gait"
+    )
+
+    @model_validator(mode="after")
+    def _twelve(self) -> SearchConfig:
         for name in ("epsilon", "theta_start"):
             if len(getattr(self, name)) != N_PARAMS:
                 raise ValueError(f"{name} must have {N_PARAMS} entries, got {len(getattr(self, name))}")
-        if not all(e > 0 for e in self.epsilon):
-            raise ValueError(f"epsilon must be > 0 in every coordinate, got {self.epsilon}")
+        return self
 
     def cost(self, method: str) -> int:
         """Traversals per iteration of `method`."""

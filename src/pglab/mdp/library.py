@@ -158,8 +158,13 @@ MDPS: dict[str, Callable[..., TabularMDP | LQR]] = {
 }
 
 
-def make(name: str, **kwargs) -> TabularMDP | LQR:
-    """Build a registered MDP by name; an unknown name lists the known ones."""
+def get_builder(name: str) -> Callable[..., TabularMDP | LQR]:
+    """The builder of the MDP called ``name``; an unknown name lists the known ones (KeyError)."""
     if name not in MDPS:
         raise KeyError(f"unknown MDP {name!r}; known: {', '.join(sorted(MDPS))}")
-    return MDPS[name](**kwargs)
+    return MDPS[name]
+
+
+def make(name: str, **kwargs) -> TabularMDP | LQR:
+    """Build a registered MDP by name; an unknown name lists the known ones."""
+    return get_builder(name)(**kwargs)

@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from functools import lru_cache
+from typing import Annotated
 
 import numpy as np
 import torch
+from pydantic import Field
 from torch import nn
 
+from pglab.config.fields import Bool, Float, Int, ParamsModel
 from pglab.go.models.features import eyes_batch, tactics_batch
 from pglab.go.rules.board import EMPTY, board_from_state, color_of_player
 
@@ -209,19 +211,26 @@ def playout_batch(
     return np.array([np.sign(s.returns()[0]) for s in states])
 
 
-@dataclass
-class RolloutConfig:
-    epochs: int = 10
-    """passes over the training positions"""
-    batch_size: int = 512
-    lr: float = 0.05
-    """Adam step size"""
-    l2: float = 1e-5
-    """L2 penalty on the pattern weights (rare patterns stay near 0)"""
-    tactical: bool = False
-    """add the capture / atari features: on 9x9 GNU Go data ~3x the time per move for
-    +0.4 points of accuracy, so the fast policy leaves them out by default"""
-    seed: int = 0
+class RolloutParams(ParamsModel):
+    """p_pi's training as params.yaml gives it (the whole ``go_rollout`` section)."""
+
+    epochs: Annotated[int, Int(ge=1)] = Field(10, description="passes over the training positions")
+    batch_size: Annotated[int, Int(ge=1)] = Field(512, description="positions per minibatch")
+    lr: Annotated[float, Float(gt=0.0)] = Field(0.05, description="Adam step size")
+    l2: Annotated[float, Float(ge=0.0)] = Field(
+        1e-5, description="L2 penalty on the pattern weights (rare patterns stay near 0)"
+    )
+    tactical: Annotated[bool, Bool()] = Field(
+        False,
+        description="add the capture / atari features: on 9x9 GNU Go data ~3x the time per move for +0.4 points "
+        "of accuracy, so the fast policy leaves them out by default",
+    )
+
+
+class RolloutConfig(RolloutParams):
+    """p_pi's training: the params plus the run's seed."""
+
+    seed: Annotated[int, Int(ge=0)] = Field(0, description="seed of the minibatch order")
 
 
 def _tensors(table, tactical: bool):

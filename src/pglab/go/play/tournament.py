@@ -39,9 +39,10 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from pglab.executor import cached
 from pglab.go.rules.record import GameRecord
@@ -53,6 +54,15 @@ AGENT_KINDS = ("random", "rollout", "sl", "rl", "mcts", "gnugo")
 def mcts_name(lam: float) -> str:
     """'mcts_lambda_0', 'mcts_lambda_0.5', 'mcts_lambda_1' (the metric names of the issue)."""
     return f"mcts_lambda_{float(lam):g}"
+
+
+def entrant_names(section: Mapping[str, Any]) -> list[str]:
+    """The tournament's entrants in a fixed order (the names used in featured.pairs and the metrics)."""
+    return (
+        list(section["policies"])
+        + [mcts_name(lam) for lam in section["lambdas"]]
+        + [f"gnugo_l{level}" for level in sorted(section["gnugo_levels"])]
+    )
 
 
 @dataclass(frozen=True)
@@ -179,8 +189,6 @@ def schedule(
 
 def schedule_from_params(p: dict, seed: int) -> list[Job]:
     """The games of the go_eval section ``p`` (what the driver plays and :func:`work` counts)."""
-    from pglab.config.go_eval_schema import entrant_names
-
     featured = p["featured"]
     return schedule(entrant_names(p), p["games_per_pair"], seed, featured["games"], featured["pairs"])
 

@@ -32,44 +32,42 @@ root (``actions``, ``P``, ``N``, ``W``, ``children`` as in a tree of nodes).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import pyspiel
+from pydantic import Field
 
 import pglab.go.rules.fast_board as fb
+from pglab.config.fields import Bool, Float, Int, ParamsModel
 from pglab.go.rules.board import game_board_size, game_komi
 from pglab.go.search import tree as T
 from pglab.go.search.evaluators import Evaluator, Positions, Prior
 
 
-@dataclass
-class MCTSConfig:
-    simulations: int = 200
-    """simulations per move (one leaf evaluation each)"""
-    c_puct: float = 5.0
-    """exploration constant of PUCT (AlphaGo: 5)"""
-    batch_size: int = 8
-    """leaves per network call (1 = sequential search)"""
-    virtual_loss: float = 1.0
-    """visits counted as lost for an edge while its leaf awaits evaluation"""
-    max_seconds: float = 0.0
-    """wall-clock cap per move (0 = none; a cap makes games depend on the machine)"""
-    reuse_tree: bool = True
-    """keep the subtree of the moves actually played for the next search"""
-    expand_threshold: int = 0
-    """AlphaGo's n_thr: a new leaf gets v_θ and a playout but its p_sigma priors (its children) only once it
-    has been visited more than this many times; each visit until then is a new playout with the cached v_θ
-    (0 = every new leaf is expanded at once; needs a ``MixEvaluator`` when > 0)"""
+class MCTSConfig(ParamsModel):
+    """The search's settings (``go_eval.mcts`` in params.yaml)."""
 
-    def __post_init__(self):
-        if self.simulations < 1 or self.batch_size < 1:
-            raise ValueError(f"simulations and batch_size must be >= 1, got {self.simulations}, {self.batch_size}")
-        if self.c_puct < 0 or self.virtual_loss < 0 or self.max_seconds < 0 or self.expand_threshold < 0:
-            raise ValueError("c_puct, virtual_loss, max_seconds and expand_threshold must be >= 0")
+    simulations: Annotated[int, Int(ge=1)] = Field(200, description="simulations per move (one leaf evaluation each)")
+    c_puct: Annotated[float, Float(ge=0.0)] = Field(5.0, description="exploration constant of PUCT (AlphaGo: 5)")
+    batch_size: Annotated[int, Int(ge=1)] = Field(8, description="leaves per network call (1 = sequential search)")
+    virtual_loss: Annotated[float, Float(ge=0.0)] = Field(
+        1.0, description="visits counted as lost for an edge while its leaf awaits evaluation"
+    )
+    max_seconds: Annotated[float, Float(ge=0.0)] = Field(
+        0.0, description="wall-clock cap per move (0 = none; a cap makes games depend on the machine)"
+    )
+    reuse_tree: Annotated[bool, Bool()] = Field(
+        True, description="keep the subtree of the moves actually played for the next search"
+    )
+    expand_threshold: Annotated[int, Int(ge=0)] = Field(
+        0,
+        description="AlphaGo's n_thr: a new leaf gets v_theta and a playout but its p_sigma priors (its children) "
+        "only once it has been visited more than this many times; each visit until then is a new playout with the "
+        "cached v_theta (0 = every new leaf is expanded at once; needs a MixEvaluator when > 0)",
+    )
 
 
 class NodeView:
@@ -446,5 +444,5 @@ def build_mcts(
     if rollout is None and config is not None and config.expand_threshold > 0:
         # Without playouts a revisit of an unexpanded leaf backs up the same cached v_theta again: the
         # threshold would only spend simulations, so a search without rollouts expands every new leaf.
-        config = dataclasses.replace(config, expand_threshold=0)
+        config = config.model_copy(update={"expand_threshold": 0})
     return MCTS(prior, MixEvaluator(value, rollout, lam), config, seed)

@@ -23,55 +23,60 @@ updates and the loop over iterations are units of work in ``rl_units``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import torch
+from pydantic import AfterValidator, Field
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.modules import MaskedCategorical, ProbabilisticActor, ValueOperator
 from torchrl.objectives import ReinforceLoss
 
+from pglab.config.fields import Choice, Float, Int, ParamsModel, fail
 from pglab.go.rules.board import BLACK, WHITE
 from pglab.go.training.rl_selfplay import HistoryGoEnv, MixedPolicy, game_results, play
 
 OPTIMIZERS = ("sgd", "adam")
 
 
-@dataclass
-class RLConfig:
-    """REINFORCE settings (AlphaGo: n = 128 games, 10,000 iterations, SGD lr 0.001, snapshot every 500)."""
+def _even(games: int) -> int:
+    if games % 2:
+        raise fail("must be even (half the games with each color)", games)
+    return games
 
-    iterations: int = 10
-    """REINFORCE iterations (AlphaGo: 10,000)"""
-    games: int = 32
-    """n, games per iteration, even: p_rho is Black in half of them (AlphaGo: 128)"""
-    lr: float = 1e-4
-    """step size of the optimizer"""
-    optimizer: str = "adam"
-    """'adam' or 'sgd' (AlphaGo: SGD, 0.001)"""
-    snapshot_every: int = 2
-    """k: rho joins the opponent pool every k iterations (AlphaGo: 500)"""
-    eval_every: int = 2
-    """win rate vs p_sigma every this many iterations (and at 0 and at the end)"""
-    eval_games: int = 64
-    """fresh games per evaluation, even"""
-    bins: int = 4
-    """``bins`` of the feature planes (p_sigma's)"""
-    seed: int = 0
 
-    def __post_init__(self):
-        for name in ("iterations", "games", "snapshot_every", "eval_every", "eval_games", "bins"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("games", "eval_games"):
-            if getattr(self, name) % 2:
-                raise ValueError(f"{name} must be even (half the games with each color), got {getattr(self, name)}")
-        if not self.lr > 0:
-            raise ValueError(f"lr must be positive, got {self.lr}")
-        if self.optimizer not in OPTIMIZERS:
-            raise ValueError(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+EvenGames = Annotated[int, Int(ge=2), AfterValidator(_even)]
+"""A number of games, even: p_rho plays Black in half of them."""
+
+
+class RLParams(ParamsModel):
+    """REINFORCE settings as params.yaml gives them (``go_rl``; AlphaGo: n = 128 games, 10,000 iterations,
+    SGD lr 0.001, snapshot every 500)."""
+
+    iterations: Annotated[int, Int(ge=1)] = Field(10, description="REINFORCE iterations (AlphaGo: 10,000)")
+    games: EvenGames = Field(
+        32, description="n, games per iteration, even: p_rho is Black in half of them (AlphaGo: 128)"
+    )
+    lr: Annotated[float, Float(gt=0.0)] = Field(1e-4, description="step size of the optimizer")
+    optimizer: Annotated[str, Choice(*sorted(OPTIMIZERS))] = Field(
+        "adam", description="adam or sgd (AlphaGo: SGD, 0.001)"
+    )
+    snapshot_every: Annotated[int, Int(ge=1)] = Field(
+        2, description="k: rho joins the opponent pool every k iterations (AlphaGo: 500)"
+    )
+    eval_every: Annotated[int, Int(ge=1)] = Field(
+        2, description="win rate vs p_sigma on fresh games (Wilson 95% CIs) every this many iterations"
+    )
+    eval_games: EvenGames = Field(64, description="fresh games per evaluation, even")
+
+
+class RLConfig(RLParams):
+    """REINFORCE settings: the params plus the feature planes' bins and the run's seed."""
+
+    bins: Annotated[int, Int(ge=1)] = Field(4, description="bins of the feature planes (p_sigma's)")
+    seed: Annotated[int, Int(ge=0)] = Field(0, description="seed of the games and the opponent draws")
 
 
 def stream_seed(*parts: int) -> int:

@@ -16,33 +16,45 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from functools import lru_cache
+from typing import Annotated
 
 import numpy as np
 import torch
+from pydantic import Field
 from torch import nn
 
+from pglab.config.fields import Bool, Float, Int, ParamsModel
 from pglab.go.models.networks import PolicyNet
 
+MIN_BOARD, MAX_BOARD = 5, 19
+"""GNU Go plays 5x5 .. 19x19 here; smaller boards leave the SL net's 5x5 first kernel no room."""
 
-@dataclass
-class SLConfig:
-    filters: int = 64
-    """convolution filters per layer (AlphaGo: 192)"""
-    layers: int = 6
-    """convolution layers including the 1x1 output (AlphaGo: 13)"""
-    first_kernel: int = 5
-    epochs: int = 4
-    batch_size: int = 256
-    lr: float = 3e-3
-    """peak learning rate of the one-cycle schedule"""
-    weight_decay: float = 1e-4
-    symmetries: bool = True
-    """augment each minibatch with a random one of the 8 board symmetries"""
-    max_seconds: float | None = None
-    """stop at the end of the batch that passes this wall time (None: no limit)"""
-    seed: int = 0
+
+class SLParams(ParamsModel):
+    """p_sigma's net and training schedule as params.yaml gives them (``go_sl.sl``)."""
+
+    filters: Annotated[int, Int(ge=1, le=512)] = Field(64, description="convolution filters per layer (AlphaGo: 192)")
+    layers: Annotated[int, Int(ge=2, le=20)] = Field(
+        6, description="convolution layers including the 1x1 output convolution (AlphaGo: 13)"
+    )
+    first_kernel: Annotated[int, Int(ge=1, le=MIN_BOARD)] = Field(5, description="side of the first layer's kernel")
+    epochs: Annotated[int, Int(ge=1)] = Field(4, description="passes over the training positions")
+    batch_size: Annotated[int, Int(ge=1)] = Field(256, description="positions per minibatch")
+    lr: Annotated[float, Float(gt=0.0)] = Field(3e-3, description="peak of the one-cycle schedule (AdamW)")
+    weight_decay: Annotated[float, Float(ge=0.0)] = Field(1e-4, description="AdamW weight decay")
+    symmetries: Annotated[bool, Bool()] = Field(
+        True, description="a random one of the 8 board symmetries per position and batch"
+    )
+    max_seconds: Annotated[float, Float(gt=0.0)] | None = Field(
+        None, description="stop at the end of the batch that passes this wall time (null: no limit)"
+    )
+
+
+class SLConfig(SLParams):
+    """The SL policy network's training: the params plus the run's seed."""
+
+    seed: Annotated[int, Int(ge=0)] = Field(0, description="seed of the initialisation and the minibatches")
 
 
 @lru_cache(maxsize=32)

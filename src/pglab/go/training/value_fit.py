@@ -18,36 +18,41 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 import torch
+from pydantic import Field
 from torch import nn
 
+from pglab.config.fields import Bool, Float, Int, ParamsModel
 from pglab.go.training.sl import apply_symmetry
 
 
-@dataclass
-class ValueConfig:
-    """The training schedule (the net's size is ``networks.ValueNet``'s)."""
+class ValueParams(ParamsModel):
+    """v_theta's training schedule as params.yaml gives it (``go_value.train``; the net's size is
+    ``networks.ValueNet``'s)."""
 
-    epochs: int = 8
-    """passes over the training positions (no early stopping: the curves show the overfitting)"""
-    batch_size: int = 128
-    lr: float = 1e-3
-    """AdamW step size"""
-    weight_decay: float = 1e-4
-    symmetries: bool = True
-    """a random one of the 8 board symmetries per position and batch"""
-    validation_fraction: float = 0.0
-    """share of the training games held out to pick the epoch (0: the last epoch)"""
-    seed: int = 0
+    epochs: Annotated[int, Int(ge=1)] = Field(
+        8, description="passes over the training positions (early stopping keeps the best on the validation games)"
+    )
+    batch_size: Annotated[int, Int(ge=1)] = Field(128, description="positions per minibatch")
+    lr: Annotated[float, Float(gt=0.0)] = Field(1e-3, description="AdamW step size")
+    weight_decay: Annotated[float, Float(ge=0.0)] = Field(1e-4, description="AdamW weight decay")
+    symmetries: Annotated[bool, Bool()] = Field(
+        True, description="a random one of the 8 board symmetries per position and batch"
+    )
+    validation_fraction: Annotated[float, Float(ge=0.0, le=0.45)] = Field(
+        0.0,
+        description="share of the training games held out to pick the epoch by early stopping (0: the last epoch; "
+        "never the test set)",
+    )
 
-    def __post_init__(self):
-        if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0 or self.weight_decay < 0:
-            raise ValueError(f"invalid ValueConfig {self}: epochs, batch_size >= 1, lr > 0, weight_decay >= 0 needed")
-        if not 0.0 <= self.validation_fraction < 0.5:
-            raise ValueError(f"validation_fraction must be in [0, 0.5), got {self.validation_fraction}")
+
+class ValueConfig(ValueParams):
+    """v_theta's training: the params plus the run's seed."""
+
+    seed: Annotated[int, Int(ge=0)] = Field(0, description="seed of the initialisation, split and minibatches")
 
 
 def predict(net: nn.Module, x: np.ndarray, batch_size: int = 1024) -> np.ndarray:
