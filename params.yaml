@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=docs/params.schema.json
 # pglab params: the default profile (whole `dvc repro` <= 30 min on 2 cores).
 # `profile: tiny` (tests, <= 5 min) or `profile: paper` (hours) deep-merges
 # experiments/profiles/<profile>.yaml over these values:

@@ -240,6 +240,12 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_schema(args) -> int:
+    from pglab.config.schema_json import main
+
+    return main()
+
+
 def cmd_plan(args) -> int:
     from pathlib import Path
 
@@ -311,6 +317,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validate params.yaml (with its profile) before a run")
     p.add_argument("params", nargs="?", default="params.yaml")
     p.set_defaults(fn=cmd_validate)
+
+    p = sub.add_parser("schema", help="print params.yaml's JSON schema (pglab schema > docs/params.schema.json)")
+    p.set_defaults(fn=cmd_schema)
 
     p = sub.add_parser("plan", help="units per stage and the estimated wall time on N workers (from measured costs)")
     p.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")

@@ -117,7 +117,7 @@ class EnvEntry(ParamsModel):
     theta: Theta = Field(description="the theta at which the gradient is measured: a list, or {seed, scale}")
     estimators: EstimatorNames | None = Field(None, description="this env's own estimators instead of the section's")
     budgets: Budgets | None = Field(None, description="this env's own budgets instead of the section's")
-    params_optional: ClassVar[frozenset[str]] = frozenset({"estimators", "budgets"})
+    params_optional: ClassVar[frozenset[str]] = frozenset({"mdp", "estimators", "budgets"})
 
     @model_validator(mode="after")
     def _builder_args(self) -> EnvEntry:
@@ -536,6 +536,8 @@ class GoEval(ParamsModel):
 
 
 class Report(ParamsModel):
+    """Stage report: the report of every stage's results."""
+
     title: Annotated[str, Str()] = Field(description="the report's title")
 
 
@@ -584,9 +586,8 @@ def validate_section(name: Section | str, section: Any) -> dict:
 def json_schema() -> dict:
     """The JSON schema of params.yaml (docs/params.schema.json: ``pglab schema``)."""
     schema = Params.model_json_schema()
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "pglab params.yaml"
-    return schema
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
 
 
 __all__ = ["PROFILES", "Params", "ParamsError", "json_schema", "validate_params", "validate_section"]

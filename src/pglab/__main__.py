@@ -1,0 +1,5 @@
+"""``python -m pglab ...``: the ``pglab`` command (pglab.cli) without the installed script."""
+
+from pglab.cli import main
+
+raise SystemExit(main())
