@@ -147,7 +147,7 @@ class Unique:
 
 def _all_written_out(schema: dict[str, Any], model: type[BaseModel]) -> None:
     """The JSON schema of params.yaml: every field required unless the model's ``params_optional`` says not."""
-    optional = getattr(model, "params_optional", frozenset())
+    optional: frozenset[str] = getattr(model, "params_optional", frozenset())
     required = [] if optional == ALL else [name for name in model.model_fields if name not in optional]
     if required:
         schema["required"] = required
