@@ -85,3 +85,13 @@ def test_library_configs_reject_what_params_would():
         MCTSConfig(simulations=0)
     with pytest.raises(ValueError, match="unknown key"):
         MCTSConfig(simulation=7)
+
+
+def test_a_config_in_a_units_arguments_is_fingerprinted_by_its_values():
+    """Not by pickling the model: its bytes hold the set of given fields, ordered by the process's hashing."""
+    from pglab.gait.evaluate import EvalConfig
+    from pglab.units import _canonical
+
+    given = EvalConfig(duration=1.0, settle=0.4, ramp=0.2)
+    same = EvalConfig(ramp=0.2, settle=0.4, duration=1.0, timestep=0.004)
+    assert _canonical(given) == _canonical(same) == ("EvalConfig", _canonical(dict(vars(given))))

@@ -64,7 +64,9 @@ def _canonical(obj: Any) -> Any:
         return ("path", str(obj))
     if isinstance(obj, np.ndarray):
         return ("ndarray", obj.dtype.str, obj.shape, obj.tobytes())
-    if hasattr(obj, "__dataclass_fields__"):
+    if hasattr(obj, "__dataclass_fields__") or hasattr(obj, "__pydantic_fields__"):
+        # a config (dataclass or params model) by its fields' values: never by pickling a model, whose
+        # bytes hold its set of explicitly given fields, ordered by the process's string hashing
         return (type(obj).__qualname__, _canonical(vars(obj)))
     if "torch" in sys.modules:
         import torch
