@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from pglab.config import ParamsError
-from pglab.config.learning_schema import LEARNING
 from pglab.config.load import deep_merge, read_yaml
+from pglab.config.params import validate_section
 from pglab.learning import pendulum
 from pglab.policies.gaussian import gaussian_actor
 
@@ -164,7 +164,7 @@ def test_horizon_is_validated(tiny):
     section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
     section["pendulum"]["horizon"] = 2000
     with pytest.raises(ParamsError, match=r"learning\.pendulum\.horizon"):
-        LEARNING.check(section, "learning")
+        validate_section("learning", section)
 
 
 @pytest.mark.parametrize(("key", "bad"), [("lmbda", 1.5), ("width", 0), ("lr", 0.0), ("epochs", 0)])
@@ -172,7 +172,7 @@ def test_critic_params_are_validated(key, bad):
     section = read_yaml(__import__("pathlib").Path("params.yaml"))["learning"]
     section["pendulum"]["critic"][key] = bad
     with pytest.raises(ParamsError, match=rf"learning\.pendulum\.critic\.{key}"):
-        LEARNING.check(section, "learning")
+        validate_section("learning", section)
 
 
 def test_report_section_names_gae_and_the_critic_error():

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.config.schema import GRADIENT_STUDY
-from pglab.config.validate import ParamsError
+from pglab.config.params import validate_section
+from pglab.config import ParamsError
 from pglab.estimators import EstimatorInfo, estimator, get
 from pglab.mdp import exact, library, load_npz, save_npz
 from pglab.plugins import UnknownName
@@ -129,25 +129,19 @@ CORRIDOR = {"short_corridor": {"horizon": 10, "theta": [0.0, 0.5]}}
 
 
 def test_params_accept_import_paths_and_name_the_key_of_a_bad_one(on_path):
-    ok = GRADIENT_STUDY.check(_section(CORRIDOR, ["reinforce", PLUGIN]), "gradient_study")
+    ok = validate_section("gradient_study", _section(CORRIDOR, ["reinforce", PLUGIN]))
     assert ok["estimators"] == ["reinforce", PLUGIN]
     with pytest.raises(ParamsError, match=r"gradient_study\.estimators\[1\]: estimator 'pglab_custom_estimator:nope'"):
-        GRADIENT_STUDY.check(_section(CORRIDOR, ["reinforce", "pglab_custom_estimator:nope"]), "gradient_study")
+        validate_section("gradient_study", _section(CORRIDOR, ["reinforce", "pglab_custom_estimator:nope"]))
     envs = {"c": {"mdp": CHAIN, "n_states": 5, "theta": [0.0, 0.5], "estimators": ["nowhere_xyz:f"]}}
     with pytest.raises(ParamsError, match=r"gradient_study\.envs\.c\.estimators\[0\]: .*'nowhere_xyz' not found"):
-        GRADIENT_STUDY.check(_section(envs, ["reinforce"]), "gradient_study")
+        validate_section("gradient_study", _section(envs, ["reinforce"]))
     with pytest.raises(ParamsError, match=r"gradient_study\.envs\.c\.mdp: MDP 'nowhere_xyz:chain': module"):
-        GRADIENT_STUDY.check(
-            _section({"c": {"mdp": "nowhere_xyz:chain", "theta": [0]}}, ["reinforce"]), "gradient_study"
-        )
+        validate_section("gradient_study", _section({"c": {"mdp": "nowhere_xyz:chain", "theta": [0]}}, ["reinforce"]))
     with pytest.raises(ParamsError, match=r"gradient_study\.envs\.c\.colour: unknown key for pglab_custom_mdp:chain"):
-        GRADIENT_STUDY.check(
-            _section({"c": {"mdp": CHAIN, "colour": 1, "theta": [0, 0]}}, ["reinforce"]), "gradient_study"
-        )
+        validate_section("gradient_study", _section({"c": {"mdp": CHAIN, "colour": 1, "theta": [0, 0]}}, ["reinforce"]))
     with pytest.raises(ParamsError, match=r"gradient_study\.envs\.c: chain: slip must be in \[0, 1\)"):
-        GRADIENT_STUDY.check(
-            _section({"c": {"mdp": CHAIN, "slip": 1.5, "theta": [0, 0]}}, ["reinforce"]), "gradient_study"
-        )
+        validate_section("gradient_study", _section({"c": {"mdp": CHAIN, "slip": 1.5, "theta": [0, 0]}}, ["reinforce"]))
 
 
 def test_params_name_the_file_and_the_array_of_a_bad_mdp_file(tmp_path, on_path):
@@ -155,9 +149,9 @@ def test_params_name_the_file_and_the_array_of_a_bad_mdp_file(tmp_path, on_path)
 
     good = save_npz(chain(), tmp_path / "chain.npz")
     envs = {"c": {"mdp": "file", "path": str(good), "theta": [0.0, 0.5]}}
-    assert GRADIENT_STUDY.check(_section(envs, ["reinforce"]), "gradient_study")["envs"]["c"]["path"] == str(good)
+    assert validate_section("gradient_study", _section(envs, ["reinforce"]))["envs"]["c"]["path"] == str(good)
     with pytest.raises(ParamsError, match=r"gradient_study\.envs\.c\.path: missing \(required by file\)"):
-        GRADIENT_STUDY.check(_section({"c": {"mdp": "file", "theta": [0.0]}}, ["reinforce"]), "gradient_study")
+        validate_section("gradient_study", _section({"c": {"mdp": "file", "theta": [0.0]}}, ["reinforce"]))
     arrays = dict(np.load(good))
     arrays["P"] = arrays["P"][:, :, :3]
     np.savez(tmp_path / "bad.npz", **arrays)
@@ -165,7 +159,7 @@ def test_params_name_the_file_and_the_array_of_a_bad_mdp_file(tmp_path, on_path)
     with pytest.raises(
         ParamsError, match=r"envs\.c: .*bad\.npz: P has shape \(4, 2, 3\); expected \(S, A, S\) = \(4, 2, 4\)"
     ):
-        GRADIENT_STUDY.check(_section(bad, ["reinforce"]), "gradient_study")
+        validate_section("gradient_study", _section(bad, ["reinforce"]))
 
 
 # ---------------------------------------------------------------- the .npz MDP file
