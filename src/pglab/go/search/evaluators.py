@@ -28,7 +28,8 @@ import numpy as np
 import pyspiel
 import torch
 
-from pglab.go.models.features import encode_batch, eyes_batch, num_planes
+from pglab.go.models.features import eyes_batch, num_planes
+from pglab.go.models.features_compiled import encode_batch
 from pglab.go.models.rollout_numpy import playout_batch
 from pglab.go.rules.board import BLACK, board_from_state, game_board_size
 
@@ -114,7 +115,7 @@ class Positions:
 
     def planes(self, bins: int, colour: bool = False) -> torch.Tensor:
         """float (B, C, N, N) network input (``features.encode_batch`` with the last ``bins`` moves, and
-        the colour-to-play plane if ``colour``)."""
+        the colour-to-play plane if ``colour``; its compiled twin ``features_compiled.encode_batch``)."""
         if (bins, colour) not in self._planes:
             self._planes[bins, colour] = encode_batch(
                 self.boards, self.to_play, self.history(bins), self.legal, bins, colour

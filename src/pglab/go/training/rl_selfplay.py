@@ -31,7 +31,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded
 
-from pglab.go.models.features import encode_batch, eyes_batch, num_planes
+from pglab.go.models.features import eyes_batch, num_planes
+from pglab.go.models.features_compiled import encode_batch
 from pglab.go.rules.board import BLACK
 from pglab.go.training.selfplay_env import GoSelfPlayEnv
 
@@ -88,7 +89,7 @@ def sensible(board: np.ndarray, legal: np.ndarray) -> np.ndarray:
 
 
 def planes_of(board: np.ndarray, history: np.ndarray, legal: np.ndarray, bins: int) -> np.ndarray:
-    """The SL net's input planes (``features.encode_batch``) of mover-view boards.
+    """The SL net's input planes (``features.encode_batch``, compiled: ``features_compiled``) of mover-view boards.
 
     A mover-view board with ``to_play = BLACK`` gives the same planes as the
     absolute board with the true color (every plane is relative to the mover).
