@@ -284,7 +284,8 @@ stages:
           y_label: "test accuracy (expert move)"
 
   go_sl:
-    cmd: python experiments/go_sl.py
+    # idle OpenMP threads sleep: p_sigma trains on 2 torch threads (experiments/go_sl.py TRAIN_THREADS)
+    cmd: OMP_WAIT_POLICY=PASSIVE python experiments/go_sl.py
     deps:
       - experiments/go_sl.py
       - src/pglab/go

@@ -161,14 +161,15 @@ go_sl:
     filters: 64
     layers: 6          # including the 1x1 output convolution
     first_kernel: 3    # 5x5: -1.6 points at the same epochs (underfits), 14% more time
-    epochs: 12         # ~22 s CPU per epoch on 25 k positions (9x9, 800 games) on one thread; 6 epochs on
+    epochs: 12         # ~22 s per epoch on 25 k positions (9x9, 800 games) on one thread, ~1.5x less on go_sl's
+                       # 2 training threads (experiments/go_sl.py TRAIN_THREADS); 6 epochs on
                        # 320 train games: 46.7% validation, 12 epochs: 49.6% (the net underfits). With
                        # 800 games and 12 epochs: 53.2% test (95% CI 51.2-55.2%, clustered by game)
     batch_size: 256
     lr: 0.003          # peak of the one-cycle schedule (AdamW)
     weight_decay: 0.0001
     symmetries: true   # a random one of the 8 board symmetries per position and batch
-    max_seconds: 1200  # a safety cap the profile never reaches (~270 s CPU are needed): a fixed 12 epochs,
+    max_seconds: 1200  # a safety cap the profile never reaches (~240 s on 1 thread, ~160 s on 2): a fixed 12 epochs,
                        # so the result does not depend on the machine's speed
   evaluation:
     games: 20          # per policy against GNU Go, colors alternating; Wilson 95% CIs
@@ -179,7 +180,7 @@ go_sl:
 go_rl:
   # AlphaGo phase 2 (Silver et al. 2016): p_rho starts at p_sigma and plays n games per iteration
   # against an opponent drawn uniformly from a pool of its earlier snapshots; REINFORCE with z = +-1.
-  iterations: 32       # AlphaGo: 10,000 iterations of 128 games; ~3.5 s per iteration here (1 thread)
+  iterations: 32       # AlphaGo: 10,000 iterations of 128 games; ~3 s per iteration here (1 thread)
   games: 32            # n games per iteration, p_rho Black in half of them
   lr: 0.0003
   optimizer: adam      # adam | sgd (AlphaGo: SGD, lr 0.001)
@@ -219,8 +220,9 @@ go_eval:
   # (1 - lambda) v_theta + lambda z (z: a p_pi rollout), in a round-robin tournament with the policies
   # and GNU Go; Elo by a Bradley-Terry fit with bootstrap CIs; the headline win rates (MCTS lambda 0.5 vs
   # GNU Go 1 and 5, the search's gain over p_sigma alone, the lambda table) from the featured pairs.
-  # Budget (pglab plan; benchmarks/go_eval_budget.py): ~2,500 MCTS moves at ~0.2-0.3 CPU-s each (800
-  # simulations, expansion threshold 8, compiled board) and ~170 games: ~6-7 min on 2 cores.
+  # Budget (pglab plan; benchmarks/go_eval_budget.py): ~2,500 MCTS moves at ~0.15-0.25 CPU-s each (800
+  # simulations, expansion threshold 8, compiled board and leaf encoder) and 114 games: ~4.5-5 min on 2 cores
+  # (the numpy leaf encoder cost 1.2-1.4x the CPU per move: benchmarks/go_search_encoder.py).
   checkpoints:         # written by go_sl, go_rollout, go_rl and go_value
     sl: data/go/sl/sl_policy.pt
     rollout: data/go/rollout/rollout_policy.pt
@@ -229,7 +231,7 @@ go_eval:
   policies: [sl, rl]   # without search (p_sigma / p_rho sample their moves); the paper profile adds random, rollout
   lambdas: [0.0, 0.5, 1.0]              # one MCTS entrant per mixing constant
   mcts:                # pglab.go.search.mcts.MCTSConfig (AlphaGo: c_puct 5, ~10^5 simulations per move)
-    simulations: 800   # per move, fixed (never a clock): 0.2-0.3 s per move on one core at lambda 0.5 / 1, 0.32 s at 0
+    simulations: 800   # per move, fixed (never a clock): ~0.17-0.25 s per move on one core at lambda 0.5 / 1, ~0.23 s at 0
     expand_threshold: 8  # AlphaGo's n_thr: a leaf is expanded on its 8th visit, playouts until then (ignored at lambda 0)
     c_puct: 5.0
     batch_size: 16     # leaves per network call and rollout batch, with virtual loss

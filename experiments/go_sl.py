@@ -5,7 +5,8 @@ Reads ``go_sl`` from params.yaml, the train/test tables of go_expert_data
 wrote to data/go/rollout/rollout_policy.pt (checked first: a missing file
 stops the stage before any training).  Trains p_sigma
 (``pglab.go.training.sl.fit_sl``, 8-fold symmetry augmentation, a fixed
-number of epochs; ``max_seconds`` is only a safety cap the profiles never reach) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
+number of epochs; ``max_seconds`` is only a safety cap the profiles never reach; ``TRAIN_THREADS``
+torch threads) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
 ``rollout`` child uses (``go/train_accuracy``, ``go/test_accuracy``,
 ``go/loss``, ``go/test_loss``), then measures both policies side by side with
 ``pglab.go.play.measure.phase1_metrics``: test accuracy, microseconds per move at
@@ -52,6 +53,12 @@ PAPER = {
     "source": "Silver et al. 2016 (KGS 19x19; 50 GPUs for p_sigma)",
 }
 """AlphaGo's phase-1 anchors: p_sigma 55.7% (57.0% all features; prior art 44.4%) in 3 ms, p_pi 24.2% in 2 µs."""
+TRAIN_THREADS = 2
+"""torch threads of p_sigma's training (docs/DESIGN.md, "Threads of p_sigma's training"): a constant, never the
+machine's core count, so the weights do not depend on the machine's cores (bit-identical between runs at a fixed
+count; another count adds the convolutions' sums in another order). 1.5x faster per epoch than one thread when the
+idle threads sleep (``OMP_WAIT_POLICY=PASSIVE``, set by dvc.yaml's command): spinning ones made it ~6x slower
+on a loaded machine (benchmarks/go_sl_threads.py)."""
 TIMING = (
     "sl_us_per_move",
     "rollout_us_per_move",
@@ -131,14 +138,18 @@ def body(ctx: StageContext) -> None:
         layers=sl_cfg.layers,
         first_kernel=sl_cfg.first_kernel,
     )
-    sl_hist = train_policy(
-        ctx,
-        "sl",
-        sl_net,
-        lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
-        sl_cfg,
-        {"kind": "p_sigma"},
-    )
+    torch.set_num_threads(TRAIN_THREADS)  # the driver is the stage's only process while p_sigma trains
+    try:
+        sl_hist = train_policy(
+            ctx,
+            "sl",
+            sl_net,
+            lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
+            sl_cfg,
+            {"kind": "p_sigma"},
+        )
+    finally:
+        torch.set_num_threads(1)  # the batch-1 timings and the games: one thread, like every worker
     sl_net.eval()
 
     ev = p["evaluation"]

@@ -13,6 +13,7 @@ rules/      the game itself
 
 models/     what is learned, and how it is stored
     features          AlphaGo-style input planes, vectorised numpy
+    features_compiled the same planes compiled (numba), for the search's leaves and self-play
     networks          the policy CNN p_sigma (and p_rho) and the value net v_theta
     rollout_numpy     the fast rollout policy p_pi (linear softmax over 3x3 patterns): features, training,
                       numpy playouts
