@@ -1,7 +1,8 @@
 """The Go stages' wall time re-estimated from a measured run and measured speedups.
 
     python benchmarks/go_budget_estimate.py [--results results] [--workers 2] [--sl-train 1.52]
-        [--selfplay 1.38] [--mcts 1.40 1.26 1.19] [--mcts-cpu 0.491 0.271 0.159] [--mcts-share 0.85]
+        [--selfplay 1.38] [--mcts 1.40 1.26 1.19] [--mcts-cpu 0.32 0.27 0.20] [--mcts-share 0.95]
+        [--sl-features-saved 4.7]
 
 Reads each go stage's ``run`` block of results/<stage>.json (its wall time,
 the worker seconds of its units by kind, go_sl's training seconds) and
@@ -15,7 +16,14 @@ worker seconds / workers (dispatch, imports, idle tails) is kept as it was.
 go_eval's game units are split into the search's share (``--mcts-share`` of
 their worker seconds, across the lambdas in proportion to their measured CPU
 seconds per move ``--mcts-cpu``, as each MCTS entrant plays about as many
-moves) and the rest (GNU Go's and the policies' moves: unchanged).
+moves) and the rest (GNU Go's and the policies' moves: unchanged). The
+defaults: the idle machine's CPU seconds per move at lambda 0, 0.5, 1
+(params.yaml's go_eval comment before the change) and the share they make
+of the measured run's game units (its records: ~860, 790, 850 moves by the
+three MCTS entrants, 658 of 690 worker seconds). go_sl's
+driver also saves ``--sl-features-saved`` seconds: its position tables' planes
+(train, test, and the test again in ``measure.sl_accuracy``) by the compiled
+encoder (3.2 s -> 0.07 s CPU for the 25 k train positions, measured).
 """
 
 from __future__ import annotations
@@ -34,8 +42,9 @@ def main() -> None:
     parser.add_argument("--sl-train", type=float, default=1.52)
     parser.add_argument("--selfplay", type=float, default=1.38)
     parser.add_argument("--mcts", type=float, nargs=3, default=[1.40, 1.26, 1.19])
-    parser.add_argument("--mcts-cpu", type=float, nargs=3, default=[0.491, 0.271, 0.159])
-    parser.add_argument("--mcts-share", type=float, default=0.85)
+    parser.add_argument("--mcts-cpu", type=float, nargs=3, default=[0.32, 0.27, 0.20])
+    parser.add_argument("--mcts-share", type=float, default=0.95)
+    parser.add_argument("--sl-features-saved", type=float, default=4.7)
     args = parser.parse_args()
     runs = {}
     for stage in ("go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"):
@@ -51,6 +60,8 @@ def main() -> None:
         driver = serial + run.get("sl_train_seconds", 0.0)
         remainder = wall - driver - sum(by_kind.values()) / args.workers
         new_driver = serial + run.get("sl_train_seconds", 0.0) / args.sl_train
+        if stage == "go_sl":
+            new_driver -= args.sl_features_saved
         new_units = dict(by_kind)
         for kind in SELFPLAY_KINDS.get(stage, ()):
             if kind in new_units:
