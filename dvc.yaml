@@ -284,8 +284,7 @@ stages:
           y_label: "test accuracy (expert move)"
 
   go_sl:
-    # idle OpenMP threads sleep: p_sigma trains on 2 torch threads (experiments/go_sl.py TRAIN_THREADS)
-    cmd: OMP_WAIT_POLICY=PASSIVE python experiments/go_sl.py
+    cmd: python experiments/go_sl.py
     deps:
       - experiments/go_sl.py
       - src/pglab/go

@@ -1,6 +1,11 @@
 """p_sigma's training (``pglab.go.training.sl.fit_sl``) at 1 and 2 torch threads, interleaved in one run.
 
-    python benchmarks/go_sl_threads.py [--table data/go/expert/train.npz] [--positions 8000] [--rounds 3]
+    OMP_WAIT_POLICY=PASSIVE python benchmarks/go_sl_threads.py [--table data/go/expert/train.npz]
+        [--positions 8000] [--rounds 3]
+
+``OMP_WAIT_POLICY=PASSIVE`` is what experiments/go_sl.py sets before torch
+loads (idle OpenMP threads sleep); without it they spin, which on a loaded
+machine made the 2-thread epoch ~6x slower than the 1-thread one.
 
 On ``--positions`` positions of the expert train table (or random planes of
 the same shape when it is missing), one epoch of the go_sl network is timed

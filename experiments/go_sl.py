@@ -22,7 +22,13 @@ atomically).
 
 from __future__ import annotations
 
+import os
 import sys
+
+# Idle OpenMP threads sleep instead of spinning: p_sigma trains on TRAIN_THREADS threads, and spinning
+# ones ran it ~6x slower on a loaded machine. Read once, when torch loads its OpenMP runtime (so before
+# the imports below); it changes no weight.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import torch
 from tqdm import tqdm
@@ -57,7 +63,7 @@ TRAIN_THREADS = 2
 """torch threads of p_sigma's training (docs/DESIGN.md, "Threads of p_sigma's training"): a constant, never the
 machine's core count, so the weights do not depend on the machine's cores (bit-identical between runs at a fixed
 count; another count adds the convolutions' sums in another order). 1.5x faster per epoch than one thread when the
-idle threads sleep (``OMP_WAIT_POLICY=PASSIVE``, set by dvc.yaml's command): spinning ones made it ~6x slower
+idle threads sleep (``OMP_WAIT_POLICY=PASSIVE``, set above before torch loads): spinning ones made it ~6x slower
 on a loaded machine (benchmarks/go_sl_threads.py)."""
 TIMING = (
     "sl_us_per_move",
