@@ -58,6 +58,8 @@ def _check_env(value: Any, path: str) -> dict:
             out[key] = Float(min=0.0, max=1.0, min_exclusive=True).check(v, f"{path}.{key}")
         elif key == "sigma":
             out[key] = Float(min=0.0, min_exclusive=True).check(v, f"{path}.{key}")
+        elif isinstance(default, str):  # e.g. a gymnasium MDP's features; the builder checks the choice
+            out[key] = Str().check(v, f"{path}.{key}")
         elif isinstance(default, int):
             out[key] = Int(min=0 if key == "seed" else 1).check(v, f"{path}.{key}")
         else:

@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 import torch
 
+from pglab.mdp import gymnasium_mdps
 from pglab.mdp.lqr import LQR, random_lqr
 from pglab.mdp.tabular import TabularMDP
 
@@ -155,6 +156,10 @@ MDPS: dict[str, Callable[..., TabularMDP | LQR]] = {
     "aliased_gridworld": aliased_gridworld,
     "garnet": garnet,
     "lqr": lqr,
+    "frozen_lake_4x4": gymnasium_mdps.frozen_lake_4x4,
+    "frozen_lake_8x8": gymnasium_mdps.frozen_lake_8x8,
+    "cliff_walking": gymnasium_mdps.cliff_walking,
+    "taxi": gymnasium_mdps.taxi,
 }
 
 
