@@ -2,10 +2,11 @@
 
 Reads ``gradient_study`` from params.yaml; writes metrics/gradient_study.json (headline
 numbers of docs/DESIGN.md, "The gradient study", with 95% CIs, per-estimator unbiasedness tests), plots/gradient_study/
-{quality,cost,ratios,optimal_ratios,fd_vs_sf}.csv and data/gradient_study/estimates.npz;
-one MLflow child run per (env, estimator, budget), all with the same metric names.
-Each cell is one unit of work (:func:`pglab.studies.gradient.units`), stored in
-data/gradient_study/units/ as it finishes, so a rerun after a kill computes only the rest.
+{quality,cost,ratios,optimal_ratios,fd_vs_sf,gae_lambda}.csv and data/gradient_study/estimates.npz;
+one MLflow child run per (env, estimator, budget) and per GAE (env, lambda, budget), all with the same
+metric names.  Each cell, and each GAE sweep over lambda, is one unit of work
+(:func:`pglab.studies.gradient.units`), stored in data/gradient_study/units/ as it finishes, so a rerun
+after a kill computes only the rest.
 """
 
 from __future__ import annotations
@@ -61,14 +62,23 @@ def _child_metrics(cell: study.Cell) -> dict[str, float]:
 
 
 def body(ctx: StageContext) -> None:
-    def log_cell(unit: Unit, cell: study.Cell, resumed: bool) -> None:
+    def log_cell(unit: Unit, result: study.Cell | study.GaeSweep, resumed: bool) -> None:
+        if isinstance(result, study.GaeSweep):  # one child run per lambda, with the cells' metric names
+            for lam, cell in zip(result.lambdas, result.cells, strict=True):
+                name = f"gae/{result.env}/lambda={lam}/N={result.budget}"
+                tags = {**unit.meta["tags"], "lambda": lam}
+                run = ctx.tracker.child(name, tags=tags, params={**unit.meta["params"], "lambda": lam})
+                run.log_metrics(_child_metrics(cell))
+                ctx.tracker.end_child(run)
+            return
         run = ctx.tracker.child(unit.key.removeprefix("cell/"), tags=unit.meta["tags"], params=unit.meta["params"])
-        run.log_metrics(_child_metrics(cell))
+        run.log_metrics(_child_metrics(result))
         ctx.tracker.end_child(run)
 
-    by_key = ctx.run_units(study.units(ctx.section, ctx.seed), on_result=log_cell, desc=STAGE, what="cell")
-    cells = list(by_key.values())
-    out = gradient_reduce.reduce(cells, ctx.section, ctx.seed)
+    by_key = ctx.run_units(study.units(ctx.section, ctx.seed), on_result=log_cell, desc=STAGE, what="unit")
+    cells = [r for r in by_key.values() if isinstance(r, study.Cell)]
+    sweeps = [r for r in by_key.values() if isinstance(r, study.GaeSweep)]
+    out = gradient_reduce.reduce(cells, ctx.section, ctx.seed, sweeps)
     # Everything is computed above; outputs are written only now, so a failure
     # cannot leave series of this run beside metrics of the last one.
     buf = io.BytesIO()
@@ -78,7 +88,17 @@ def body(ctx: StageContext) -> None:
     npz = atomic_write_bytes(ctx.root / "data" / STAGE / "estimates.npz", buf.getvalue())
     ctx.tracker.parent.log_artifact(npz)
     ctx.tracker.parent.log_metrics(gradient_reduce.headline_metrics(out.headline))
-    write_stage_metrics(ctx.root, STAGE, out.headline, out.results, ctx.run_info(cells=len(cells)))
+    write_stage_metrics(
+        ctx.root,
+        STAGE,
+        out.headline,
+        out.results,
+        ctx.run_info(
+            cells=len(cells),
+            gae_sweeps=len(sweeps),
+            child_runs=len(cells) + sum(len(sweep.lambdas) for sweep in sweeps),
+        ),
+    )
 
 
 if __name__ == "__main__":

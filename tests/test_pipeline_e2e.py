@@ -97,9 +97,9 @@ def test_mlflow_holds_tagged_runs(repo):
     runs = client.search_runs([exp.experiment_id], max_results=1000)
     children = [r for r in runs if r.data.tags.get("pglab.role") == "child"]
     m = read_stage_results(repo["path"], "gradient_study")
-    assert (
-        len(children) == m["run"]["cells"] == len(m["results"]["cells"]) > 0
-    )  # one child per (env, estimator, budget)
+    assert m["run"]["cells"] == len(m["results"]["cells"]) > 0
+    # one child per (env, estimator, budget) and per lambda of each GAE sweep
+    assert len(children) == m["run"]["child_runs"] == m["run"]["cells"] + len(m["results"]["gae"]["rows"])
     commit = run(["git", "rev-parse", "HEAD"], repo["path"], repo["env"]).stdout.strip()
     for r in runs:
         assert r.info.status == "FINISHED"

@@ -33,7 +33,8 @@ from pglab.stage import headline_metrics
 STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait logs artifacts on every run
 READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
 KILLED_STAGE_TIMEOUT_S = 300
-CHILD_COUNT = {"gradient_study": "cells", "gait": "runs"}  # the metrics' run block: one child run per cell / search
+# the metrics' run block: one child run per cell and GAE lambda / search
+CHILD_COUNT = {"gradient_study": "child_runs", "gait": "runs"}
 REQUIRED_TAGS = (
     "pglab.git_commit",
     "pglab.git_dirty",

@@ -3,6 +3,11 @@ gradient_study:
   budgets: [1, 2, 4, 8, 16, 32, 64, 128, 256, 1024]
   repetitions: 1000
   bootstrap: 5000
+  gae:
+    budgets: [4, 16, 64, 256]
+  envs:
+    frozen_lake_8x8: {horizon: 200, budgets: [16, 64, 256]}   # gymnasium's own time limit
+    cliff_walking: {budgets: [16, 64, 256]}
 learning:
   curves:
     updates: 200

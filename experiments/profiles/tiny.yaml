@@ -2,11 +2,17 @@
 gradient_study:
   # few cells: every section of the report still has its numbers (<= 25 s)
   estimators: [reinforce, reinforce_baseline, reinforce_optimal_baseline, reinforce_no_discount_weight,
-               ac_td, ac_compatible, ac_generic, fd_central]
+               ac_td, ac_compatible, ac_generic, ac_gae, fd_central]
   budgets: [4, 16]
   repetitions: 50
   bootstrap: 200
+  gae:
+    lambdas: [0, 0.9, 1.0]
+    envs: [garnet_d8, frozen_lake_8x8]
+    budgets: [8]
   envs:
+    frozen_lake_8x8: {horizon: 40, budgets: [4, 8]}
+    cliff_walking: {horizon: 30, budgets: [4, 8]}
     garnet_d2: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
     garnet_d4: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
     garnet_d16: {estimators: [reinforce_baseline, fd_central], budgets: [32]}

@@ -86,15 +86,42 @@ def _check_env(value: Any, path: str) -> dict:
 
 ENV = Custom(_check_env)
 
-GRADIENT_STUDY = Dict(
+LAMBDA = Float(min=0.0, max=1.0)
+
+# GAE(lambda): ac_gae's lambda in the cell grid, and the sweep over lambda on some envs
+GAE = Dict(
     {
-        "envs": Map(ENV, min_len=1),
-        "estimators": ESTIMATOR_NAMES,
+        "lam": LAMBDA,
+        "lambdas": List(LAMBDA, min_len=2, unique=True),
+        "envs": List(Str(), unique=True),
         "budgets": BUDGETS,
-        "repetitions": Int(min=10),
-        "bootstrap": Int(min=100),
     }
 )
+
+
+def _check_gradient_study(value: Any, path: str) -> dict:
+    """The section, and the GAE sweep's envs: labels of ``envs`` that are tabular MDPs."""
+    out = Dict(
+        {
+            "envs": Map(ENV, min_len=1),
+            "estimators": ESTIMATOR_NAMES,
+            "budgets": BUDGETS,
+            "repetitions": Int(min=10),
+            "bootstrap": Int(min=100),
+            "gae": GAE,
+        },
+        optional=frozenset({"gae"}),
+    ).check(value, path)
+    for i, env in enumerate(out.get("gae", {}).get("envs", [])):
+        if env not in out["envs"] or out["envs"][env]["mdp"] == "lqr":
+            tabular = [e for e, spec in out["envs"].items() if spec["mdp"] != "lqr"]
+            raise ParamsError(
+                f"{path}.gae.envs[{i}]: must be a tabular env of {path}.envs ({', '.join(tabular)}), got {env!r}"
+            )
+    return out
+
+
+GRADIENT_STUDY = Custom(_check_gradient_study)
 
 REPORT = Dict({"title": Str()})
 

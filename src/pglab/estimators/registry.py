@@ -9,6 +9,7 @@ import torch
 
 from pglab.estimators.actor_critic import ac_advantage, ac_compatible, ac_generic, ac_q, ac_td
 from pglab.estimators.fd_tabular import fd_central, fd_forward, fd_kohl_stone, fd_lstsq, fd_lstsq_joint
+from pglab.estimators.gae import ac_gae
 from pglab.estimators.score_function import (
     Estimates,
     reinforce,
@@ -80,6 +81,7 @@ ESTIMATORS: dict[str, EstimatorInfo] = {
         ac_compatible, "actor_critic", False, "compatible critic psi^T w by least squares (Thm 9.2: bias -> 0)"
     ),
     "ac_generic": EstimatorInfo(ac_generic, "actor_critic", False, "the same fit on generic features phi (biased)"),
+    "ac_gae": EstimatorInfo(ac_gae, "actor_critic", False, "GAE(lambda) advantage (TorchRL GAE), cross-fitted V"),
     # Finite differences: J by rollouts; O(delta) / O(delta^2) bias (§9.2.1, §9.5.1).  They run on
     # the LQR too (fd_tabular), but not in the study: delta = 0.2 in gain units is far outside the
     # LQR's smooth region (central differences off by ~100x at the study's K).

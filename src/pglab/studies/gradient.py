@@ -82,6 +82,8 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     for env, spec, est, budget in plan(section):
         env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
         args = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
+        if est == "ac_gae":  # its lambda from params (only this cell's arguments grow: the others keep theirs)
+            args += ({"lam": gae_section(section)["lam"]},)
         meta = {
             "tags": {"env": env, "estimator": est, "budget": budget, "family": get(est).family},
             "params": {
@@ -95,7 +97,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
             },
         }
         out.append(Unit(cell_key(env, est, budget), run_cell, args, meta=meta))
-    return out
+    return out + gae_units(section, seed)
 
 
 def work(params: dict[str, Any]) -> StageWork:
@@ -104,7 +106,12 @@ def work(params: dict[str, Any]) -> StageWork:
     cells = plan(section)
     # a cell's cost grows with the episodes it samples: K estimates of N episodes each
     episodes = sum(section["repetitions"] * budget for _, _, _, budget in cells)
-    return StageWork({"cell": len(cells)}, size_by_kind={"cell": episodes / max(1, len(cells))})
+    sweeps = gae_plan(section)
+    gae_episodes = sum(section["repetitions"] * budget for _, budget in sweeps)
+    counts, sizes = {"cell": len(cells)}, {"cell": episodes / max(1, len(cells))}
+    if sweeps:  # a sweep samples its episodes once for all lambdas
+        counts["gae"], sizes["gae"] = len(sweeps), gae_episodes / len(sweeps)
+    return StageWork(counts, size_by_kind=sizes)
 
 
 def cell_seed(seed: int, *parts: Any) -> int:
@@ -154,14 +161,34 @@ class Cell:
 
 
 def run_cell(
-    env_label: str, spec: dict[str, Any], estimator: str, budget: int, repetitions: int, bootstrap: int, seed: int
+    env_label: str,
+    spec: dict[str, Any],
+    estimator: str,
+    budget: int,
+    repetitions: int,
+    bootstrap: int,
+    seed: int,
+    options: dict[str, Any] | None = None,
 ) -> Cell:
-    """Draw K = ``repetitions`` estimates with ``budget`` episodes each and measure them."""
-    get(estimator)  # unknown names fail before any sampling
+    """Draw K = ``repetitions`` estimates with ``budget`` episodes each and measure them.
+
+    ``options``: keyword arguments of the estimator beyond the contract (``ac_gae``'s lambda).
+    """
+    info = get(estimator)  # unknown names fail before any sampling
     mdp, theta = build_env(spec)
     grad = exact_gradient(mdp, theta).numpy()
     s = cell_seed(seed, env_label, estimator, budget)
-    est = estimate(mdp, theta, estimator, episodes=budget, repetitions=repetitions, seed=s)
+    if options:
+        est = info.fn(mdp, theta, episodes=budget, repetitions=repetitions, seed=s, **options)
+    else:
+        est = estimate(mdp, theta, estimator, episodes=budget, repetitions=repetitions, seed=s)
+    return measure(env_label, estimator, budget, mdp, theta, grad, est, bootstrap, s)
+
+
+def measure(
+    env_label: str, estimator: str, budget: int, mdp, theta: torch.Tensor, grad: np.ndarray, est, bootstrap: int, s: int
+) -> Cell:
+    """The :class:`Cell` of K estimates ``est`` against the exact ``grad`` (bootstrap stream seeded by ``s``)."""
     G = est.g.numpy()
     rng = np.random.default_rng(s)
     quality = gradient_quality(G, grad, n_boot=bootstrap, rng=rng)
@@ -180,7 +207,7 @@ def run_cell(
         t2=test.statistic,
         rank=test.rank,
         env_steps=float(est.env_steps.double().mean()),
-        seconds=est.seconds / repetitions,
+        seconds=est.seconds / G.shape[0],
         episodes=est.episodes,
         natural_gradient_cosine=ng,
     )
@@ -300,3 +327,119 @@ def pgt_vs_autograd(spec: dict[str, Any]) -> float:
         [(lqr.J(mdp, mdp.gain(theta + 1e-5 * e)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * e))) / 2e-5 for e in eye]
     )
     return float((mdp.grad(theta) - fd).abs().max())
+
+
+# --- GAE(lambda): the bias-variance trade-off of the advantage (docs/DESIGN.md, "GAE(λ)") ---------------
+
+GAE_DEFAULTS = {"lam": 0.95, "lambdas": [], "envs": [], "budgets": []}
+"""``gradient_study.gae`` when params leave it out: ac_gae at lambda = 0.95, no sweep."""
+
+
+def gae_section(section: dict[str, Any]) -> dict[str, Any]:
+    """``gradient_study.gae`` with its defaults."""
+    return {**GAE_DEFAULTS, **section.get("gae", {})}
+
+
+def gae_plan(section: dict[str, Any]) -> list[tuple[str, int]]:
+    """The (env, budget) sweeps: every env of ``gae.envs`` at every budget of ``gae.budgets``."""
+    gae = gae_section(section)
+    if not gae["lambdas"]:
+        return []
+    return [(env, b) for env in gae["envs"] for b in sorted(gae["budgets"])]
+
+
+def gae_key(env: str, budget: int) -> str:
+    """The unit key of one sweep: all lambdas of one (env, budget), on common episodes."""
+    return f"gae/{env}/N={budget}"
+
+
+def gae_units(section: dict[str, Any], seed: int) -> list[Unit]:
+    """One unit per (env, budget) of :func:`gae_plan`; its function is :func:`run_gae`."""
+    gae = gae_section(section)
+    out = []
+    for env, budget in gae_plan(section):
+        spec = section["envs"][env]
+        env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
+        lambdas = [float(lam) for lam in gae["lambdas"]]
+        args = (env, env_spec, lambdas, budget, section["repetitions"], section["bootstrap"], seed)
+        meta = {
+            "tags": {"env": env, "estimator": "ac_gae", "budget": budget, "family": "actor_critic"},
+            "params": {
+                "env": env,
+                "estimator": "ac_gae",
+                "budget": budget,
+                "repetitions": section["repetitions"],
+                "mdp": spec["mdp"],
+                "seed": seed,
+                "cell_seed": cell_seed(seed, env, "gae", budget),
+            },
+        }
+        out.append(Unit(gae_key(env, budget), run_gae, args, meta=meta))
+    return out
+
+
+@dataclass(frozen=True)
+class GaeSweep:
+    """ac_gae's K estimates at each lambda of one (env, budget), all from the same episodes."""
+
+    env: str
+    budget: int
+    lambdas: list[float]
+    cells: list[Cell]  # one per lambda, estimator "ac_gae"
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One record per lambda: the cell's row, its lambda and bias^2 (the MSE's other part) with its CI."""
+        out = []
+        for lam, cell in zip(self.lambdas, self.cells, strict=True):
+            row = {"env": self.env, "budget": self.budget, "lambda": lam, **cell.row()}
+            b = cell.quality["bias"]
+            row.update(bias2=b.value**2, bias2_lo=b.lo**2, bias2_hi=b.hi**2)
+            out.append(row)
+        return out
+
+
+def run_gae(
+    env_label: str,
+    spec: dict[str, Any],
+    lambdas: list[float],
+    budget: int,
+    repetitions: int,
+    bootstrap: int,
+    seed: int,
+) -> GaeSweep:
+    """K estimates of ac_gae at every lambda from one sample (common random numbers), each measured."""
+    from pglab.estimators.gae import gae_sweep
+
+    mdp, theta = build_env(spec)
+    grad = exact_gradient(mdp, theta).numpy()
+    s = cell_seed(seed, env_label, "gae", budget)
+    sweep = gae_sweep(mdp, theta, budget, lambdas, repetitions=repetitions, seed=s)
+    cells = [measure(env_label, "ac_gae", budget, mdp, theta, grad, est, bootstrap, s) for est in sweep]
+    return GaeSweep(env_label, budget, list(lambdas), cells)
+
+
+def best_lambda(sweep: GaeSweep, bootstrap: int, seed: int, level: float = 0.95) -> dict[str, Any]:
+    """The lambda minimising MSE, with a paired-bootstrap CI.
+
+    Estimate k of every lambda comes from the same episodes, so the bootstrap draws
+    one set of K indices and applies it to all lambdas (resampling them apart would
+    add noise the design removed), takes each resample's argmin of the MSE over
+    lambda and reports the lower and upper (1 - level)/2 quantiles of those argmins;
+    ``share`` is how often each lambda won.
+    """
+    errors = np.stack([((c.G - c.grad) ** 2).sum(-1) for c in sweep.cells])  # [L, K]
+    lambdas = np.asarray(sweep.lambdas)
+    rng = np.random.default_rng(cell_seed(seed, sweep.env, "gae_best_lambda", sweep.budget))
+    idx = rng.integers(0, errors.shape[1], size=(bootstrap, errors.shape[1]))
+    winners = lambdas[errors[:, idx].mean(-1).argmin(0)]  # [B]
+    a = (1 - level) / 2
+    mse = errors.mean(-1)
+    return {
+        "value": float(lambdas[mse.argmin()]),
+        "lo": float(np.quantile(winners, a, method="lower")),
+        "hi": float(np.quantile(winners, 1 - a, method="higher")),
+        "budget": sweep.budget,
+        "mse": float(mse.min()),
+        "mse_at_1": float(mse[lambdas == 1.0][0]) if (lambdas == 1.0).any() else float("nan"),
+        "share": {str(lam): float((winners == lam).mean()) for lam in sweep.lambdas},
+    }

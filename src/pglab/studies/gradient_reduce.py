@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from pglab.studies import gradient as study
-from pglab.studies.gradient import Cell
+from pglab.studies.gradient import Cell, GaeSweep
 
 FD_ESTIMATORS = ["fd_forward", "fd_central", "fd_lstsq", "fd_lstsq_joint", "fd_kohl_stone"]
 """The finite-difference estimators compared with the score function in ``fd_over_sf_mse_per_step``."""
@@ -29,10 +29,17 @@ HEADLINE_BY_ENV = (
     "generic_rel_bias",
     "natural_gradient_cosine",
     "no_discount_weight_rel_bias",
+    "gae_best_lambda",
 )
 """Headline entries that map env -> interval (their values also go to the parent MLflow run)."""
 
+SCHULMAN_LAMBDA_RANGE = (0.9, 0.99)
+"""The lambdas Schulman et al. (2016, "High-dimensional continuous control using GAE") found best."""
+
 RATIO_COLUMNS = ["env", "budget", "value", "lo", "hi"]
+GAE_COLUMNS = ["env", "budget", "lambda"] + [
+    f"{name}{suffix}" for name in ("bias", "bias2", "variance", "mse", "rel_mse") for suffix in ("", "_lo", "_hi")
+]
 FD_COLUMNS = ["env", "estimator", "value", "lo", "hi", "budget", "d"]
 
 
@@ -135,15 +142,39 @@ def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[lis
     }
 
 
-def reduce(cells: list[Cell], section: dict[str, Any], seed: int) -> Reduced:
-    """The stage's outputs from its cells in plan order."""
+def gae_best_lambdas(sweeps: list[GaeSweep], section: dict[str, Any], seed: int) -> dict[str, dict[str, Any]]:
+    """Per env and budget, the MSE-minimising lambda with its paired-bootstrap CI (:func:`study.best_lambda`)."""
+    out: dict[str, dict[str, Any]] = {}
+    for sweep in sweeps:
+        best = study.best_lambda(sweep, section["bootstrap"], seed)
+        lo, hi = SCHULMAN_LAMBDA_RANGE
+        best["ci_overlaps_schulman"] = bool(best["lo"] <= hi and best["hi"] >= lo)
+        out.setdefault(sweep.env, {})[str(sweep.budget)] = best
+    return out
+
+
+def reduce(cells: list[Cell], section: dict[str, Any], seed: int, sweeps: list[GaeSweep] = ()) -> Reduced:
+    """The stage's outputs from its cells and GAE sweeps in plan order."""
     by_budget = tables(cells, section, seed)
-    return Reduced(
-        headline=headline(cells, section, by_budget),
-        results=results(cells, section, by_budget),
-        series=series(cells, by_budget),
-        estimates={f"{c.env}/{c.estimator}/{c.budget}": c.G for c in cells},
-    )
+    best = gae_best_lambdas(list(sweeps), section, seed)
+    head = headline(cells, section, by_budget)
+    head["gae_best_lambda"] = _at_top_budget(best)  # per env, at its largest sweep budget
+    res = results(cells, section, by_budget)
+    res["gae"] = {
+        "best_lambda_by_budget": best,
+        "lambdas": list(study.gae_section(section)["lambdas"]),
+        "schulman_range": list(SCHULMAN_LAMBDA_RANGE),
+        "best_lambda_ci": "paired percentile bootstrap of argmin_lambda MSE (pglab.studies.gradient.best_lambda)",
+        "rows": [row for sweep in sweeps for row in sweep.rows()],
+    }
+    out_series = series(cells, by_budget)
+    out_series["gae_lambda"] = ([{k: row[k] for k in GAE_COLUMNS} for row in res["gae"]["rows"]], GAE_COLUMNS)
+    estimates = {f"{c.env}/{c.estimator}/{c.budget}": c.G for c in cells}
+    for sweep in sweeps:
+        estimates.update(
+            {f"{sweep.env}/ac_gae_lambda={lam}/{sweep.budget}": c.G for lam, c in zip(sweep.lambdas, sweep.cells)}
+        )
+    return Reduced(headline=head, results=res, series=out_series, estimates=estimates)
 
 
 def headline_metrics(head: dict[str, Any]) -> dict[str, float]:

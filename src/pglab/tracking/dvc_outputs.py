@@ -38,6 +38,7 @@ METRIC_TABLES: dict[str, tuple[str, ...]] = {
         "generic_rel_bias",
         "natural_gradient_cosine",
         "no_discount_weight_rel_bias",
+        "gae_best_lambda",
     ),
     "learning": ("short_corridor_final_value", "sutton_barto_final_value", "inverted_pendulum_final_return"),
     "gait": ("learned_speed_mm_s", "improvement_ratio", "fall_rate"),
