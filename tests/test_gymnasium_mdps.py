@@ -38,7 +38,7 @@ def case(request):
 def test_conversion_reproduces_gymnasium_outcomes(case):
     mdp, env = case
     S, A = mdp.n_states, mdp.n_actions
-    assert (S, A) == (env.observation_space.n, env.action_space.n)
+    assert (env.observation_space.n, env.action_space.n) == (S, A)
     assert torch.allclose(mdp.P.sum(-1), torch.ones(S, A, dtype=mdp.P.dtype), atol=1e-12)
     assert np.allclose(mdp.rho0.numpy(), env.initial_state_distrib)
     entered_terminated = {s2 for s in env.P for a in env.P[s] for p, s2, _, t in env.P[s][a] if t and p > 0}
