@@ -211,3 +211,53 @@ def test_a_rerun_reuses_every_stored_cell_and_a_new_budget_computes_only_its_cel
     wider = _run_small_study(tmp_path, monkeypatch, {**SMALL_STUDY, "budgets": [4, 8, 16]}, PGLAB_EXECUTOR="serial")
     assert wider["run"]["units"]["resumed"] == 6 and wider["run"]["units"]["computed"] == 2  # short_corridor N=16
     assert wider["results"]["cells"][:2] == first["results"]["cells"][:2]
+
+
+GYM_GAE_STUDY = {
+    **SMALL_STUDY,
+    "envs": {
+        **SMALL_STUDY["envs"],
+        "frozen_lake_8x8": {"features": "coordinates", "horizon": 20, "theta": {"seed": 4, "scale": 0.5}},
+    },
+    "budgets": [4],
+    "gae": {"lam": 0.95, "lambdas": [0.0, 0.9, 1.0], "envs": ["g", "frozen_lake_8x8"], "budgets": [4]},
+}
+
+
+def test_the_stage_runs_gymnasium_envs_and_the_gae_sweep(tmp_path, monkeypatch):
+    import csv
+
+    from pglab.tracking.dvc_outputs import stage_metric_view
+
+    section = GRADIENT_STUDY.check(GYM_GAE_STUDY, "gradient_study")
+    keys = [u.key for u in study.units(section, seed=0)]
+    assert keys[-2:] == ["gae/g/N=4", "gae/frozen_lake_8x8/N=4"]
+    assert study.work({"gradient_study": section}).units_by_kind == {"cell": 6, "gae": 2}
+    m = _run_small_study(tmp_path, monkeypatch, GYM_GAE_STUDY, PGLAB_EXECUTOR="serial")
+    head = m["headline"]
+    assert set(head["gae_best_lambda"]) == {"g", "frozen_lake_8x8"}
+    for iv in head["gae_best_lambda"].values():
+        assert iv["lo"] <= iv["value"] <= iv["hi"] and iv["value"] in (0.0, 0.9, 1.0) and iv["budget"] == 4
+        assert sum(iv["share"].values()) == pytest.approx(1.0)
+    assert "frozen_lake_8x8" in head["baseline_variance_ratio"]
+    rows = m["results"]["gae"]["rows"]
+    assert [(r["env"], r["lambda"]) for r in rows] == [
+        (e, lam) for e in ("g", "frozen_lake_8x8") for lam in (0, 0.9, 1)
+    ]
+    assert m["run"]["child_runs"] == m["run"]["cells"] + len(rows) and m["run"]["gae_sweeps"] == 2
+    with open(tmp_path / "plots" / "gradient_study" / "gae_lambda.csv") as f:
+        series = list(csv.DictReader(f))
+    assert len(series) == len(rows) and {"lambda", "mse", "mse_lo", "bias2_hi", "variance"} <= set(series[0])
+    view = stage_metric_view("gradient_study", head)
+    assert set(view["gae_best_lambda"]) == {"g", "frozen_lake_8x8"}
+    again = _run_small_study(tmp_path, monkeypatch, GYM_GAE_STUDY, PGLAB_EXECUTOR="serial")
+    assert again["run"]["units"]["computed"] == 0 and again["results"] == m["results"]
+
+
+def test_gae_sweep_envs_must_be_tabular_envs_of_the_section():
+    bad = {**GYM_GAE_STUDY, "gae": {**GYM_GAE_STUDY["gae"], "envs": ["g", "nowhere"]}}
+    with pytest.raises(ParamsError, match=r"gradient_study\.gae\.envs\[1\]: must be a tabular env"):
+        GRADIENT_STUDY.check(bad, "gradient_study")
+    bad = {**GYM_GAE_STUDY, "gae": {**GYM_GAE_STUDY["gae"], "lambdas": [0.0, 1.5]}}
+    with pytest.raises(ParamsError, match=r"gradient_study\.gae\.lambdas\[1\]"):
+        GRADIENT_STUDY.check(bad, "gradient_study")

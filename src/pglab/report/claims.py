@@ -136,7 +136,7 @@ CLAIMS: list[Claim] = [
             "§9.4: where returns vary by state",
             "",
         )
-        for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr")
+        for env in ("short_corridor", "aliased_gridworld", "garnet_d8", "lqr", "frozen_lake_8x8", "cliff_walking")
     ],
     *[
         Claim(
@@ -150,6 +150,20 @@ CLAIMS: list[Claim] = [
             "compatible's bias",
         )
         for env in ("short_corridor", "aliased_gridworld", "garnet_d8")
+    ],
+    *[
+        Claim(
+            f"gae_best_lambda_{env}",
+            f"GAE: an intermediate λ minimises the gradient's MSE, below λ = 1 and in [0.9, 0.99] ({env})",
+            "gae-lambda",
+            (GS, "headline", "gae_best_lambda", env),
+            1.0,
+            "<",
+            "Schulman et al. 2016: λ ∈ [0.9, 0.99]",
+            "λ = 1 (Monte Carlo)",
+            check=(0.945, 0.045),
+        )
+        for env in ("garnet_d8", "frozen_lake_8x8", "cliff_walking")
     ],
     Claim(
         "compatible_w_natural_gradient",

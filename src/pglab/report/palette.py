@@ -45,6 +45,7 @@ COLORS = {
     "ac_td": TOL_MUTED["purple"],
     "ac_compatible": OKABE_ITO["green"],
     "ac_generic": OKABE_ITO["purple"],
+    "ac_gae": TOL_MUTED["cyan"],
     # finite differences
     "fd_forward": TOL_MUTED["indigo"],
     "fd_central": TOL_MUTED["teal"],
@@ -67,7 +68,7 @@ COLORS = {
 
 FAMILIES = {
     "score function": ["reinforce", "reinforce_baseline", "reinforce_optimal_baseline", "reinforce_no_discount_weight"],
-    "critic": ["ac_q", "ac_advantage", "ac_td", "ac_compatible", "ac_generic"],
+    "critic": ["ac_q", "ac_advantage", "ac_td", "ac_compatible", "ac_generic", "ac_gae"],
     "finite differences": ["fd_forward", "fd_central", "fd_lstsq", "fd_lstsq_joint", "fd_kohl_stone"],
 }
 FAMILY_COLORS = {

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pglab.report.base import Section, Tracked
 from pglab.report.baseline_section import baseline_vs_none
 from pglab.report.claims_section import claims_section
+from pglab.report.gae_section import gae_section
 from pglab.report.gait_section import gait_section
 from pglab.report.go_eval_section import go_eval_section
 from pglab.report.go_rl_section import go_rl_section
@@ -38,6 +39,7 @@ SECTIONS: list[Builder] = [
     compatible_vs_generic,  # Theorem 9.2
     fd_vs_score_function,  # §9.2.1
     critic_variants,  # §9.4
+    gae_section,  # §9.4, GAE(λ)
     discount_weight,  # §9.3–9.4
     learning_curves_section,  # learning with the estimators, after their bias and variance
     gait_section,  # §9.5.1
