@@ -83,6 +83,15 @@ stages:
           title: "Finite differences over score function: MSE per env step, by parameter dimension"
           x_label: "d (policy parameters)"
           y_label: "FD / SF MSE per env step"
+      - plots/gradient_study/gae_lambda.csv:
+          cache: false
+          persist: true
+          template: .dvc/plots/lines_by_env_log_y.json
+          x: lambda
+          y: mse
+          title: "GAE(lambda): MSE of ac_gae's gradient estimate vs lambda, per env"
+          x_label: "lambda (GAE)"
+          y_label: "MSE of the gradient estimate (log)"
 
   learning:
     cmd: python experiments/learning.py

@@ -32,18 +32,19 @@ gradient_study:
     # Gymnasium's own MDPs, converted exactly from env.unwrapped.P (docs/DESIGN.md, "Gymnasium's exact MDPs").
     # features: onehot (phi = e_s x e_a) or coordinates (one-hot row and column x e_a: d = 64 on both, a
     # linear restriction and 4x / 3x cheaper to sample than one-hot).  Only the two REINFORCE estimators
-    # (the baseline's variance ratio) and the GAE sweep run on them, to keep the stage's cost small.
+    # (the baseline's variance ratio) and the GAE sweep run on them, at small budgets, to keep the stage's
+    # cost small (the paper profile runs more).
     frozen_lake_8x8:          # slippery; reward 1 at the goal, gamma = 1: J = Pr[goal within T steps]
       features: coordinates
       horizon: 100            # gymnasium's limit is 200; at this theta J changes by 7% (0.0036 -> 0.0033),
                               # and the sampler's cost halves (the exact J uses the same T)
       theta: {seed: 4, scale: 0.5}
       estimators: &gym_estimators [reinforce, reinforce_baseline]
-      budgets: &gym_budgets [16, 64]
+      budgets: &gym_budgets [8, 32]
     cliff_walking:            # deterministic moves, -1 per step, -100 and back to start off the cliff
       features: coordinates
-      gamma: 0.95             # gymnasium has no time limit here: discounting weighs the first ~20 steps
-      horizon: 100            # and the cut drops gamma^100 = 0.6% of the weight
+      gamma: 0.9              # gymnasium has no time limit here: discounting weighs the first ~10 steps
+      horizon: 50             # and the cut drops gamma^50 = 0.5% of the weight
       theta: {seed: 4, scale: 0.5}
       estimators: *gym_estimators
       budgets: *gym_budgets
@@ -64,7 +65,7 @@ gradient_study:
   gae:                          # GAE(lambda): A_t = sum_l (gamma lambda)^l delta_{t+l} (docs/DESIGN.md, "GAE(λ)")
     lam: 0.95                   # ac_gae's lambda in the grid above (Schulman et al. 2016 recommend 0.9-0.99)
     lambdas: [0, 0.5, 0.9, 0.95, 0.99, 1.0]   # the sweep: all lambdas on the same episodes per (env, budget)
-    envs: [garnet_d8, frozen_lake_8x8, cliff_walking]   # labels of envs above (tabular)
+    envs: [garnet_d8, frozen_lake_8x8]   # labels of envs above (tabular; the paper profile adds cliff_walking)
     budgets: [16]               # episodes per estimate; K = repetitions estimates per lambda
 
 learning:

@@ -4,6 +4,7 @@ gradient_study:
   repetitions: 1000
   bootstrap: 5000
   gae:
+    envs: [garnet_d8, frozen_lake_8x8, cliff_walking]
     budgets: [4, 16, 64, 256]
   envs:
     frozen_lake_8x8: {horizon: 200, budgets: [16, 64, 256]}   # gymnasium's own time limit

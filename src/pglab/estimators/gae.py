@@ -70,11 +70,14 @@ def gae_sweep(
             loss.value_estimator(td)
         x = td["state_features"]
         critic = linear_value_operator(cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1)))
+        with torch.no_grad():
+            # V(s_t) and V(s_{t+1}) once for all lambdas: GAE reads them instead of calling the critic
+            # (which copies the whole batch per call: ~75x the cost of the recursion itself)
+            td["state_value"] = critic(td.select("state_features"))["state_value"]
+            td["next", "state_value"] = critic(td["next"].select("state_features"))["state_value"]
         gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
         for i, lam in enumerate(lambdas):
-            gae = GAE(
-                gamma=mdp.gamma, lmbda=float(lam), value_network=critic, differentiable=False, deactivate_vmap=True
-            )
+            gae = GAE(gamma=mdp.gamma, lmbda=float(lam), value_network=None, differentiable=False)
             with torch.no_grad():
                 gae(td)  # advantage = sum_l (gamma lambda)^l delta_{t+l}, reset at each episode's end
             td["advantage"] = (td["advantage"].to(torch.float64) * gamma_t).to(td["value_target"].dtype)
