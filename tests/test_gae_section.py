@@ -58,11 +58,9 @@ def test_no_section_without_a_sweep_and_the_claims_verdicts_follow_the_ci():
     assert gae_section(_tracked({})) is None
     t = _tracked(BEST)
     verdicts = {k: r["verdict"] for k, r in evaluate_all(t.metrics).items() if k.startswith("gae_best_lambda")}
-    # garnet: CI [0, 0.9] below 1 and touching [0.9, 0.99]; frozen lake: inside; cliff walking: not run
-    assert verdicts == {
-        "gae_best_lambda_garnet_d8": "reproduced",
-        "gae_best_lambda_frozen_lake_8x8": "reproduced",
-        "gae_best_lambda_cliff_walking": "not measured",
-    }
+    # garnet: CI [0, 0.9] below 1 and touching [0.9, 0.99]; frozen lake: inside
+    assert verdicts == {"gae_best_lambda_garnet_d8": "reproduced", "gae_best_lambda_frozen_lake_8x8": "reproduced"}
+    del t.metrics["gradient_study"]["headline"]["gae_best_lambda"]["frozen_lake_8x8"]
+    assert evaluate_all(t.metrics)["gae_best_lambda_frozen_lake_8x8"]["verdict"] == "not measured"
     t.metrics["gradient_study"]["headline"]["gae_best_lambda"]["garnet_d8"].update(value=1.0, lo=0.9, hi=1.0)
     assert evaluate_all(t.metrics)["gae_best_lambda_garnet_d8"]["verdict"] == "not reproduced"

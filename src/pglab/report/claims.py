@@ -163,7 +163,7 @@ CLAIMS: list[Claim] = [
             "λ = 1 (Monte Carlo)",
             check=(0.945, 0.045),
         )
-        for env in ("garnet_d8", "frozen_lake_8x8", "cliff_walking")
+        for env in ("garnet_d8", "frozen_lake_8x8")
     ],
     Claim(
         "compatible_w_natural_gradient",

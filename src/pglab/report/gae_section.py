@@ -14,6 +14,7 @@ from pglab.report.base import Figure, Section, Table, Tracked, fmt
 
 QUANTITIES = (("bias2", "bias²"), ("variance", "variance"), ("mse", "MSE"))
 COLORS = {"bias2": palette.OKABE_ITO["vermillion"], "variance": palette.OKABE_ITO["blue"], "mse": "black"}
+STYLES = {"bias2": "-", "variance": "--", "mse": "-"}  # variance dashed: it often lies on the MSE
 
 
 def _lambda_figure(df: pd.DataFrame, best: dict[str, dict], schulman: tuple[float, float]) -> str:
@@ -23,15 +24,17 @@ def _lambda_figure(df: pd.DataFrame, best: dict[str, dict], schulman: tuple[floa
     for ax, env in zip(axes[0], envs):
         sub = df[df["env"] == env]
         sub = sub[sub["budget"] == sub["budget"].max()].sort_values("lambda")
-        positive = bool((sub[[q for q, _ in QUANTITIES]] > 0).all().all())
-        floor = float(sub[[q for q, _ in QUANTITIES]].where(lambda x: x > 0).min().min()) / 10 if positive else 0.0
+        # log scale wherever the MSE is positive; a debiased bias^2 of 0 is then not drawn (masked)
+        positive = bool((sub["mse"] > 0).all())
+        values = sub[[q for q, _ in QUANTITIES]]
+        floor = float(values.where(values > 0).min().min()) / 10 if positive else 0.0
         ax.axvspan(*schulman, color=palette.NEUTRAL, alpha=0.15, lw=0)
         for q, label in QUANTITIES:
-            ax.plot(sub["lambda"], sub[q], marker="o", ms=2.5, lw=1.2, color=COLORS[q], label=label)
+            ax.plot(sub["lambda"], sub[q], marker="o", ms=2.5, lw=1.2, color=COLORS[q], ls=STYLES[q], label=label)
             lo = sub[f"{q}_lo"].clip(lower=floor) if positive else sub[f"{q}_lo"]
             ax.fill_between(sub["lambda"], lo, sub[f"{q}_hi"], alpha=0.15, color=COLORS[q], lw=0)
         if positive:
-            ax.set_yscale("log")
+            ax.set_yscale("log", nonpositive="mask")
         if env in best:
             ax.axvline(best[env]["value"], color="black", lw=0.8, ls=":")
         ax.set_title(f"{env} (N = {int(sub['budget'].iloc[0])})", fontsize=8)
@@ -86,9 +89,8 @@ def gae_section(t: Tracked) -> Section | None:
             Figure(
                 fig,
                 "Squared bias (debiased), variance and MSE of ac_gae against the exact ∇J vs λ (95% CI bands; "
-                f"grey: Schulman et al.'s recommended λ ∈ [{lo_s:g}, {hi_s:g}]; dotted: the MSE-minimising λ). "
-                + "; ".join(verdicts)
-                + ".",
+                f"grey: Schulman et al.'s recommended λ ∈ [{lo_s:g}, {hi_s:g}]; dotted: the MSE-minimising λ; a "
+                "debiased bias² of 0 is not drawn on the log scale). " + "; ".join(verdicts) + ".",
             )
         ],
         tables=[
