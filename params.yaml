@@ -36,9 +36,12 @@ gradient_study:
     # cost small (the paper profile runs more).
     frozen_lake_8x8:          # slippery; reward 1 at the goal, gamma = 1: J = Pr[goal within T steps]
       features: coordinates
-      horizon: 100            # gymnasium's limit is 200; at this theta J changes by 7% (0.0036 -> 0.0033),
+      horizon: 100            # gymnasium's limit is 200; at this theta J changes by 1% (0.0126 -> 0.0125),
                               # and the sampler's cost halves (the exact J uses the same T)
-      theta: {seed: 4, scale: 0.5}
+      # theta[4 f + a] for the 16 factors f (8 rows, then 8 columns) x actions (W, S, E, N): +1 on S and E,
+      # Pr[S] = Pr[E] = 0.37 everywhere: J = 0.0125 (a random theta reaches the goal 4x less often)
+      theta: [0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0,
+              0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0]
       estimators: &gym_estimators [reinforce, reinforce_baseline]
       budgets: &gym_budgets [8, 32]
     cliff_walking:            # deterministic moves, -1 per step, -100 and back to start off the cliff

@@ -11,7 +11,7 @@ gradient_study:
     envs: [garnet_d8, frozen_lake_8x8]
     budgets: [8]
   envs:
-    frozen_lake_8x8: {horizon: 40, budgets: [4, 8]}
+    frozen_lake_8x8: {budgets: [8, 16]}   # T = 100 as in default: shorter, no episode of the K x N reaches the goal
     cliff_walking: {horizon: 30, budgets: [4, 8]}
     garnet_d2: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
     garnet_d4: {estimators: [reinforce_baseline, fd_central], budgets: [32]}
