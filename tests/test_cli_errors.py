@@ -26,6 +26,9 @@ from pglab.mdp import library, lqr
 ROOT = Path(__file__).resolve().parents[1]
 SRC = Path(pglab.__file__).resolve().parents[1]
 N_FEATURES = {"short_corridor": 2, "aliased_gridworld": 16, "garnet": 8, "lqr": 6}
+LECTURE_ENVS = tuple(N_FEATURES)
+"""The lecture's MDPs, which every command runs on here; gymnasium's converted MDPs are checked by `exact`
+only (their sampling is tested in tests/test_gymnasium_mdps.py)."""
 
 
 def run_cli(argv: list[str], capsys, stdin: bytes | None = None, monkeypatch=None) -> tuple[int, str, str]:
@@ -86,10 +89,12 @@ def test_exact_works_on_every_env(env, capsys):
     assert_clean(code, err, expect_error=False)
     result = json.loads(out)
     assert result["env"] == env or result["env"].startswith(env.split("_")[0])
-    assert len(result["grad_J"]) == N_FEATURES[env] and isinstance(result["J"], float)
+    n_features = library.MDPS[env]().n_features
+    assert N_FEATURES.get(env, n_features) == n_features
+    assert len(result["grad_J"]) == n_features and isinstance(result["J"], float)
 
 
-@pytest.mark.parametrize("env", ENVS)
+@pytest.mark.parametrize("env", LECTURE_ENVS)
 @pytest.mark.parametrize("estimator", ["reinforce", "ac_td", "fd_central"])
 def test_estimate_on_every_env_works_or_says_why_not(env, estimator, capsys):
     code, out, err = run_cli(
@@ -115,7 +120,7 @@ BAD_ENV_ARGS = {
 }
 
 
-@pytest.mark.parametrize("env", ENVS)
+@pytest.mark.parametrize("env", LECTURE_ENVS)
 @pytest.mark.parametrize("case", sorted(BAD_ENV_ARGS))
 @pytest.mark.parametrize("command", ["exact", "estimate"])
 def test_a_bad_env_argument_is_one_line(command, env, case, capsys):

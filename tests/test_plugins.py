@@ -101,7 +101,9 @@ def test_a_module_that_fails_to_import_is_named_with_its_error(tmp_path, monkeyp
 def test_a_bad_mdp_name_says_why():
     with pytest.raises(KeyError, match=r"MDP builder 'pglab.mdp:MDPS' \(import path\) is a dict, not a function"):
         library.get_builder("pglab.mdp:MDPS")
-    with pytest.raises(KeyError, match=r"module 'nowhere_xyz' not found.*built-in: aliased_gridworld, file, garnet"):
+    with pytest.raises(
+        KeyError, match=r"module 'nowhere_xyz' not found.*built-in: aliased_gridworld, .*file, .*garnet"
+    ):
         library.get_builder("nowhere_xyz:chain")
 
 

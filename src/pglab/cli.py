@@ -21,7 +21,16 @@ import sys
 
 from pglab.errors import UserError, one_line
 
-ENVS = ("short_corridor", "aliased_gridworld", "garnet", "lqr")
+ENVS = (
+    "short_corridor",
+    "aliased_gridworld",
+    "garnet",
+    "lqr",
+    "frozen_lake_4x4",
+    "frozen_lake_8x8",
+    "cliff_walking",
+    "taxi",
+)
 """The names of pglab.mdp.library.MDPS, spelled out: importing it would load torch for every command."""
 
 

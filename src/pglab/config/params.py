@@ -151,6 +151,17 @@ class EnvEntry(ParamsModel):
         return self
 
 
+class GAESweep(ParamsModel):
+    """``gradient_study.gae``: ac_gae's lambda in the grid and the sweep over lambda (docs/DESIGN.md, "GAE(λ)")."""
+
+    lam: Probability = Field(description="ac_gae's lambda in the estimator grid (Schulman et al. 2016: 0.9-0.99)")
+    lambdas: Annotated[list[Probability], Field(min_length=2), Unique()] = Field(
+        description="the sweep: every lambda on the same episodes per (env, budget)"
+    )
+    envs: Annotated[list[str], Unique()] = Field(description="labels of tabular envs of gradient_study.envs")
+    budgets: Budgets = Field(description="episodes per estimate in the sweep; K = repetitions estimates per lambda")
+
+
 class GradientStudy(ParamsModel):
     """Stage gradient_study: every estimator x budget x env, K independent estimates each."""
 
@@ -162,6 +173,18 @@ class GradientStudy(ParamsModel):
     budgets: Budgets = Field(description="episodes per estimate")
     repetitions: Annotated[int, Int(ge=10)] = Field(description="K independent estimates per budget")
     bootstrap: Annotated[int, Int(ge=100)] = Field(description="bootstrap resamples for every CI")
+    gae: GAESweep | None = Field(None, description="GAE(lambda): ac_gae's lambda and the sweep over lambda")
+    params_optional: ClassVar[frozenset[str]] = frozenset({"gae"})
+
+    @model_validator(mode="after")
+    def _gae_envs_are_tabular_envs(self) -> GradientStudy:
+        tabular = [label for label, env in self.envs.items() if env.mdp != "lqr"]
+        for i, label in enumerate(self.gae.envs if self.gae else []):
+            if label not in tabular:
+                raise fail(
+                    f"must be a tabular env of gradient_study.envs ({', '.join(tabular)})", label, at=f"gae.envs[{i}]"
+                )
+        return self
 
     @field_validator("envs", mode="before")
     @classmethod
