@@ -111,7 +111,9 @@ def summary(rows: list[dict], sims: int | None) -> None:
         by.setdefault(r["pair"], []).append(r)
     for pair, rs in by.items():
         a, b = pair.split(" vs ")
-        line = f"  {pair:34s} moves {statistics.mean(r['moves'] for r in rs):6.1f}  wall/game {statistics.mean(r['wall_s'] for r in rs):6.2f} s"
+        mean_moves = statistics.mean(r["moves"] for r in rs)
+        mean_wall = statistics.mean(r["wall_s"] for r in rs)
+        line = f"  {pair:34s} moves {mean_moves:6.1f}  wall/game {mean_wall:6.2f} s"
         for name in (a, b):
             moves = sum(r[f"{name}_moves"] for r in rs)
             cpu = sum(r[f"{name}_cpu_s"] for r in rs)

@@ -165,9 +165,9 @@ def main() -> None:
             scorer.close()
     lo, hi = wilson_interval(wins, args.games)
     print(
-        f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}, n_thr {args.threshold}) vs MCTSBot (random rollouts, "
-        f"{bot_sims} sims) at equal time per move: {wins:g}/{args.games} = {wins / args.games:.2f} "
-        f"(Wilson 95% CI {lo:.2f} .. {hi:.2f})"
+        f"pglab MCTS (λ = {lam:g}, {args.sims} sims, batch {args.batch}, n_thr {args.threshold}) vs MCTSBot (random "
+        f"rollouts, {bot_sims} sims) at equal time per move: {wins:g}/{args.games} = {wins / args.games:.2f} (Wilson "
+        f"95% CI {lo:.2f} .. {hi:.2f})"
     )
     print(
         f"time per move over the games: pglab {ours_sec / max(1, ours_moves):.3f} s ({args.sims} sims), "

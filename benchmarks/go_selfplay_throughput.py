@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 
 import torch
 
@@ -31,6 +32,12 @@ def clock(fn) -> tuple[float, float]:
     w, c = time.perf_counter(), time.process_time()
     fn()
     return time.perf_counter() - w, time.process_time() - c
+
+
+def play_matches(net, batch: int, n: int, komi: float, reps: int) -> None:
+    """``reps`` batched self-play matches of ``batch`` games each, seeds 0 .. reps - 1."""
+    for seed in range(reps):
+        play_match(net, net, batch, n, komi, seed=seed)
 
 
 def main() -> None:
@@ -63,7 +70,7 @@ def main() -> None:
     print(f"{'match.play_game, 2 SLAgents (batch 1)':42s} {sequential / w:14.2f} {sequential / c:14.2f} {1.0:10.2f}")
     for b in sorted({2, 8, 32, args.games + args.games % 2}):
         reps = max(1, sequential // b)
-        w, c = clock(lambda: [play_match(net, net, b, n, komi, seed=r) for r in range(reps)])
+        w, c = clock(partial(play_matches, net, b, n, komi, reps))
         print(
             f"{'selfplay env.rollout, B = ' + str(b):42s} {reps * b / w:14.2f} {reps * b / c:14.2f} "
             f"{reps * b / c / base:10.2f}"

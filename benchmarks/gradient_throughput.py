@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 
 import torch
 
@@ -78,7 +79,8 @@ def main() -> None:
     horizons = {"short_corridor": 50, "aliased_gridworld": 20, "garnet": 30, "lqr": 20}
     print(f"K={args.repetitions} estimates of N episodes in one batch, 1 thread, best of {args.repeats}")
     print(
-        f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} {'wall':>6s} {'cpu':>6s}"
+        f"{'env':18s} {'N':>4s} {'estimator':20s} {'torchrl ep/s':>13s} {'pure-torch ep/s':>16s} "
+        f"{'wall':>6s} {'cpu':>6s}"
     )
     ratios: dict[str, list[float]] = {}
     cpu_ratios: dict[str, list[float]] = {}
@@ -94,12 +96,11 @@ def main() -> None:
                 if family == "finite_difference":  # the same number of episodes, returns only
                     rows = 2 * mdp.n_features
                     thetas = theta.expand(rows * args.repetitions, -1)
-                    reference = lambda: pure_torch_rollouts(mdp, thetas, max(1, N // rows), 0)  # noqa: E731
+                    reference = partial(pure_torch_rollouts, mdp, thetas, max(1, N // rows), 0)
                 else:
-                    reference = lambda: pure_torch_estimator(mdp, est, theta, N, args.repetitions, 0)  # noqa: E731
-                t_ref, t_rl = measure_pair(
-                    reference, lambda: estimate(mdp, theta, est, N, args.repetitions, seed=0), args.repeats
-                )
+                    reference = partial(pure_torch_estimator, mdp, est, theta, N, args.repetitions, 0)
+                torchrl_path = partial(estimate, mdp, theta, est, N, args.repetitions, seed=0)
+                t_ref, t_rl = measure_pair(reference, torchrl_path, args.repeats)
                 ratios.setdefault(family, []).append(t_ref[0] / t_rl[0])
                 cpu_ratios.setdefault(family, []).append(t_ref[1] / t_rl[1])
                 print(

@@ -1,4 +1,5 @@
-"""DVC stage ``go_expert_data``: GNU Go self-play games as AlphaGo's "human expert" data (docs/DESIGN.md, "The AlphaGo phases").
+"""DVC stage ``go_expert_data``: GNU Go self-play games as AlphaGo's "human expert" data
+(docs/DESIGN.md, "The AlphaGo phases").
 
 Reads ``go_expert_data`` from params.yaml and plays ``n_games`` GNU Go
 self-play games, one unit of work per game (``pglab.go.training.expert_games``), on

@@ -1,4 +1,5 @@
-"""DVC stage ``go_rl``: AlphaGo's RL policy network p_rho by self-play REINFORCE (docs/DESIGN.md, "The AlphaGo phases", phase 2).
+"""DVC stage ``go_rl``: AlphaGo's RL policy network p_rho by self-play REINFORCE
+(docs/DESIGN.md, "The AlphaGo phases", phase 2).
 
 Reads ``go_rl`` from params.yaml and p_sigma from data/go/sl/sl_policy.pt
 (board size from the checkpoint, komi from ``go_expert_data``). p_rho starts

@@ -5,7 +5,8 @@ Reads ``go_sl`` from params.yaml, the train/test tables of go_expert_data
 wrote to data/go/rollout/rollout_policy.pt (checked first: a missing file
 stops the stage before any training).  Trains p_sigma
 (``pglab.go.training.sl.fit_sl``, 8-fold symmetry augmentation, a fixed
-number of epochs; ``max_seconds`` is only a safety cap the profiles never reach) as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
+number of epochs; ``max_seconds`` is only a safety cap the profiles never reach)
+as an MLflow child run ``sl`` with the per-epoch metric names go_rollout's
 ``rollout`` child uses (``go/train_accuracy``, ``go/test_accuracy``,
 ``go/loss``, ``go/test_loss``), then measures both policies side by side with
 ``pglab.go.play.measure.phase1_metrics``: test accuracy, microseconds per move at

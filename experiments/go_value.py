@@ -1,4 +1,5 @@
-"""DVC stage ``go_value``: AlphaGo's value network v_theta and why it needs one position per game (docs/DESIGN.md, "The AlphaGo phases", phase 3).
+"""DVC stage ``go_value``: AlphaGo's value network v_theta and why it needs one position per game
+(docs/DESIGN.md, "The AlphaGo phases", phase 3).
 
 Reads ``go_value`` from params.yaml, p_sigma (data/go/sl/sl_policy.pt) and p_rho
 (data/go/rl/rl_policy.pt). Generates (``pglab.go.training.value_data``):

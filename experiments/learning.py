@@ -1,4 +1,5 @@
-"""DVC stage ``learning``: what the estimators do when they learn (docs/DESIGN.md, "Learning experiments"; lecture §9.1-9.4).
+"""DVC stage ``learning``: what the estimators do when they learn
+(docs/DESIGN.md, "Learning experiments"; lecture §9.1-9.4).
 
 Reads ``learning`` from params.yaml; writes metrics/learning.json,
 plots/learning/{curves,sutton_barto,aliased,pennies,pendulum}.csv and

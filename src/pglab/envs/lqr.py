@@ -66,7 +66,7 @@ class LQREnv(EnvBase):
         z = torch.randn(*B, self.lqr.n, generator=self._generator, dtype=self._dtype)
         x = z @ self._L.T
         t = torch.zeros(*B, 1, dtype=torch.int64)
-        if tensordict is not None and "_reset" in tensordict.keys() and "observation" in tensordict.keys():
+        if tensordict is not None and "_reset" in tensordict and "observation" in tensordict:
             keep = ~tensordict["_reset"].reshape(B)
             x = torch.where(keep[..., None], tensordict["observation"], x)
             t = torch.where(keep[..., None], tensordict["step_count"], t)

@@ -8,5 +8,8 @@ from torchrl.data import Categorical, Composite
 
 def done_spec(batch_size: torch.Size) -> Composite:
     """done / terminated / truncated flags of shape [*B, 1] (bool: TorchRL's default would be int)."""
-    flag = lambda: Categorical(2, shape=(*batch_size, 1), dtype=torch.bool)  # noqa: E731
+
+    def flag() -> Categorical:
+        return Categorical(2, shape=(*batch_size, 1), dtype=torch.bool)
+
     return Composite(done=flag(), terminated=flag(), truncated=flag(), shape=batch_size)

@@ -120,10 +120,10 @@ class TabularEnv(EnvBase):
         B = self.batch_size
         s = self._sample(self._rho0_cdf.expand(*B, -1).contiguous())
         t = torch.zeros(*B, 1, dtype=torch.int64)
-        if tensordict is not None and "_reset" in tensordict.keys():
+        if tensordict is not None and "_reset" in tensordict:
             # Partial reset: keep the envs that are not being reset as they are.
             keep = ~tensordict["_reset"].reshape(B)
-            if "state" in tensordict.keys():
+            if "state" in tensordict:
                 s = torch.where(keep, tensordict["state"], s)
                 t = torch.where(keep[..., None], tensordict["step_count"], t)
         out = self._observe(s, t)

@@ -42,7 +42,7 @@ def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, kee
     ).squeeze(-1)
     alive = torch.ones(B)
     psis, rewards, alives, xs = [], [], [], []
-    for t in range(T):
+    for _ in range(T):
         f = phi.index_select(0, s).view(B, A, d)
         pi = softmax_last(torch.bmm(f.view(groups, -1, d), th).view(B, A))
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
@@ -68,7 +68,7 @@ def sample_lqr(lqr, theta: torch.Tensor, B: int, seed: int, keep_x: bool) -> Bat
     iu = torch.triu_indices(lqr.n, lqr.n)
     x = torch.randn(B, lqr.n, generator=g) @ torch.linalg.cholesky(lqr.Sigma0).float().T
     psis, rewards, xs = [], [], []
-    for t in range(lqr.horizon):
+    for _ in range(lqr.horizon):
         mu = -x @ K.T
         u = mu + lqr.sigma * torch.randn(B, lqr.m, generator=g)
         psis.append((-(u - mu)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
@@ -98,7 +98,10 @@ def pure_torch_estimator(
     keep_x = estimator in ("reinforce_baseline", "ac_td")
     batch = sample_lqr(task, theta, B, seed, keep_x) if lqr else sample_tabular(task, theta, B, K, seed, keep_x)
     T, gamma = batch.r.shape[1], task.gamma
-    view = lambda t: t.reshape(K, N, T, *t.shape[2:])  # noqa: E731
+
+    def view(t: torch.Tensor) -> torch.Tensor:
+        return t.reshape(K, N, T, *t.shape[2:])
+
     psi, r, m = view(batch.psi), view(batch.r).double(), view(batch.alive).double()
     gamma_t = gamma ** torch.arange(T, dtype=torch.float64)
     G = returns_to_go(r, gamma)

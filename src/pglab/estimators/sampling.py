@@ -62,7 +62,7 @@ class Discard(TensorDictModuleBase):
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         for key in self.in_keys:
-            if key in tensordict.keys():
+            if key in tensordict:
                 del tensordict[key]
         return tensordict
 
@@ -114,7 +114,7 @@ def collect_episodes(
         td = next(iter(collector))
     finally:
         collector.shutdown()
-    _rehydrate_next(td, [k for k in next_keys if k in env.observation_spec.keys() and k not in discard])
+    _rehydrate_next(td, [k for k in next_keys if k in env.observation_spec and k not in discard])
     td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
     return td
 

@@ -102,6 +102,6 @@ def floats_per_episode(task: Task) -> int:
 
 def absorbed_mask(td) -> torch.Tensor:
     """Steps that are not past the episode's end ([..., T, 1]); all True for a task without terminal states."""
-    if "absorbed" in td.keys():
+    if "absorbed" in td:
         return ~td["absorbed"]
     return torch.ones_like(td["step_count"], dtype=torch.bool)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import pickle
 import time
@@ -59,10 +60,8 @@ def clear_cache() -> None:
     for obj in list(_WORKER_CACHE.values()):
         close = getattr(obj, "close", None)
         if callable(close):
-            try:
+            with contextlib.suppress(Exception):  # a dying engine must not hide the error that stopped the stage
                 close()
-            except Exception:  # a dying engine must not hide the error that stopped the stage
-                pass
     _WORKER_CACHE.clear()
     _SHARED.clear()
 

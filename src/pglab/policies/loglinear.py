@@ -56,6 +56,10 @@ def softmax_last(logits: torch.Tensor) -> torch.Tensor:
     return torch.softmax(logits.movedim(-1, 0).contiguous(), 0).movedim(0, -1).contiguous()
 
 
+# Categorical.sample's default: one draw of the batch shape (torch.Size is an immutable tuple).
+NO_SAMPLE_SHAPE = torch.Size()
+
+
 class FastCategorical(torch.distributions.Categorical):
     """Categorical with inverse-CDF sampling: one uniform per draw (~4x faster than multinomial here).
 
@@ -77,7 +81,7 @@ class FastCategorical(torch.distributions.Categorical):
         else:
             super().__init__(logits=logits, probs=probs, validate_args=validate_args)
 
-    def sample(self, sample_shape: torch.Size = torch.Size()) -> torch.Tensor:
+    def sample(self, sample_shape: torch.Size = NO_SAMPLE_SHAPE) -> torch.Tensor:
         cdf = self.probs.cumsum(-1)
         u = torch.rand(*sample_shape, *cdf.shape[:-1], 1, dtype=cdf.dtype, device=cdf.device)
         return (

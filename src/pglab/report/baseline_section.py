@@ -81,7 +81,8 @@ def baseline_vs_none(t: Tracked) -> Section | None:
             Table(
                 "Variance, relative MSE (MSE/‖∇J‖²) and the Hotelling T² p-value of H₀: E[ĝ] = ∇J (on the subspace "
                 "the estimates span), per env and budget. The p-values are per cell, not corrected for the "
-                f"{2 * len(q.groupby(['env', 'budget']))} tests in this table: expect about one in twenty below 0.05 by chance.",
+                f"{2 * len(q.groupby(['env', 'budget']))} tests in this table: expect about one in twenty below 0.05 "
+                "by chance.",
                 [
                     "env",
                     "N",

@@ -172,7 +172,8 @@ def gait_section(t: Tracked) -> Section | None:
             )
         tables.append(
             Table(
-                f"The 12 gait parameters (m, s): start gait and the learned ones (mean over {n_seeds} seeds) per method.",
+                f"The 12 gait parameters (m, s): start gait and the learned ones (mean over {n_seeds} seeds) per "
+                "method.",
                 ["parameter", "bounds", "start", *methods, "note"],
                 prow,
             )

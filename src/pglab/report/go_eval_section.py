@@ -154,8 +154,8 @@ def _search_parts(head: dict, paper: dict, sims: int) -> tuple[list[Figure], lis
     tables = [
         Table(
             "Headline numbers: win rates (Wilson 95%; a draw counts ½) from the featured pairs, which play more games "
-            "than the round robin, and the search's gain (Newcombe 95%). AlphaGo's column: Silver et al. 2016 (Fig. 4b, "
-            "Extended Data Table 7; 19×19, 5 s per move), for the ordering only.",
+            "than the round robin, and the search's gain (Newcombe 95%). AlphaGo's column: Silver et al. 2016 (Fig. "
+            "4b, Extended Data Table 7; 19×19, 5 s per move), for the ordering only.",
             ["result", "games", "win rate [95% CI]", "AlphaGo"],
             rows,
         )
@@ -226,9 +226,10 @@ def go_eval_section(t: Tracked) -> Section | None:
             Figure(
                 _lambda_figure(rows_csv, paper, ours_to_paper),
                 (
-                    f"λ ablation: leaf value (1 − λ) v_θ + λ z with p_σ priors and {sims} simulations per move. Ours "
-                    f"(Elo, 95% bootstrap CI): {claims}. AlphaGo: λ = 0.5 (rvp {paper['elo']['rvp']}) beat rollouts only "
-                    f"(rp {paper['elo']['rp']}) and the value net only (vp {paper['elo']['vp']})." + verdict
+                    f"λ ablation: leaf value (1 − λ) v_θ + λ z with p_σ priors and {sims} simulations per "
+                    f"move. Ours (Elo, 95% bootstrap CI): {claims}. AlphaGo: λ = 0.5 (rvp "
+                    f"{paper['elo']['rvp']}) beat rollouts only (rp {paper['elo']['rp']}) and the value net "
+                    f"only (vp {paper['elo']['vp']})." + verdict
                 ),
             )
         )

@@ -1,4 +1,5 @@
-"""Report section for stages ``go_rl`` and ``go_value``: AlphaGo phases 2-3 on a small board (docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
+"""Report section for stages ``go_rl`` and ``go_value``: AlphaGo phases 2-3 on a small board
+(docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
 
 Reads metrics/go_rl.json, metrics/go_value.json, plots/go_rl/winrate.csv,
 plots/go_value/mse.csv and plots/go_value/mse_vs_games.csv only; draws the win
@@ -142,8 +143,8 @@ def go_rl_section(t: Tracked) -> Section | None:
             (
                 f"Win rate of p_ρ against p_σ on fresh sampled games during REINFORCE ({head['games_per_iteration']} "
                 f"games per iteration against a pool opponent, a snapshot every {head['snapshot_every']} iterations), "
-                f"Wilson 95% bands, {n}×{n}. After {head['iterations']} iterations ({head['training_games']:,} training "
-                f"games) p_ρ wins {final} of {head['rl_vs_sl_games']} games against p_σ"
+                f"Wilson 95% bands, {n}×{n}. After {head['iterations']} iterations ({head['training_games']:,} "
+                f"training games) p_ρ wins {final} of {head['rl_vs_sl_games']} games against p_σ"
                 + (
                     f" (at iteration 0, p_ρ = p_σ: {head['initial_vs_sl_winrate']:.1%})"
                     if head.get("initial_vs_sl_winrate") is not None
@@ -174,17 +175,19 @@ def go_rl_section(t: Tracked) -> Section | None:
             Figure(
                 _mse_figure(t.series["go_value"]["mse"], vp, vh),
                 (
-                    f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} positions "
-                    f"either one per game ({one['games']:,} games) or all positions of {allp['games']} games, split by game. "
-                    f"Final train/test MSE: one per game {_mse(one['mse_train'])} / {_mse(one['mse_test'])} (gap "
-                    f"{one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / {_mse(allp['mse_test'])} (gap "
-                    f"{allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: {vp['one_per_game']['train_mse']} / "
-                    f"{vp['one_per_game']['test_mse']} vs {vp['all_positions']['train_mse']} / "
-                    f"{vp['all_positions']['test_mse']} on {vp['positions']:,} positions."
+                    f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} "
+                    f"positions either one per game ({one['games']:,} games) or all positions of {allp['games']} "
+                    f"games, split by game. Final train/test MSE: one per game {_mse(one['mse_train'])} / "
+                    f"{_mse(one['mse_test'])} (gap {one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / "
+                    f"{_mse(allp['mse_test'])} (gap {allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: "
+                    f"{vp['one_per_game']['train_mse']} / {vp['one_per_game']['test_mse']} vs "
+                    f"{vp['all_positions']['train_mse']} / {vp['all_positions']['test_mse']} on {vp['positions']:,} "
+                    "positions."
                     + (
                         f" Black line and band: the noise floor E[1 − v*(s)²] = {_mse(vh['value_mse_floor'])}, from "
-                        f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} held-out "
-                        f"positions; dash-dotted: the best constant (mean training z), {_mse(vh['value_mse_constant'])}."
+                        f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} "
+                        "held-out positions; dash-dotted: the best constant (mean training z), "
+                        f"{_mse(vh['value_mse_constant'])}."
                         if isinstance(vh.get("value_mse_floor"), dict)
                         else ""
                     )
@@ -198,10 +201,10 @@ def go_rl_section(t: Tracked) -> Section | None:
                     _games_figure(curve, vh),
                     (
                         f"Test MSE of v_θ (one position per game, the same {vh['value_mse_test_one_per_game']['n']:,} "
-                        f"test positions) against the number of training games (nested subsets, log scale), 95% CIs "
-                        f"clustered by game; the floor and the best constant as in the previous figure. Excess over the "
-                        f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; gain "
-                        f"over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}."
+                        "test positions) against the number of training games (nested subsets, log scale), 95% CIs "
+                        "clustered by game; the floor and the best constant as in the previous figure. Excess over the "
+                        f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; "
+                        f"gain over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}."
                     ),
                 )
             )

@@ -1,4 +1,5 @@
-"""Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board (docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
+"""Report section for ``go_expert_data``, ``go_rollout`` and ``go_sl``: AlphaGo phase 1 on a small board
+(docs/DESIGN.md, "The AlphaGo phases"; lecture §9.5.2).
 
 Reads metrics/go_expert_data.json, metrics/go_sl.json,
 plots/go_sl/accuracy.csv (p_sigma's epochs) and plots/go_rollout/accuracy.csv
@@ -88,11 +89,11 @@ def go_phase1_section(t: Tracked) -> Section | None:
             (
                 f"Move-prediction accuracy per epoch on {res['positions_test']:,} held-out positions (test games never "
                 f"seen in training) and {res['positions_train']:,} training positions, {n}×{n}. p_σ reached "
-                f"{sl_acc:.1%}{sl_ci} after {head['sl_epochs_run']} epoch(s), p_π {ro_acc:.1%}; uniform random over legal moves "
-                f"scores {uniform:.1%}. AlphaGo's p_σ reached {paper['sl_test_accuracy']:.1%} on KGS 19×19 (prior art "
-                f"{paper['prior_art_accuracy']:.1%}), its p_π {paper['rollout_test_accuracy']:.1%}: our data are GNU Go "
-                f"level-{expert['headline']['gnugo_level'] if expert else '?'} games on a small board, so the numbers are "
-                "comparable in kind, not in difficulty."
+                f"{sl_acc:.1%}{sl_ci} after {head['sl_epochs_run']} epoch(s), p_π {ro_acc:.1%}; uniform random over "
+                f"legal moves scores {uniform:.1%}. AlphaGo's p_σ reached {paper['sl_test_accuracy']:.1%} on KGS 19×19 "
+                f"(prior art {paper['prior_art_accuracy']:.1%}), its p_π {paper['rollout_test_accuracy']:.1%}: our "
+                f"data are GNU Go level-{expert['headline']['gnugo_level'] if expert else '?'} games on a small board, "
+                "so the numbers are comparable in kind, not in difficulty."
             ),
         )
     ]
@@ -121,7 +122,10 @@ def go_phase1_section(t: Tracked) -> Section | None:
     ratio = run.get("sl_over_rollout_time")
     play_us, rate = run.get("rollout_us_per_move_playout"), run.get("rollout_playouts_per_second")
     numpy_us = run.get("rollout_us_per_move_numpy")
-    us = lambda v: "–" if v is None else (f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs")  # noqa: E731
+
+    def us(v):
+        return "–" if v is None else (f"{v / 1000:.2f} ms" if v >= 1000 else f"{v:.0f} µs")
+
     rows = [
         [
             "SL policy p_σ",

@@ -1,4 +1,5 @@
-"""Report sections for the comparisons of stage ``gradient_study`` (docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
+"""Report sections for the comparisons of stage ``gradient_study``
+(docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
 
 Reads metrics/gradient_study.json (headline numbers with CIs, per-estimator
 unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_sf}.csv.
@@ -38,7 +39,10 @@ def _curve_envs(q: pd.DataFrame) -> list[str]:
 
 
 def _bars(df: pd.DataFrame, columns: list[tuple[str, str, bool]], group: str = "estimator", panels: str = "env") -> str:
-    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``; columns (name, label, logy)."""
+    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``.
+
+    ``columns`` holds (name, label, logy) triples.
+    """
     keys = list(dict.fromkeys(df[panels]))
     fig, axes = plt.subplots(len(columns), len(keys), figsize=(3.0 * len(keys), 2.4 * len(columns)), squeeze=False)
     for j, (col, label, logy) in enumerate(columns):
@@ -175,7 +179,8 @@ def all_estimators(t: Tracked) -> Section | None:
     appendix = [
         Table(
             "Unbiasedness test per env and estimator at its largest budget: Hotelling's T² of H₀: E[ĝ] = ∇J on the "
-            f"subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; {verdict}.",
+            "subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; "
+            f"{verdict}.",
             ["env", "estimator", "claimed unbiased", "N", "T²", "r", "p"],
             rows,
         )

@@ -39,7 +39,8 @@ def ground_truth(t: Tracked) -> Section | None:
                 rows,
             ),
             Table(
-                "Theorem 9.1 vs autograd: largest |difference| between the two exact gradients at the study's θ (float64).",
+                "Theorem 9.1 vs autograd: largest |difference| between the two exact gradients at the study's θ "
+                "(float64).",
                 ["env", "max |∇J_PGT − ∇J_autograd|"],
                 rows2,
             ),

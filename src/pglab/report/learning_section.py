@@ -1,5 +1,7 @@
-"""Report sections for stage ``learning`` (docs/DESIGN.md, "Learning experiments"): §9.1 aliasing and matching pennies, §9.2 Gaussian
-policies on InvertedPendulum, §9.4 learning curves and Sutton & Barto Figs. 13.1/13.2.
+"""Report sections for stage ``learning`` (docs/DESIGN.md, "Learning experiments").
+
+§9.1 aliasing and matching pennies, §9.2 Gaussian policies on InvertedPendulum, §9.4 learning curves
+and Sutton & Barto Figs. 13.1/13.2.
 
 Reads metrics/learning.json and plots/learning/*.csv only.
 """
@@ -91,13 +93,14 @@ def stochastic_section(t: Tracked) -> Section | None:
     det = al["best_deterministic"]
     T = h["aliased_horizon"]
     cap1 = (
-        "Each policy on the aliased grid world (arrows: Pr[a] per cell, mean over seeds; number: success from "
-        f"the cell). Horizon {T}: success = reaching the gold within {T} steps from a uniform top cell "
-        f"(exact, by first-passage recursion, per policy; learned policies averaged over {h['aliased_stochastic_success_rate']['n']} seeds). "
-        f"The learned softmax policy succeeds with probability {iv_or_point(h['aliased_stochastic_success_rate'])}, "
-        f"the best of all {det['n_policies']} deterministic observation→action maps only {det['success_rate']:.3f} "
-        f"({det['n_policies_at_best_rate']} maps tie; each is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver "
-        f"at the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
+        "Each policy on the aliased grid world (arrows: Pr[a] per cell, mean over seeds; number: success from the "
+        f"cell). Horizon {T}: success = reaching the gold within {T} steps from a uniform top cell (exact, by "
+        "first-passage recursion, per policy; learned policies averaged over "
+        f"{h['aliased_stochastic_success_rate']['n']} seeds). The learned softmax policy succeeds with probability "
+        f"{iv_or_point(h['aliased_stochastic_success_rate'])}, the best of all {det['n_policies']} deterministic "
+        f"observation→action maps only {det['success_rate']:.3f} ({det['n_policies_at_best_rate']} maps tie; each is "
+        f"stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver at "
+        f"the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
         f"{iv_or_point(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
     )
     rows = []
@@ -107,22 +110,22 @@ def stochastic_section(t: Tracked) -> Section | None:
         succ = ", ".join(f"{s:.2f}" for s in x["success_by_cell"])
         rows.append([POLICY_LABELS.get(name, "greedy Q-learning (ε = 0)"), iv_or_point(x["success_rate"]), succ, steps])
     table1 = Table(
-        "Success rate (mean [95% t CI] over seeds where learned) and, per start cell c0…c4, success probability "
-        "and mean steps to the gold given success. Published: the lecture's claim that any deterministic policy "
-        "gets stuck from some start and the best stochastic one moves E/W with probability ½ in the aliased cells "
-        f"(learned Pr[E] in c1: {al['softmax']['probs_mean'][1][1]:.2f}, in c3: {al['softmax']['probs_mean'][3][1]:.2f}).",
+        "Success rate (mean [95% t CI] over seeds where learned) and, per start cell c0…c4, success probability and "
+        "mean steps to the gold given success. Published: the lecture's claim that any deterministic policy gets "
+        "stuck from some start and the best stochastic one moves E/W with probability ½ in the aliased cells (learned "
+        f"Pr[E] in c1: {al['softmax']['probs_mean'][1][1]:.2f}, in c3: {al['softmax']['probs_mean'][3][1]:.2f}).",
         ["policy", "success rate", "success by cell", "steps by cell"],
         rows,
     )
     ex, sa = pn["exact"], pn["sampled"]
     s = t.series["learning"]
     cap2 = (
-        "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps "
-        f"η = {pn['eta']}, {pn['iterations']} iterations from the same start. The last iterate cycles and "
-        f"spirals out: its distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and "
-        f"{iv_or_point(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time "
-        f"average ends at {ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) "
-        f"picture. NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average {ex['nash_conv_average']:.3f}."
+        "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps η = "
+        f"{pn['eta']}, {pn['iterations']} iterations from the same start. The last iterate cycles and spirals out: its "
+        f"distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and {iv_or_point(sa['last_dist'])} "
+        f"with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time average ends at "
+        f"{ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) picture. "
+        f"NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average {ex['nash_conv_average']:.3f}."
     )
     rows2 = [[k, f"{v:.3f}"] for k, v in pn["exploitability"].items()]
     table2 = Table(
@@ -226,11 +229,10 @@ def learning_curves_section(t: Tracked) -> Section | None:
     best = max(sc, key=lambda k: sc[k]["value"]) if sc else "–"
     agg = r["aggregate_iqm_normalised"]
     cap = (
-        f"J vs episodes, gradient ascent with each estimator (one row per estimator family, one column per env), "
-        f"{n} seeds (dashed: the exact optimum of the log-linear "
-        f"class at the same horizon). Short corridor final J: best {best} {iv_or_point(sc.get(best, {'value': float('nan')}))} vs "
-        f"optimum {h['short_corridor_optimum']:.3f}. Aggregate IQM of the normalised final score "
-        "((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
+        f"J vs episodes, gradient ascent with each estimator (one row per estimator family, one column per env), {n} "
+        "seeds (dashed: the exact optimum of the log-linear class at the same horizon). Short corridor final J: best "
+        f"{best} {iv_or_point(sc.get(best, {'value': float('nan')}))} vs optimum {h['short_corridor_optimum']:.3f}. "
+        "Aggregate IQM of the normalised final score ((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
         + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items())
         + "."
     )

@@ -29,6 +29,7 @@ import socket
 import time
 from collections.abc import Callable, Mapping
 from contextlib import ExitStack, contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -132,7 +133,8 @@ def _server_gone(uri: str, error: BaseException) -> TrackingError:
     reason = next((short for pattern, short in REASONS if pattern in text), type(error).__name__)
     tries = int(os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES", HTTP_DEFAULTS["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])) + 1
     return TrackingError(
-        f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
+        f"the MLflow tracking server at {_shown(uri)} does not answer "
+        f"({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
         "Its local outputs are kept (every file is written whole, metrics last) and the units finished so far stay "
         "in its unit store: rerun it when the server is back, or with MLFLOW_TRACKING_URI unset (the local store), "
         "and it reuses them."
@@ -272,7 +274,7 @@ class Run:
 
         items = [Param(str(k), str(v)[:6000]) for k, v in params.items()]
         for i in range(0, len(items), 100):
-            _send(self.uri, lambda: self.client.log_batch(self.run_id, params=items[i : i + 100]))
+            _send(self.uri, partial(self.client.log_batch, self.run_id, params=items[i : i + 100]))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
         """Buffer metrics (NaN/None are skipped: MLflow's UI cannot compare them)."""
@@ -298,7 +300,7 @@ class Run:
     def flush(self) -> None:
         while self._metrics:
             batch, self._metrics = self._metrics[:MAX_BATCH], self._metrics[MAX_BATCH:]
-            _send(self.uri, lambda: self.client.log_batch(self.run_id, metrics=batch))
+            _send(self.uri, partial(self.client.log_batch, self.run_id, metrics=batch))
 
     def end(self, status: str = "FINISHED") -> None:
         self.flush()
@@ -434,7 +436,7 @@ class StageTracker:
                 continue
             pid = int(tags.get(TAG_PID, "0") or 0)
             if pid and pid != os.getpid() and not _pid_alive(pid):
-                _send(self.uri, lambda: self.client.set_terminated(run.info.run_id, status="KILLED"))
+                _send(self.uri, partial(self.client.set_terminated, run.info.run_id, status="KILLED"))
 
     def child(self, name: str, tags: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Run:
         """Open a child run of the parent (end it with ``run.end()``)."""

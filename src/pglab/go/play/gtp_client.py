@@ -13,6 +13,7 @@ gives the same game, ``final_score`` is meaningful only for finished games.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import shutil
@@ -188,10 +189,8 @@ class GtpClient:
             self._proc.kill()
         self._proc.wait()
         for stream in (self._proc.stdin, self._proc.stdout):
-            try:
+            with contextlib.suppress(OSError):
                 stream.close()
-            except OSError:
-                pass
         self._proc = None
 
     def restart(self) -> None:

@@ -223,9 +223,10 @@ def tournament_metrics(
             "komi": setup.komi,
             "paper": PAPER,
             "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
-            "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "
-            "win rates: Wilson 95%% (a draw counts 1/2); search_gain_over_sl: Newcombe's hybrid score interval "
-            "(method 10) of a difference of two independent win rates" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
+            "ci": f"Elo: Bradley-Terry MLE (ridge {p['elo']['ridge']:g}), 95% percentile bootstrap over games "
+            f"({int(p['elo']['bootstrap'])} resamples); win rates: Wilson 95% (a draw counts 1/2); "
+            "search_gain_over_sl: Newcombe's hybrid score interval (method 10) of a difference of two independent "
+            "win rates",
         }
     )
     results = {

@@ -164,7 +164,7 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
             warnings.simplefilter("ignore", DeprecationWarning)  # torch.compile would cost seconds per shape
             fast = torch.jit.optimize_for_inference(torch.jit.trace(net.eval(), x, check_trace=False))
             ok = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
-    except Exception:  # noqa: BLE001 - an untraceable network simply runs as it is
+    except Exception:  # an untraceable network simply runs as it is
         return net
     return fast if ok else net
 

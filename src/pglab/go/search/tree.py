@@ -133,7 +133,6 @@ def descend_batch(
     """
     first, count, player, terminal, expanded, vb, nsum, slot, visited, vcache = nodes
     action, prior, visits, value, child = edges
-    p = root_board[0].shape[0]
     hist_len = leaf_hist.shape[1]
     nleaves = 0
     for j in range(k):

@@ -1,4 +1,5 @@
-"""Expert games: GNU Go self-play as units of work (docs/DESIGN.md, "The AlphaGo phases"; docs/DESIGN.md, "Units of work").
+"""Expert games: GNU Go self-play as units of work
+(docs/DESIGN.md, "The AlphaGo phases"; docs/DESIGN.md, "Units of work").
 
 AlphaGo's SL policy learned from 30 million KGS positions (Silver et al. 2016);
 offline there are no human games, so GNU Go plays itself. Diversity comes from

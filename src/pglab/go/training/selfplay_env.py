@@ -76,7 +76,7 @@ class GoSelfPlayEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDict | None = None, **kwargs) -> TensorDict:
         which = None
-        if tensordict is not None and "_reset" in tensordict.keys():
+        if tensordict is not None and "_reset" in tensordict:
             which = tensordict["_reset"].reshape(-1).tolist()
         for i in range(len(self.states)):
             if which is None or which[i]:

@@ -262,7 +262,10 @@ def split_sets(sets: dict[str, ValueSet], section: dict, seed: int) -> dict[str,
 
 
 def curve_sizes(train_games: int, fractions: list[float]) -> list[int]:
-    """Training games of the smaller fits of the curve (>= 4 each: a validation split needs 2); the full set is the main fit."""
+    """Training games of the smaller fits of the curve (>= 4 each: a validation split needs 2).
+
+    The full set is the main fit.
+    """
     return sorted({n for f in fractions if 4 <= (n := int(round(f * train_games))) < train_games})
 
 
