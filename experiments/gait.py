@@ -45,7 +45,7 @@ def record_metrics(rec: dict) -> dict:
     if "speed_theta" in rec:
         out["gait/theta_speed_mm_s"] = rec["speed_theta"]
         out["gait/theta_fall_rate"] = rec["fall_rate_theta"]
-    out.update({f"theta/{name}": v for name, v in zip(PARAM_NAMES, rec["theta"])})
+    out.update({f"theta/{name}": value for name, value in zip(PARAM_NAMES, rec["theta"])})
     return out
 
 
@@ -60,8 +60,8 @@ def track_search(ctx: StageContext, unit: Unit, result: dict, resumed: bool) -> 
             "method": method,
             "seed": seed,
             "evaluations": section["evaluations"],
-            **{f"search.{k}": v for k, v in section["search"].items()},
-            **{f"evaluation.{k}": v for k, v in section["evaluation"].items()},
+            **{f"search.{key}": value for key, value in section["search"].items()},
+            **{f"evaluation.{key}": value for key, value in section["evaluation"].items()},
         },
     )
     for rec in result["records"]:
@@ -76,7 +76,7 @@ def track_search(ctx: StageContext, unit: Unit, result: dict, resumed: bool) -> 
         },
         step=result["evaluations"],
     )
-    run.log_params({f"learned.{n}": round(v, 6) for n, v in zip(PARAM_NAMES, result["theta_final"])})
+    run.log_params({f"learned.{name}": round(value, 6) for name, value in zip(PARAM_NAMES, result["theta_final"])})
     learned = write_json(
         ctx.root / "data" / STAGE / "learned" / f"{method}_s{seed}.json", dict(zip(PARAM_NAMES, result["theta_final"]))
     )
@@ -117,8 +117,14 @@ def body(ctx: StageContext) -> None:
     ctx.tracker.parent.log_metrics(
         {
             "headline/start_speed_mm_s": headline["start_speed_mm_s"]["value"],
-            **{f"headline/learned_speed_mm_s/{m}": iv["value"] for m, iv in headline["learned_speed_mm_s"].items()},
-            **{f"headline/improvement_ratio/{m}": iv["value"] for m, iv in headline["improvement_ratio"].items()},
+            **{
+                f"headline/learned_speed_mm_s/{method}": interval["value"]
+                for method, interval in headline["learned_speed_mm_s"].items()
+            },
+            **{
+                f"headline/improvement_ratio/{method}": interval["value"]
+                for method, interval in headline["improvement_ratio"].items()
+            },
         }
     )
     write_stage_metrics(

@@ -59,13 +59,13 @@ def check_checkpoints(ctx: StageContext) -> None:
 
 
 def body(ctx: StageContext) -> None:
-    p = ctx.section
+    section = ctx.section
     check_checkpoints(ctx)
     # The board and komi are the expert data's: every network was trained on them.
     expert = ctx.params["go_expert_data"]
-    setup = setup_from_params(p, expert["board_size"], expert["komi"], ctx.root)
-    names = entrant_names(p)
-    jobs = schedule_from_params(p, ctx.seed)
+    setup = setup_from_params(section, expert["board_size"], expert["komi"], ctx.root)
+    names = entrant_names(section)
+    jobs = schedule_from_params(section, ctx.seed)
     out_dir = ctx.root.joinpath(*OUT)
     ctx.data_dir = out_dir  # the unit store lives in the stage's persistent DVC output
     print(f"{STAGE}: {len(names)} entrants, {len(jobs)} games", file=sys.stderr)
@@ -76,23 +76,23 @@ def body(ctx: StageContext) -> None:
 
     results_by_key = ctx.run_units(plan_games(setup, jobs), on_result=write_game, what="game")
     records = {job.index: results_by_key[unit_key(job)] for job in jobs}
-    headline, results, elo = tournament_metrics(p, setup, names, jobs, records, ctx.seed)
+    headline, results, elo = tournament_metrics(section, setup, names, jobs, records, ctx.seed)
 
     write_series(ctx.root, STAGE, "elo", elo_rows(names, setup, elo))
     for name in names:
         run = ctx.tracker.child(
             name,
             tags={"entrant": name, "kind": setup.entrants[name]["kind"]},
-            params={f"entrant.{k}": v for k, v in setup.entrants[name].items()},
+            params={f"entrant.{key}": value for key, value in setup.entrants[name].items()},
         )
         run.log_metrics({"go/elo": elo[name]["value"], "go/elo_lo": elo[name]["lo"], "go/elo_hi": elo[name]["hi"]})
         ctx.tracker.end_child(run)
     ctx.tracker.parent.log_metrics(
-        {f"go/{k}": v["value"] for k, v in headline.items() if isinstance(v, dict) and "value" in v}
+        {f"go/{key}": entry["value"] for key, entry in headline.items() if isinstance(entry, dict) and "value" in entry}
     )
     run_extra = {
         **timing(setup, jobs, records),
-        "mcts_batch_size": p["mcts"]["batch_size"],
+        "mcts_batch_size": section["mcts"]["batch_size"],
         "games_played_now": ctx.units_summary.computed,
     }
     write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(**run_extra))

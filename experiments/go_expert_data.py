@@ -28,10 +28,12 @@ OUT = ("data", "go", "expert")
 
 
 def body(ctx: StageContext) -> None:
-    p = ctx.section
+    section = ctx.section
     out_dir = ctx.root.joinpath(*OUT)
     ctx.data_dir = out_dir  # the unit store lives in the stage's persistent DVC output
-    units = plan_games(p["n_games"], p["level"], p["board_size"], p["komi"], ctx.seed, p["opening_moves"])
+    units = plan_games(
+        section["n_games"], section["level"], section["board_size"], section["komi"], ctx.seed, section["opening_moves"]
+    )
 
     def write_game(unit, record, resumed: bool) -> None:
         # resumed games too: the SGFs are outputs, complete whatever the store held
@@ -40,12 +42,12 @@ def body(ctx: StageContext) -> None:
     started = time.perf_counter()
     records = list(ctx.run_units(units, on_result=write_game, what="game").values())
     seconds = time.perf_counter() - started
-    tables = save_tables(records, out_dir, ctx.seed, p["test_fraction"], p.get("opening_in_tables", True))
-    headline, results = expert_metrics(records, tables, p["level"], p["board_size"])
+    tables = save_tables(records, out_dir, ctx.seed, section["test_fraction"], section.get("opening_in_tables", True))
+    headline, results = expert_metrics(records, tables, section["level"], section["board_size"])
     results["paths"] = {name: os.path.relpath(path, ctx.root) for name, path in tables["paths"].items()}
     played = ctx.units_summary.computed
     games_per_second = played / seconds if played else float("nan")
-    ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in headline.items()})
+    ctx.tracker.parent.log_metrics({f"go/{key}": value for key, value in headline.items()})
     ctx.tracker.parent.log_metrics({"go/games_per_second": games_per_second})
     write_stage_metrics(
         ctx.root,

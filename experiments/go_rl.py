@@ -34,7 +34,7 @@ from pglab.tracking import write_series, write_stage_metrics
 from pglab.units import Unit, kind_of
 
 STAGE = "go_rl"
-SL = ("data", "go", "sl", "sl_policy.pt")
+SL_POLICY = ("data", "go", "sl", "sl_policy.pt")
 OUT = ("data", "go", "rl")
 PAPER = {
     "rl_vs_sl_winrate": 0.80,
@@ -67,7 +67,7 @@ def eval_metrics(rec: dict) -> dict:
 
 def body(ctx: StageContext) -> None:
     section = ctx.section
-    sl_path = ctx.root.joinpath(*SL)
+    sl_path = ctx.root.joinpath(*SL_POLICY)
     sigma = load_model(sl_path, "policy")
     board_size = sigma.config["board_size"]
     expert = ctx.params["go_expert_data"]
@@ -107,7 +107,7 @@ def body(ctx: StageContext) -> None:
         "stage": STAGE,
         "seed": ctx.seed,
         "iterations": training.iteration,
-        "initialised_from": "/".join(SL),
+        "initialised_from": "/".join(SL_POLICY),
         "komi": komi,
         "features": "pglab.go.models.features.encode_batch(bins=4): the same planes as p_sigma",
         "winrate_vs_sl": final["winrate"],

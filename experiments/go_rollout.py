@@ -48,7 +48,9 @@ def body(ctx: StageContext) -> None:
     torch.manual_seed(ctx.seed)
     policy = RolloutPolicy(tactical=cfg.tactical)
     run = ctx.tracker.child(
-        "rollout", tags={"policy": "rollout", "kind": "p_pi"}, params={f"rollout.{k}": v for k, v in vars(cfg).items()}
+        "rollout",
+        tags={"policy": "rollout", "kind": "p_pi"},
+        params={f"rollout.{key}": value for key, value in vars(cfg).items()},
     )
     history = []
     with tqdm(total=cfg.epochs, desc=f"{STAGE} rollout", unit="epoch", file=sys.stderr) as bar:
@@ -95,17 +97,17 @@ def body(ctx: StageContext) -> None:
         [
             {
                 "policy": "rollout",
-                "epoch": r["epoch"],
-                "train_accuracy": r["train_accuracy"],
-                "test_accuracy": r["test_accuracy"],
-                "train_loss": r["train_loss"],
-                "test_loss": r["test_loss"],
-                "seconds": r["seconds"],
+                "epoch": epoch["epoch"],
+                "train_accuracy": epoch["train_accuracy"],
+                "test_accuracy": epoch["test_accuracy"],
+                "train_loss": epoch["train_loss"],
+                "test_loss": epoch["test_loss"],
+                "seconds": epoch["seconds"],
             }
-            for r in history
+            for epoch in history
         ],
     )
-    ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in headline.items() if isinstance(v, float)})
+    ctx.tracker.parent.log_metrics({f"go/{key}": value for key, value in headline.items() if isinstance(value, float)})
     write_stage_metrics(ctx.root, STAGE, headline, results, ctx.run_info(rollout_train_seconds=last["seconds"]))
 
 

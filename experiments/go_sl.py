@@ -67,7 +67,7 @@ TIMING = (
 def train_policy(ctx: StageContext, name: str, model, fit, config, tags: dict) -> list[dict]:
     """Fit ``model`` in place as one MLflow child run; save and log its checkpoint."""
     run = ctx.tracker.child(
-        name, tags={"policy": name, **tags}, params={f"{name}.{k}": v for k, v in vars(config).items()}
+        name, tags={"policy": name, **tags}, params={f"{name}.{key}": value for key, value in vars(config).items()}
     )
     history = []
     with tqdm(total=config.epochs, desc=f"{STAGE} {name}", unit="epoch", file=sys.stderr) as bar:
@@ -116,14 +116,14 @@ def test_accuracy_ci(net, x_test, test) -> dict:
 
 
 def body(ctx: StageContext) -> None:
-    p = ctx.section
+    section = ctx.section
     expert = ctx.root.joinpath(*EXPERT)
     train, test = load_table(expert / "train.npz"), load_table(expert / "test.npz")
     rollout, ro_meta = load_rollout(ctx, test.board_size)
     ro_hist = ro_meta.get("history", [])
     x_train, x_test = train.features(), test.features()
 
-    sl_cfg = SLConfig(**p["sl"], seed=ctx.seed)
+    sl_cfg = SLConfig(**section["sl"], seed=ctx.seed)
     torch.manual_seed(ctx.seed)
     sl_net = PolicyNet(
         board_size=train.board_size,
@@ -136,30 +136,33 @@ def body(ctx: StageContext) -> None:
         ctx,
         "sl",
         sl_net,
-        lambda c: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, c),
+        lambda config: fit_sl(sl_net, x_train, train.moves, x_test, test.moves, config),
         sl_cfg,
         {"kind": "p_sigma"},
     )
     sl_net.eval()
 
-    ev = p["evaluation"]
-    print(f"{STAGE}: timing and {2 * ev['games']} games against GNU Go level {ev['level']}", file=sys.stderr)
-    m, records = phase1_metrics(
+    evaluation = section["evaluation"]
+    print(
+        f"{STAGE}: timing and {2 * evaluation['games']} games against GNU Go level {evaluation['level']}",
+        file=sys.stderr,
+    )
+    phase1, records = phase1_metrics(
         sl_net,
         rollout,
         test,
-        n_games=ev["games"],
-        level=ev["level"],
+        n_games=evaluation["games"],
+        level=evaluation["level"],
         seed=ctx.seed,
-        timing_states=ev["timing_states"],
-        compiled=ev.get("compiled_rollout", True),
+        timing_states=evaluation["timing_states"],
+        compiled=evaluation.get("compiled_rollout", True),
     )
     games_dir = ctx.root.joinpath(*OUT, "games_vs_gnugo")
     for name, recs in records.items():
-        for i, rec in enumerate(recs):
-            write_sgf(games_dir / f"{name}_{i:03d}.sgf", rec)
+        for game_index, rec in enumerate(recs):
+            write_sgf(games_dir / f"{name}_{game_index:03d}.sgf", rec)
 
-    headline = {k: v for k, v in m.items() if k not in TIMING}
+    headline = {key: value for key, value in phase1.items() if key not in TIMING}
     headline["sl_test_accuracy"] = test_accuracy_ci(sl_net, x_test, test)
     headline.update(
         {
@@ -167,8 +170,8 @@ def body(ctx: StageContext) -> None:
             "sl_train_accuracy": sl_hist[-1]["train_accuracy"],
             "rollout_train_accuracy": ro_meta.get("train_accuracy"),
             "rollout_epochs_run": ro_meta.get("epochs_run"),
-            "winrate_games": ev["games"],
-            "gnugo_level": ev["level"],
+            "winrate_games": evaluation["games"],
+            "gnugo_level": evaluation["level"],
             "board_size": test.board_size,
             "paper": PAPER,
             "ci": "win rates: Wilson 95% score intervals (a draw counts 1/2); sl_test_accuracy: 95% normal "
@@ -192,22 +195,25 @@ def body(ctx: StageContext) -> None:
         "sl_history": untimed(sl_hist),
         "rollout_history": ro_hist,
         "sample_game": sample,
-        "games": {name: [{"result": r.result, "moves": len(r.moves)} for r in recs] for name, recs in records.items()},
+        "games": {
+            name: [{"result": record.result, "moves": len(record.moves)} for record in recs]
+            for name, recs in records.items()
+        },
     }
     rows = [
         {
             "policy": "sl",
-            "epoch": r["epoch"],
-            "train_accuracy": r["train_accuracy"],
-            "test_accuracy": r["test_accuracy"],
-            "train_loss": r["train_loss"],
-            "test_loss": r["test_loss"],
-            "seconds": r["seconds"],
+            "epoch": epoch["epoch"],
+            "train_accuracy": epoch["train_accuracy"],
+            "test_accuracy": epoch["test_accuracy"],
+            "train_loss": epoch["train_loss"],
+            "test_loss": epoch["test_loss"],
+            "seconds": epoch["seconds"],
         }
-        for r in sl_hist
+        for epoch in sl_hist
     ]
     write_series(ctx.root, STAGE, "accuracy", rows)
-    ctx.tracker.parent.log_metrics({f"go/{k}": v for k, v in m.items()})
+    ctx.tracker.parent.log_metrics({f"go/{key}": value for key, value in phase1.items()})
     # Wall-clock numbers differ between executions of the same params: they go in ``run``.
     write_stage_metrics(
         ctx.root,
@@ -215,7 +221,7 @@ def body(ctx: StageContext) -> None:
         headline,
         results,
         ctx.run_info(
-            **{k: m[k] for k in TIMING if k in m},
+            **{key: phase1[key] for key in TIMING if key in phase1},
             sl_train_seconds=sl_hist[-1]["seconds"],
             sl_stopped_by_max_seconds=len(sl_hist) < sl_cfg.epochs,
         ),

@@ -61,15 +61,15 @@ from pglab.tracking import write_series, write_stage_metrics
 from pglab.units import Unit
 
 STAGE = "go_value"
-SL = ("data", "go", "sl", "sl_policy.pt")
-RL = ("data", "go", "rl", "rl_policy.pt")
+SL_POLICY = ("data", "go", "sl", "sl_policy.pt")
+RL_POLICY = ("data", "go", "rl", "rl_policy.pt")
 OUT = ("data", "go", "value")
 CHECKPOINT = {"one_per_game": "value_net.pt", "all_positions": "value_net_all_positions.pt"}
 
 
 def body(ctx: StageContext) -> None:
     section = ctx.section
-    sl_path, rl_path = ctx.root.joinpath(*SL), ctx.root.joinpath(*RL)
+    sl_path, rl_path = ctx.root.joinpath(*SL_POLICY), ctx.root.joinpath(*RL_POLICY)
     sigma, rho = load_model(sl_path, "policy"), load_model(rl_path, "policy")
     if rho.config != sigma.config:
         raise ValueError(f"{rl_path} and {sl_path} have different architectures: re-run go_rl")
@@ -114,7 +114,7 @@ def body(ctx: StageContext) -> None:
         run = ctx.tracker.child(
             name,
             tags={"dataset": name, "kind": "v_theta"},
-            params={f"train.{k}": v for k, v in section["train"].items()},
+            params={f"train.{key}": value for key, value in section["train"].items()},
         )
         for rec in fit["history"]:
             run.log_metrics(
@@ -129,9 +129,9 @@ def body(ctx: StageContext) -> None:
         splits, section, ctx.seed, board_size
     )
     done = ctx.run_units(units, on_result=fitted, desc=f"{STAGE} floor and fits", what="unit")
-    fits = {key.split("/", 1)[1]: r for key, r in done.items() if key.startswith("fit/")}
-    z = np.concatenate([r for key, r in done.items() if key.startswith("floor/")])
-    floor = floor_summary(test, fits["one_per_game"], z)
+    fits = {key.split("/", 1)[1]: result for key, result in done.items() if key.startswith("fit/")}
+    floor_outcomes = np.concatenate([result for key, result in done.items() if key.startswith("floor/")])
+    floor = floor_summary(test, fits["one_per_game"], floor_outcomes)
     summary = {name: dataset_summary(sets[name], *splits[name], fits[name]) for name in DATASETS}
     head = headline(summary, floor, board_size, komi, "/".join(OUT) + "/" + CHECKPOINT["one_per_game"])
     curve = curve_rows(fits)
@@ -139,9 +139,9 @@ def body(ctx: StageContext) -> None:
     write_series(ctx.root, STAGE, "mse_vs_games", curve)
     ctx.tracker.parent.log_metrics(
         {
-            f"go/{k}": v["value"] if isinstance(v, dict) else v
-            for k, v in head.items()
-            if isinstance(v, float) or (isinstance(v, dict) and "value" in v)
+            f"go/{key}": value["value"] if isinstance(value, dict) else value
+            for key, value in head.items()
+            if isinstance(value, float) or (isinstance(value, dict) and "value" in value)
         }
     )
     games = sum(sets[name].games_played for name in DATASETS)

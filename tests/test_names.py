@@ -1,0 +1,81 @@
+"""Names in the stage drivers say what they hold: no one- or two-character assigned names.
+
+The drivers in experiments/ are read by people who did not write them (CONTRIBUTING.md: "Names say
+what they hold"). A one- or two-character name is allowed only where it is the lecture's symbol for
+the quantity (Q, V, J, the transition P and reward R, a state s and action a, K repetitions of N
+episodes, a horizon T, a return G) and for ``_``, the name of what is thrown away.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVERS = sorted((ROOT / "experiments").glob("*.py"))
+
+LECTURE_SYMBOLS = frozenset({"Q", "V", "J", "P", "R", "s", "a", "K", "N", "T", "G"})
+ALLOWED = LECTURE_SYMBOLS | {"_"}
+
+# Drivers another change is editing at the moment; each name here is renamed once that change lands.
+PENDING: frozenset[tuple[str, str]] = frozenset({("gradient_study.py", "k")})
+
+
+def _names(target: ast.expr) -> Iterator[ast.Name]:
+    if isinstance(target, ast.Name):
+        yield target
+    elif isinstance(target, ast.Tuple | ast.List):
+        for element in target.elts:
+            yield from _names(element)
+    elif isinstance(target, ast.Starred):
+        yield from _names(target.value)
+
+
+def assigned_names(tree: ast.AST) -> Iterator[ast.Name]:
+    """Every Name bound by an assignment, a loop or comprehension target, a walrus or ``with ... as``."""
+    for node in ast.walk(tree):
+        targets: list[ast.expr] = []
+        if isinstance(node, ast.Assign):
+            targets = list(node.targets)
+        elif isinstance(
+            node, ast.AnnAssign | ast.AugAssign | ast.NamedExpr | ast.For | ast.AsyncFor | ast.comprehension
+        ):
+            targets = [node.target]
+        elif isinstance(node, ast.With | ast.AsyncWith):
+            targets = [item.optional_vars for item in node.items if item.optional_vars is not None]
+        for target in targets:
+            yield from _names(target)
+
+
+def short_names(source: str) -> list[tuple[int, str]]:
+    """(line, name), in source order, of every assigned name of at most two characters that is not allowed."""
+    found = [name for name in assigned_names(ast.parse(source)) if len(name.id) <= 2 and name.id not in ALLOWED]
+    return [(name.lineno, name.id) for name in sorted(found, key=lambda name: (name.lineno, name.col_offset))]
+
+
+def test_the_check_finds_short_names_of_every_kind():
+    source = (
+        "x = 1\n"
+        "ab, (cd, *ef) = 1, (2, 3)\n"
+        "for ij in []: pass\n"
+        "squares = [kk for kk in range(3)]\n"
+        "with open('f') as fh: pass\n"
+        "if (wv := 3): pass\n"
+        "n: int = 0\n"
+        "total = 0\n"
+        "total += 1\n"
+        "Q, J, s, a, _ = 1, 2, 3, 4, 5\n"
+    )
+    assert [name for _, name in short_names(source)] == ["x", "ab", "cd", "ef", "ij", "kk", "fh", "wv", "n"]
+
+
+def test_drivers_have_no_short_names():
+    assert DRIVERS, "no drivers found in experiments/"
+    found = [
+        f"experiments/{path.name}:{line}: {name}"
+        for path in DRIVERS
+        for line, name in short_names(path.read_text())
+        if (path.name, name) not in PENDING
+    ]
+    assert not found, "one- or two-character names in the drivers (say what they hold):\n" + "\n".join(found)
