@@ -28,6 +28,13 @@ class Batch(NamedTuple):
     x: torch.Tensor | None  # x(s_t) state features (baseline / TD critic), [B, T, p]
 
 
+def features(batch: Batch) -> torch.Tensor:
+    """The batch's state features x(s_t) [B, T, p]: only a batch sampled with ``keep_x`` has them."""
+    if batch.x is None:
+        raise ValueError("the batch was sampled without state features (keep_x=False)")
+    return batch.x
+
+
 def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, keep_x: bool) -> Batch:
     """B episodes of the log-linear policy; theta [d] shared by ``groups`` equal blocks of episodes."""
     g = torch.Generator().manual_seed(seed)
@@ -108,11 +115,11 @@ def pure_torch_estimator(
     if estimator == "reinforce":
         U = G
     elif estimator == "reinforce_baseline":
-        x = view(batch.x)
+        x = view(features(batch))
         W = cross_fit(x, x, G, m)
         U = G - torch.einsum("kntp,knp->knt", x.double(), W)
     elif estimator == "ac_td":
-        x = view(batch.x)
+        x = view(features(batch))
         alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
         xn = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], 2) * alive_next[..., None].float()
         W = cross_fit(x, x - gamma * xn, r, m)

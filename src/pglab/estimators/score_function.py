@@ -127,11 +127,11 @@ def _reinforce(
     """The REINFORCE family; ``baseline`` is "none", "learned" (cross-fitted V(s; w)) or "optimal"."""
     if baseline not in ("none", "learned", "optimal"):
         raise ValueError(f"baseline must be none, learned or optimal, got {baseline!r}")
-    if baseline == "optimal" and tasks.kind(mdp) != "tabular":
+    if baseline == "optimal" and not isinstance(mdp, TabularMDP):
         raise ValueError(f"{mdp.name}: the exact optimal baseline needs a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    if baseline == "optimal":
+    if baseline == "optimal" and isinstance(mdp, TabularMDP):  # always tabular, checked above
         b_star = _optimal_baselines(mdp, theta, repetitions)  # [S] or [K, S]
     parts, start_k = [], 0
     # The loss recomputes the actor's distribution with autograd: the sampled

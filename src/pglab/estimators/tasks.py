@@ -37,7 +37,7 @@ def make_env(task: Task, batch_shape: tuple[int, ...], seed: int, state_features
 
     ``state_features=False`` leaves out the critics' features x(s) (returns need none).
     """
-    if kind(task) == "tabular":
+    if isinstance(task, TabularMDP):
         from pglab.envs.tabular import TabularEnv
 
         return TabularEnv(task, batch_shape, seed=seed, absorbing=True, state_features=state_features)
@@ -48,7 +48,7 @@ def make_env(task: Task, batch_shape: tuple[int, ...], seed: int, state_features
 
 def make_actor(task: Task, thetas: torch.Tensor) -> ProbabilisticActor:
     """The task's policy with one theta per group: thetas [k, d] (float32)."""
-    if kind(task) == "tabular":
+    if isinstance(task, TabularMDP):
         from pglab.policies.loglinear import loglinear_actor
 
         return loglinear_actor(thetas)
@@ -70,6 +70,8 @@ def actor_parameter(task: Task, actor: ProbabilisticActor) -> nn.Parameter:
 
 def grad_rows(param: nn.Parameter) -> torch.Tensor:
     """The accumulated gradient as [k, d] float64 (vec K for the LQR gain)."""
+    if param.grad is None:
+        raise ValueError("no gradient accumulated: call backward() on the surrogate first")
     return param.grad.detach().reshape(param.shape[0], -1).to(torch.float64)
 
 
@@ -95,7 +97,9 @@ def return_only_discards(task: Task) -> tuple[str, ...]:
 
 def floats_per_episode(task: Task) -> int:
     """Observation floats one episode occupies (for memory-capped chunks)."""
-    if kind(task) == "tabular":
+    if isinstance(task, TabularMDP):
+        if task.horizon is None:
+            raise ValueError(f"{task.name}: sampled episodes need a finite horizon")
         return task.horizon * task.n_actions * task.n_features
     return task.horizon * (task.n + task.n * (task.n + 1) // 2 + 1)
 

@@ -31,6 +31,7 @@ from collections.abc import Callable, Mapping
 from contextlib import ExitStack, contextmanager
 from functools import partial
 from pathlib import Path
+from types import FrameType
 from typing import Any, TypeVar
 
 from pglab.tracking.provenance import git_commit, git_dirty
@@ -166,11 +167,11 @@ def _environ(values: Mapping[str, str], override: bool):
     try:
         yield
     finally:
-        for name, value in saved.items():
-            if value is None:
+        for name, previous in saved.items():
+            if previous is None:
                 os.environ.pop(name, None)
             else:
-                os.environ[name] = value
+                os.environ[name] = previous
 
 
 def _artifact_location(uri: str, experiment: str) -> str | None:
@@ -342,9 +343,18 @@ class StageTracker:
         if os.environ.get("DVC_EXP_NAME"):  # set by `dvc exp run`: a row of `dvc exp show` leads here
             self.tags[TAG_DVC_EXP] = os.environ["DVC_EXP_NAME"]
         self.uri = tracking_uri(self.root)
-        self.parent: Run | None = None
+        self._parent: Run | None = None
         self._open: list[Run] = []
-        self._previous_sigterm = None
+        self._previous_sigterm: Callable[[int, FrameType | None], Any] | int | None = None
+
+    @property
+    def parent(self) -> Run:
+        """The stage's parent run, open inside the ``with`` block."""
+        if self._parent is None:
+            raise RuntimeError(
+                f"the tracker of stage {self.stage} has no parent run: use it as `with StageTracker(...)`"
+            )
+        return self._parent
 
     def __enter__(self) -> StageTracker:
         from mlflow.tracking import MlflowClient
@@ -376,8 +386,8 @@ class StageTracker:
                 self.experiment_id, run_name=f"{self.stage}", tags={**self.tags, "pglab.role": "parent"}
             ),
         )
-        self.parent = Run(self.client, run.info.run_id, self.uri)
-        self.parent.log_params(_flatten(self.params))
+        self._parent = Run(self.client, run.info.run_id, self.uri)
+        self._parent.log_params(_flatten(self.params))
 
     def __exit__(self, exc_type, exc, tb) -> None:
         signal.signal(signal.SIGTERM, self._previous_sigterm or signal.SIG_DFL)
@@ -388,8 +398,8 @@ class StageTracker:
                     scope.enter_context(_environ({"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "0"}, override=True))
                 for run in reversed(self._open):
                     run.end(status)
-                if self.parent is not None:
-                    self.parent.end(status)
+                if self._parent is not None:
+                    self._parent.end(status)
         except Exception:
             if exc_type is None:
                 raise

@@ -21,6 +21,7 @@ import subprocess
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import IO
 
 from pglab.go.rules.board import action_to_gtp, color_to_gtp, gtp_to_action
 
@@ -189,8 +190,9 @@ class GtpClient:
             self._proc.kill()
         self._proc.wait()
         for stream in (self._proc.stdin, self._proc.stdout):
-            with contextlib.suppress(OSError):
-                stream.close()
+            if stream is not None:
+                with contextlib.suppress(OSError):
+                    stream.close()
         self._proc = None
 
     def restart(self) -> None:
@@ -212,13 +214,13 @@ class GtpClient:
             # a reused engine's game stays a function of its seed (GNU Go reseeds before every move)
             self._raw(f"set_random_seed {self.random_seed}")
         for color, action in moves:
-            self._raw(f"play {color_to_gtp(color)} {action_to_gtp(action, self.board_size)}")
+            self._raw(f"play {color_to_gtp(color)} {action_to_gtp(action, self._size())}")
 
     def close(self) -> None:
         if self.alive():
             try:
                 self._write("quit")
-                self._proc.wait(timeout=2)
+                self._pipes()[0].wait(timeout=2)
             except (OSError, subprocess.TimeoutExpired, GtpError):
                 pass
         self._kill()
@@ -230,20 +232,29 @@ class GtpClient:
         self.close()
 
     # ------------------------------------------------------------ protocol
+    def _pipes(self) -> tuple[subprocess.Popen, IO[bytes], IO[bytes]]:
+        """The started engine's process and its stdin and stdout pipes."""
+        proc = self._proc
+        if proc is None or proc.stdin is None or proc.stdout is None:
+            raise GtpEngineError(f"{self.name} is not running")
+        return proc, proc.stdin, proc.stdout
+
     def _write(self, command: str) -> None:
         if "\n" in command or "\r" in command:
             raise ValueError(f"a GTP command must be one line, got {command!r}")
         if not self.alive():
             raise GtpEngineError(f"{self.name} is not running")
+        stdin = self._pipes()[1]
         try:
-            self._proc.stdin.write(command.encode() + b"\n")
-            self._proc.stdin.flush()
+            stdin.write(command.encode() + b"\n")
+            stdin.flush()
         except (BrokenPipeError, OSError) as err:
             raise GtpEngineError(f"{self.name} died (write failed: {err})") from err
 
     def _read_response(self, timeout: float) -> str:
         deadline = time.monotonic() + timeout
-        fd = self._proc.stdout.fileno()
+        proc, _, stdout = self._pipes()
+        fd = stdout.fileno()
         while b"\n\n" not in self._buf:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -253,7 +264,7 @@ class GtpClient:
                 continue
             chunk = os.read(fd, 65536)
             if not chunk:
-                raise GtpEngineError(f"{self.name} died (exit code {self._proc.poll()})")
+                raise GtpEngineError(f"{self.name} died (exit code {proc.poll()})")
             self._buf += chunk.replace(b"\r", b"")
         raw, self._buf = self._buf.split(b"\n\n", 1)
         text = raw.decode(errors="replace").strip()
