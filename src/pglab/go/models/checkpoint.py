@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from pglab.errors import UserError, corrupt, one_line
+from pglab.go.models.networks import net_config
 from pglab.io import atomic_write_bytes
 
 KINDS = ("policy", "value", "rollout")
@@ -63,7 +64,12 @@ def save_checkpoint(path: str | os.PathLike, model: nn.Module, meta: dict | None
     kind = getattr(model, "kind", None)
     if kind not in KINDS:
         raise ValueError(f"model kind must be one of {KINDS}, got {kind!r}")
-    payload = {"kind": kind, "config": dict(model.config), "state_dict": model.state_dict(), "meta": dict(meta or {})}
+    payload = {
+        "kind": kind,
+        "config": dict(net_config(model)),
+        "state_dict": model.state_dict(),
+        "meta": dict(meta or {}),
+    }
     payload["sha256"] = payload_digest(payload)
     buf = io.BytesIO()
     torch.save(payload, buf)

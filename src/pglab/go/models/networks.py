@@ -13,6 +13,8 @@ Shapes: input float (B, C, N, N) planes from ``features``; policy logits
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 from torch import nn
 
@@ -122,6 +124,14 @@ class ValueNet(nn.Module):
         h = self.reduce(self.trunk(x))
         h = (torch.relu(h) if self.bottleneck_relu else h).flatten(1)
         return torch.tanh(self.out(torch.relu(self.fc(h)))).squeeze(1)
+
+
+def net_config(net: nn.Module) -> dict[str, Any]:
+    """The constructor arguments a pglab network keeps in ``config`` (board size, planes, ...)."""
+    config = getattr(net, "config", None)
+    if not isinstance(config, dict):
+        raise TypeError(f"{type(net).__name__} is not a pglab Go network: it has no config")
+    return config
 
 
 def masked_logits(logits: torch.Tensor, legal: torch.Tensor) -> torch.Tensor:

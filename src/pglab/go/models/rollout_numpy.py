@@ -136,7 +136,7 @@ class RolloutPolicy(nn.Module):
         self.pattern_weights = nn.Parameter(torch.zeros(k))
         self.dense_weights = nn.Parameter(torch.zeros(len(DENSE_FEATURES)))
         self.pass_weights = nn.Parameter(torch.zeros(2))
-        self._numpy = None
+        self._numpy: tuple[np.ndarray, ...] | None = None  # (pattern, dense, pass) weights for logits_batch
 
     def forward(self, patterns: torch.Tensor, dense: torch.Tensor, last_pass: torch.Tensor) -> torch.Tensor:
         """Logits (B, P + 1) from ``rollout_features_batch`` outputs as tensors."""
@@ -160,6 +160,7 @@ class RolloutPolicy(nn.Module):
         """Numpy logits (B, P + 1); mask illegal moves before use."""
         if self._numpy is None:
             self.refresh()
+        assert self._numpy is not None  # refresh() sets it
         wp, wd, wpass = self._numpy
         patterns, dense, last_pass = rollout_features_batch(boards, to_play, history, self.tactical)
         points = wp[patterns] + dense @ wd

@@ -201,8 +201,8 @@ def make_agent(
             raise ValueError(f"agent 'mcts' with lambda {lam:g} > 0 needs a rollout checkpoint")
         mcts = build_mcts(
             load_model(checkpoint, "policy"),
-            load_model(value_checkpoint, "value") if lam < 1 else None,
-            load_model(rollout_checkpoint, "rollout") if lam > 0 else None,
+            load_model(value_checkpoint, "value") if lam < 1 and value_checkpoint is not None else None,
+            load_model(rollout_checkpoint, "rollout") if lam > 0 and rollout_checkpoint is not None else None,
             lam,
             MCTSConfig(simulations=simulations, c_puct=c_puct, batch_size=batch_size),
             seed,

@@ -474,7 +474,7 @@ class GtpEngine:
             color = BLACK if state.current_player() == 0 else WHITE
             moves_to_go = max(10, (self.board_size**2 - len(self.position.moves)) // 2)
             budget = move_budget(self.clock, self.time_left.get(color), moves_to_go)
-        if budget is None:
+        if budget is None or config is None:  # a budget is only set for a config with max_seconds
             return int(self.agent.select_action(state.clone()))
         saved = config.max_seconds
         config.max_seconds = budget

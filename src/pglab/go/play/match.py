@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+import pyspiel
 
 from pglab.go.play.agents import Agent
 from pglab.go.play.gtp_client import RESIGN, GtpClient, GtpError
@@ -45,25 +46,32 @@ class AgentPlayer:
     def __init__(self, agent: Agent):
         self.agent = agent
         self.name = agent.name
-        self.state = None
+        self.state: pyspiel.State | None = None
 
     def new_game(self, board_size: int, komi: float) -> None:
         self.state = make_game(board_size, komi).new_initial_state()
         if hasattr(self.agent, "reset"):
             self.agent.reset()
 
+    def _game(self) -> pyspiel.State:
+        if self.state is None:
+            raise ValueError(f"{self.name}: no game: call new_game(board_size, komi) first")
+        return self.state
+
     def genmove(self, color: int) -> int:
-        if color_of_player(self.state.current_player()) != color:
+        state = self._game()
+        if color_of_player(state.current_player()) != color:
             raise ValueError(f"{self.name}: asked to move out of turn")
-        action = int(self.agent.select_action(self.state.clone()))
-        if action in self.state.legal_actions():  # else the referee forfeits the game
-            self.state.apply_action(action)
+        action = int(self.agent.select_action(state.clone()))
+        if action in state.legal_actions():  # else the referee forfeits the game
+            state.apply_action(action)
         return action
 
     def play(self, color: int, action: int) -> None:
-        if action not in self.state.legal_actions():
+        state = self._game()
+        if action not in state.legal_actions():
             raise ValueError(f"{self.name}: illegal move {action}")
-        self.state.apply_action(action)
+        state.apply_action(action)
 
 
 class GtpPlayer:

@@ -46,7 +46,7 @@ def sample_states(
     """Mid-game positions from uniformly random play (for timing)."""
     rng = np.random.default_rng(seed)
     game = make_game(board_size, komi)
-    states = []
+    states: list[pyspiel.State] = []
     while len(states) < n_states:
         state = game.new_initial_state()
         for _ in range(int(rng.integers(0, max_moves))):

@@ -168,7 +168,7 @@ def schedule(
     for pair in featured_pairs:
         a, b = sorted(pair, key=order.__getitem__)
         rounds.append(((a, b), range(games_per_pair, featured_games)))
-    jobs = []
+    jobs: list[Job] = []
     for (a, b), ks in rounds:
         for k in ks:
             black, white = (a, b) if k % 2 == 0 else (b, a)
@@ -243,7 +243,7 @@ def _playout_many(setup: Setup):
 
 def make_player(setup: Setup, name: str, seed: int):
     """The Player for entrant ``name`` in this worker (a fresh agent per game, cached models and engines)."""
-    from pglab.go.play.agents import RandomAgent, RolloutAgent, SLAgent
+    from pglab.go.play.agents import Agent, RandomAgent, RolloutAgent, SLAgent
     from pglab.go.play.match import AgentPlayer, GtpPlayer
     from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
 
@@ -253,6 +253,7 @@ def make_player(setup: Setup, name: str, seed: int):
         client = _engine(setup, int(e["level"]), "player")
         client.set_random_seed(seed)
         return GtpPlayer(client, name)
+    agent: Agent
     if kind == "random":
         agent = RandomAgent(seed)
     elif kind == "rollout":

@@ -19,6 +19,7 @@ alone) are read against GNU Go level 1: MCTS λ = 0.5 (≈ rvp), λ = 1 (≈ rp)
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from pglab.go.play.tournament import Job, Setup, mcts_name, score_of, sgf_name
 from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
 from pglab.go.rules.record import GameRecord
 
-PAPER = {
+PAPER: dict[str, Any] = {
     "elo": {"rvp": 2890, "rp": 2416, "vp": 2177, "rv": 2077, "v": 1655, "p": 1517, "r": 1457},
     "order": ["rvp", "rp", "vp", "rv", "v", "p", "r"],
     "best_lambda": 0.5,
@@ -77,7 +78,7 @@ def pair_table(names: Sequence[str], jobs: Sequence[Job], records: dict[int, Gam
     order = {n: k for k, n in enumerate(names)}
     pairs: dict[str, dict] = {}
     for job in jobs:
-        a, b = sorted((job.black, job.white), key=order.get)
+        a, b = sorted((job.black, job.white), key=order.__getitem__)
         row = pairs.setdefault(f"{a} vs {b}", {"a": a, "b": b, "games": 0, "score_a": 0.0})
         row["games"] += 1
         row["score_a"] += score_of(records[job.index], a)

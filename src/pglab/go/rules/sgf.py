@@ -123,7 +123,7 @@ def _parse(data: bytes) -> tuple[GameRecord, str | None]:
     info = _parse_info(root.get("GC")) if root.has_property("GC") else {}
     if root.has_setup_stones():
         raise ValueError("setup stones (AB/AW/AE) are not supported")
-    moves = []
+    moves: list[int] = []
     for i, node in enumerate(game.get_main_sequence()[1:]):
         color, point = node.get_move()
         if color is None:

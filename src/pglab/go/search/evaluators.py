@@ -29,6 +29,7 @@ import pyspiel
 import torch
 
 from pglab.go.models.features import encode_batch, eyes_batch, num_planes
+from pglab.go.models.networks import net_config
 from pglab.go.models.rollout_numpy import playout_batch
 from pglab.go.rules.board import BLACK, board_from_state, game_board_size
 
@@ -43,9 +44,13 @@ class Positions:
         self._states = list(states)
         self._count = len(self._states)
         self.n = game_board_size(self._states[0].get_game()) if self._states else 0
-        self._boards = self._legal = self._to_play = self._sensible = self._history = None
-        self._make_states = None
-        self.leaves = None
+        self._boards: np.ndarray | None = None
+        self._legal: np.ndarray | None = None
+        self._to_play: np.ndarray | None = None
+        self._sensible: np.ndarray | None = None
+        self._history: np.ndarray | None = None
+        self._make_states: Callable[[], list] | None = None
+        self.leaves: tuple | None = None
         """the compiled boards (``fast_board.new_stack``, first len(self) rows) when built by the tree search"""
         self._planes: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -134,7 +139,7 @@ class Positions:
 
 def bins_of(net: torch.nn.Module) -> int:
     """The feature ``bins`` a network was built for, from its number of input planes."""
-    planes = int(net.config["in_planes"])
+    planes = int(net_config(net)["in_planes"])
     bins = (planes - 5) // 5
     if bins < 1 or num_planes(bins) != planes:
         raise ValueError(
@@ -144,7 +149,7 @@ def bins_of(net: torch.nn.Module) -> int:
 
 
 def _check_board(net: torch.nn.Module, n: int) -> None:
-    size = int(net.config.get("board_size", n))
+    size = int(net_config(net).get("board_size", n))
     if size != n:
         raise ValueError(f"the network is for {size}x{size} boards, not {n}x{n}")
 
@@ -156,7 +161,8 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
     drops the Python overhead of the modules' calls, about 15% of a forward
     pass of the 9x9 CNNs on one thread.
     """
-    n, planes = int(net.config.get("board_size", 9)), int(net.config["in_planes"])
+    config = net_config(net)
+    n, planes = int(config.get("board_size", 9)), int(config["in_planes"])
     planes += int(bool(getattr(net, "colour_plane", False)))  # the value net's colour-to-play plane
     x = (torch.rand(4, planes, n, n) < 0.3).float()
     try:
@@ -268,8 +274,10 @@ class RolloutEvaluator:
         if self.playout_many is not None:
             z_black = np.asarray(self.playout_many(pos.states, int(rng.integers(2**31 - 1))), dtype=np.float64)
         else:
+            playout = self.playout
+            assert playout is not None  # __init__ takes exactly one of the two
             seeds = rng.integers(2**31 - 1, size=len(pos))
-            z_black = np.array([self.playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
+            z_black = np.array([playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
         return z_black * pos.to_play  # Black's outcome -> the player to move's
 
 
@@ -303,8 +311,8 @@ class MixEvaluator:
 
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         out = np.zeros(len(pos))
-        if self.lam < 1:
+        if self.lam < 1 and self.value is not None:  # never None here: checked in __init__
             out += (1 - self.lam) * self.value(pos, rng)
-        if self.lam > 0:
+        if self.lam > 0 and self.rollout is not None:
             out += self.lam * self.rollout(pos, rng)
         return out

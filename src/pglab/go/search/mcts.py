@@ -36,6 +36,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pyspiel
@@ -146,7 +147,7 @@ class MCTS:
         self.root_history: list[int] | None = None  # the moves from the empty board to the root
         self._root_state: pyspiel.State | None = None
         self._views: dict[int, NodeView] = {}
-        self._board_key = None
+        self._board_key: tuple[int, float, int] | None = None
         self.simulations_run = 0  # over the search's life (for simulations / s)
         self.evaluations = 0  # leaves sent to the evaluator
         self.network_calls = 0
@@ -201,7 +202,7 @@ class MCTS:
         if root_only:
             return [[]]
         actions = self.tree.edges[T.ACTION]
-        by_leaf = {}
+        by_leaf: dict[int, list[int]] = {}
         for j in range(self._k_batch):
             by_leaf.setdefault(int(self.path_leaf[j]), actions[self.path_edge[j, : self.path_len[j]]].tolist())
         return [by_leaf[int(self.leaf_node[i])] for i in range(count)]
@@ -212,6 +213,8 @@ class MCTS:
         root_state = self._root_state
 
         def make_states():
+            if root_state is None:
+                raise RuntimeError("no root: call search(state) first")
             out = []
             for path in self._leaf_moves(count, root_only):
                 s = root_state.clone()
@@ -251,7 +254,8 @@ class MCTS:
             values = np.asarray(self.evaluator(pos, self.rng), dtype=np.float64)
         else:
             # AlphaGo's deferred expansion: priors where expanded, v_θ where new, a playout everywhere
-            ev, lam = self.evaluator, self.evaluator.lam
+            ev: Any = self.evaluator  # a MixEvaluator (duck-typed as ``mix`` above): value, rollout and lam
+            lam = ev.lam
             if expand.any():
                 priors[expand] = self.prior(positions(expand))
             cached = self.tree.nodes[T.VCACHE][self.leaf_node[:count]]
@@ -430,7 +434,7 @@ def build_mcts(
 
     prior = PolicyPrior(prior_net, optimize=True) if prior_net is not None else UniformPrior()
     value = ValueNetEvaluator(value_net, optimize=True) if value_net is not None else None
-    rollout = None
+    rollout: Evaluator | None = None
     if lam > 0:
         fast = getattr(playout_many, "__self__", None)
         if isinstance(fast, FastRollout) and playout_many == fast.playout_many:

@@ -59,6 +59,8 @@ def play_expert_game(
     superko difference) ends the game with result '' and info['end'] set.
     """
     n, komi = client.board_size, client.komi_value
+    if n is None or komi is None:
+        raise ValueError(f"{client.name}: call new_game(board_size, komi) before a game")
     lo, hi = opening_moves
     if not 0 <= lo <= hi:
         raise ValueError(f"opening_moves must be (lo, hi) with 0 <= lo <= hi, got {opening_moves}")
@@ -126,7 +128,8 @@ def play_game_unit(
     """
     client = expert_engine(level, board_size, komi)
     client.new_game(board_size, komi)
-    return play_expert_game(client, game_seed(seed, index), tuple(opening_moves), level)
+    lo, hi = opening_moves  # a (lo, hi) pair, a list when read back from a unit store
+    return play_expert_game(client, game_seed(seed, index), (lo, hi), level)
 
 
 def unit_key(index: int) -> str:

@@ -81,7 +81,7 @@ def positions_from_records(
     n, komi = records[0].board_size, records[0].komi
     game = make_game(n, komi)
     p = n * n
-    rows = {k: [] for k in ("boards", "to_play", "moves", "game_id", "result", "history", "legal")}
+    rows: dict[str, list] = {key: [] for key in ("boards", "to_play", "moves", "game_id", "result", "history", "legal")}
     for gid, rec in zip(ids, records):
         if rec.board_size != n:
             raise ValueError(f"game {gid} is {rec.board_size}x{rec.board_size}, expected {n}x{n}")

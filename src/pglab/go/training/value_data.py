@@ -91,7 +91,8 @@ class ValueSet:
         rng = np.random.default_rng(seed)
         rng.shuffle(games)
         counts = {g: int(c) for g, c in zip(*np.unique(self.game, return_counts=True))}
-        test, n_test = set(), 0
+        test: set[int] = set()
+        n_test = 0
         for g in games:
             if n_test >= test_fraction * len(self) or len(test) == len(games) - 1:
                 break

@@ -91,7 +91,7 @@ def fit_value(
     """
     if len(z_train) == 0 or len(z_test) == 0:
         raise ValueError("need non-empty train and test sets")
-    best = (float("inf"), None)
+    best: tuple[float, dict[str, torch.Tensor] | None] = (float("inf"), None)
     gen = torch.Generator().manual_seed(config.seed)
     xt, zt = torch.from_numpy(np.ascontiguousarray(x_train)), torch.from_numpy(np.asarray(z_train, np.float32))
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
@@ -113,6 +113,8 @@ def fit_value(
             "seconds": time.perf_counter() - start,
         }
         if z_val is not None and len(z_val):
+            if x_val is None:
+                raise ValueError("a validation set needs both x_val and z_val")
             record["val_mse"] = mse(net, x_val, z_val)
             if record["val_mse"] < best[0]:
                 best = (record["val_mse"], {k: v.detach().clone() for k, v in net.state_dict().items()})

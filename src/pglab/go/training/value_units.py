@@ -312,6 +312,8 @@ def floor_units(test: ValueSet, section: dict, seed: int, board_size: int, komi:
     m = int(section["floor"]["continuations"])
     per_unit = max(1, int(section["batch"]) // m)
     moves = floor_positions(test, section).moves
+    if moves is None:
+        raise ValueError("the floor continues the one-per-game test positions: their set must keep the moves")
     return [
         Unit(
             f"floor/{c:04d}",
