@@ -6,7 +6,7 @@ import torch
 from torchrl.data import Categorical, Composite
 
 
-def done_spec(batch_size: torch.Size) -> Composite:
+def done_spec(batch_size: torch.Size | tuple[int, ...]) -> Composite:
     """done / terminated / truncated flags of shape [*B, 1] (bool: TorchRL's default would be int)."""
 
     def flag() -> Categorical:

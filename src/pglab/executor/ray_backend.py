@@ -42,7 +42,7 @@ def quiet_environment() -> None:
     """
     for key, value in QUIET_ENV.items():
         os.environ.setdefault(key, value)
-    constants = sys.modules.get("ray._private.ray_constants")
+    constants: Any = sys.modules.get("ray._private.ray_constants")  # ray's private module: patched, not typed
     if constants is not None and os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] == "0":
         constants.ENABLE_RAY_CLUSTER = False
 
@@ -60,7 +60,7 @@ def init_ray(workers: int) -> dict[str, Any]:
         quiet_environment()  # ``import ray`` above may have been the first
     if ray.is_initialized():
         return {"address": address or "local", "reused": True}
-    common = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
+    common: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
     if address:
         import pglab
 

@@ -31,6 +31,7 @@ import copy
 import functools
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -104,7 +105,7 @@ class EvalConfig:
     @classmethod
     def noiseless(cls, **kwargs) -> EvalConfig:
         """A deterministic configuration (no start, friction or actuator noise)."""
-        zero = dict(
+        zero: dict[str, Any] = dict(
             position_noise=0.0,
             yaw_noise=0.0,
             joint_noise=0.0,
@@ -181,7 +182,7 @@ class Evaluator:
     def initial_states(self, theta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Full-physics start states [n, nstate]: standing on the locus centres."""
         c, geo = self.config, self.geometry
-        n = theta.shape[0]
+        n = int(theta.shape[0])
         q0 = joint_targets(theta, np.zeros(1), geo, amplitude=0.0)[:, 0]
         # Pitch so the front and rear ground lines are level: tan(pitch) = (H_f - H_r) / (x_r - x_f).
         x_f = geo.hip_x + theta[:, 1]

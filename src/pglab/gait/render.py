@@ -90,6 +90,7 @@ def filmstrip(
     length = float(theta[0, 10]) if span is None else span
     times = t0 + np.linspace(0.0, length, n_frames, endpoint=False)
     steps = np.clip(np.round(times / c.timestep).astype(int), 0, c.n_steps - 1)
+    assert out.qpos is not None  # run(keep_qpos=True) keeps it
     return render_qpos(evaluator.model, out.qpos[0, steps], width, height)
 
 
@@ -110,6 +111,7 @@ def filmstrip_png(
         qpos = evaluator.run(np.asarray(thetas), seed, keep_qpos=True).qpos
     finally:
         evaluator.close()
+    assert qpos is not None  # run(keep_qpos=True) keeps it
     frames = []
     for q, theta in zip(qpos, thetas):  # render.filmstrip's frame times, for all rows in one GL context
         times = clean.settle + np.linspace(0.0, theta[10], n_frames, endpoint=False)

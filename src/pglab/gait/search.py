@@ -181,6 +181,7 @@ def _iterate(state: SearchState, config: SearchConfig, J: _Objective, generator:
     else:
         if state.method == "kohl_stone":
             est = fd_kohl_stone(J, theta, eps, config.n_policies, generator)
+            assert est.extras is not None  # Kohl & Stone's estimate keeps its adjustment vector A
             direction = est.extras["A"]
         elif state.method == "central":
             est = fd_central(J, theta, eps)

@@ -65,7 +65,9 @@ def enumerate_deterministic(mdp: TabularMDP, goal: list[int]) -> DeterministicRe
     classes = live_classes(mdp)
     n_cls = int(observation_classes(mdp).max()) + 1
     rho0 = mdp.rho0.numpy()
-    best, best_key, rates = None, None, []
+    best: tuple[dict, dict, float] | None = None
+    best_key: tuple[float, float, float] | None = None
+    rates: list[float] = []
     for choice in itertools.product(range(mdp.n_actions), repeat=len(classes)):
         probs = np.full((n_cls, mdp.n_actions), 1.0 / mdp.n_actions)
         for c, a in zip(classes, choice):
@@ -80,6 +82,7 @@ def enumerate_deterministic(mdp: TabularMDP, goal: list[int]) -> DeterministicRe
         if best_key is None or key > best_key:
             best_key = key
             best = (dict(zip(classes, choice)), fp, J)
+    assert best is not None  # product() yields at least one choice (the empty one)
     actions, fp, J = best
     return DeterministicResult(actions, fp["success"], fp["steps"], J, len(rates), np.array(rates))
 
@@ -127,6 +130,8 @@ def q_learning(mdp: TabularMDP, episodes: int, runs: int, alpha: float, epsilon:
     rho_cdf = np.cumsum(mdp.rho0.numpy())
     rho_cdf[-1] = 1.0
     r_sas, terminal, T = mdp.r.numpy(), mdp.terminal.numpy(), mdp.horizon
+    if T is None:
+        raise ValueError(f"{mdp.name}: Q-learning's episodes need a finite horizon")
     Q = np.zeros((runs, C, A))
     idx = np.arange(runs)
     returns = np.zeros((runs, episodes))

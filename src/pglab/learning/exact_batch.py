@@ -44,6 +44,8 @@ def V_batch(mdp: TabularMDP, pi: torch.Tensor) -> torch.Tensor:
 def J_batch(mdp: TabularMDP, thetas: torch.Tensor | None = None, pi: torch.Tensor | None = None) -> np.ndarray:
     """J [R] of thetas [R, d] (log-linear) or of policies pi [R, S, A]."""
     if pi is None:
+        if thetas is None:
+            raise ValueError("J_batch needs thetas or pi")
         pi = policies(mdp, thetas)
     V = V_batch(mdp, pi.to(torch.float64))
     return (V @ mdp.rho0.to(torch.float64)).numpy()

@@ -159,7 +159,7 @@ def _floor(pi: np.ndarray, eps: float) -> np.ndarray:
     return np.stack([p0, 1 - p0], -1)
 
 
-def short_corridor_value(p: np.ndarray) -> np.ndarray:
+def short_corridor_value(p: float | np.ndarray) -> np.ndarray:
     """S&B Example 13.1: v(p) = (2p - 4) / (p (1 - p)) for p = Pr[right]."""
     p = np.asarray(p, float)
     return (2 * p - 4) / (p * (1 - p))

@@ -20,9 +20,23 @@ from pglab.learning.sb_reinforce import reinforce as sb_reinforce
 from pglab.learning.sb_reinforce import short_corridor_value
 from pglab.learning.stats import band, iqm, mean_ci
 from pglab.mdp.library import make
+from pglab.mdp.tabular import TabularMDP
 
 SHORT_CORRIDOR_OPTIMUM = float(short_corridor_value(2 - math.sqrt(2)))  # -11.657 (S&B Example 13.1)
 GOLD = 6  # aliased_gridworld's gold cell
+
+
+def make_tabular(name: str, **kwargs) -> TabularMDP:
+    """The library's MDP ``name``, which these units need tabular (the S&B and aliasing experiments)."""
+    mdp = make(name, **kwargs)
+    if not isinstance(mdp, TabularMDP):
+        raise TypeError(f"{name} is not a tabular MDP")
+    return mdp
+
+
+def action_name(mdp: TabularMDP, action: int) -> str:
+    """The MDP's name of ``action``, else its index."""
+    return mdp.action_names[action] if mdp.action_names is not None else str(action)
 
 
 def _seed(seed: int, *names) -> int:
@@ -85,7 +99,7 @@ def optimum_unit(env: str, spec: dict) -> dict:
 
 def sutton_barto_unit(p: dict, seed: int) -> dict:
     """Figs. 13.1 and 13.2 in one lockstep batch: each alpha of 13.1 and the baseline run of 13.2, R runs each."""
-    mdp = make("short_corridor", horizon=None)
+    mdp = make_tabular("short_corridor", horizon=None)
     configs = [
         {"figure": "13.1", "label": f"alpha=2^{round(math.log2(a))}", "alpha": a, "alpha_w": 0.0} for a in p["alphas"]
     ]
@@ -153,7 +167,7 @@ def aliased_unit(p: dict, seed: int) -> dict:
     """§9.1: best deterministic policy (enumerated, cross-checked), epsilon-greedy Q-learning, learned softmax."""
     from pglab.mdp import exact
 
-    mdp = make("aliased_gridworld", horizon=p["horizon"])
+    mdp = make_tabular("aliased_gridworld", horizon=p["horizon"])
     det = aliased.enumerate_deterministic(mdp, [GOLD])
     J_solver = float(exact.J(mdp, aliased.realize(mdp, det.actions)))
     det_pi = aliased.class_policy(
@@ -195,7 +209,7 @@ def aliased_unit(p: dict, seed: int) -> dict:
     return {
         "horizon": p["horizon"],
         "best_deterministic": {
-            "actions": {str(k): mdp.action_names[v] for k, v in det.actions.items()},
+            "actions": {str(cell): action_name(mdp, action) for cell, action in det.actions.items()},
             "success_rate": det_table["rate"],
             "success_by_cell": det_table["success"],
             "steps_by_cell": det_table["steps"],

@@ -81,7 +81,7 @@ class FastCategorical(torch.distributions.Categorical):
         else:
             super().__init__(logits=logits, probs=probs, validate_args=validate_args)
 
-    def sample(self, sample_shape: torch.Size = NO_SAMPLE_SHAPE) -> torch.Tensor:
+    def sample(self, sample_shape: torch.Size | list[int] | tuple[int, ...] = NO_SAMPLE_SHAPE) -> torch.Tensor:
         cdf = self.probs.cumsum(-1)
         u = torch.rand(*sample_shape, *cdf.shape[:-1], 1, dtype=cdf.dtype, device=cdf.device)
         return (
@@ -165,6 +165,8 @@ class TabularStateValue(nn.Module):
 
     b is [S] (shared) or [*G, S] (one table per group, e.g. per repetition's theta).
     """
+
+    b: torch.Tensor  # the baseline table, a buffer
 
     def __init__(self, b: torch.Tensor):
         super().__init__()

@@ -7,6 +7,7 @@ Captions state the claim and the measured number with its CI.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,7 +56,7 @@ class Tracked:
         return stage in self.metrics
 
 
-def ci(iv: dict[str, float], digits: int = 2) -> str:
+def ci(iv: Mapping[Any, float], digits: int = 2) -> str:
     """'3.58 [2.70, 4.79]' (fixed decimals)."""
     return f"{iv['value']:.{digits}f} [{iv['lo']:.{digits}f}, {iv['hi']:.{digits}f}]"
 

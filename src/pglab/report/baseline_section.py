@@ -5,6 +5,8 @@ Reads metrics/gradient_study.json and plots/gradient_study/{quality,ratios}.csv 
 
 from __future__ import annotations
 
+from typing import cast
+
 from pglab.report import figures
 from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 
@@ -42,7 +44,7 @@ def baseline_vs_none(t: Tracked) -> Section | None:
         rr = ratios[(ratios["env"] == env) & (ratios["budget"] == budget)]
         ratio = ci(rr.iloc[0].to_dict()) if len(rr) else "–"
         rows.append(
-            [env, int(budget)]
+            [env, int(cast(float, budget))]  # a groupby key (typed Hashable): the budget column's number
             + [fmt(r["variance"]) if r is not None else "–" for r in (r0, r1)]
             + [ratio]
             + [fmt(r["rel_mse"]) if r is not None else "–" for r in (r0, r1)]

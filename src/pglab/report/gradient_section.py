@@ -201,8 +201,8 @@ def all_estimators(t: Tracked) -> Section | None:
                 "(K estimates share one Collector batch; wall time divided by K).",
                 ["env", "estimator", "N", "env steps", "ms / estimate"],
                 [
-                    [r.env, r.estimator, int(r.budget), f"{r.env_steps:.4g}", f"{r.ms_per_estimate:.3g}"]
-                    for r in top.itertuples()
+                    [r["env"], r["estimator"], int(r["budget"]), f"{r['env_steps']:.4g}", f"{r['ms_per_estimate']:.3g}"]
+                    for r in top.to_dict("records")
                 ],
             )
         )
@@ -287,8 +287,8 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
     central = {d: r["fd_central"] for d, r in h.items() if "fd_central" in r}
     claim = ", ".join(f"d = {d}: {ci_g(iv)}×" for d, iv in sorted(central.items(), key=lambda kv: int(kv[0])))
     rows = [
-        [int(r.d), r.estimator, int(r.budget), ci_g({"value": r.value, "lo": r.lo, "hi": r.hi})]
-        for r in fd.sort_values(["d", "estimator"]).itertuples()
+        [int(r["d"]), r["estimator"], int(r["budget"]), ci_g({"value": r["value"], "lo": r["lo"], "hi": r["hi"]})]
+        for r in fd.sort_values(["d", "estimator"]).to_dict("records")
     ]
     return Section(
         id="fd-vs-score-function",
@@ -331,16 +331,19 @@ def critic_variants(t: Tracked) -> Section | None:
     fig = _bars(sub, [("bias", "bias ‖E ĝ − ∇J‖", False), ("variance", "tr Cov(ĝ)", True)])
     rows = [
         [
-            r.env,
-            r.estimator,
-            int(r.budget),
-            f"{r.bias:.3g} [{r.bias_lo:.3g}, {r.bias_hi:.3g}]",
-            f"{r.variance:.3g} [{r.variance_lo:.3g}, {r.variance_hi:.3g}]",
-            f"{r.rel_mse:.3g} [{r.rel_mse_lo:.3g}, {r.rel_mse_hi:.3g}]",
+            r["env"],
+            r["estimator"],
+            int(r["budget"]),
+            f"{r['bias']:.3g} [{r['bias_lo']:.3g}, {r['bias_hi']:.3g}]",
+            f"{r['variance']:.3g} [{r['variance_lo']:.3g}, {r['variance_hi']:.3g}]",
+            f"{r['rel_mse']:.3g} [{r['rel_mse_lo']:.3g}, {r['rel_mse_hi']:.3g}]",
         ]
-        for r in sub.itertuples()
+        for r in sub.to_dict("records")
     ]
-    best = {env: g.loc[g["rel_mse"].idxmin(), "estimator"] for env, g in sub.groupby("env", sort=False)}
+    best = {  # the first estimator of the lowest relative MSE (NaN skipped), as idxmin
+        str(env): str(g["estimator"].iloc[int(np.nanargmin(g["rel_mse"].to_numpy(dtype=float)))])
+        for env, g in sub.groupby("env", sort=False)
+    }
     return Section(
         id="critic-variants",
         title="Critic variants: Q vs advantage vs TD error",
