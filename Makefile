@@ -14,7 +14,7 @@ PORT ?= 5000
 # Debian packages: gnugo (the Go expert/opponent), poppler-utils (pdftoppm checks the PDF report).
 APT_PACKAGES := gnugo poppler-utils
 
-.PHONY: help setup system repro test test-fast report ui clean-venv
+.PHONY: help setup system repro lint test test-fast report ui clean-venv
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/'
@@ -39,6 +39,11 @@ setup: $(STAMP) $(SYSTEM_STAMP)  ## create .venv, install pinned deps and system
 
 repro: setup  ## run the whole pipeline (default profile): dvc repro
 	dvc repro
+
+lint: setup  ## ruff check, ruff format --check and mypy on src/pglab
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy src/pglab
 
 test: setup  ## run the test suite (includes a tiny-profile dvc repro in a temporary copy)
 	@# pytest exits 5 when it collects no test: a suite that tests nothing must fail loudly.
