@@ -46,7 +46,7 @@ def _clean(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(key): _clean(v) for key, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
     return value
@@ -78,5 +78,10 @@ def write_csv(path: str | Path, rows: Iterable[Mapping[str, Any]], columns: list
     writer = csv.DictWriter(buf, fieldnames=columns or list(rows[0]), lineterminator="\n")
     writer.writeheader()
     for row in rows:
-        writer.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()})
+        writer.writerow(
+            {
+                key: ("" if isinstance(value, float) and not math.isfinite(value) else value)
+                for key, value in row.items()
+            }
+        )
     return atomic_write_text(path, buf.getvalue())

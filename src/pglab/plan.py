@@ -156,7 +156,7 @@ def format_plan(plans: list[StagePlan], workers: list[int], profile: str) -> str
     totals = [0.0 for _ in workers]
     unknown = [False for _ in workers]
     for sp in plans:
-        costs = ", ".join(f"{c:.3g} {k}" for k, c in sp.cost_by_kind.items()) or (
+        costs = ", ".join(f"{c:.3g} {key}" for key, c in sp.cost_by_kind.items()) or (
             "driver only" if sp.work is None else "not measured"
         )
         cells = []

@@ -67,7 +67,7 @@ class StageContext:
         what: str = "unit",
     ) -> dict[str, Any]:
         """Run ``units`` (stored ones reused) with a progress bar; results by key, in plan order."""
-        self._planned.update(u.key for u in units)
+        self._planned.update(unit.key for unit in units)
         with tqdm(total=len(units), desc=desc or self.stage, unit=what, file=sys.stderr, dynamic_ncols=True) as bar:
 
             def arrived(unit: Unit, result: Any, resumed: bool) -> None:

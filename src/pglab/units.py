@@ -57,7 +57,10 @@ def _canonical(obj: Any) -> Any:
     if isinstance(obj, Shared):
         return ("shared", obj.digest)
     if isinstance(obj, dict):
-        return ("dict", tuple(sorted(((str(k), _canonical(v)) for k, v in obj.items()), key=lambda kv: kv[0])))
+        return (
+            "dict",
+            tuple(sorted(((str(key), _canonical(value)) for key, value in obj.items()), key=lambda kv: kv[0])),
+        )
     if isinstance(obj, (list, tuple)):
         return (type(obj).__name__, tuple(_canonical(v) for v in obj))
     if isinstance(obj, Path):
@@ -165,7 +168,7 @@ class UnitStore:
 
     def prune(self, keys: Iterable[str]) -> int:
         """Remove stored units not in ``keys`` (a plan that changed); returns how many."""
-        keep = {_file_name(k) for k in keys}
+        keep = {_file_name(key) for key in keys}
         removed = 0
         if self.dir.is_dir():
             for path in self.dir.glob("*.pkl"):
@@ -218,11 +221,11 @@ def run_units(
     naming its key; the units finished before it stay stored.  ``executor``
     may be a factory, called only when some unit is not stored.
     """
-    keys = [u.key for u in units]
+    keys = [unit.key for unit in units]
     if len(set(keys)) != len(keys):
-        dupes = sorted({k for k in keys if keys.count(k) > 1})
+        dupes = sorted({key for key in keys if keys.count(key) > 1})
         raise ValueError(f"a plan's unit keys must be unique; repeated: {', '.join(dupes[:5])}")
-    by_key = {u.key: u for u in units}
+    by_key = {unit.key: unit for unit in units}
     results: dict[str, Any] = {}
     todo: list[Unit] = []
     fps: dict[str, str] = {}
@@ -239,7 +242,7 @@ def run_units(
         if on_result is not None:
             on_result(unit, hit, True)
     if not todo:
-        return {k: results[k] for k in keys}
+        return {key: results[key] for key in keys}
     if not isinstance(executor, Executor):
         executor = executor()
     for key, result, seconds in executor.run([u.call() for u in todo]):
@@ -252,7 +255,7 @@ def run_units(
         summary.computed_by_kind[kind] = summary.computed_by_kind.get(kind, 0) + 1
         if on_result is not None:
             on_result(by_key[key], result, False)
-    return {k: results[k] for k in keys}
+    return {key: results[key] for key in keys}
 
 
 @dataclass(frozen=True)

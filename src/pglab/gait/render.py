@@ -105,7 +105,9 @@ def filmstrip_png(
 
     from pglab.gait.evaluate import Evaluator
 
-    clean = EvalConfig.noiseless(**{k: getattr(evaluation, k) for k in ("duration", "settle", "ramp", "timestep")})
+    clean = EvalConfig.noiseless(
+        **{key: getattr(evaluation, key) for key in ("duration", "settle", "ramp", "timestep")}
+    )
     evaluator = Evaluator(clean, n_threads=1)
     try:
         qpos = evaluator.run(np.asarray(thetas), seed, keep_qpos=True).qpos
@@ -118,7 +120,7 @@ def filmstrip_png(
         frames.append(q[np.clip(np.round(times / clean.timestep).astype(int), 0, clean.n_steps - 1)])
     images = render_qpos(evaluator.model, np.concatenate(frames), width, height)
     rows = np.split(images, len(thetas))
-    rows = [np.concatenate(list(r), axis=1) for r in rows]
+    rows = [np.concatenate(list(row), axis=1) for row in rows]
     h, w = rows[0].shape[:2]
     fig, axes = plt.subplots(len(rows), 1, figsize=(w / 100, len(rows) * (h / 100 + 0.35)), dpi=100, squeeze=False)
     for ax, img, label in zip(axes[:, 0], rows, labels):

@@ -21,32 +21,32 @@ AT_BOUND = 0.01
 
 def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dict, dict]:
     """headline and results parts of metrics/gait.json (pure functions of the runs)."""
-    by = {m: [r for r in results if r["method"] == m] for m in methods}
+    by = {method: [result for result in results if result["method"] == method] for method in methods}
     start = t_interval([r["speed_start"] for r in by[methods[0]]])  # the same traversals for every method
     span = UPPER - LOWER
     per_method = {}
     for m, runs in by.items():
-        theta = np.array([r["theta_final"] for r in runs])
+        theta = np.array([run["theta_final"] for run in runs])
         near_lo = (theta - LOWER) <= AT_BOUND * span
         near_hi = (UPPER - theta) <= AT_BOUND * span
         per_method[m] = {
-            "learned_speed_mm_s": t_interval([r["speed_final"] for r in runs]),
-            "improvement_ratio": t_interval([r["speed_final"] / r["speed_start"] for r in runs]),
-            "search_fall_rate": sum(r["falls"] for r in runs) / sum(r["evaluations"] for r in runs),
-            "learned_fall_rate": float(np.mean([r["fall_rate_final"] for r in runs])),
-            "evaluations_used": [r["evaluations"] for r in runs],
-            "iterations": [r["iterations"] for r in runs],
+            "learned_speed_mm_s": t_interval([run["speed_final"] for run in runs]),
+            "improvement_ratio": t_interval([run["speed_final"] / run["speed_start"] for run in runs]),
+            "search_fall_rate": sum(run["falls"] for run in runs) / sum(run["evaluations"] for run in runs),
+            "learned_fall_rate": float(np.mean([run["fall_rate_final"] for run in runs])),
+            "evaluations_used": [run["evaluations"] for run in runs],
+            "iterations": [run["iterations"] for run in runs],
             "runs_at_lower_bound": {n: int(k) for n, k in zip(PARAM_NAMES, near_lo.sum(0)) if k},
             "runs_at_upper_bound": {n: int(k) for n, k in zip(PARAM_NAMES, near_hi.sum(0)) if k},
-            "best_seed": int(runs[int(np.argmax([r["speed_final"] for r in runs]))]["seed"]),
+            "best_seed": int(runs[int(np.argmax([run["speed_final"] for run in runs]))]["seed"]),
         }
     headline = {
         "start_speed_mm_s": start,
-        "learned_speed_mm_s": {m: v["learned_speed_mm_s"] for m, v in per_method.items()},
+        "learned_speed_mm_s": {m: value["learned_speed_mm_s"] for m, value in per_method.items()},
         "evaluations": budget,
-        "improvement_ratio": {m: v["improvement_ratio"] for m, v in per_method.items()},
+        "improvement_ratio": {m: value["improvement_ratio"] for m, value in per_method.items()},
         "paper_improvement_ratio": round(PAPER["learned_mm_s"] / PAPER["start_mm_s"], 3),
-        "fall_rate": {m: v["search_fall_rate"] for m, v in per_method.items()},
+        "fall_rate": {m: value["search_fall_rate"] for m, value in per_method.items()},
         "ci": "mean over seeds with a two-sided 95% Student-t interval",
     }
     out = {
@@ -56,8 +56,8 @@ def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dic
         "theta_start": results[0]["theta_start"],
         "runs": [
             {
-                k: r[k]
-                for k in (
+                key: result[key]
+                for key in (
                     "method",
                     "seed",
                     "evaluations",
@@ -71,7 +71,7 @@ def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dic
                     "theta_final",
                 )
             }
-            for r in results
+            for result in results
         ],
     }
     return headline, out
@@ -101,7 +101,7 @@ def param_rows(results: list[dict], methods: list[str]) -> list[dict]:
     rows = []
     start = results[0]["theta_start"]
     for m in methods:
-        theta = np.array([r["theta_final"] for r in results if r["method"] == m])
+        theta = np.array([result["theta_final"] for result in results if result["method"] == m])
         for i, name in enumerate(PARAM_NAMES):
             iv = t_interval(theta[:, i])
             rows.append(

@@ -24,7 +24,7 @@ CURVE_KEYS = ("episodes", "updates", "seeds")
 
 def _curve_env(spec: dict[str, Any], estimator: str) -> dict[str, Any]:
     """The env entry as one curve sees it: only its own step-size override."""
-    out = {k: v for k, v in spec.items() if k != "alpha_overrides"}
+    out = {key: value for key, value in spec.items() if key != "alpha_overrides"}
     if estimator in spec.get("alpha_overrides", {}):
         out["alpha_overrides"] = {estimator: spec["alpha_overrides"][estimator]}
     return out
@@ -46,7 +46,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     """
     curves = section["curves"]
     curve_params = {k: curves[k] for k in CURVE_KEYS}
-    pendulum = {k: v for k, v in section["pendulum"].items() if k not in ("methods", "seeds")}
+    pendulum = {key: value for key, value in section["pendulum"].items() if key not in ("methods", "seeds")}
     return [
         *(
             Unit(f"optimum/{env}", unit_fns.optimum_unit, (env, {k: spec[k] for k in OPTIMUM_KEYS if k in spec}))
@@ -71,7 +71,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
 def work(params: dict[str, Any]) -> StageWork:
     """How many units of each kind ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
     section = params["learning"]
-    curves, sb, aliased, pennies = (section[k] for k in ("curves", "sutton_barto", "aliased", "pennies"))
+    curves, sb, aliased, pennies = (section[key] for key in ("curves", "sutton_barto", "aliased", "pennies"))
     envs = len(curves["envs"])
     # a unit's cost grows with the episodes (or iterations, env steps) it simulates
     sizes = {

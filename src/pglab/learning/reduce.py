@@ -79,24 +79,24 @@ def normalised_iqm(out: Outcomes, estimators: list[str], resamples: int, seed: i
 
 def pendulum_final(out: Outcomes, methods: list[str]) -> dict[str, dict]:
     """Per method, the mean final return over its seeds with a 95% t interval."""
-    return {m: mean_ci([r["final_return"] for r in out.pendulum if r["method"] == m]) for m in methods}
+    return {method: mean_ci([r["final_return"] for r in out.pendulum if r["method"] == method]) for method in methods}
 
 
 def headline(out: Outcomes, pend_final: dict[str, dict]) -> dict[str, Any]:
-    sb, al, pn = out.sutton_barto, out.aliased, out.pennies
+    sutton_barto, aliased, pennies = out.sutton_barto, out.aliased, out.pennies
     return {
         "short_corridor_final_value": {r["estimator"]: r["final"] for r in out.curves if r["env"] == "short_corridor"},
         "short_corridor_optimum": SHORT_CORRIDOR_OPTIMUM,
         "short_corridor_optimum_at_horizon": out.optima.get("short_corridor", {}).get("J_star_loglinear"),
-        "sutton_barto_final_value": {cfg["label"]: cfg["final_value"] for cfg in sb["configs"]},
-        "aliased_stochastic_success_rate": al["softmax"]["success_rate"],
-        "aliased_best_deterministic_success_rate": al["best_deterministic"]["success_rate"],
-        "aliased_q_learning_success_rate": al["q_learning_epsilon_greedy"]["success_rate"],
-        "aliased_horizon": al["horizon"],
-        "pennies_last_iterate_dist_to_nash": pn["exact"]["last_dist"],
-        "pennies_average_dist_to_nash": pn["exact"]["average_dist"],
-        "pennies_sampled_last_iterate_dist_to_nash": pn["sampled"]["last_dist"],
-        "pennies_sampled_average_dist_to_nash": pn["sampled"]["average_dist"],
+        "sutton_barto_final_value": {cfg["label"]: cfg["final_value"] for cfg in sutton_barto["configs"]},
+        "aliased_stochastic_success_rate": aliased["softmax"]["success_rate"],
+        "aliased_best_deterministic_success_rate": aliased["best_deterministic"]["success_rate"],
+        "aliased_q_learning_success_rate": aliased["q_learning_epsilon_greedy"]["success_rate"],
+        "aliased_horizon": aliased["horizon"],
+        "pennies_last_iterate_dist_to_nash": pennies["exact"]["last_dist"],
+        "pennies_average_dist_to_nash": pennies["exact"]["average_dist"],
+        "pennies_sampled_last_iterate_dist_to_nash": pennies["sampled"]["last_dist"],
+        "pennies_sampled_average_dist_to_nash": pennies["sampled"]["average_dist"],
         "inverted_pendulum_final_return": pend_final,
         "inverted_pendulum_max_return": 1000.0,
     }
@@ -104,24 +104,32 @@ def headline(out: Outcomes, pend_final: dict[str, dict]) -> dict[str, Any]:
 
 def results(out: Outcomes, aggregate: dict[str, dict]) -> dict[str, Any]:
     """Everything else that is a function of params + seed (long trajectories are in the series)."""
-    sb, pn = out.sutton_barto, out.pennies
+    sutton_barto, pennies = out.sutton_barto, out.pennies
     return {
         "optima": out.optima,
         # wall time differs between executions: it goes to the run block, not to results
-        "curves": [{k: v for k, v in r.items() if k not in ("J_lo", "J_hi", "J_iqm", "seconds")} for r in out.curves],
+        "curves": [
+            {key: value for key, value in r.items() if key not in ("J_lo", "J_hi", "J_iqm", "seconds")}
+            for r in out.curves
+        ],
         "aggregate_iqm_normalised": aggregate,
         "sutton_barto": {
-            "truncated": sb["truncated"],
-            "runs": sb["runs"],
-            "episodes": sb["episodes"],
-            "configs": [{k: v for k, v in cfg.items() if not k.startswith("return_")} for cfg in sb["configs"]],
+            "truncated": sutton_barto["truncated"],
+            "runs": sutton_barto["runs"],
+            "episodes": sutton_barto["episodes"],
+            "configs": [
+                {key: value for key, value in cfg.items() if not key.startswith("return_")}
+                for cfg in sutton_barto["configs"]
+            ],
         },
         "aliased": out.aliased,
         "pennies": {
-            k: ({kk: vv for kk, vv in v.items() if "trajectory" not in kk} if isinstance(v, dict) else v)
-            for k, v in pn.items()
+            key: ({kk: vv for kk, vv in value.items() if "trajectory" not in kk} if isinstance(value, dict) else value)
+            for key, value in pennies.items()
         },
-        "pendulum": [{k: v for k, v in r.items() if k not in ("returns", "env_steps")} for r in out.pendulum],
+        "pendulum": [
+            {key: value for key, value in r.items() if key not in ("returns", "env_steps")} for r in out.pendulum
+        ],
     }
 
 
@@ -192,12 +200,12 @@ def _headline_metrics(head: dict[str, Any]) -> dict[str, float]:
         "headline/pennies_last_iterate_dist_to_nash": head["pennies_last_iterate_dist_to_nash"],
         "headline/pennies_average_dist_to_nash": head["pennies_average_dist_to_nash"],
         **{
-            f"headline/short_corridor_final_value/{k}": v["value"]
-            for k, v in head["short_corridor_final_value"].items()
+            f"headline/short_corridor_final_value/{key}": value["value"]
+            for key, value in head["short_corridor_final_value"].items()
         },
         **{
-            f"headline/inverted_pendulum_final_return/{k}": v["value"]
-            for k, v in head["inverted_pendulum_final_return"].items()
+            f"headline/inverted_pendulum_final_return/{key}": value["value"]
+            for key, value in head["inverted_pendulum_final_return"].items()
         },
     }
 

@@ -114,8 +114,8 @@ def sutton_barto_unit(p: dict, seed: int) -> dict:
         }
     )
     R = p["runs"]
-    alpha = np.repeat([c["alpha"] for c in configs], R)
-    alpha_w = np.repeat([c["alpha_w"] for c in configs], R)
+    alpha = np.repeat([config["alpha"] for config in configs], R)
+    alpha_w = np.repeat([config["alpha_w"] for config in configs], R)
     run = sb_reinforce(
         mdp,
         np.array(p["theta0"]),
@@ -174,17 +174,17 @@ def aliased_unit(p: dict, seed: int) -> dict:
         mdp, np.stack([np.eye(mdp.n_actions)[det.actions.get(c, 0)] for c in range(int(max(det.actions)) + 1)])
     )
     q = p["q_learning"]
-    ql = aliased.q_learning(mdp, q["episodes"], p["runs"], q["alpha"], q["epsilon"], _seed(seed, "q"))
+    q_learning = aliased.q_learning(mdp, q["episodes"], p["runs"], q["alpha"], q["epsilon"], _seed(seed, "q"))
     q_tables = [
-        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], q["epsilon"])))
+        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(q_learning.Q[r], q["epsilon"])))
         for r in range(p["runs"])
     ]
     g_tables = [
-        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(ql.Q[r], 0.0)))
+        _cell_table(mdp, aliased.class_policy(mdp, aliased.epsilon_greedy_probs(q_learning.Q[r], 0.0)))
         for r in range(p["runs"])
     ]
     s = p["softmax"]
-    sm = sb_reinforce(
+    softmax = sb_reinforce(
         mdp,
         np.zeros(mdp.n_features),
         s["alpha"],
@@ -193,16 +193,16 @@ def aliased_unit(p: dict, seed: int) -> dict:
         _seed(seed, "softmax"),
         alpha_w=s["alpha_w"],
     )
-    pis = policies(mdp, torch.as_tensor(sm.theta[:, -1]))
+    pis = policies(mdp, torch.as_tensor(softmax.theta[:, -1]))
     s_tables = [_cell_table(mdp, pis[r]) for r in range(p["runs"])]
     uniform = _cell_table(mdp, torch.full((mdp.n_states, mdp.n_actions), 1.0 / mdp.n_actions, dtype=torch.float64))
 
     def summary(tables):
         return {
-            "success_rate": mean_ci([t["rate"] for t in tables]),
-            "success_by_cell": np.mean([t["success"] for t in tables], 0).tolist(),
-            "steps_by_cell": np.nanmean([t["steps"] for t in tables], 0).tolist(),
-            "probs_mean": np.mean([t["probs"] for t in tables], 0).tolist(),
+            "success_rate": mean_ci([table["rate"] for table in tables]),
+            "success_by_cell": np.mean([table["success"] for table in tables], 0).tolist(),
+            "steps_by_cell": np.nanmean([table["steps"] for table in tables], 0).tolist(),
+            "probs_mean": np.mean([table["probs"] for table in tables], 0).tolist(),
         }
 
     det_table = _cell_table(mdp, det_pi)
@@ -221,7 +221,7 @@ def aliased_unit(p: dict, seed: int) -> dict:
         },
         "q_learning_epsilon_greedy": summary(q_tables),
         "q_learning_greedy": summary(g_tables),
-        "softmax": {**summary(s_tables), "J": mean_ci(J_batch(mdp, torch.as_tensor(sm.theta[:, -1])))},
+        "softmax": {**summary(s_tables), "J": mean_ci(J_batch(mdp, torch.as_tensor(softmax.theta[:, -1])))},
         "uniform": {
             "success_rate": uniform["rate"],
             "success_by_cell": uniform["success"],
@@ -233,10 +233,10 @@ def aliased_unit(p: dict, seed: int) -> dict:
 
 def pennies_unit(p: dict, seed: int) -> dict:
     """§9.1: simultaneous policy gradient in matching pennies (exact and sampled) and exploitability."""
-    p0 = tuple(p["p0"])
-    ex = pennies.simultaneous_gradient(p0, p["eta"], p["iterations"])
-    sa = pennies.simultaneous_gradient(
-        p0, p["eta"], p["iterations"], runs=p["runs"], games=p["games"], seed=_seed(seed, "pennies")
+    start = tuple(p["p0"])
+    exact = pennies.simultaneous_gradient(start, p["eta"], p["iterations"])
+    sampled = pennies.simultaneous_gradient(
+        start, p["eta"], p["iterations"], runs=p["runs"], games=p["games"], seed=_seed(seed, "pennies")
     )
     every = max(1, p["iterations"] // 400)
     expl = {"nash (1/2)": pennies.exploitability(0.5)}
@@ -244,25 +244,25 @@ def pennies_unit(p: dict, seed: int) -> dict:
         expl[f"epsilon-greedy eps={eps}"] = pennies.exploitability(1 - eps + eps / 2)
     for q in p["near_deterministic"]:
         expl[f"near-deterministic Pr[H]={q}"] = pennies.exploitability(q)
-    last, avg = ex.p[0, -1], ex.p_avg[0, -1]
+    last, avg = exact.p[0, -1], exact.p_avg[0, -1]
     return {
         "exact": {
-            "last_dist": float(ex.dist_to_nash(False)[0]),
-            "average_dist": float(ex.dist_to_nash(True)[0]),
+            "last_dist": float(exact.dist_to_nash(False)[0]),
+            "average_dist": float(exact.dist_to_nash(True)[0]),
             "last": last.tolist(),
             "average": avg.tolist(),
             "nash_conv_last": pennies.nash_conv(*last),
             "nash_conv_average": pennies.nash_conv(*avg),
-            "trajectory": ex.p[0, ::every].tolist(),
-            "average_trajectory": ex.p_avg[0, ::every].tolist(),
+            "trajectory": exact.p[0, ::every].tolist(),
+            "average_trajectory": exact.p_avg[0, ::every].tolist(),
         },
         "sampled": {
-            "last_dist": mean_ci(sa.dist_to_nash(False)),
-            "average_dist": mean_ci(sa.dist_to_nash(True)),
+            "last_dist": mean_ci(sampled.dist_to_nash(False)),
+            "average_dist": mean_ci(sampled.dist_to_nash(True)),
             "games": p["games"],
             "runs": p["runs"],
-            "trajectory": sa.p[0, ::every].tolist(),
-            "average_trajectory": sa.p_avg[0, ::every].tolist(),
+            "trajectory": sampled.p[0, ::every].tolist(),
+            "average_trajectory": sampled.p_avg[0, ::every].tolist(),
         },
         "every": every,
         "eta": p["eta"],

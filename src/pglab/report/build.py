@@ -99,11 +99,11 @@ def write_tables(out_dir: Path, tables: list[Table]) -> list[Path]:
         old.unlink()
     return [
         write_csv(
-            directory / f"table-{t.name}.csv",
-            [dict(zip(t.columns, (_plain(v) for v in row))) for row in t.rows],
-            columns=t.columns,
+            directory / f"table-{table.name}.csv",
+            [dict(zip(table.columns, (_plain(v) for v in row))) for row in table.rows],
+            columns=table.columns,
         )
-        for t in tables
+        for table in tables
     ]
 
 
@@ -139,19 +139,21 @@ def build(
         raise ValueError(f"no tracked results under {root / 'results'}: run the experiment stages first")
     summary = SUMMARY(tracked)
     appendix = number_tables(summary, sections)
-    tables = (summary.tables if summary else []) + [t for s in sections for t in s.tables] + appendix
+    tables = (
+        (summary.tables if summary else []) + [table for section in sections for table in section.tables] + appendix
+    )
     csvs = write_tables(out_dir, tables)
     html = render_html(title, summary, sections, appendix, footer(root, tracked, params, commit, dirty))
     index = atomic_write_text(out_dir / "index.html", html)
     out = {
         "html": index,
-        "sections": [s.id for s in sections],
+        "sections": [section.id for section in sections],
         "tables": csvs,
         "headings": [f"{i}. {s.title}" for i, s in enumerate(sections, start=1)]
         + (["Appendix: full tables"] if appendix else [])
         + ["Reproducibility"],
-        "table_heads": {f"{t.label}.": (t.caption, t.columns) for t in tables},
-        "figures": {f"{s.id}-{i + 1}.svg": f.svg for s in sections for i, f in enumerate(s.figures)},
+        "table_heads": {f"{table.label}.": (table.caption, table.columns) for table in tables},
+        "figures": {f"{section.id}-{i + 1}.svg": f.svg for section in sections for i, f in enumerate(section.figures)},
         "claims": claims_json(tracked.metrics),
     }
     if pdf:

@@ -57,7 +57,7 @@ def shown_labels(fig) -> set[str]:
     """Every label the figure shows in a legend (of any axes or of the figure) or as text on an axes."""
     legends = [ax.get_legend() for ax in fig.axes] + list(fig.legends)
     shown = {t.get_text() for leg in legends if leg is not None for t in leg.get_texts()}
-    return shown | {t.get_text() for ax in fig.axes for t in ax.texts}
+    return shown | {text.get_text() for ax in fig.axes for text in ax.texts}
 
 
 def unlabelled_axes(fig) -> list[str]:
@@ -70,7 +70,7 @@ def unlabelled_axes(fig) -> list[str]:
     bad = []
     for ax in fig.axes:
         lines = data_lines(ax)
-        labelled = [c for c in ax.collections if not c.get_label().startswith("_")]
+        labelled = [collection for collection in ax.collections if not collection.get_label().startswith("_")]
         if len(lines) + len(labelled) <= 1:
             continue
         missing = [ln.get_label() for ln in lines + labelled if ln.get_label() not in shown]
@@ -242,7 +242,7 @@ def panels_with_bands(
         ax.set_ylabel(panel.get("ylabel", y), fontsize=8)
         if title:
             ax.set_title(title, fontsize=8)
-    _row_legend(axes[0], [labels.get(n, n) for n in names])
+    _row_legend(axes[0], [labels.get(name, name) for name in names])
     return to_svg(fig)
 
 
@@ -287,7 +287,7 @@ def cost_bars(cost: pd.DataFrame, value: str, xlabel: str, panels: str = "env", 
     keys = list(dict.fromkeys(cost[panels]))
     ncols = min(4, len(keys))
     nrows = -(-len(keys) // ncols)
-    most = max(int((cost[panels] == k).sum()) for k in keys)
+    most = max(int((cost[panels] == key).sum()) for key in keys)
     fig, axes = plt.subplots(
         nrows,
         ncols,
@@ -368,7 +368,7 @@ def search_gain_fig(rows: list[dict], gain: dict | None, opponent: str) -> matpl
             f"n = {r['games']}", (k, r["hi"]), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=6.5
         )
     ax.axhline(0.5, color=palette.NEUTRAL, lw=0.8, ls=":")
-    ax.set_xticks(x, [f"{r['label']}\nAlphaGo {r['alphago']}: {r['alphago_elo']}" for r in rows], fontsize=7)
+    ax.set_xticks(x, [f"{row['label']}\nAlphaGo {row['alphago']}: {row['alphago_elo']}" for row in rows], fontsize=7)
     ax.set_ylim(-0.02, 1.1)
     ax.set_ylabel(f"win rate vs {opponent}\n(Wilson 95% CI)")
     ax.set_title("AlphaGo's ablation order (Fig. 4b), weakest left", fontsize=8)

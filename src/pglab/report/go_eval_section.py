@@ -63,7 +63,7 @@ def _lambda_figure(elo_rows, paper: dict, ours_to_paper: dict) -> str:
     ax.set_ylabel("Elo (GNU Go anchor), 95% CI")
     ax.set_title("pglab, 9×9", fontsize=8)
     ax = axes[0][1]
-    pts = sorted((float(n.removeprefix("mcts_lambda_")), paper["elo"][v]) for n, v in ours_to_paper.items())
+    pts = sorted((float(n.removeprefix("mcts_lambda_")), paper["elo"][value]) for n, value in ours_to_paper.items())
     if pts:
         ax.plot([p[0] for p in pts], [p[1] for p in pts], "s-", color="grey")
         for x, y in pts:
@@ -216,7 +216,7 @@ def go_eval_section(t: Tracked) -> Section | None:
         if best_lam:
             b = head[best_lam]
             others = [head[k] for k in lam_names if k != best_lam]
-            separated = all(b["lo"] > o["hi"] for o in others)
+            separated = all(b["lo"] > other["hi"] for other in others)
             verdict = f" The best mix here is λ = {_lam(best_lam):g}" + (
                 " and its CI clears the others'."
                 if separated
@@ -256,11 +256,13 @@ def go_eval_section(t: Tracked) -> Section | None:
         )
 
     best_winrates = res.get("best_agent_winrates") or {
-        f"gnugo_l{k.removeprefix('best_agent_winrate_vs_gnugo_level')}": v
-        for k, v in head.items()
-        if k.startswith("best_agent_winrate_vs_gnugo_level")
+        f"gnugo_l{key.removeprefix('best_agent_winrate_vs_gnugo_level')}": value
+        for key, value in head.items()
+        if key.startswith("best_agent_winrate_vs_gnugo_level")
     }  # metrics from before the featured pairs
-    wr_rows = [[label(head["best_agent"]), label(opp), v["games"], _pct(v)] for opp, v in best_winrates.items()]
+    wr_rows = [
+        [label(head["best_agent"]), label(opp), value["games"], _pct(value)] for opp, value in best_winrates.items()
+    ]
     tables = head_tables + [table]
     if wr_rows:
         tables.append(

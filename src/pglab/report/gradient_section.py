@@ -76,7 +76,7 @@ def _pvalue_figure(unb: dict) -> str:
     ]
     df = pd.DataFrame(cells)
     order_env = list(dict.fromkeys(df["env"]))
-    family_order = [n for names in palette.FAMILIES.values() for n in names]
+    family_order = [name for names in palette.FAMILIES.values() for name in names]
     order_est = sorted(
         dict.fromkeys(df["estimator"]), key=lambda n: family_order.index(n) if n in family_order else len(family_order)
     )

@@ -22,7 +22,7 @@ def ground_truth(t: Tracked) -> Section | None:
         ["ε-greedy left (ε = 0.1)", fmt(sc["eps_greedy_left"], 6), "−82.11", "Sutton & Barto Ex. 13.1"],
     ]
     agree = checks["pgt_vs_autograd_max_abs"]
-    rows2 = [[env, f"{v:.1e}"] for env, v in agree.items()]
+    rows2 = [[env, f"{value:.1e}"] for env, value in agree.items()]
     return Section(
         id="ground-truth",
         title="Ground truth: exact J and ∇J",

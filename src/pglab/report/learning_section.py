@@ -88,24 +88,24 @@ def stochastic_section(t: Tracked) -> Section | None:
     """§9.1: the aliased grid world and matching pennies."""
     if not t.has("learning") or "aliased" not in t.series.get("learning", {}):
         return None
-    h, r = t.metrics["learning"]["headline"], t.metrics["learning"]["results"]
-    al, pn = r["aliased"], r["pennies"]
-    det = al["best_deterministic"]
-    T = h["aliased_horizon"]
+    headline, r = t.metrics["learning"]["headline"], t.metrics["learning"]["results"]
+    aliased, pennies = r["aliased"], r["pennies"]
+    det = aliased["best_deterministic"]
+    T = headline["aliased_horizon"]
     cap1 = (
         "Each policy on the aliased grid world (arrows: Pr[a] per cell, mean over seeds; number: success from the "
         f"cell). Horizon {T}: success = reaching the gold within {T} steps from a uniform top cell (exact, by "
         "first-passage recursion, per policy; learned policies averaged over "
-        f"{h['aliased_stochastic_success_rate']['n']} seeds). The learned softmax policy succeeds with probability "
-        f"{iv_or_point(h['aliased_stochastic_success_rate'])}, the best of all {det['n_policies']} deterministic "
-        f"observation→action maps only {det['success_rate']:.3f} ({det['n_policies_at_best_rate']} maps tie; each is "
-        f"stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact solver at "
-        f"the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
-        f"{iv_or_point(h['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
+        f"{headline['aliased_stochastic_success_rate']['n']} seeds). The learned softmax policy succeeds with "
+        f"probability {iv_or_point(headline['aliased_stochastic_success_rate'])}, the best of all {det['n_policies']} "
+        f"deterministic observation→action maps only {det['success_rate']:.3f} ({det['n_policies_at_best_rate']} maps "
+        f"tie; each is stuck on one side of the aliased cells c1/c3; enumeration J = {det['J_enumeration']:.6f}, exact "
+        f"solver at the same map J = {det['J_exact_solver']:.6f}); ε-greedy Q-learning's ε-greedy policy "
+        f"{iv_or_point(headline['aliased_q_learning_success_rate'])} (its exploration is what lets it escape)."
     )
     rows = []
     for name in ("best_deterministic", "q_learning_epsilon_greedy", "q_learning_greedy", "softmax", "uniform"):
-        x = al[name]
+        x = aliased[name]
         steps = ", ".join("–" if s is None or s != s else f"{s:.1f}" for s in x["steps_by_cell"])
         succ = ", ".join(f"{s:.2f}" for s in x["success_by_cell"])
         rows.append([POLICY_LABELS.get(name, "greedy Q-learning (ε = 0)"), iv_or_point(x["success_rate"]), succ, steps])
@@ -113,21 +113,23 @@ def stochastic_section(t: Tracked) -> Section | None:
         "Success rate (mean [95% t CI] over seeds where learned) and, per start cell c0…c4, success probability and "
         "mean steps to the gold given success. Published: the lecture's claim that any deterministic policy gets "
         "stuck from some start and the best stochastic one moves E/W with probability ½ in the aliased cells (learned "
-        f"Pr[E] in c1: {al['softmax']['probs_mean'][1][1]:.2f}, in c3: {al['softmax']['probs_mean'][3][1]:.2f}).",
+        f"Pr[E] in c1: {aliased['softmax']['probs_mean'][1][1]:.2f}, in c3: "
+        f"{aliased['softmax']['probs_mean'][3][1]:.2f}).",
         ["policy", "success rate", "success by cell", "steps by cell"],
         rows,
     )
-    ex, sa = pn["exact"], pn["sampled"]
+    ex, sa = pennies["exact"], pennies["sampled"]
     s = t.series["learning"]
     cap2 = (
         "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps η = "
-        f"{pn['eta']}, {pn['iterations']} iterations from the same start. The last iterate cycles and spirals out: its "
-        f"distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and {iv_or_point(sa['last_dist'])} "
-        f"with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while the time average ends at "
-        f"{ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & Mansour (2000) picture. "
-        f"NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average {ex['nash_conv_average']:.3f}."
+        f"{pennies['eta']}, {pennies['iterations']} iterations from the same start. The last iterate cycles and "
+        f"spirals out: its distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and "
+        f"{iv_or_point(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while "
+        f"the time average ends at {ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & "
+        f"Mansour (2000) picture. NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average "
+        f"{ex['nash_conv_average']:.3f}."
     )
-    rows2 = [[k, f"{v:.3f}"] for k, v in pn["exploitability"].items()]
+    rows2 = [[key, f"{value:.3f}"] for key, value in pennies["exploitability"].items()]
     table2 = Table(
         "Exploitability of one player's policy against a best-responding opponent (game value 0): what the "
         "opponent gains. Only the mixed equilibrium is unexploitable; ε-greedy and near-deterministic policies "
@@ -165,9 +167,9 @@ def gaussian_section(t: Tracked) -> Section | None:
     """§9.2: Gaussian policies on InvertedPendulum-v5."""
     if not t.has("learning") or "pendulum" not in t.series.get("learning", {}):
         return None
-    h = t.metrics["learning"]["headline"]
+    headline = t.metrics["learning"]["headline"]
     pend = t.series["learning"]["pendulum"]
-    final = h["inverted_pendulum_final_return"]
+    final = headline["inverted_pendulum_final_return"]
     fig = figures.panels_with_bands(
         _seed_bands(pend, "env_steps", "return", "method"),
         "env_steps",
@@ -176,13 +178,17 @@ def gaussian_section(t: Tracked) -> Section | None:
         xlabel="env steps",
     )
     best = max(final, key=lambda k: final[k]["value"])
-    solved = [k for k, v in final.items() if v["value"] >= 0.95 * h.get("inverted_pendulum_max_return", 1000.0)]
+    solved = [
+        key
+        for key, value in final.items()
+        if value["value"] >= 0.95 * headline.get("inverted_pendulum_max_return", 1000.0)
+    ]
     cap = (
         "InvertedPendulum-v5 through TorchRL's GymEnv (DoubleToFloat; the episodes of one update stepped as one "
         "in-process vector env), linear Gaussian policy u ~ N(−Kx, σ²) from K = 0, mean over seeds with 95% t bands. "
         "Training episodes are cut at the params' horizon (so the curve saturates there); the final score runs "
         "the mean action for the task's 1000 steps. Final return (max 1000): "
-        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in final.items())
+        + "; ".join(f"{key} {iv_or_point(value)}" for key, value in final.items())
         + f". Best: {best}; within 5% of the maximum: {', '.join(solved) or 'none'}. A stabilising linear feedback "
         "exists; the actor-critic scores actions with a one-step TD error from a linear critic in [x, x², 1] (biased "
         "where the critic is wrong), the REINFORCE variants with Monte-Carlo returns (unbiased)."
@@ -190,7 +196,7 @@ def gaussian_section(t: Tracked) -> Section | None:
     table = Table(
         "Final return (mean-action episodes) vs the task's maximum.",
         ["method", "final return", "maximum"],
-        [[k, iv_or_point(v), "1000"] for k, v in final.items()],
+        [[key, iv_or_point(value), "1000"] for key, value in final.items()],
     )
     return Section(
         id="gaussian-policies",
@@ -207,7 +213,7 @@ def learning_curves_section(t: Tracked) -> Section | None:
     if not t.has("learning") or "curves" not in t.series.get("learning", {}):
         return None
     m = t.metrics["learning"]
-    h, r = m["headline"], m["results"]
+    headline, r = m["headline"], m["results"]
     s = t.series["learning"]
     cur = s["curves"]
     envs = list(dict.fromkeys(cur["env"]))
@@ -224,22 +230,23 @@ def learning_curves_section(t: Tracked) -> Section | None:
         hline=optimum,
         xlabel="episodes per learner",
     )
-    sc = h["short_corridor_final_value"]
-    n = next(iter(sc.values()))["n"] if sc else 0
-    best = max(sc, key=lambda k: sc[k]["value"]) if sc else "–"
+    short_corridor = headline["short_corridor_final_value"]
+    n = next(iter(short_corridor.values()))["n"] if short_corridor else 0
+    best = max(short_corridor, key=lambda k: short_corridor[k]["value"]) if short_corridor else "–"
     agg = r["aggregate_iqm_normalised"]
     cap = (
         f"J vs episodes, gradient ascent with each estimator (one row per estimator family, one column per env), {n} "
         "seeds (dashed: the exact optimum of the log-linear class at the same horizon). Short corridor final J: best "
-        f"{best} {iv_or_point(sc.get(best, {'value': float('nan')}))} vs optimum {h['short_corridor_optimum']:.3f}. "
-        "Aggregate IQM of the normalised final score ((J − J₀)/(J* − J₀), stratified bootstrap over both envs): "
-        + "; ".join(f"{k} {iv_or_point(v)}" for k, v in agg.items())
+        f"{best} {iv_or_point(short_corridor.get(best, {'value': float('nan')}))} vs optimum "
+        f"{headline['short_corridor_optimum']:.3f}. Aggregate IQM of the normalised final score ((J − J₀)/(J* − J₀), "
+        "stratified bootstrap over both envs): "
+        + "; ".join(f"{key} {iv_or_point(value)}" for key, value in agg.items())
         + "."
     )
-    sb = s["sutton_barto"]
+    sutton_barto = s["sutton_barto"]
     # With 10 runs instead of the book's 100 the per-episode mean is noisy: a 20-episode moving average
     # (of the mean and of its band) lets the four curves be told apart.
-    smooth = sb.copy()  # rows are in episode order within each config
+    smooth = sutton_barto.copy()  # rows are in episode order within each config
     for col in ("return", "return_lo", "return_hi"):
         smooth[col] = smooth.groupby("config", sort=False)[col].transform(lambda s: s.rolling(20, min_periods=1).mean())
     sbfig = figures.panels_with_bands(
@@ -250,7 +257,7 @@ def learning_curves_section(t: Tracked) -> Section | None:
             {
                 "y": "return",
                 "ylabel": "total reward on episode\n(mean over runs, 20-episode moving average)",
-                "hline": h["short_corridor_optimum"],
+                "hline": headline["short_corridor_optimum"],
                 "ylim": (-100, 0),
             }
         ],
@@ -262,14 +269,16 @@ def learning_curves_section(t: Tracked) -> Section | None:
         f"(the book: 100), {sbr['episodes']} episodes, Pr[right] = 0.05 at the start, probabilities floored at 0.05 "
         "as in the book's code. Mean return of the last episodes: "
         + "; ".join(f"{c['label']} {iv_or_point(c['final_return'])}" for c in sbr["configs"])
-        + f" (v* = {h['short_corridor_optimum']:.3f}, dashed)."
+        + f" (v* = {headline['short_corridor_optimum']:.3f}, dashed)."
     )
-    rows = [[k, iv_or_point(v), f"{h['short_corridor_optimum']:.3f}"] for k, v in sc.items()]
+    rows = [
+        [key, iv_or_point(value), f"{headline['short_corridor_optimum']:.3f}"] for key, value in short_corridor.items()
+    ]
     rows += [
         [
             f"S&B {c['figure']}: {c['label']}",
             iv_or_point(c["final_value"]),
-            f"{h['short_corridor_optimum']:.3f} (figure: approaches v* within 1000 episodes)",
+            f"{headline['short_corridor_optimum']:.3f} (figure: approaches v* within 1000 episodes)",
         ]
         for c in sbr["configs"]
     ]

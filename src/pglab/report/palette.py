@@ -78,7 +78,7 @@ FAMILY_COLORS = {
 }
 FAMILY_STYLES = {"score function": "-", "critic": "--", "finite differences": ":", "other": "-"}
 # Fallback cycle for series without a fixed colour (e.g. step sizes): distinct, safe, in this order.
-CYCLE = [OKABE_ITO[k] for k in ("blue", "vermillion", "green", "orange", "purple", "sky", "black")]
+CYCLE = [OKABE_ITO[key] for key in ("blue", "vermillion", "green", "orange", "purple", "sky", "black")]
 
 
 def family(name: str) -> str:

@@ -82,7 +82,7 @@ def _entry(name: str, x: Any, with_ci: bool) -> dict[str, float | int]:
         parts = {name: x.get("value")}
         if with_ci:
             parts.update({f"{name}_lo": x.get("lo"), f"{name}_hi": x.get("hi")})
-        return {k: v for k, v in parts.items() if _number(v) is not None}
+        return {key: value for key, value in parts.items() if _number(value) is not None}
     v = _number(x)
     return {} if v is None else {name: v}
 
@@ -105,8 +105,8 @@ def metric_view(headline: Mapping[str, Any], tables: Iterable[str] = ()) -> dict
         if isinstance(x, Mapping) and not _is_interval(x):
             if key in tables:
                 table = {}
-                for k, v in x.items():
-                    table.update(_entry(metric_name(k), v, with_ci=False))
+                for k, value in x.items():
+                    table.update(_entry(metric_name(k), value, with_ci=False))
                 if table:
                     view[name] = table
             continue

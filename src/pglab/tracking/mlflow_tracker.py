@@ -273,7 +273,7 @@ class Run:
     def log_params(self, params: Mapping[str, Any]) -> None:
         from mlflow.entities import Param
 
-        items = [Param(str(k), str(v)[:6000]) for k, v in params.items()]
+        items = [Param(str(key), str(value)[:6000]) for key, value in params.items()]
         for i in range(0, len(items), 100):
             _send(self.uri, partial(self.client.log_batch, self.run_id, params=items[i : i + 100]))
 
@@ -282,17 +282,17 @@ class Run:
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        for k, v in metrics.items():
-            if v is None or v != v:
+        for key, value in metrics.items():
+            if value is None or value != value:
                 continue
-            self._metrics.append(Metric(k, float(v), now, int(step)))
+            self._metrics.append(Metric(key, float(value), now, int(step)))
         if len(self._metrics) >= MAX_BATCH:
             self.flush()
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
         from mlflow.entities import RunTag
 
-        items = [RunTag(str(k), str(v)) for k, v in tags.items()]
+        items = [RunTag(str(key), str(value)) for key, value in tags.items()]
         _send(self.uri, lambda: self.client.log_batch(self.run_id, tags=items))
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
@@ -450,7 +450,7 @@ class StageTracker:
 
     def child(self, name: str, tags: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Run:
         """Open a child run of the parent (end it with ``run.end()``)."""
-        all_tags = {**self.tags, **{k: str(v) for k, v in tags.items()}}
+        all_tags = {**self.tags, **{key: str(value) for key, value in tags.items()}}
         all_tags["mlflow.parentRunId"] = self.parent.run_id
         all_tags["pglab.role"] = "child"
         info = _send(self.uri, lambda: self.client.create_run(self.experiment_id, run_name=name, tags=all_tags))
@@ -471,10 +471,10 @@ def _raise_keyboard_interrupt(signum, frame):
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for k, v in d.items():
+    for k, value in d.items():
         key = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, f"{key}."))
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, f"{key}."))
         else:
-            out[key] = v
+            out[key] = value
     return out

@@ -50,7 +50,7 @@ def payload_digest(payload: dict) -> str:
     and floats exactly, so an intact file gives back the same text).
     """
     h = hashlib.sha256()
-    head = {k: payload.get(k) for k in ("kind", "config", "meta")}
+    head = {key: payload.get(key) for key in ("kind", "config", "meta")}
     h.update(repr(head).encode())
     for name in sorted(payload["state_dict"]):
         tensor = payload["state_dict"][name].detach().cpu().contiguous()

@@ -216,7 +216,7 @@ def tactics(board: np.ndarray, to_play: int) -> Tactics:
     if board.ndim != 2:
         raise ValueError(f"board must have shape (N, N), got {board.shape}")
     t = tactics_batch(board[None], to_play)
-    return Tactics(**{k: v[0] for k, v in vars(t).items()})
+    return Tactics(**{key: value[0] for key, value in vars(t).items()})
 
 
 def _one_hot_bins(values: np.ndarray, bins: int, mask: np.ndarray) -> np.ndarray:

@@ -351,7 +351,7 @@ class FastRollout:
         states = list(states)
         for s in states:
             self._check(s)
-        hist = [np.asarray(s.history(), dtype=np.int64) for s in states]
+        hist = [np.asarray(state.history(), dtype=np.int64) for state in states]
         offsets = np.zeros(len(states) + 1, dtype=np.int64)
         offsets[1:] = np.cumsum([len(h) for h in hist])
         flat = np.concatenate(hist) if hist else np.zeros(0, np.int64)

@@ -207,7 +207,7 @@ def playout_batch(
             states[i].apply_action(int(a))
         history[live, 1] = history[live, 0]
         history[live, 0] = actions
-    return np.array([np.sign(s.returns()[0]) for s in states])
+    return np.array([np.sign(state.returns()[0]) for state in states])
 
 
 @dataclass

@@ -218,4 +218,4 @@ def epoch_metrics(rec: dict) -> dict:
 
 def untimed(history: list[dict]) -> list[dict]:
     """Per-epoch records without wall times (``results`` must depend on params + seed only)."""
-    return [{k: v for k, v in rec.items() if k != "seconds"} for rec in history]
+    return [{key: value for key, value in rec.items() if key != "seconds"} for rec in history]

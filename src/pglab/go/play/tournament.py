@@ -85,12 +85,12 @@ class Setup:
         changes, not when another entrant is added or retrained.
         """
         names = (job.black, job.white)
-        used = set().union(*(models_of(self.entrants[n]) for n in names))
-        searched = any(self.entrants[n]["kind"] == "mcts" for n in names)
+        used = set().union(*(models_of(self.entrants[name]) for name in names))
+        searched = any(self.entrants[name]["kind"] == "mcts" for name in names)
         return dataclasses.replace(
             self,
-            entrants={n: self.entrants[n] for n in names},
-            checkpoints={k: v for k, v in self.checkpoints.items() if k in used},
+            entrants={name: self.entrants[name] for name in names},
+            checkpoints={key: value for key, value in self.checkpoints.items() if key in used},
             mcts=dict(self.mcts) if searched else {},
         )
 
@@ -123,14 +123,14 @@ def entrants(p: dict) -> dict[str, dict]:
 def needed_checkpoints(p: dict) -> dict[str, str]:
     """Only the checkpoints some entrant loads (the driver checks they exist before any game)."""
     use = set().union(*(models_of(e) for e in entrants(p).values()))
-    return {k: v for k, v in p["checkpoints"].items() if k in use}
+    return {key: value for key, value in p["checkpoints"].items() if key in use}
 
 
 def setup_from_params(p: dict, board_size: int, komi: float, root: str | Path = ".") -> Setup:
     """The tournament's Setup: checkpoint paths resolved under ``root``, GNU Go's lowest level scores."""
     return Setup(
         entrants=entrants(p),
-        checkpoints={k: str(Path(root) / v) for k, v in needed_checkpoints(p).items()},
+        checkpoints={key: str(Path(root) / value) for key, value in needed_checkpoints(p).items()},
         board_size=board_size,
         komi=komi,
         mcts=dict(p["mcts"]),

@@ -57,7 +57,7 @@ def fit_elo(
 ) -> dict[str, dict]:
     """Each entrant's Elo with its bootstrap interval: name -> {value, lo, hi}."""
     index = {n: k for k, n in enumerate(names)}
-    games = [(index[j.black], index[j.white], score_of(records[j.index], j.black)) for j in jobs]
+    games = [(index[job.black], index[job.white], score_of(records[job.index], job.black)) for job in jobs]
     fit = bootstrap_elo(
         games,
         len(names),
@@ -87,8 +87,8 @@ def pair_table(names: Sequence[str], jobs: Sequence[Job], records: dict[int, Gam
 
 def winrate_vs(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
     """``agent``'s score rate against ``opponent`` with its Wilson interval."""
-    recs = [records[j.index] for j in jobs if {j.black, j.white} == {agent, opponent}]
-    score = sum(score_of(r, agent) for r in recs)
+    recs = [records[job.index] for job in jobs if {job.black, job.white} == {agent, opponent}]
+    score = sum(score_of(rec, agent) for rec in recs)
     lo, hi = wilson_interval(score, len(recs))
     return {"value": score / len(recs) if recs else float("nan"), "lo": lo, "hi": hi, "games": len(recs)}
 
@@ -118,8 +118,8 @@ def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int, 
 
 
 def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> tuple[float, int]:
-    recs = [records[j.index] for j in jobs if {j.black, j.white} == {agent, opponent}]
-    return sum(score_of(r, agent) for r in recs), len(recs)
+    recs = [records[job.index] for job in jobs if {job.black, job.white} == {agent, opponent}]
+    return sum(score_of(rec, agent) for rec in recs), len(recs)
 
 
 def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
@@ -206,9 +206,9 @@ def tournament_metrics(
     levels = sorted(p["gnugo_levels"])
     anchor = f"gnugo_l{levels[0]}"
     elo = fit_elo(names, jobs, records, anchor, p["elo"], seed)
-    best = max((n for n in names if not n.startswith("gnugo_")), key=lambda n: elo[n]["value"])
+    best = max((name for name in names if not name.startswith("gnugo_")), key=lambda n: elo[n]["value"])
     headline = headline_winrates(p, names, jobs, records)
-    headline.update({f"{n}_elo": elo[n] for n in names if n.startswith("mcts_lambda_")})
+    headline.update({f"{name}_elo": elo[name] for name in names if name.startswith("mcts_lambda_")})
     headline.update(
         {
             "best_agent": best,
@@ -238,14 +238,14 @@ def tournament_metrics(
         },
         "games": [
             {
-                "index": j.index,
-                "black": j.black,
-                "white": j.white,
-                "result": records[j.index].result,
-                "moves": len(records[j.index].moves),
-                "end": records[j.index].info.get("end"),
+                "index": job.index,
+                "black": job.black,
+                "white": job.white,
+                "result": records[job.index].result,
+                "moves": len(records[job.index].moves),
+                "end": records[job.index].info.get("end"),
             }
-            for j in jobs
+            for job in jobs
         ],
         "sample_game": sample_game(best, anchor, jobs, records),
     }
@@ -256,14 +256,14 @@ def elo_rows(names: Sequence[str], setup: Setup, elo: dict[str, dict]) -> list[d
     """plots/go_eval/elo.csv: one row per entrant."""
     return [
         {
-            "entrant": n,
-            "kind": setup.entrants[n]["kind"],
-            "lam": setup.entrants[n].get("lam", ""),
-            "elo": elo[n]["value"],
-            "lo": elo[n]["lo"],
-            "hi": elo[n]["hi"],
+            "entrant": name,
+            "kind": setup.entrants[name]["kind"],
+            "lam": setup.entrants[name].get("lam", ""),
+            "elo": elo[name]["value"],
+            "lo": elo[name]["lo"],
+            "hi": elo[name]["hi"],
         }
-        for n in names
+        for name in names
     ]
 
 
@@ -292,6 +292,6 @@ def timing(setup: Setup, jobs: Sequence[Job], records: dict[int, GameRecord]) ->
     return {
         "simulations_per_second": {n: sims[n] / secs[n] for n in sims if secs[n] > 0},
         "simulations_per_cpu_second": {n: sims[n] / cpu[n] for n in sims if cpu[n] > 0},
-        "mcts_game_seconds_vs_gnugo": {n: float(np.mean(v)) for n, v in vs_gnugo.items()},
-        "mean_game_seconds": float(np.mean([records[j.index].info.get("seconds", 0.0) for j in jobs])),
+        "mcts_game_seconds_vs_gnugo": {n: float(np.mean(value)) for n, value in vs_gnugo.items()},
+        "mean_game_seconds": float(np.mean([records[job.index].info.get("seconds", 0.0) for job in jobs])),
     }

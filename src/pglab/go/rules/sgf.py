@@ -37,11 +37,11 @@ def record_digest(record: GameRecord) -> str:
     fields = (
         record.board_size,
         float(record.komi),
-        [int(m) for m in record.moves],
+        [int(move) for move in record.moves],
         record.result,
         record.black,
         record.white,
-        sorted((str(k), repr(v)) for k, v in record.info.items()),
+        sorted((str(key), repr(value)) for key, value in record.info.items()),
     )
     return hashlib.sha256(repr(fields).encode()).hexdigest()
 
@@ -88,7 +88,7 @@ def _parse_value(text: str):
 def _parse_info(comment: str) -> dict:
     """GC[k=v; k=v] as written by ``record_to_sgf`` -> dict (other comments: {'comment': text})."""
     pairs = [item.split("=", 1) for item in comment.split("; ")]
-    if not all(len(p) == 2 for p in pairs):
+    if not all(len(pair) == 2 for pair in pairs):
         return {"comment": comment}
     return {k: _parse_value(v) for k, v in pairs}
 

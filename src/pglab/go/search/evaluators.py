@@ -90,21 +90,23 @@ class Positions:
     @property
     def boards(self) -> np.ndarray:
         if self._boards is None:
-            self._boards = np.stack([board_from_state(s, self.n) for s in self.states])
+            self._boards = np.stack([board_from_state(state, self.n) for state in self.states])
         return self._boards
 
     @property
     def to_play(self) -> np.ndarray:
         """(B,) BLACK / WHITE."""
         if self._to_play is None:
-            self._to_play = np.array([BLACK if s.current_player() == 0 else -BLACK for s in self.states], dtype=np.int8)
+            self._to_play = np.array(
+                [BLACK if state.current_player() == 0 else -BLACK for state in self.states], dtype=np.int8
+            )
         return self._to_play
 
     @property
     def legal(self) -> np.ndarray:
         """(B, N*N + 1) OpenSpiel's legal actions (ko included)."""
         if self._legal is None:
-            self._legal = np.stack([np.asarray(s.legal_actions_mask(), dtype=bool) for s in self.states])
+            self._legal = np.stack([np.asarray(state.legal_actions_mask(), dtype=bool) for state in self.states])
         return self._legal
 
     def sensible(self) -> np.ndarray:
@@ -242,7 +244,7 @@ def batch_playout(policy) -> PlayoutMany:
     """``playout_many(states, seed)`` from a p_pi with ``logits_batch`` (numpy, batched over games)."""
 
     def playout_many(states: Sequence[pyspiel.State], seed: int) -> np.ndarray:
-        return playout_batch(policy, [s.clone() for s in states], np.random.default_rng(seed))
+        return playout_batch(policy, [state.clone() for state in states], np.random.default_rng(seed))
 
     return playout_many
 

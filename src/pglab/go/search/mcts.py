@@ -312,10 +312,10 @@ class MCTS:
         elif node != 0:
             remap = self.tree.reroot(node)
             views, self._views = self._views, {}
-            for old, v in views.items():
+            for old, value in views.items():
                 if remap[old] >= 0:
-                    v.index = int(remap[old])
-                    self._views[v.index] = v
+                    value.index = int(remap[old])
+                    self._views[value.index] = value
         fb.replay(self.root_board, self.g, np.asarray(history, dtype=np.int64))
         self.root_history = history
         self._root_state = state.clone()

@@ -210,7 +210,7 @@ def sample_game(record: GameRecord, index: int = 0) -> dict:
 
 def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, board_size: int) -> tuple[dict, dict]:
     """The stage's headline and results: counts, who wins (over the usable games), mean length, game 0."""
-    winners = np.array([r.winner for r in records if r.result])
+    winners = np.array([record.winner for record in records if record.result])
     usable = len(winners)
     headline = {
         "games": len(records),
@@ -218,7 +218,7 @@ def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, boar
         "positions_train": tables["n_positions_train"],
         "positions_test": tables["n_positions_test"],
         "black_win_rate": float(np.mean(winners == BLACK)) if usable else float("nan"),
-        "mean_moves": float(np.mean([len(r.moves) for r in records])),
+        "mean_moves": float(np.mean([len(record.moves) for record in records])),
         "board_size": board_size,
         "gnugo_level": level,
     }

@@ -27,7 +27,7 @@ class OpponentPool:
 
     def add(self, net: nn.Module, iteration: int) -> None:
         """Store a copy of ``net``'s parameters (taken at ``iteration``)."""
-        self.add_weights({k: v.detach().clone() for k, v in net.state_dict().items()}, iteration)
+        self.add_weights({key: value.detach().clone() for key, value in net.state_dict().items()}, iteration)
 
     def add_weights(self, weights: dict, iteration: int) -> None:
         """Store ``weights`` (a state dict the caller no longer changes) as the snapshot of ``iteration``."""

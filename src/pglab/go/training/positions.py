@@ -111,7 +111,7 @@ def positions_from_records(
     dtypes = dict(
         boards=np.int8, to_play=np.int8, moves=np.int16, game_id=np.int32, result=np.int8, history=np.int16, legal=bool
     )
-    arrays = {k: np.asarray(v, dtype=dtypes[k]) for k, v in rows.items()}
+    arrays = {key: np.asarray(value, dtype=dtypes[key]) for key, value in rows.items()}
     return PositionTable(board_size=n, komi=float(komi), **arrays)
 
 

@@ -76,7 +76,7 @@ class RLConfig:
 
 def stream_seed(*parts: int) -> int:
     """A seed that depends on ``parts`` only (seed, iteration, purpose, chunk): one random stream per use."""
-    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0])
+    return int(np.random.SeedSequence([int(part) for part in parts]).generate_state(1)[0])
 
 
 PURPOSE_TRAIN, PURPOSE_POOL, PURPOSE_EVAL, PURPOSE_FINAL = 1, 2, 3, 4

@@ -67,13 +67,13 @@ def chunk_sizes(games: int) -> list[int]:
 
 def weights_of(net: torch.nn.Module) -> dict[str, np.ndarray]:
     """A state dict as numpy arrays: its pickle (and so a Shared's digest) depends on the values only."""
-    return {k: v.detach().cpu().numpy().copy() for k, v in net.state_dict().items()}
+    return {key: value.detach().cpu().numpy().copy() for key, value in net.state_dict().items()}
 
 
 def policy_from(config: dict, weights: dict[str, np.ndarray]) -> PolicyNet:
     """A PolicyNet of ``config`` holding ``weights``, in eval mode."""
     net = PolicyNet(**config)
-    net.load_state_dict({k: torch.from_numpy(np.array(v)) for k, v in weights.items()})
+    net.load_state_dict({key: torch.from_numpy(np.array(value)) for key, value in weights.items()})
     return net.eval()
 
 
@@ -130,14 +130,14 @@ def update_step(
     if optimizer_state is not None:
         step.load_state_dict(optimizer_state)
     channels = chunks[0]["channels"]
-    planes = np.concatenate([np.unpackbits(c["planes"], axis=1, count=channels) for c in chunks])
-    z = torch.from_numpy(np.concatenate([c["z"] for c in chunks]).astype(np.float32)).unsqueeze(-1)
-    mask = np.concatenate([c["mask"] for c in chunks])
+    planes = np.concatenate([np.unpackbits(chunk["planes"], axis=1, count=channels) for chunk in chunks])
+    z = torch.from_numpy(np.concatenate([chunk["z"] for chunk in chunks]).astype(np.float32)).unsqueeze(-1)
+    mask = np.concatenate([chunk["mask"] for chunk in chunks])
     batch = TensorDict(
         {
             "planes": torch.from_numpy(planes),
             "mask": torch.from_numpy(mask),
-            "action": torch.from_numpy(np.concatenate([c["action"] for c in chunks]).astype(np.int64)),
+            "action": torch.from_numpy(np.concatenate([chunk["action"] for chunk in chunks]).astype(np.int64)),
             "advantage": z,
             "value_target": z,
         },
@@ -179,18 +179,18 @@ def evaluation_chunk(
 
 def winrate_of(chunks: list[dict]) -> dict:
     """The win rate of rho over the chunks' games with a Wilson 95% interval (a draw counts 1/2)."""
-    wins, games = sum(c["score"] for c in chunks), sum(c["games"] for c in chunks)
+    wins, games = sum(chunk["score"] for chunk in chunks), sum(chunk["games"] for chunk in chunks)
     lo, hi = wilson_interval(wins, games)
     return {"winrate": wins / games, "ci_low": lo, "ci_high": hi, "games": games, "wins": wins}
 
 
 def final_of(chunks: list[dict]) -> dict:
     """The headline evaluation: win rate, and both policies' mean entropy per position (chunk order)."""
-    positions = sum(c["positions"] for c in chunks)
+    positions = sum(chunk["positions"] for chunk in chunks)
     return {
         **winrate_of(chunks),
-        "entropy_rho": sum(c["entropy_rho"] for c in chunks) / max(1, positions),
-        "entropy_sigma": sum(c["entropy_sigma"] for c in chunks) / max(1, positions),
+        "entropy_rho": sum(chunk["entropy_rho"] for chunk in chunks) / max(1, positions),
+        "entropy_sigma": sum(chunk["entropy_sigma"] for chunk in chunks) / max(1, positions),
     }
 
 
@@ -293,7 +293,7 @@ class SelfPlayTraining:
 
     def record_evaluation(self, results: dict) -> dict | None:
         """The evaluation of this wave (if any) from its chunks, kept in ``evals``."""
-        chunks = [r for k, r in results.items() if k.startswith(f"eval/{self.iteration:04d}/")]
+        chunks = [r for key, r in results.items() if key.startswith(f"eval/{self.iteration:04d}/")]
         if not chunks:
             return None
         rec = {"iteration": self.iteration, **winrate_of(chunks)}
@@ -303,7 +303,7 @@ class SelfPlayTraining:
     def update_unit(self, results: dict) -> Unit:
         """The REINFORCE step of iteration i on wave i's self-play chunks, in chunk order."""
         prefix = f"selfplay/{self.iteration:04d}/"
-        chunks = [r for k, r in results.items() if k.startswith(prefix)]
+        chunks = [r for key, r in results.items() if key.startswith(prefix)]
         self._selfplay = chunks
         return Unit(
             f"update/{self.iteration:04d}",
@@ -320,11 +320,11 @@ class SelfPlayTraining:
         if self.iteration % cfg.snapshot_every == 0:
             self.pool.add_weights(self.rho, self.iteration)
         chunks = self._selfplay
-        lengths = np.concatenate([c["lengths"] for c in chunks])
+        lengths = np.concatenate([chunk["lengths"] for chunk in chunks])
         rec = {
             "iteration": self.iteration,
             "opponent": self.pool.iterations[self._opponent],
-            "train_winrate": sum(c["score"] for c in chunks) / cfg.games,
+            "train_winrate": sum(chunk["score"] for chunk in chunks) / cfg.games,
             "loss": update["loss"],
             "moves": update["moves"],
             "mean_length": float(lengths.mean()),
@@ -351,7 +351,7 @@ class SelfPlayTraining:
 
     def final_evaluation(self, results: dict) -> dict:
         """The headline evaluation from the last wave's ``eval/final`` chunks."""
-        return final_of([r for k, r in results.items() if k.startswith("eval/final/")])
+        return final_of([r for key, r in results.items() if key.startswith("eval/final/")])
 
     def policy(self) -> PolicyNet:
         """The current p_rho as a network (what rl_policy.pt holds)."""
@@ -419,12 +419,14 @@ def results_of(training: SelfPlayTraining, final: dict) -> dict:
 
 def winrate_rows(training: SelfPlayTraining) -> list[dict]:
     """plots/go_rl/winrate.csv: the evaluations vs p_sigma."""
-    return [{k: e[k] for k in ("iteration", "winrate", "ci_low", "ci_high", "games")} for e in training.evals]
+    return [
+        {key: eval[key] for key in ("iteration", "winrate", "ci_low", "ci_high", "games")} for eval in training.evals
+    ]
 
 
 def rl_config(section: dict, seed: int) -> RLConfig:
     """The ``go_rl`` params as the library's RLConfig (``final_eval_games`` is the stage's own)."""
-    return RLConfig(**{k: v for k, v in section.items() if k != "final_eval_games"}, seed=seed)
+    return RLConfig(**{key: value for key, value in section.items() if key != "final_eval_games"}, seed=seed)
 
 
 def work(params: dict) -> StageWork:

@@ -81,7 +81,7 @@ class GoSelfPlayEnv(EnvBase):
         for i in range(len(self.states)):
             if which is None or which[i]:
                 self.states[i] = self.game.new_initial_state()
-        done = torch.tensor([[s.is_terminal()] for s in self.states])
+        done = torch.tensor([[state.is_terminal()] for state in self.states])
         return TensorDict(
             {**self._observe(), "done": done, "terminated": done.clone(), "truncated": torch.zeros_like(done)},
             batch_size=self.batch_size,
@@ -99,7 +99,7 @@ class GoSelfPlayEnv(EnvBase):
             s.apply_action(int(a))
             if s.is_terminal():
                 reward[i, 0] = float(np.sign(s.returns()[mover]))
-        done = torch.tensor([[s.is_terminal()] for s in self.states])
+        done = torch.tensor([[state.is_terminal()] for state in self.states])
         return TensorDict(
             {
                 **self._observe(),

@@ -200,19 +200,19 @@ def all_positions(
 
 
 def _joined(parts: list[ValueSet], name: str) -> np.ndarray | None:
-    arrays = [getattr(p, name) for p in parts]
-    return None if any(a is None for a in arrays) else np.concatenate(arrays)
+    arrays = [getattr(part, name) for part in parts]
+    return None if any(array is None for array in arrays) else np.concatenate(arrays)
 
 
 def concatenate(parts: list[ValueSet]) -> ValueSet:
     """The parts one after another (chunks in game order): positions, dropped and played games add up."""
     return ValueSet(
-        np.concatenate([p.planes for p in parts]),
-        np.concatenate([p.z for p in parts]),
-        np.concatenate([p.game for p in parts]),
-        np.concatenate([p.ply for p in parts]),
-        dropped=sum(p.dropped for p in parts),
-        games_played=sum(p.games_played for p in parts),
+        np.concatenate([part.planes for part in parts]),
+        np.concatenate([part.z for part in parts]),
+        np.concatenate([part.game for part in parts]),
+        np.concatenate([part.ply for part in parts]),
+        dropped=sum(part.dropped for part in parts),
+        games_played=sum(part.games_played for part in parts),
         to_play=_joined(parts, "to_play"),
         moves=_joined(parts, "moves"),
     )

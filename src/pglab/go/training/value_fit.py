@@ -117,7 +117,7 @@ def fit_value(
                 raise ValueError("a validation set needs both x_val and z_val")
             record["val_mse"] = mse(net, x_val, z_val)
             if record["val_mse"] < best[0]:
-                best = (record["val_mse"], {k: v.detach().clone() for k, v in net.state_dict().items()})
+                best = (record["val_mse"], {key: value.detach().clone() for key, value in net.state_dict().items()})
         if epoch == config.epochs and best[1] is not None:
             net.load_state_dict(best[1])
         yield record

@@ -183,8 +183,8 @@ def value_sets(
     results = run(first)
     one = concatenate([results[u.key] for u in first if u.meta["dataset"] == "one_per_game"])
     parts = [results[u.key] for u in first if u.meta["dataset"] == "all_positions"]
-    while sum(len(p) for p in parts) < len(one):
-        missing = len(one) - sum(len(p) for p in parts)
+    while sum(len(part) for part in parts) < len(one):
+        missing = len(one) - sum(len(part) for part in parts)
         more = all_positions_units(
             len(parts),
             all_positions_chunks_for(missing, section, board_size),
@@ -243,7 +243,7 @@ def fit_value_net(
     c = constant_predictor(train.z)
     err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), c), test.z)
     return {
-        "state_dict": {k: v.detach().numpy().copy() for k, v in net.state_dict().items()},
+        "state_dict": {key: value.detach().numpy().copy() for key, value in net.state_dict().items()},
         "config": dict(net.config),
         "history": history,
         "test_v": v_test,
@@ -266,7 +266,7 @@ def curve_sizes(train_games: int, fractions: list[float]) -> list[int]:
 
     The full set is the main fit.
     """
-    return sorted({n for f in fractions if 4 <= (n := int(round(f * train_games))) < train_games})
+    return sorted({n for fraction in fractions if 4 <= (n := int(round(fraction * train_games))) < train_games})
 
 
 def nested_subset(train: ValueSet, games: int, seed: int) -> ValueSet:
@@ -298,7 +298,7 @@ def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed:
 def net_from(fit: dict) -> ValueNet:
     """The fitted v_theta of a fit unit's result, in eval mode."""
     net = ValueNet(**fit["config"])
-    net.load_state_dict({k: torch.from_numpy(v) for k, v in fit["state_dict"].items()})
+    net.load_state_dict({key: torch.from_numpy(value) for key, value in fit["state_dict"].items()})
     return net.eval()
 
 
@@ -342,7 +342,7 @@ def floor_summary(test: ValueSet, fit: dict, z: np.ndarray) -> dict:
 
 def curve_rows(fits: dict[str, dict]) -> list[dict]:
     """plots/go_value/mse_vs_games.csv: test MSE (one per game) with its CI per number of training games."""
-    points = [f for k, f in fits.items() if k == "one_per_game" or k.startswith("one_per_game/games=")]
+    points = [f for key, f in fits.items() if key == "one_per_game" or key.startswith("one_per_game/games=")]
     return [
         {"games": f["train_games"], "mse": f["mse_test"]["value"], "lo": f["mse_test"]["lo"], "hi": f["mse_test"]["hi"]}
         for f in sorted(points, key=lambda f: f["train_games"])
@@ -365,7 +365,7 @@ def dataset_summary(s: ValueSet, train: ValueSet, test: ValueSet, fit: dict) -> 
         "games_played": s.games_played,
         "games_dropped": s.dropped,
         "mean_z": float(s.z.mean()),
-        "history": [{k: v for k, v in r.items() if k != "seconds"} for r in fit["history"]],
+        "history": [{key: value for key, value in r.items() if key != "seconds"} for r in fit["history"]],
     }
 
 
