@@ -79,11 +79,11 @@ def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dic
 
 def curve_rows(results: list[dict]) -> list[dict]:
     rows = []
-    for r in results:
-        for rec in r["records"]:
+    for result in results:
+        for rec in result["records"]:
             row = {
-                "method": r["method"],
-                "seed": r["seed"],
+                "method": result["method"],
+                "seed": result["seed"],
                 "iteration": rec["iteration"],
                 "evaluations": rec["evaluations"],
                 "speed_mm_s": rec["speed_mean"],
@@ -100,13 +100,13 @@ def curve_rows(results: list[dict]) -> list[dict]:
 def param_rows(results: list[dict], methods: list[str]) -> list[dict]:
     rows = []
     start = results[0]["theta_start"]
-    for m in methods:
-        theta = np.array([result["theta_final"] for result in results if result["method"] == m])
+    for method in methods:
+        theta = np.array([result["theta_final"] for result in results if result["method"] == method])
         for i, name in enumerate(PARAM_NAMES):
             iv = t_interval(theta[:, i])
             rows.append(
                 {
-                    "method": m,
+                    "method": method,
                     "param": name,
                     "start": start[i],
                     "learned": iv["value"],

@@ -184,17 +184,17 @@ def headline_winrates(p: dict, names: Sequence[str], jobs: Sequence[Job], record
 
 def sample_game(best: str, anchor: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict | None:
     """The best agent's first game against the anchor GNU Go (the report's board diagram)."""
-    for j in jobs:
-        if {j.black, j.white} == {best, anchor}:
-            rec = records[j.index]
+    for job in jobs:
+        if {job.black, job.white} == {best, anchor}:
+            rec = records[job.index]
             return {
                 "agent": best,
                 "opponent": anchor,
-                "agent_color": "black" if j.black == best else "white",
+                "agent_color": "black" if job.black == best else "white",
                 "result": rec.result,
                 "moves": list(rec.moves),
                 "final_board": final_board(rec),
-                "sgf": sgf_name(j),
+                "sgf": sgf_name(job),
             }
     return None
 

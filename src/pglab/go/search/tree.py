@@ -366,8 +366,8 @@ def _grow(arrays: tuple, need: int) -> tuple:
     while size < need:
         size *= 2
     out = []
-    for a in arrays:
-        b = np.full(size, -1 if a.dtype == np.int64 and a is arrays[-1] else 0, a.dtype)
-        b[: len(a)] = a
+    for array in arrays:
+        b = np.full(size, -1 if array.dtype == np.int64 and array is arrays[-1] else 0, array.dtype)
+        b[: len(array)] = array
         out.append(b)
     return tuple(out)
