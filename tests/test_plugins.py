@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import torch
 
-from pglab.config.params import validate_section
 from pglab.config import ParamsError
+from pglab.config.params import validate_section
 from pglab.estimators import EstimatorInfo, estimator, get
 from pglab.mdp import exact, library, load_npz, save_npz
 from pglab.plugins import UnknownName

@@ -98,9 +98,10 @@ def _check_builder_args(env: str, builder, kwargs: dict) -> None:
                 raise UserError(f"--set {key}: {env} needs an integer, got {value!r}")
             if key != "seed" and value < 1:
                 raise UserError(f"--set {key}: {env} needs {key} >= 1, got {value}")
-        elif isinstance(default, float):
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-                raise UserError(f"--set {key}: {env} needs a finite number, got {value!r}")
+        elif isinstance(default, float) and (
+            not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value)
+        ):
+            raise UserError(f"--set {key}: {env} needs a finite number, got {value!r}")
 
 
 def _with_horizon(mdp, horizon: int):
@@ -314,9 +315,8 @@ def cmd_validate(args) -> int:
     except ParamsError as e:
         print(f"error: {one_line(e, 1000)}", file=sys.stderr)
         return 2
-    print(
-        f"{args.params}: valid (profile {params['profile']}, stages: {', '.join(k for k in params if isinstance(params[k], dict))})"
-    )
+    stages = ", ".join(name for name in params if isinstance(params[name], dict))
+    print(f"{args.params}: valid (profile {params['profile']}, stages: {stages})")
     return 0
 
 

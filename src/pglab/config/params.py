@@ -296,7 +296,10 @@ class Pennies(ParamsModel):
 
 
 class PendulumCritic(ParamsModel):
-    """``learning.pendulum.critic``: GAE(lambda) advantages from an MLP critic (docs/DESIGN.md, "Learning experiments")."""
+    """``learning.pendulum.critic``: GAE(lambda) advantages from an MLP critic.
+
+    docs/DESIGN.md, "Learning experiments".
+    """
 
     lmbda: Probability = Field(description="GAE's lambda (TorchRL's name): A_t = sum_l (gamma lambda)^l delta_{t+l}")
     width: Count = Field(description="hidden units in each of the critic MLP's two tanh layers")

@@ -90,6 +90,7 @@ def filmstrip(
     length = float(theta[0, 10]) if span is None else span
     times = t0 + np.linspace(0.0, length, n_frames, endpoint=False)
     steps = np.clip(np.round(times / c.timestep).astype(int), 0, c.n_steps - 1)
+    assert out.qpos is not None  # run(keep_qpos=True) keeps it
     return render_qpos(evaluator.model, out.qpos[0, steps], width, height)
 
 
@@ -104,19 +105,22 @@ def filmstrip_png(
 
     from pglab.gait.evaluate import Evaluator
 
-    clean = EvalConfig.noiseless(**{k: getattr(evaluation, k) for k in ("duration", "settle", "ramp", "timestep")})
+    clean = EvalConfig.noiseless(
+        **{key: getattr(evaluation, key) for key in ("duration", "settle", "ramp", "timestep")}
+    )
     evaluator = Evaluator(clean, n_threads=1)
     try:
         qpos = evaluator.run(np.asarray(thetas), seed, keep_qpos=True).qpos
     finally:
         evaluator.close()
+    assert qpos is not None  # run(keep_qpos=True) keeps it
     frames = []
     for q, theta in zip(qpos, thetas):  # render.filmstrip's frame times, for all rows in one GL context
         times = clean.settle + np.linspace(0.0, theta[10], n_frames, endpoint=False)
         frames.append(q[np.clip(np.round(times / clean.timestep).astype(int), 0, clean.n_steps - 1)])
     images = render_qpos(evaluator.model, np.concatenate(frames), width, height)
     rows = np.split(images, len(thetas))
-    rows = [np.concatenate(list(r), axis=1) for r in rows]
+    rows = [np.concatenate(list(row), axis=1) for row in rows]
     h, w = rows[0].shape[:2]
     fig, axes = plt.subplots(len(rows), 1, figsize=(w / 100, len(rows) * (h / 100 + 0.35)), dpi=100, squeeze=False)
     for ax, img, label in zip(axes[:, 0], rows, labels):

@@ -24,7 +24,7 @@ CURVE_KEYS = ("episodes", "updates", "seeds")
 
 def _curve_env(spec: dict[str, Any], estimator: str) -> dict[str, Any]:
     """The env entry as one curve sees it: only its own step-size override."""
-    out = {k: v for k, v in spec.items() if k != "alpha_overrides"}
+    out = {key: value for key, value in spec.items() if key != "alpha_overrides"}
     if estimator in spec.get("alpha_overrides", {}):
         out["alpha_overrides"] = {estimator: spec["alpha_overrides"][estimator]}
     return out
@@ -46,11 +46,13 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     """
     curves = section["curves"]
     curve_params = {k: curves[k] for k in CURVE_KEYS}
-    pendulum = {k: v for k, v in section["pendulum"].items() if k not in ("methods", "seeds")}
+    pendulum = {key: value for key, value in section["pendulum"].items() if key not in ("methods", "seeds")}
 
     def pendulum_params(method: str) -> dict[str, Any]:
         # only the GAE actor-critic reads the critic's params
-        return pendulum if method == "actor_critic_gae" else {k: v for k, v in pendulum.items() if k != "critic"}
+        if method == "actor_critic_gae":
+            return pendulum
+        return {key: value for key, value in pendulum.items() if key != "critic"}
 
     return [
         *(
@@ -76,7 +78,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
 def work(params: dict[str, Any]) -> StageWork:
     """How many units of each kind ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
     section = params["learning"]
-    curves, sb, aliased, pennies = (section[k] for k in ("curves", "sutton_barto", "aliased", "pennies"))
+    curves, sb, aliased, pennies = (section[key] for key in ("curves", "sutton_barto", "aliased", "pennies"))
     envs = len(curves["envs"])
     # a unit's cost grows with the episodes (or iterations, env steps) it simulates
     sizes = {

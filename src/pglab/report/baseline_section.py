@@ -5,6 +5,8 @@ Reads results/gradient_study.json and plots/gradient_study/{quality,ratios}.csv 
 
 from __future__ import annotations
 
+from typing import cast
+
 from pglab.report import figures
 from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 
@@ -42,7 +44,7 @@ def baseline_vs_none(t: Tracked) -> Section | None:
         rr = ratios[(ratios["env"] == env) & (ratios["budget"] == budget)]
         ratio = ci(rr.iloc[0].to_dict()) if len(rr) else "–"
         rows.append(
-            [env, int(budget)]
+            [env, int(cast(float, budget))]  # a groupby key (typed Hashable): the budget column's number
             + [fmt(r["variance"]) if r is not None else "–" for r in (r0, r1)]
             + [ratio]
             + [fmt(r["rel_mse"]) if r is not None else "–" for r in (r0, r1)]
@@ -81,7 +83,8 @@ def baseline_vs_none(t: Tracked) -> Section | None:
             Table(
                 "Variance, relative MSE (MSE/‖∇J‖²) and the Hotelling T² p-value of H₀: E[ĝ] = ∇J (on the subspace "
                 "the estimates span), per env and budget. The p-values are per cell, not corrected for the "
-                f"{2 * len(q.groupby(['env', 'budget']))} tests in this table: expect about one in twenty below 0.05 by chance.",
+                f"{2 * len(q.groupby(['env', 'budget']))} tests in this table: expect about one in twenty below 0.05 "
+                "by chance.",
                 [
                     "env",
                     "N",

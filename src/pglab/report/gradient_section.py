@@ -1,4 +1,5 @@
-"""Report sections for the comparisons of stage ``gradient_study`` (docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
+"""Report sections for the comparisons of stage ``gradient_study``
+(docs/DESIGN.md, "The gradient study"; lecture §9.2–9.4).
 
 Reads results/gradient_study.json (headline numbers with CIs, per-estimator
 unbiasedness tests) and plots/gradient_study/{quality,cost,optimal_ratios,fd_vs_sf}.csv.
@@ -38,7 +39,10 @@ def _curve_envs(q: pd.DataFrame) -> list[str]:
 
 
 def _bars(df: pd.DataFrame, columns: list[tuple[str, str, bool]], group: str = "estimator", panels: str = "env") -> str:
-    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``; columns (name, label, logy)."""
+    """Bars with CI whiskers: one panel per (panel value, column), one bar per ``group``.
+
+    ``columns`` holds (name, label, logy) triples.
+    """
     keys = list(dict.fromkeys(df[panels]))
     fig, axes = plt.subplots(len(columns), len(keys), figsize=(3.0 * len(keys), 2.4 * len(columns)), squeeze=False)
     for j, (col, label, logy) in enumerate(columns):
@@ -72,7 +76,7 @@ def _pvalue_figure(unb: dict) -> str:
     ]
     df = pd.DataFrame(cells)
     order_env = list(dict.fromkeys(df["env"]))
-    family_order = [n for names in palette.FAMILIES.values() for n in names]
+    family_order = [name for names in palette.FAMILIES.values() for name in names]
     order_est = sorted(
         dict.fromkeys(df["estimator"]), key=lambda n: family_order.index(n) if n in family_order else len(family_order)
     )
@@ -175,7 +179,8 @@ def all_estimators(t: Tracked) -> Section | None:
     appendix = [
         Table(
             "Unbiasedness test per env and estimator at its largest budget: Hotelling's T² of H₀: E[ĝ] = ∇J on the "
-            f"subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; {verdict}.",
+            "subspace the estimates span (rank r), p-value uncorrected. Claimed unbiased: REINFORCE ± baselines; "
+            f"{verdict}.",
             ["env", "estimator", "claimed unbiased", "N", "T²", "r", "p"],
             rows,
         )
@@ -196,8 +201,8 @@ def all_estimators(t: Tracked) -> Section | None:
                 "(K estimates share one Collector batch; wall time divided by K).",
                 ["env", "estimator", "N", "env steps", "ms / estimate"],
                 [
-                    [r.env, r.estimator, int(r.budget), f"{r.env_steps:.4g}", f"{r.ms_per_estimate:.3g}"]
-                    for r in top.itertuples()
+                    [r["env"], r["estimator"], int(r["budget"]), f"{r['env_steps']:.4g}", f"{r['ms_per_estimate']:.3g}"]
+                    for r in top.to_dict("records")
                 ],
             )
         )
@@ -282,8 +287,8 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
     central = {d: r["fd_central"] for d, r in h.items() if "fd_central" in r}
     claim = ", ".join(f"d = {d}: {ci_g(iv)}×" for d, iv in sorted(central.items(), key=lambda kv: int(kv[0])))
     rows = [
-        [int(r.d), r.estimator, int(r.budget), ci_g({"value": r.value, "lo": r.lo, "hi": r.hi})]
-        for r in fd.sort_values(["d", "estimator"]).itertuples()
+        [int(r["d"]), r["estimator"], int(r["budget"]), ci_g({"value": r["value"], "lo": r["lo"], "hi": r["hi"]})]
+        for r in fd.sort_values(["d", "estimator"]).to_dict("records")
     ]
     return Section(
         id="fd-vs-score-function",
@@ -326,16 +331,19 @@ def critic_variants(t: Tracked) -> Section | None:
     fig = _bars(sub, [("bias", "bias ‖E ĝ − ∇J‖", False), ("variance", "tr Cov(ĝ)", True)])
     rows = [
         [
-            r.env,
-            r.estimator,
-            int(r.budget),
-            f"{r.bias:.3g} [{r.bias_lo:.3g}, {r.bias_hi:.3g}]",
-            f"{r.variance:.3g} [{r.variance_lo:.3g}, {r.variance_hi:.3g}]",
-            f"{r.rel_mse:.3g} [{r.rel_mse_lo:.3g}, {r.rel_mse_hi:.3g}]",
+            r["env"],
+            r["estimator"],
+            int(r["budget"]),
+            f"{r['bias']:.3g} [{r['bias_lo']:.3g}, {r['bias_hi']:.3g}]",
+            f"{r['variance']:.3g} [{r['variance_lo']:.3g}, {r['variance_hi']:.3g}]",
+            f"{r['rel_mse']:.3g} [{r['rel_mse_lo']:.3g}, {r['rel_mse_hi']:.3g}]",
         ]
-        for r in sub.itertuples()
+        for r in sub.to_dict("records")
     ]
-    best = {env: g.loc[g["rel_mse"].idxmin(), "estimator"] for env, g in sub.groupby("env", sort=False)}
+    best = {  # the first estimator of the lowest relative MSE (NaN skipped), as idxmin
+        str(env): str(g["estimator"].iloc[int(np.nanargmin(g["rel_mse"].to_numpy(dtype=float)))])
+        for env, g in sub.groupby("env", sort=False)
+    }
     return Section(
         id="critic-variants",
         title="Critic variants: Q vs advantage vs TD error",

@@ -29,7 +29,9 @@ import socket
 import time
 from collections.abc import Callable, Mapping
 from contextlib import ExitStack, contextmanager
+from functools import partial
 from pathlib import Path
+from types import FrameType
 from typing import Any, TypeVar
 
 from pglab.tracking.provenance import git_commit, git_dirty
@@ -132,7 +134,8 @@ def _server_gone(uri: str, error: BaseException) -> TrackingError:
     reason = next((short for pattern, short in REASONS if pattern in text), type(error).__name__)
     tries = int(os.environ.get("MLFLOW_HTTP_REQUEST_MAX_RETRIES", HTTP_DEFAULTS["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])) + 1
     return TrackingError(
-        f"the MLflow tracking server at {_shown(uri)} does not answer ({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
+        f"the MLflow tracking server at {_shown(uri)} does not answer "
+        f"({reason}, {tries} {'try' if tries == 1 else 'tries'}): the stage stopped. "
         "Its local outputs are kept (every file is written whole, metrics last) and the units finished so far stay "
         "in its unit store: rerun it when the server is back, or with MLFLOW_TRACKING_URI unset (the local store), "
         "and it reuses them."
@@ -164,11 +167,11 @@ def _environ(values: Mapping[str, str], override: bool):
     try:
         yield
     finally:
-        for name, value in saved.items():
-            if value is None:
+        for name, previous in saved.items():
+            if previous is None:
                 os.environ.pop(name, None)
             else:
-                os.environ[name] = value
+                os.environ[name] = previous
 
 
 def _artifact_location(uri: str, experiment: str) -> str | None:
@@ -270,26 +273,26 @@ class Run:
     def log_params(self, params: Mapping[str, Any]) -> None:
         from mlflow.entities import Param
 
-        items = [Param(str(k), str(v)[:6000]) for k, v in params.items()]
+        items = [Param(str(key), str(value)[:6000]) for key, value in params.items()]
         for i in range(0, len(items), 100):
-            _send(self.uri, lambda: self.client.log_batch(self.run_id, params=items[i : i + 100]))
+            _send(self.uri, partial(self.client.log_batch, self.run_id, params=items[i : i + 100]))
 
     def log_metrics(self, metrics: Mapping[str, float], step: int = 0) -> None:
         """Buffer metrics (NaN/None are skipped: MLflow's UI cannot compare them)."""
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        for k, v in metrics.items():
-            if v is None or v != v:
+        for key, value in metrics.items():
+            if value is None or value != value:
                 continue
-            self._metrics.append(Metric(k, float(v), now, int(step)))
+            self._metrics.append(Metric(key, float(value), now, int(step)))
         if len(self._metrics) >= MAX_BATCH:
             self.flush()
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
         from mlflow.entities import RunTag
 
-        items = [RunTag(str(k), str(v)) for k, v in tags.items()]
+        items = [RunTag(str(key), str(value)) for key, value in tags.items()]
         _send(self.uri, lambda: self.client.log_batch(self.run_id, tags=items))
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
@@ -298,7 +301,7 @@ class Run:
     def flush(self) -> None:
         while self._metrics:
             batch, self._metrics = self._metrics[:MAX_BATCH], self._metrics[MAX_BATCH:]
-            _send(self.uri, lambda: self.client.log_batch(self.run_id, metrics=batch))
+            _send(self.uri, partial(self.client.log_batch, self.run_id, metrics=batch))
 
     def end(self, status: str = "FINISHED") -> None:
         self.flush()
@@ -340,9 +343,18 @@ class StageTracker:
         if os.environ.get("DVC_EXP_NAME"):  # set by `dvc exp run`: a row of `dvc exp show` leads here
             self.tags[TAG_DVC_EXP] = os.environ["DVC_EXP_NAME"]
         self.uri = tracking_uri(self.root)
-        self.parent: Run | None = None
+        self._parent: Run | None = None
         self._open: list[Run] = []
-        self._previous_sigterm = None
+        self._previous_sigterm: Callable[[int, FrameType | None], Any] | int | None = None
+
+    @property
+    def parent(self) -> Run:
+        """The stage's parent run, open inside the ``with`` block."""
+        if self._parent is None:
+            raise RuntimeError(
+                f"the tracker of stage {self.stage} has no parent run: use it as `with StageTracker(...)`"
+            )
+        return self._parent
 
     def __enter__(self) -> StageTracker:
         from mlflow.tracking import MlflowClient
@@ -374,8 +386,8 @@ class StageTracker:
                 self.experiment_id, run_name=f"{self.stage}", tags={**self.tags, "pglab.role": "parent"}
             ),
         )
-        self.parent = Run(self.client, run.info.run_id, self.uri)
-        self.parent.log_params(_flatten(self.params))
+        self._parent = Run(self.client, run.info.run_id, self.uri)
+        self._parent.log_params(_flatten(self.params))
 
     def __exit__(self, exc_type, exc, tb) -> None:
         signal.signal(signal.SIGTERM, self._previous_sigterm or signal.SIG_DFL)
@@ -386,8 +398,8 @@ class StageTracker:
                     scope.enter_context(_environ({"MLFLOW_HTTP_REQUEST_MAX_RETRIES": "0"}, override=True))
                 for run in reversed(self._open):
                     run.end(status)
-                if self.parent is not None:
-                    self.parent.end(status)
+                if self._parent is not None:
+                    self._parent.end(status)
         except Exception:
             if exc_type is None:
                 raise
@@ -434,11 +446,11 @@ class StageTracker:
                 continue
             pid = int(tags.get(TAG_PID, "0") or 0)
             if pid and pid != os.getpid() and not _pid_alive(pid):
-                _send(self.uri, lambda: self.client.set_terminated(run.info.run_id, status="KILLED"))
+                _send(self.uri, partial(self.client.set_terminated, run.info.run_id, status="KILLED"))
 
     def child(self, name: str, tags: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Run:
         """Open a child run of the parent (end it with ``run.end()``)."""
-        all_tags = {**self.tags, **{k: str(v) for k, v in tags.items()}}
+        all_tags = {**self.tags, **{key: str(value) for key, value in tags.items()}}
         all_tags["mlflow.parentRunId"] = self.parent.run_id
         all_tags["pglab.role"] = "child"
         info = _send(self.uri, lambda: self.client.create_run(self.experiment_id, run_name=name, tags=all_tags))
@@ -459,10 +471,10 @@ def _raise_keyboard_interrupt(signum, frame):
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for k, v in d.items():
+    for k, value in d.items():
         key = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, f"{key}."))
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, f"{key}."))
         else:
-            out[key] = v
+            out[key] = value
     return out

@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from pglab.errors import UserError, corrupt, one_line
+from pglab.go.models.networks import net_config
 from pglab.io import atomic_write_bytes
 
 KINDS = ("policy", "value", "rollout")
@@ -49,7 +50,7 @@ def payload_digest(payload: dict) -> str:
     and floats exactly, so an intact file gives back the same text).
     """
     h = hashlib.sha256()
-    head = {k: payload.get(k) for k in ("kind", "config", "meta")}
+    head = {key: payload.get(key) for key in ("kind", "config", "meta")}
     h.update(repr(head).encode())
     for name in sorted(payload["state_dict"]):
         tensor = payload["state_dict"][name].detach().cpu().contiguous()
@@ -63,7 +64,12 @@ def save_checkpoint(path: str | os.PathLike, model: nn.Module, meta: dict | None
     kind = getattr(model, "kind", None)
     if kind not in KINDS:
         raise ValueError(f"model kind must be one of {KINDS}, got {kind!r}")
-    payload = {"kind": kind, "config": dict(model.config), "state_dict": model.state_dict(), "meta": dict(meta or {})}
+    payload = {
+        "kind": kind,
+        "config": dict(net_config(model)),
+        "state_dict": model.state_dict(),
+        "meta": dict(meta or {}),
+    }
     payload["sha256"] = payload_digest(payload)
     buf = io.BytesIO()
     torch.save(payload, buf)

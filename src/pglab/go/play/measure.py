@@ -46,7 +46,7 @@ def sample_states(
     """Mid-game positions from uniformly random play (for timing)."""
     rng = np.random.default_rng(seed)
     game = make_game(board_size, komi)
-    states = []
+    states: list[pyspiel.State] = []
     while len(states) < n_states:
         state = game.new_initial_state()
         for _ in range(int(rng.integers(0, max_moves))):
@@ -218,4 +218,4 @@ def epoch_metrics(rec: dict) -> dict:
 
 def untimed(history: list[dict]) -> list[dict]:
     """Per-epoch records without wall times (``results`` must depend on params + seed only)."""
-    return [{k: v for k, v in rec.items() if k != "seconds"} for rec in history]
+    return [{key: value for key, value in rec.items() if key != "seconds"} for rec in history]

@@ -19,6 +19,7 @@ alone) are read against GNU Go level 1: MCTS λ = 0.5 (≈ rvp), λ = 1 (≈ rp)
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from pglab.go.play.tournament import Job, Setup, mcts_name, score_of, sgf_name
 from pglab.go.rules.board import board_from_state, board_to_ascii, make_game, state_from_moves
 from pglab.go.rules.record import GameRecord
 
-PAPER = {
+PAPER: dict[str, Any] = {
     "elo": {"rvp": 2890, "rp": 2416, "vp": 2177, "rv": 2077, "v": 1655, "p": 1517, "r": 1457},
     "order": ["rvp", "rp", "vp", "rv", "v", "p", "r"],
     "best_lambda": 0.5,
@@ -56,7 +57,7 @@ def fit_elo(
 ) -> dict[str, dict]:
     """Each entrant's Elo with its bootstrap interval: name -> {value, lo, hi}."""
     index = {n: k for k, n in enumerate(names)}
-    games = [(index[j.black], index[j.white], score_of(records[j.index], j.black)) for j in jobs]
+    games = [(index[job.black], index[job.white], score_of(records[job.index], job.black)) for job in jobs]
     fit = bootstrap_elo(
         games,
         len(names),
@@ -77,7 +78,7 @@ def pair_table(names: Sequence[str], jobs: Sequence[Job], records: dict[int, Gam
     order = {n: k for k, n in enumerate(names)}
     pairs: dict[str, dict] = {}
     for job in jobs:
-        a, b = sorted((job.black, job.white), key=order.get)
+        a, b = sorted((job.black, job.white), key=order.__getitem__)
         row = pairs.setdefault(f"{a} vs {b}", {"a": a, "b": b, "games": 0, "score_a": 0.0})
         row["games"] += 1
         row["score_a"] += score_of(records[job.index], a)
@@ -86,8 +87,8 @@ def pair_table(names: Sequence[str], jobs: Sequence[Job], records: dict[int, Gam
 
 def winrate_vs(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
     """``agent``'s score rate against ``opponent`` with its Wilson interval."""
-    recs = [records[j.index] for j in jobs if {j.black, j.white} == {agent, opponent}]
-    score = sum(score_of(r, agent) for r in recs)
+    recs = [records[job.index] for job in jobs if {job.black, job.white} == {agent, opponent}]
+    score = sum(score_of(rec, agent) for rec in recs)
     lo, hi = wilson_interval(score, len(recs))
     return {"value": score / len(recs) if recs else float("nan"), "lo": lo, "hi": hi, "games": len(recs)}
 
@@ -117,8 +118,8 @@ def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int, 
 
 
 def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> tuple[float, int]:
-    recs = [records[j.index] for j in jobs if {j.black, j.white} == {agent, opponent}]
-    return sum(score_of(r, agent) for r in recs), len(recs)
+    recs = [records[job.index] for job in jobs if {job.black, job.white} == {agent, opponent}]
+    return sum(score_of(rec, agent) for rec in recs), len(recs)
 
 
 def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
@@ -183,17 +184,17 @@ def headline_winrates(p: dict, names: Sequence[str], jobs: Sequence[Job], record
 
 def sample_game(best: str, anchor: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict | None:
     """The best agent's first game against the anchor GNU Go (the report's board diagram)."""
-    for j in jobs:
-        if {j.black, j.white} == {best, anchor}:
-            rec = records[j.index]
+    for job in jobs:
+        if {job.black, job.white} == {best, anchor}:
+            rec = records[job.index]
             return {
                 "agent": best,
                 "opponent": anchor,
-                "agent_color": "black" if j.black == best else "white",
+                "agent_color": "black" if job.black == best else "white",
                 "result": rec.result,
                 "moves": list(rec.moves),
                 "final_board": final_board(rec),
-                "sgf": sgf_name(j),
+                "sgf": sgf_name(job),
             }
     return None
 
@@ -205,9 +206,9 @@ def tournament_metrics(
     levels = sorted(p["gnugo_levels"])
     anchor = f"gnugo_l{levels[0]}"
     elo = fit_elo(names, jobs, records, anchor, p["elo"], seed)
-    best = max((n for n in names if not n.startswith("gnugo_")), key=lambda n: elo[n]["value"])
+    best = max((name for name in names if not name.startswith("gnugo_")), key=lambda n: elo[n]["value"])
     headline = headline_winrates(p, names, jobs, records)
-    headline.update({f"{n}_elo": elo[n] for n in names if n.startswith("mcts_lambda_")})
+    headline.update({f"{name}_elo": elo[name] for name in names if name.startswith("mcts_lambda_")})
     headline.update(
         {
             "best_agent": best,
@@ -223,9 +224,10 @@ def tournament_metrics(
             "komi": setup.komi,
             "paper": PAPER,
             "ours_to_paper": {mcts_name(lam): OURS_TO_PAPER[lam] for lam in p["lambdas"] if lam in OURS_TO_PAPER},
-            "ci": "Elo: Bradley-Terry MLE (ridge %g), 95%% percentile bootstrap over games (%d resamples); "
-            "win rates: Wilson 95%% (a draw counts 1/2); search_gain_over_sl: Newcombe's hybrid score interval "
-            "(method 10) of a difference of two independent win rates" % (p["elo"]["ridge"], p["elo"]["bootstrap"]),
+            "ci": f"Elo: Bradley-Terry MLE (ridge {p['elo']['ridge']:g}), 95% percentile bootstrap over games "
+            f"({int(p['elo']['bootstrap'])} resamples); win rates: Wilson 95% (a draw counts 1/2); "
+            "search_gain_over_sl: Newcombe's hybrid score interval (method 10) of a difference of two independent "
+            "win rates",
         }
     )
     results = {
@@ -236,14 +238,14 @@ def tournament_metrics(
         },
         "games": [
             {
-                "index": j.index,
-                "black": j.black,
-                "white": j.white,
-                "result": records[j.index].result,
-                "moves": len(records[j.index].moves),
-                "end": records[j.index].info.get("end"),
+                "index": job.index,
+                "black": job.black,
+                "white": job.white,
+                "result": records[job.index].result,
+                "moves": len(records[job.index].moves),
+                "end": records[job.index].info.get("end"),
             }
-            for j in jobs
+            for job in jobs
         ],
         "sample_game": sample_game(best, anchor, jobs, records),
     }
@@ -254,14 +256,14 @@ def elo_rows(names: Sequence[str], setup: Setup, elo: dict[str, dict]) -> list[d
     """plots/go_eval/elo.csv: one row per entrant."""
     return [
         {
-            "entrant": n,
-            "kind": setup.entrants[n]["kind"],
-            "lam": setup.entrants[n].get("lam", ""),
-            "elo": elo[n]["value"],
-            "lo": elo[n]["lo"],
-            "hi": elo[n]["hi"],
+            "entrant": name,
+            "kind": setup.entrants[name]["kind"],
+            "lam": setup.entrants[name].get("lam", ""),
+            "elo": elo[name]["value"],
+            "lo": elo[name]["lo"],
+            "hi": elo[name]["hi"],
         }
-        for n in names
+        for name in names
     ]
 
 
@@ -290,6 +292,6 @@ def timing(setup: Setup, jobs: Sequence[Job], records: dict[int, GameRecord]) ->
     return {
         "simulations_per_second": {n: sims[n] / secs[n] for n in sims if secs[n] > 0},
         "simulations_per_cpu_second": {n: sims[n] / cpu[n] for n in sims if cpu[n] > 0},
-        "mcts_game_seconds_vs_gnugo": {n: float(np.mean(v)) for n, v in vs_gnugo.items()},
-        "mean_game_seconds": float(np.mean([records[j.index].info.get("seconds", 0.0) for j in jobs])),
+        "mcts_game_seconds_vs_gnugo": {n: float(np.mean(value)) for n, value in vs_gnugo.items()},
+        "mean_game_seconds": float(np.mean([records[job.index].info.get("seconds", 0.0) for job in jobs])),
     }

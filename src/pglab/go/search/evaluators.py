@@ -30,6 +30,7 @@ import torch
 
 from pglab.go.models.features import eyes_batch, num_planes
 from pglab.go.models.features_compiled import encode_batch
+from pglab.go.models.networks import net_config
 from pglab.go.models.rollout_numpy import playout_batch
 from pglab.go.rules.board import BLACK, board_from_state, game_board_size
 
@@ -44,9 +45,13 @@ class Positions:
         self._states = list(states)
         self._count = len(self._states)
         self.n = game_board_size(self._states[0].get_game()) if self._states else 0
-        self._boards = self._legal = self._to_play = self._sensible = self._history = None
-        self._make_states = None
-        self.leaves = None
+        self._boards: np.ndarray | None = None
+        self._legal: np.ndarray | None = None
+        self._to_play: np.ndarray | None = None
+        self._sensible: np.ndarray | None = None
+        self._history: np.ndarray | None = None
+        self._make_states: Callable[[], list] | None = None
+        self.leaves: tuple | None = None
         """the compiled boards (``fast_board.new_stack``, first len(self) rows) when built by the tree search"""
         self._planes: dict[tuple[int, bool], np.ndarray] = {}
 
@@ -86,21 +91,23 @@ class Positions:
     @property
     def boards(self) -> np.ndarray:
         if self._boards is None:
-            self._boards = np.stack([board_from_state(s, self.n) for s in self.states])
+            self._boards = np.stack([board_from_state(state, self.n) for state in self.states])
         return self._boards
 
     @property
     def to_play(self) -> np.ndarray:
         """(B,) BLACK / WHITE."""
         if self._to_play is None:
-            self._to_play = np.array([BLACK if s.current_player() == 0 else -BLACK for s in self.states], dtype=np.int8)
+            self._to_play = np.array(
+                [BLACK if state.current_player() == 0 else -BLACK for state in self.states], dtype=np.int8
+            )
         return self._to_play
 
     @property
     def legal(self) -> np.ndarray:
         """(B, N*N + 1) OpenSpiel's legal actions (ko included)."""
         if self._legal is None:
-            self._legal = np.stack([np.asarray(s.legal_actions_mask(), dtype=bool) for s in self.states])
+            self._legal = np.stack([np.asarray(state.legal_actions_mask(), dtype=bool) for state in self.states])
         return self._legal
 
     def sensible(self) -> np.ndarray:
@@ -135,7 +142,7 @@ class Positions:
 
 def bins_of(net: torch.nn.Module) -> int:
     """The feature ``bins`` a network was built for, from its number of input planes."""
-    planes = int(net.config["in_planes"])
+    planes = int(net_config(net)["in_planes"])
     bins = (planes - 5) // 5
     if bins < 1 or num_planes(bins) != planes:
         raise ValueError(
@@ -145,7 +152,7 @@ def bins_of(net: torch.nn.Module) -> int:
 
 
 def _check_board(net: torch.nn.Module, n: int) -> None:
-    size = int(net.config.get("board_size", n))
+    size = int(net_config(net).get("board_size", n))
     if size != n:
         raise ValueError(f"the network is for {size}x{size} boards, not {n}x{n}")
 
@@ -157,7 +164,8 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
     drops the Python overhead of the modules' calls, about 15% of a forward
     pass of the 9x9 CNNs on one thread.
     """
-    n, planes = int(net.config.get("board_size", 9)), int(net.config["in_planes"])
+    config = net_config(net)
+    n, planes = int(config.get("board_size", 9)), int(config["in_planes"])
     planes += int(bool(getattr(net, "colour_plane", False)))  # the value net's colour-to-play plane
     x = (torch.rand(4, planes, n, n) < 0.3).float()
     try:
@@ -165,7 +173,7 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
             warnings.simplefilter("ignore", DeprecationWarning)  # torch.compile would cost seconds per shape
             fast = torch.jit.optimize_for_inference(torch.jit.trace(net.eval(), x, check_trace=False))
             ok = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
-    except Exception:  # noqa: BLE001 - an untraceable network simply runs as it is
+    except Exception:  # an untraceable network simply runs as it is
         return net
     return fast if ok else net
 
@@ -237,7 +245,7 @@ def batch_playout(policy) -> PlayoutMany:
     """``playout_many(states, seed)`` from a p_pi with ``logits_batch`` (numpy, batched over games)."""
 
     def playout_many(states: Sequence[pyspiel.State], seed: int) -> np.ndarray:
-        return playout_batch(policy, [s.clone() for s in states], np.random.default_rng(seed))
+        return playout_batch(policy, [state.clone() for state in states], np.random.default_rng(seed))
 
     return playout_many
 
@@ -269,8 +277,10 @@ class RolloutEvaluator:
         if self.playout_many is not None:
             z_black = np.asarray(self.playout_many(pos.states, int(rng.integers(2**31 - 1))), dtype=np.float64)
         else:
+            playout = self.playout
+            assert playout is not None  # __init__ takes exactly one of the two
             seeds = rng.integers(2**31 - 1, size=len(pos))
-            z_black = np.array([self.playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
+            z_black = np.array([playout(s, int(k)) for s, k in zip(pos.states, seeds)], dtype=np.float64)
         return z_black * pos.to_play  # Black's outcome -> the player to move's
 
 
@@ -304,8 +314,8 @@ class MixEvaluator:
 
     def __call__(self, pos: Positions, rng: np.random.Generator) -> np.ndarray:
         out = np.zeros(len(pos))
-        if self.lam < 1:
+        if self.lam < 1 and self.value is not None:  # never None here: checked in __init__
             out += (1 - self.lam) * self.value(pos, rng)
-        if self.lam > 0:
+        if self.lam > 0 and self.rollout is not None:
             out += self.lam * self.rollout(pos, rng)
         return out

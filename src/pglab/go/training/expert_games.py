@@ -1,4 +1,5 @@
-"""Expert games: GNU Go self-play as units of work (docs/DESIGN.md, "The AlphaGo phases"; docs/DESIGN.md, "Units of work").
+"""Expert games: GNU Go self-play as units of work
+(docs/DESIGN.md, "The AlphaGo phases"; docs/DESIGN.md, "Units of work").
 
 AlphaGo's SL policy learned from 30 million KGS positions (Silver et al. 2016);
 offline there are no human games, so GNU Go plays itself. Diversity comes from
@@ -58,6 +59,8 @@ def play_expert_game(
     superko difference) ends the game with result '' and info['end'] set.
     """
     n, komi = client.board_size, client.komi_value
+    if n is None or komi is None:
+        raise ValueError(f"{client.name}: call new_game(board_size, komi) before a game")
     lo, hi = opening_moves
     if not 0 <= lo <= hi:
         raise ValueError(f"opening_moves must be (lo, hi) with 0 <= lo <= hi, got {opening_moves}")
@@ -125,7 +128,8 @@ def play_game_unit(
     """
     client = expert_engine(level, board_size, komi)
     client.new_game(board_size, komi)
-    return play_expert_game(client, game_seed(seed, index), tuple(opening_moves), level)
+    lo, hi = opening_moves  # a (lo, hi) pair, a list when read back from a unit store
+    return play_expert_game(client, game_seed(seed, index), (lo, hi), level)
 
 
 def unit_key(index: int) -> str:
@@ -206,7 +210,7 @@ def sample_game(record: GameRecord, index: int = 0) -> dict:
 
 def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, board_size: int) -> tuple[dict, dict]:
     """The stage's headline and results: counts, who wins (over the usable games), mean length, game 0."""
-    winners = np.array([r.winner for r in records if r.result])
+    winners = np.array([record.winner for record in records if record.result])
     usable = len(winners)
     headline = {
         "games": len(records),
@@ -214,7 +218,7 @@ def expert_metrics(records: Sequence[GameRecord], tables: dict, level: int, boar
         "positions_train": tables["n_positions_train"],
         "positions_test": tables["n_positions_test"],
         "black_win_rate": float(np.mean(winners == BLACK)) if usable else float("nan"),
-        "mean_moves": float(np.mean([len(r.moves) for r in records])),
+        "mean_moves": float(np.mean([len(record.moves) for record in records])),
         "board_size": board_size,
         "gnugo_level": level,
     }
