@@ -56,7 +56,7 @@ CHILD_METRICS = (
 def _child_metrics(cell: study.Cell) -> dict[str, float]:
     row = cell.row()
     # NaN (e.g. a test on zero-variance estimates) would be dropped by the tracker: log -1 instead
-    out = {f"grad/{k}": float(row[k]) if row[k] == row[k] else -1.0 for k in CHILD_METRICS}
+    out = {f"grad/{name}": float(row[name]) if row[name] == row[name] else -1.0 for name in CHILD_METRICS}
     out.update({"cost/env_steps": cell.env_steps, "cost/seconds_per_estimate": cell.seconds})
     return out
 
@@ -76,8 +76,8 @@ def body(ctx: StageContext) -> None:
         ctx.tracker.end_child(run)
 
     by_key = ctx.run_units(study.units(ctx.section, ctx.seed), on_result=log_cell, desc=STAGE, what="unit")
-    cells = [r for r in by_key.values() if isinstance(r, study.Cell)]
-    sweeps = [r for r in by_key.values() if isinstance(r, study.GaeSweep)]
+    cells = [result for result in by_key.values() if isinstance(result, study.Cell)]
+    sweeps = [result for result in by_key.values() if isinstance(result, study.GaeSweep)]
     out = gradient_reduce.reduce(cells, ctx.section, ctx.seed, sweeps)
     # Everything is computed above; outputs are written only now, so a failure
     # cannot leave series of this run beside metrics of the last one.

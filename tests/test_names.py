@@ -18,9 +18,6 @@ DRIVERS = sorted((ROOT / "experiments").glob("*.py"))
 LECTURE_SYMBOLS = frozenset({"Q", "V", "J", "P", "R", "s", "a", "K", "N", "T", "G"})
 ALLOWED = LECTURE_SYMBOLS | {"_"}
 
-# Drivers another change is editing at the moment; each name here is renamed once that change lands.
-PENDING: frozenset[tuple[str, str]] = frozenset({("gradient_study.py", "k")})
-
 
 def _names(target: ast.expr) -> Iterator[ast.Name]:
     if isinstance(target, ast.Name):
@@ -76,6 +73,5 @@ def test_drivers_have_no_short_names():
         f"experiments/{path.name}:{line}: {name}"
         for path in DRIVERS
         for line, name in short_names(path.read_text())
-        if (path.name, name) not in PENDING
     ]
     assert not found, "one- or two-character names in the drivers (say what they hold):\n" + "\n".join(found)

@@ -302,7 +302,7 @@ def cmd_estimators(args) -> int:
     width = max(28, *(len(info.name) + 1 for info in infos))
     print(f"{'name':{width}s} {'family':18s} {'claim':9s} {'origin':28s} summary")
     for info in infos:
-        claim = "unbiased" if info.unbiased else ("biased" if info.fn is not None else "?")
+        claim = "unbiased" if info.unbiased else ("biased" if info.family != "?" else "?")
         print(f"{info.name:{width}s} {info.family:18s} {claim:9s} {info.origin:28s} {info.summary}")
     return 0
 

@@ -81,8 +81,12 @@ def gradient_quality(
     }
     b2, shift = float(point["bias2"]), float(boot["bias2"].mean() - point["bias2"])
     lo, hi = (float(np.quantile(boot["bias2"], q)) - shift for q in (a, 1 - a))
-    root = lambda x: float(np.sqrt(max(x, 0.0)))  # noqa: E731
-    return {"bias": Interval(root(b2), root(lo), root(hi)), **out}
+    return {"bias": Interval(_root(b2), _root(lo), _root(hi)), **out}
+
+
+def _root(x: float) -> float:
+    """sqrt of a debiased squared bias, which can fall below 0: the norm is 0 there."""
+    return float(np.sqrt(max(x, 0.0)))
 
 
 def _tr_cov(G: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
@@ -202,13 +203,20 @@ def available() -> Iterator[EstimatorInfo]:
         dist = plugins.distribution_of(ep)
         if name in ESTIMATORS:
             yield EstimatorInfo(
-                None, "?", False, f"shadowed by the built-in {name}", (), name=name, origin=f"entry point {dist}"
+                _not_loaded, "?", False, f"shadowed by the built-in {name}", (), name=name, origin=f"entry point {dist}"
             )
             continue
         try:
             yield get(name)
         except KeyError as e:
-            yield EstimatorInfo(None, "?", False, f"does not load: {e}", (), name=name, origin=f"entry point {dist}")
+            yield EstimatorInfo(
+                _not_loaded, "?", False, f"does not load: {e}", (), name=name, origin=f"entry point {dist}"
+            )
+
+
+def _not_loaded(*args: Any, **kwargs: Any) -> Estimates:
+    """The ``fn`` of an entry point :func:`available` lists but that cannot run (shadowed, or failing to load)."""
+    raise KeyError("this entry point is listed by `pglab estimators` only: it is shadowed or does not load")
 
 
 def estimate(

@@ -99,7 +99,8 @@ def from_transitions(
 
 def _reachable(P: torch.Tensor, start: np.ndarray, terminal: np.ndarray) -> list[int]:
     """The live states reachable from the start states (terminal states are not expanded)."""
-    seen, frontier = set(np.flatnonzero(start & ~terminal).tolist()), list(np.flatnonzero(start & ~terminal))
+    frontier: list[int] = np.flatnonzero(start & ~terminal).tolist()
+    seen = set(frontier)
     step = (P > 0).any(1).numpy()  # [S, S']: some action reaches s'
     while frontier:
         s = frontier.pop()

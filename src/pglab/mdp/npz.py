@@ -32,6 +32,7 @@ from __future__ import annotations
 import io
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -167,7 +168,7 @@ def load_npz(path: str | Path) -> TabularMDP:
     )
 
 
-def arrays_of(mdp: TabularMDP) -> dict[str, np.ndarray]:
+def arrays_of(mdp: TabularMDP) -> dict[str, Any]:
     """The arrays of ``mdp`` as :func:`load_npz` reads them."""
     out = {
         "P": mdp.P.detach().to(torch.float64).numpy(),

@@ -362,11 +362,11 @@ def lookup(
         if key == "*" and isinstance(node, dict) and node:
             rest = path[i + 1 :]
             found = {k: lookup(v, rest, direction)[0] for k, v in node.items() if k not in exclude}
-            found = {k: v for k, v in found.items() if _point(v) is not None}
-            if not found:
+            points = {k: point for k, v in found.items() if (point := _point(v)) is not None}
+            if not points:
                 return None, None
             pick = min if direction == ">" else max
-            chosen = pick(found, key=lambda k: _point(found[k]))
+            chosen = pick(points, key=points.__getitem__)
             return found[chosen], str(chosen)
         if key in ("@max", "@min") and isinstance(node, dict) and node:
             key = (max if key == "@max" else min)(node, key=_numeric)
@@ -393,11 +393,11 @@ def evaluate(claim: Claim, metrics: dict[str, Any]) -> dict[str, Any]:
     value = _point(entry)
     lo = _bound(entry, "lo") if claim.lo is None else _point(lookup(metrics, claim.lo)[0])
     hi = _bound(entry, "hi") if claim.hi is None else _point(lookup(metrics, claim.hi)[0])
+    null: float | None
     if isinstance(claim.null, (int, float)):
         null = float(claim.null)
     elif isinstance(claim.null, list):
-        nulls = [_point(lookup(metrics, p)[0]) for p in claim.null]
-        nulls = [n for n in nulls if n is not None]
+        nulls = [point for p in claim.null if (point := _point(lookup(metrics, p)[0])) is not None]
         null = (max if claim.direction == ">" else min)(nulls) if nulls else None
     else:
         null = _point(lookup(metrics, claim.null)[0])

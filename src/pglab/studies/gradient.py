@@ -26,8 +26,9 @@ from pglab.analysis.gradient_quality import (
     variance_ratio,
 )
 from pglab.estimators.registry import EstimatorInfo, get
-from pglab.estimators.tasks import Task, kind
+from pglab.estimators.tasks import Task
 from pglab.mdp import exact, library
+from pglab.mdp.tabular import TabularMDP
 from pglab.units import StageWork, Unit
 
 ENV_STUDY_KEYS = ("mdp", "theta", "estimators", "budgets")
@@ -59,7 +60,7 @@ def theta_of(mdp: Task, theta: Any, label: str) -> torch.Tensor:
 
 def exact_gradient(task: Task, theta: torch.Tensor) -> torch.Tensor:
     """grad J(theta): Theorem 9.1 on a tabular MDP, autograd of the exact moment recursion on the LQR."""
-    return exact.grad_pgt(task, theta) if kind(task) == "tabular" else task.grad(theta)
+    return exact.grad_pgt(task, theta) if isinstance(task, TabularMDP) else task.grad(theta)
 
 
 def plan(section: dict[str, Any]) -> list[tuple[str, dict[str, Any], str, int]]:
@@ -90,7 +91,7 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
     out = []
     for env, spec, est, budget in plan(section):
         env_spec = {k: v for k, v in spec.items() if k not in ("estimators", "budgets")}
-        args = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
+        args: tuple[Any, ...] = (env, env_spec, est, budget, section["repetitions"], section["bootstrap"], seed)
         if est == "ac_gae":  # its lambda from params (only this cell's arguments grow: the others keep theirs)
             args += ({"lam": gae_section(section)["lam"]},)
         meta = {
@@ -364,7 +365,7 @@ def pgt_vs_autograd(spec: dict[str, Any]) -> float:
     On the LQR: autograd of the exact J vs its central differences (delta = 1e-5).
     """
     mdp, theta = build_env(spec)
-    if kind(mdp) == "tabular":
+    if isinstance(mdp, TabularMDP):
         return float((exact.grad_pgt(mdp, theta) - exact.grad_autograd(mdp, theta)).abs().max())
     from pglab.mdp import lqr
 
@@ -457,6 +458,8 @@ def run_gae(
     from pglab.estimators.gae import gae_sweep
 
     mdp, theta = build_env(spec)
+    if not isinstance(mdp, TabularMDP):
+        raise TypeError(f"{env_label}: the GAE sweep runs on tabular MDPs, not a {type(mdp).__name__}")
     grad = exact_gradient(mdp, theta).numpy()
     s = cell_seed(seed, env_label, "gae", budget)
     sweep = gae_sweep(mdp, theta, budget, lambdas, repetitions=repetitions, seed=s)

@@ -8,6 +8,7 @@ executor (docs/DESIGN.md, "Units of work").
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -153,7 +154,7 @@ def gae_best_lambdas(sweeps: list[GaeSweep], section: dict[str, Any], seed: int)
     return out
 
 
-def reduce(cells: list[Cell], section: dict[str, Any], seed: int, sweeps: list[GaeSweep] = ()) -> Reduced:
+def reduce(cells: list[Cell], section: dict[str, Any], seed: int, sweeps: Sequence[GaeSweep] = ()) -> Reduced:
     """The stage's outputs from its cells and GAE sweeps in plan order."""
     by_budget = tables(cells, section, seed)
     best = gae_best_lambdas(list(sweeps), section, seed)
