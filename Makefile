@@ -40,9 +40,12 @@ setup: $(STAMP) $(SYSTEM_STAMP)  ## create .venv, install pinned deps and system
 repro: setup  ## run the whole pipeline (default profile): dvc repro
 	dvc repro
 
-test: setup  ## run the test suite (includes a tiny-profile dvc repro in a temporary copy)
+# two pytest-xdist workers, each test file whole in one (tests/conftest.py keeps the pipeline files together);
+# XDIST= runs serially
+XDIST ?= -n 2 --dist loadfile --no-loadscope-reorder
+test: setup  ## run the test suite on 2 workers (includes a tiny-profile dvc repro in a temporary copy)
 	@# pytest exits 5 when it collects no test: a suite that tests nothing must fail loudly.
-	@rc=0; $(PY) -m pytest $(PYTEST_ARGS) || rc=$$?; \
+	@rc=0; $(PY) -m pytest $(XDIST) $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 test-fast: setup  ## the quick loop: every test not marked slow (no pipeline runs)

@@ -8,6 +8,39 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 TINY_EXECUTOR = {"PGLAB_EXECUTOR": "processes", "PGLAB_WORKERS": "2"}
 
+SERIAL_FILES = ("test_pipeline_e2e.py", "test_kill_anywhere.py", "test_executor.py")
+"""Test files that run one after another in one pytest-xdist worker (``make test`` runs ``-n 2 --dist loadfile``).
+
+The first two share the session's ``tiny_pipeline`` run (one ``dvc repro``, not one per worker); all three
+start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks every
+Ray process on the machine listens on loopback: one Ray user at a time.
+"""
+
+
+def pytest_collection_modifyitems(config, items):
+    """SERIAL_FILES first, so that their group, the longest, starts first (a stable sort: the rest keep their order)."""
+    items.sort(key=lambda item: item.path.name not in SERIAL_FILES)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadfile`` with SERIAL_FILES as one file: each test file runs whole in one worker (its module
+    fixtures run once), SERIAL_FILES together in one.
+
+    Every test keeps its own temporary directory, MLflow store and port; what a test computes does not depend
+    on the other worker.  (xdist's own ``loadgroup`` marks do not reach pytest 9's node ids.)
+    """
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadFileScheduling
+
+    class SerialFilesTogether(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            path = super()._split_scope(nodeid)
+            return "SERIAL_FILES" if path.rsplit("/", 1)[-1] in SERIAL_FILES else path
+
+    return SerialFilesTogether(config, log)
+
 
 @pytest.fixture(autouse=True)
 def _one_thread():

@@ -1,12 +1,13 @@
-"""Kill -9 anywhere: each stage of the tiny pipeline, SIGKILLed mid-run, reruns to the same results.
+"""Kill -9 anywhere: a stage of each kind in the tiny pipeline, SIGKILLed mid-run, reruns to the same results.
 
-Starting from the finished tiny pipeline (a copy of it), each stage's unit store
-is deleted so the stage must compute again; ``dvc repro -f -s <stage>`` runs in
-its own process group, and the whole group (DVC, the driver, its workers) gets
-SIGKILL at a point read from the stage's own progress: its unit store holding a
-given share of the stage's planned units, go_rl's stored update steps, or the
-progress lines of the stages that run in their driver alone (go_rollout,
-go_sl).  Right after the kill no output may be truncated; the rerun must then
+Starting from the finished tiny pipeline (a copy of it), a stage of each kind
+(KILL_POINTS) has its unit store deleted so the stage must compute again;
+``dvc repro -f -s <stage>`` runs in its own process group, and the whole group
+(DVC, the driver, its workers) gets SIGKILL at a point read from the stage's
+own progress: its unit store holding a given share of the stage's planned
+units, go_rl's stored update steps, or the progress lines of a stage that runs
+in its driver alone (go_sl).  Right after the kill no output may be truncated;
+the rerun must then
 
 * write the uninterrupted run's ``headline`` and ``results`` exactly;
 * reuse every unit the killed run stored and compute only the others
@@ -87,17 +88,23 @@ class KillPoint:
 
 
 KILL_POINTS = [
+    # one kill point per kind of stage (each kill-and-rerun costs a stage run and three DVC calls):
+    # units of the executor pool with numeric results
     KillPoint("gradient_study", share=0.5),
-    KillPoint("learning", share=0.5),
+    # units of the pool that also write binary artifacts (the filmstrip PNG, the learned gaits)
     KillPoint("gait", share=0.5),
-    KillPoint("go_expert_data", share=0.5),
-    # its training under way (tqdm opened the epoch bar): the whole stage takes well under a second
-    KillPoint("go_rollout", progress=r"go_rollout rollout:[^\r\n]*\b0/2\b"),
-    # p_sigma trained and its checkpoint replaced, the games against GNU Go under way
+    # a stage run in its driver alone, no unit store: p_sigma trained and its checkpoint replaced, the games
+    # against GNU Go under way (go_rollout is of the same kind and trains in well under a second)
     KillPoint("go_sl", progress=r"go_sl: timing and \d+ games"),
+    # a stage whose units include serial update steps
     KillPoint("go_rl", updates=2),
+    # games generated in units, then fits
     KillPoint("go_value", share=0.5),
+    # GNU Go engines in pool workers: the tournament
     KillPoint("go_eval", share=0.5),
+    # go_expert_data (GNU Go self-play in pool workers) is killed late by
+    # test_a_late_kill_loses_at_most_the_units_in_flight, with every check of kill_and_rerun;
+    # learning's units are of gradient_study's kind
 ]
 
 

@@ -238,10 +238,17 @@ def _series(path: Path) -> dict:
 
 @pytest.mark.parametrize("backend", ["ray", "serial"])
 def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backend, tmp_path):
-    """Same params + seed, another executor: bit-identical results (docs/DESIGN.md, *Reproducibility*)."""
+    """Same params + seed, another executor: bit-identical results (docs/DESIGN.md, *Reproducibility*).
+
+    Every stage but the report runs: the report computes nothing on an executor, and its claims
+    (results/claims.json) are a function of the stages' results, compared here.
+    """
     reference = _results(repo["path"])
+    del reference["claims"]
     dst, env = tiny_copy(tmp_path / "repo", BACKENDS[backend])
-    run([str(BIN / "dvc"), "repro"], dst, env, timeout=1200)
+    stages = [s for s in yaml.safe_load((dst / "dvc.yaml").read_text())["stages"] if s != "report"]
+    run([str(BIN / "dvc"), "repro", *stages], dst, env, timeout=1200)
+    assert not (dst / "reports" / "report.pdf").exists()  # the report did not run
     other = _results(dst)
     assert set(other) == set(reference)
     for stage in reference:
