@@ -61,6 +61,48 @@ def ray_local():
 
 
 @pytest.fixture(scope="session")
+def committed_sections():
+    """Every report section built once from the committed results (read-only, shared by the report tests).
+
+    {"tracked": pglab.report.build.load_tracked's answer, "sections": [(builder name, its section or None)],
+    "audited": [(builder name, figure problems, series per axes)] for every figure drawn, audited live
+    through pglab.report.figures.AUDITS before it became SVG}.
+    """
+    from pathlib import Path
+
+    from pglab.report import figures
+    from pglab.report.build import load_tracked
+    from pglab.report.sections import SECTIONS
+
+    stages = [
+        "gradient_study",
+        "learning",
+        "gait",
+        "go_expert_data",
+        "go_rollout",
+        "go_sl",
+        "go_rl",
+        "go_value",
+        "go_eval",
+    ]
+    tracked = load_tracked(Path(__file__).resolve().parents[1], stages)
+    sections, audited, current = [], [], {"name": ""}
+
+    def audit(fig):
+        counts = [len(figures.data_lines(ax)) for ax in fig.axes]
+        audited.append((current["name"], figures.unlabelled_axes(fig), counts))
+
+    figures.AUDITS.append(audit)
+    try:
+        for build_section in SECTIONS:
+            current["name"] = build_section.__name__
+            sections.append((build_section.__name__, build_section(tracked)))
+    finally:
+        figures.AUDITS.remove(audit)
+    return {"tracked": tracked, "sections": sections, "audited": audited}
+
+
+@pytest.fixture(scope="session")
 def tiny_pipeline(tmp_path_factory):
     """The tiny pipeline, run once with `dvc repro` on the processes backend (2 workers), in a copy.
 

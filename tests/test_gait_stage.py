@@ -132,6 +132,8 @@ def test_mlflow_child_runs_share_metric_names(uninterrupted):
     assert "learned.cycle_time" in children[0].data.params
 
 
+# slow: an integration test (the driver in a subprocess, SIGKILLed, then a second whole run); make test runs it
+@pytest.mark.slow
 def test_kill_then_rerun_gives_exactly_the_uninterrupted_metrics(uninterrupted, tmp_path):
     write_params(tmp_path)
     stored = tmp_path / "data" / "gait" / "units"

@@ -326,6 +326,8 @@ def test_value_stage_logs_a_child_run_per_dataset(stages):
     )
 
 
+# slow: an integration test (two go_rl runs, the first interrupted); make test runs it
+@pytest.mark.slow
 def test_interrupted_rl_run_resumes_to_the_same_metrics(stages, tmp_path, monkeypatch):
     write_params(tmp_path)
     calls = {"n": 0}

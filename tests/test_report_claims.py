@@ -104,15 +104,8 @@ def test_every_claim_is_measured_on_the_committed_metrics():
     json.dumps(out)  # plain JSON
 
 
-def test_every_claim_links_to_a_section_of_the_report():
-    from pglab.report.build import load_tracked
-    from pglab.report.sections import SECTIONS
-
-    tracked = load_tracked(
-        ROOT,
-        ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"],
-    )
-    if len(tracked.metrics) < 9:
+def test_every_claim_links_to_a_section_of_the_report(committed_sections):
+    if len(committed_sections["tracked"].metrics) < 9:
         pytest.skip("the committed metrics of every stage are needed")
-    ids = {s.id for s in (b(tracked) for b in SECTIONS) if s is not None}
+    ids = {section.id for _, section in committed_sections["sections"] if section is not None}
     assert {c.section for c in CLAIMS} <= ids

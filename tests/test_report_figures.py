@@ -5,40 +5,18 @@ The figures are audited live (before they become SVG) through pglab.report.figur
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import matplotlib.pyplot as plt
 import pytest
 
 from pglab.report import figures, palette
-from pglab.report.build import load_tracked
-from pglab.report.sections import SECTIONS
-
-ROOT = Path(__file__).resolve().parents[1]
-STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
 
 
 @pytest.fixture(scope="module")
-def audited():
+def audited(committed_sections):
     """(builder name, figure problems, series per axes) for every figure the committed results give."""
-    tracked = load_tracked(ROOT, STAGES)
-    if not tracked.metrics:
+    if not committed_sections["tracked"].metrics:
         pytest.skip("no committed metrics")
-    seen: list[tuple[str, list[str], list[int]]] = []
-    current = {"name": ""}
-
-    def audit(fig):
-        counts = [len(figures.data_lines(ax)) for ax in fig.axes]
-        seen.append((current["name"], figures.unlabelled_axes(fig), counts))
-
-    figures.AUDITS.append(audit)
-    try:
-        for build_section in SECTIONS:
-            current["name"] = build_section.__name__
-            build_section(tracked)
-    finally:
-        figures.AUDITS.remove(audit)
-    return seen
+    return committed_sections["audited"]
 
 
 def test_every_section_draws_figures(audited):
