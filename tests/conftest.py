@@ -15,6 +15,12 @@ The first two share the session's ``tiny_pipeline`` run (one ``dvc repro``, not 
 start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks every
 Ray process on the machine listens on loopback: one Ray user at a time.
 """
+SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
+    "test_report_figures.py": "committed_sections",
+    "test_report_claims.py": "committed_sections",
+}
+"""Test file -> the group of files that one worker runs: SERIAL_FILES, and the users of a costly session fixture
+(``committed_sections``: built once, not once per worker)."""
 
 
 def pytest_collection_modifyitems(config, items):
@@ -24,8 +30,8 @@ def pytest_collection_modifyitems(config, items):
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_xdist_make_scheduler(config, log):
-    """``--dist loadfile`` with SERIAL_FILES as one file: each test file runs whole in one worker (its module
-    fixtures run once), SERIAL_FILES together in one.
+    """``--dist loadfile`` with each group of SHARED_FILES as one file: each test file runs whole in one worker
+    (its module fixtures run once), the files of a group together in one.
 
     Every test keeps its own temporary directory, MLflow store and port; what a test computes does not depend
     on the other worker.  (xdist's own ``loadgroup`` marks do not reach pytest 9's node ids.)
@@ -34,12 +40,12 @@ def pytest_xdist_make_scheduler(config, log):
         return None
     from xdist.scheduler import LoadFileScheduling
 
-    class SerialFilesTogether(LoadFileScheduling):
+    class SharedFilesTogether(LoadFileScheduling):
         def _split_scope(self, nodeid: str) -> str:
             path = super()._split_scope(nodeid)
-            return "SERIAL_FILES" if path.rsplit("/", 1)[-1] in SERIAL_FILES else path
+            return SHARED_FILES.get(path.rsplit("/", 1)[-1], path)
 
-    return SerialFilesTogether(config, log)
+    return SharedFilesTogether(config, log)
 
 
 @pytest.fixture(autouse=True)
