@@ -23,7 +23,8 @@ def _ray_executor(ray_local):
     return RayExecutor(2)
 
 
-@pytest.fixture(params=["serial", "processes", "ray"])
+# the ray backend is slow: a local Ray instance to start (an integration with Ray; make test runs it)
+@pytest.fixture(params=["serial", "processes", pytest.param("ray", marks=pytest.mark.slow)])
 def executor(request):
     if request.param == "serial":
         ex = SerialExecutor()
@@ -101,6 +102,7 @@ def _kill_when_pid_written(pid_file, attempts=600):
     return None
 
 
+@pytest.mark.slow  # starts a local Ray instance (make test runs it)
 def test_a_ray_worker_killed_mid_unit_is_retried_and_the_results_are_identical(ray_local, tmp_path):
     ex = _ray_executor(ray_local)
     calls = [Call(f"probe/{i}", pid_then_wait, (i, str(tmp_path), 1.5)) for i in range(4)]
@@ -206,6 +208,7 @@ def test_keys_must_be_unique_and_prune_keeps_only_the_plan(tmp_path):
 LOOPBACK = {"127.0.0.1", "::ffff:127.0.0.1", "::1"}
 
 
+@pytest.mark.slow  # starts a local Ray instance (make test runs it)
 def test_the_local_ray_instance_listens_on_loopback_only(ray_local):
     import psutil
 
