@@ -89,8 +89,9 @@ class KillPoint:
 
 KILL_POINTS = [
     # one kill point per kind of stage (each kill-and-rerun costs a stage run and three DVC calls):
-    # units of the executor pool with numeric results
-    KillPoint("gradient_study", share=0.5),
+    # units of the executor pool with numeric results (learning: gradient_study's kind, killed and rerun in less
+    # time, and exercised by no other test of the slow set)
+    KillPoint("learning", share=0.5),
     # units of the pool that also write binary artifacts (the filmstrip PNG, the learned gaits)
     KillPoint("gait", share=0.5),
     # a stage run in its driver alone, no unit store: p_sigma trained and its checkpoint replaced, the games
@@ -103,8 +104,7 @@ KILL_POINTS = [
     # GNU Go engines in pool workers: the tournament
     KillPoint("go_eval", share=0.5),
     # go_expert_data (GNU Go self-play in pool workers) is killed late by
-    # test_a_late_kill_loses_at_most_the_units_in_flight, with every check of kill_and_rerun;
-    # learning's units are of gradient_study's kind
+    # test_a_late_kill_loses_at_most_the_units_in_flight, with every check of kill_and_rerun
 ]
 
 
