@@ -38,7 +38,10 @@ def test_reference_estimates_agree_with_the_torchrl_path(name, estimator):
     # ... and in spread: the log ratio of total variances within 4.5 of its standard error
     # (delta method on the per-estimate squared deviations q_k = |g_k - mean|^2).
     q_ref, q_rl = ((ref - ref.mean(0)) ** 2).sum(1), ((rl - rl.mean(0)) ** 2).sum(1)
-    rel_se = lambda q: q.std() / q.mean() / K**0.5
+
+    def rel_se(q):
+        return q.std() / q.mean() / K**0.5
+
     log_ratio = (q_ref.mean() / q_rl.mean()).log()
     assert abs(float(log_ratio)) < 4.5 * float((rel_se(q_ref) ** 2 + rel_se(q_rl) ** 2).sqrt()), float(log_ratio.exp())
 

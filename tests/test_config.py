@@ -26,7 +26,7 @@ def edit(path: Path, fn):
 
 def test_the_shipped_params_and_profiles_are_valid(params_dir):
     for profile in ("default", "tiny", "paper"):
-        edit(params_dir / "params.yaml", lambda d: d.update(profile=profile))
+        edit(params_dir / "params.yaml", lambda d, profile=profile: d.update(profile=profile))
         params = load_params(params_dir / "params.yaml")
         assert params["profile"] == profile
 

@@ -99,7 +99,7 @@ def test_lstsq_joint_recovers_value_and_gradient(delta):
 
 def test_lstsq_exact_on_linear_objective():
     g_true = torch.tensor([1.0, -2.0, 0.5], dtype=torch.float64)
-    J = lambda th: th @ g_true + 3.0  # noqa: E731
+    J = lambda th: th @ g_true + 3.0  # noqa: E731  (a one-line J)
     theta = torch.zeros(3, dtype=torch.float64)
     gen = torch.Generator().manual_seed(0)
     assert torch.allclose(fd_lstsq(J, theta, 0.1, 4, gen).gradient, g_true, atol=1e-10)
@@ -111,7 +111,7 @@ def test_lstsq_exact_on_linear_objective():
 def test_kohl_stone_hand_computed_example():
     # J = 2θ0 - θ1 - 4(θ2 - 1)² at θ = (1, 1, 1), ε = (0.1, 0.2, 0.5):
     # J_k = 1 + 0.2 z0 - 0.2 z1 - z2²  ->  scores 0.2, 0.6, 0.2, 1.4, -0.2, -0.2
-    J = lambda th: 2 * th[:, 0] - th[:, 1] - 4 * (th[:, 2] - 1) ** 2  # noqa: E731
+    J = lambda th: 2 * th[:, 0] - th[:, 1] - 4 * (th[:, 2] - 1) ** 2  # noqa: E731  (a one-line J)
     theta = torch.ones(3, dtype=torch.float64)
     eps = torch.tensor([0.1, 0.2, 0.5], dtype=torch.float64)
     signs = torch.tensor([[1, 0, 1], [-1, 1, 0], [0, -1, -1], [1, -1, 0], [-1, 0, 1], [0, 1, -1]], dtype=torch.float64)
@@ -143,7 +143,7 @@ def test_kohl_stone_converges_on_linear_objective():
     d, t = 6, 6000
     g_true = torch.tensor([1.0, -2.0, 0.5, 3.0, -0.25, 1.5], dtype=torch.float64)
     eps = torch.full((d,), 0.1, dtype=torch.float64)
-    J = lambda th: th @ g_true  # noqa: E731
+    J = lambda th: th @ g_true  # noqa: E731  (a one-line J)
     est = fd_kohl_stone(J, torch.zeros(d, dtype=torch.float64), eps, t, torch.Generator().manual_seed(3))
     z = est.extras["signs"]
     n_plus, n_minus = (z == 1).sum(0), (z == -1).sum(0)
@@ -154,7 +154,7 @@ def test_kohl_stone_converges_on_linear_objective():
 
 
 def test_kohl_stone_empty_group_gives_zero():
-    J = lambda th: th.sum(1)  # noqa: E731
+    J = lambda th: th.sum(1)  # noqa: E731  (a one-line J)
     signs = torch.tensor([[1, 1], [1, -1], [0, 0]], dtype=torch.float64)  # no -ε for θ0
     est = fd_kohl_stone(J, torch.zeros(2, dtype=torch.float64), 0.1, signs=signs)
     assert est.extras["A"][0] == 0.0
@@ -163,7 +163,7 @@ def test_kohl_stone_empty_group_gives_zero():
 
 
 def test_bad_inputs_raise():
-    J = lambda th: th.sum(1)  # noqa: E731
+    J = lambda th: th.sum(1)  # noqa: E731  (a one-line J)
     theta = torch.zeros(3, dtype=torch.float64)
     with pytest.raises(ValueError, match="delta"):
         fd_central(J, theta, -1.0)
@@ -185,11 +185,11 @@ def test_bad_inputs_raise():
 
 def test_a_batch_of_points_gives_each_point_its_own_estimate():
     """fd_forward / fd_central on theta [K, d] equal K separate calls (one call of J for all)."""
-    J = lambda th: (th**3).sum(1) + th[:, 0] * th[:, 1]  # noqa: E731
+    J = lambda th: (th**3).sum(1) + th[:, 0] * th[:, 1]  # noqa: E731  (a one-line J)
     points = torch.tensor([[0.1, -0.2, 0.3], [1.0, 0.5, -1.5]], dtype=torch.float64)
     for method in (fd_forward, fd_central):
         calls = []
-        counted = lambda th: (calls.append(th.shape[0]), J(th))[1]  # noqa: E731
+        counted = lambda th, calls=calls: (calls.append(th.shape[0]), J(th))[1]  # noqa: E731  (a one-line J)
         batched = method(counted, points, 0.1)
         assert len(calls) == 1
         for k in range(2):

@@ -192,8 +192,8 @@ def test_rollout_outcome_is_turned_to_the_player_to_move():
 @pytest.mark.parametrize("lam", [0.0, 0.25, 0.5, 1.0])
 def test_mix_evaluator_returns_the_lambda_mixture(lam):
     pos = Positions([state_from_board(CAPTURE, BLACK)] * 3)
-    value = lambda p, rng: np.array([0.2, -0.4, 0.9])  # noqa: E731
-    rollout = lambda p, rng: np.array([1.0, 1.0, -1.0])  # noqa: E731
+    value = lambda p, rng: np.array([0.2, -0.4, 0.9])  # noqa: E731  (one-line stand-ins for the networks)
+    rollout = lambda p, rng: np.array([1.0, 1.0, -1.0])  # noqa: E731  (one-line stand-ins for the networks)
     out = MixEvaluator(value, rollout, lam)(pos, np.random.default_rng(0))
     np.testing.assert_allclose(out, (1 - lam) * np.array([0.2, -0.4, 0.9]) + lam * np.array([1.0, 1.0, -1.0]))
 

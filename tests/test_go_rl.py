@@ -92,7 +92,9 @@ def test_selfplay_games_finish_and_z_is_for_the_player_to_move():
 
 
 def test_selfplay_planes_equal_the_sl_agents_planes():
-    """Mover-view boards with to_play = BLACK give p_sigma's planes of the true board and color (go_eval relies on it)."""
+    """Mover-view boards with to_play = BLACK give p_sigma's planes of the true board and color.
+
+    go_eval relies on it."""
     from pglab.go.models.features import encode_batch
     from pglab.go.rules.board import board_from_state, make_game, to_play
     from pglab.go.training.rl_selfplay import planes_of

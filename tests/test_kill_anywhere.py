@@ -21,6 +21,7 @@ the rerun must then
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -204,10 +205,8 @@ def kill_when(root: Path, env: dict, stage: str, ready: Callable[[str], bool], l
             time.sleep(0.05)
         seconds = time.monotonic() - started
     finally:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
         proc.wait(timeout=GONE_TIMEOUT)
     deadline = time.monotonic() + GONE_TIMEOUT
     while (left := processes_in(root)) and time.monotonic() < deadline:

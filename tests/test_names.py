@@ -70,8 +70,6 @@ def test_the_check_finds_short_names_of_every_kind():
 def test_drivers_have_no_short_names():
     assert DRIVERS, "no drivers found in experiments/"
     found = [
-        f"experiments/{path.name}:{line}: {name}"
-        for path in DRIVERS
-        for line, name in short_names(path.read_text())
+        f"experiments/{path.name}:{line}: {name}" for path in DRIVERS for line, name in short_names(path.read_text())
     ]
     assert not found, "one- or two-character names in the drivers (say what they hold):\n" + "\n".join(found)

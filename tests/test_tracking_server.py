@@ -11,6 +11,7 @@ the tracker's error handling without one.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pickle
@@ -103,10 +104,8 @@ class Server:
     def kill(self) -> None:
         """SIGKILL the server and its workers: as if its machine went away."""
         if self.process is not None and self.process.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.process.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
             self.process.wait(timeout=30)
 
     def client(self) -> MlflowClient:
