@@ -171,3 +171,23 @@ def test_a_store_copied_from_another_checkout_is_refused_naming_both_paths(tmp_p
     with pytest.raises(TrackingError, match=both), StageTracker(copy, "study", "study", {}, "h1", "tiny"):
         pass
     assert not (original / "mlartifacts").exists() or not any((original / "mlartifacts").rglob("*.json"))
+
+
+def test_every_dvc_output_is_excluded_from_the_dirty_check():
+    """A stage's outs, metrics and plots are rewritten by `dvc repro` itself: a tracked one outside
+    DVC_WRITTEN would tag every later stage's runs dirty (results/ once was)."""
+    from pathlib import Path
+
+    import yaml
+
+    from pglab.tracking.provenance import DVC_WRITTEN
+
+    stages = yaml.safe_load((Path(__file__).resolve().parents[1] / "dvc.yaml").read_text())["stages"]
+    outputs = [
+        next(iter(entry)) if isinstance(entry, dict) else entry
+        for spec in stages.values()
+        for section in ("outs", "metrics", "plots")
+        for entry in spec.get(section, [])
+    ]
+    assert outputs
+    assert {Path(path).parts[0] for path in outputs} <= set(DVC_WRITTEN)

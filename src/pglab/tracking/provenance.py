@@ -5,7 +5,8 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-DVC_WRITTEN = ("dvc.lock", "metrics", "plots", "reports", "data")
+DVC_WRITTEN = ("dvc.lock", "results", "metrics", "plots", "reports", "data")
+"""What `dvc repro` writes: every out, metric and plot of dvc.yaml lies under one of these (tested)."""
 
 
 def _git(args: list[str], cwd: Path) -> str | None:
@@ -30,7 +31,7 @@ def git_commit(root: Path) -> str:
 def git_dirty(root: Path) -> bool:
     """True if tracked source files differ from HEAD.
 
-    What ``dvc repro`` itself rewrites (dvc.lock, metrics, plots, reports) does
+    What ``dvc repro`` itself rewrites (dvc.lock, results, metrics, plots, reports, data) does
     not count, or every stage after the first would call its run dirty.
     """
     excludes = [f":(exclude){p}" for p in DVC_WRITTEN]
