@@ -158,7 +158,11 @@ def test_queued_experiments_share_one_store_and_match_serial_runs(queued):
         reference = queued["references"][name]
         parents = [r for r in by_exp[name] if r.data.tags.get("pglab.role") == "parent"]
         children = [r for r in by_exp[name] if r.data.tags.get("pglab.role") == "child"]
-        assert len(parents) == 1 and len(children) == reference["run"]["cells"], name
+        # one child run per cell and one per lambda of each GAE sweep (env, budget)
+        gae = reference["results"].get("gae", {})
+        sweeps = sum(len(by_budget) for by_budget in gae.get("best_lambda_by_budget", {}).values())
+        expected = reference["run"]["cells"] + sweeps * len(gae.get("lambdas", []))
+        assert len(parents) == 1 and len(children) == expected, name
         assert all(r.data.tags["mlflow.parentRunId"] == parents[0].info.run_id for r in children), name
         assert {r.data.params["seed"] for r in children} == {str(seed)}, name
         m = experiment_metrics(repo, env, name)

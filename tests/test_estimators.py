@@ -130,5 +130,5 @@ def test_same_seed_same_estimates():
 
 
 def test_unknown_estimator_lists_the_known_ones():
-    with pytest.raises(KeyError, match="known: .*reinforce, reinforce_baseline"):
+    with pytest.raises(KeyError, match="built-in estimators .*reinforce, reinforce_baseline"):
         estimate(short_corridor(horizon=10), torch.zeros(2), "reinforce_typo", episodes=1)

@@ -30,6 +30,7 @@ from stage_driver import load_driver
 from stage_results import read_stage_results
 
 from pglab.stage import headline_metrics
+from pglab.tracking import read_metric_view, write_metric_view
 
 STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait logs artifacts on every run
 READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
@@ -233,8 +234,14 @@ def test_every_metric_reaches_the_server(tracked):
         f"{c['env']}/{c['estimator']}/N={c['budget']}": c
         for c in stage_metrics(repo, "gradient_study")["results"]["cells"]
     }
+    lambdas = stage_metrics(repo, "gradient_study")["results"]["gae"]["lambdas"]
+    sweep_children = [r for r in children if r.info.run_name.startswith("gae/")]
+    assert len(children) - len(sweep_children) == len(cells)
     for r in children:
         assert {f"grad/{k}" for k in grad_driver.CHILD_METRICS} <= set(r.data.metrics), r.info.run_name
+        if r in sweep_children:  # a GAE sweep's lambda: measured like a cell, tagged with its lambda
+            assert float(r.data.tags["lambda"]) in lambdas, r.info.run_name
+            continue
         assert r.data.metrics["grad/mse"] == pytest.approx(cells[r.info.run_name]["mse"], rel=1e-12)
     # gait: each search's whole curve, one point per iteration, at its step (traversals used)
     searches = {(s["method"], s["seed"]): s for s in json.loads((repo / "data" / "gait" / "runs.json").read_text())}
@@ -285,10 +292,11 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
     """Kill the server once gait's first search is tracked; the stage stops, its files are whole; rerun resumes."""
     repo, _ = tiny_copy(tmp_path / "repo", {})
     # a previous complete run's results and metric view: still there, byte for byte, after the failed run
-    previous = {part: (tracked["repo"] / part / "gait.json").read_bytes() for part in ("results", "metrics")}
-    for part, content in previous.items():
-        (repo / part).mkdir(exist_ok=True)
-        (repo / part / "gait.json").write_bytes(content)
+    previous_results = (tracked["repo"] / "results" / "gait.json").read_bytes()
+    previous_view = read_metric_view(tracked["repo"] / "metrics" / "gait")
+    (repo / "results").mkdir(exist_ok=True)
+    (repo / "results" / "gait.json").write_bytes(previous_results)
+    write_metric_view(repo / "metrics" / "gait", previous_view)
     server = Server(tmp_path / "server").start()
     env = {**os.environ, "MLFLOW_TRACKING_URI": server.uri, "PGLAB_EXECUTOR": "serial", "MPLBACKEND": "Agg"}
     stage = subprocess.Popen(
@@ -312,7 +320,8 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
     lines = [line for line in stderr.splitlines() if line.startswith("error:")]
     assert len(lines) == 1 and lines[0].startswith("error: gait: ") and server.uri in lines[0], stderr[-3000:]
     assert "Traceback" not in stderr, stderr[-3000:]
-    assert {part: (repo / part / "gait.json").read_bytes() for part in previous} == previous
+    assert (repo / "results" / "gait.json").read_bytes() == previous_results
+    assert read_metric_view(repo / "metrics" / "gait") == previous_view
     stored = list((repo / "data" / "gait" / "units").glob("*.pkl"))
     assert stored, "no finished search was stored before the kill"
     # what was written is whole: the stored units, the learned gaits of the searches tracked so far
@@ -327,7 +336,7 @@ def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tr
         after = stage_metrics(repo, "gait")
         assert after["run"]["units"]["resumed"] >= len(stored) > 0
         assert after["run"]["units"]["resumed"] + after["run"]["units"]["computed"] == after["run"]["units"]["planned"]
-        uninterrupted = json.loads(previous["results"])
+        uninterrupted = json.loads(previous_results)
         assert after["headline"] == uninterrupted["headline"] and after["results"] == uninterrupted["results"]
         runs = stage_runs(server.client(), "gait")
         # the killed execution's runs are not left RUNNING: the rerun marked them KILLED
