@@ -76,21 +76,12 @@ def committed_sections():
     """
     from pathlib import Path
 
+    from pglab.plan import STAGES
     from pglab.report import figures
     from pglab.report.build import load_tracked
     from pglab.report.sections import SECTIONS
 
-    stages = [
-        "gradient_study",
-        "learning",
-        "gait",
-        "go_expert_data",
-        "go_rollout",
-        "go_sl",
-        "go_rl",
-        "go_value",
-        "go_eval",
-    ]
+    stages = [stage for stage in STAGES if stage != "report"]
     tracked = load_tracked(Path(__file__).resolve().parents[1], stages)
     sections, audited, current = [], [], {"name": ""}
 
