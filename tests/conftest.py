@@ -1,5 +1,6 @@
 import os
 import time
+from pathlib import Path
 
 import pytest
 import torch
@@ -8,12 +9,13 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 TINY_EXECUTOR = {"PGLAB_EXECUTOR": "processes", "PGLAB_WORKERS": "2"}
 
-SERIAL_FILES = ("test_pipeline_e2e.py", "test_kill_anywhere.py", "test_executor.py")
+SERIAL_FILES = ("test_pipeline_e2e.py", "test_executor.py")
 """Test files that run one after another in one pytest-xdist worker (``make test`` runs ``-n 2 --dist loadfile``).
 
-The first two share the session's ``tiny_pipeline`` run (one ``dvc repro``, not one per worker); all three
-start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks every
-Ray process on the machine listens on loopback: one Ray user at a time.
+Both start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks
+every Ray process on the machine listens on loopback: one Ray user at a time.  They run first (the pipeline's
+file first), so the session's ``tiny_pipeline`` starts at once; its other user, test_kill_anywhere.py, keeps its
+place in the order and reaches it on the other worker when it is built.
 """
 SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
     "test_report_figures.py": "committed_sections",
@@ -24,8 +26,10 @@ SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
 
 
 def pytest_collection_modifyitems(config, items):
-    """SERIAL_FILES first, so that their group, the longest, starts first (a stable sort: the rest keep their order)."""
-    items.sort(key=lambda item: item.path.name not in SERIAL_FILES)
+    """SERIAL_FILES first, in their order, so that their group, the longest, starts first (a stable sort: the rest
+    keep their order)."""
+    rank = {name: index for index, name in enumerate(SERIAL_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(SERIAL_FILES)))
 
 
 @pytest.hookimpl(optionalhook=True)
@@ -74,7 +78,6 @@ def committed_sections():
     "audited": [(builder name, figure problems, series per axes)] for every figure drawn, audited live
     through pglab.report.figures.AUDITS before it became SVG}.
     """
-    from pathlib import Path
 
     from pglab.plan import STAGES
     from pglab.report import figures
@@ -100,15 +103,34 @@ def committed_sections():
 
 
 @pytest.fixture(scope="session")
-def tiny_pipeline(tmp_path_factory):
-    """The tiny pipeline, run once with `dvc repro` on the processes backend (2 workers), in a copy.
+def tiny_pipeline(tmp_path_factory, worker_id):
+    """The tiny pipeline, run once per session with `dvc repro` on the processes backend (2 workers), in a copy.
 
-    {"path": the copy, "env": its environment, "first": the repro's CompletedProcess, "seconds": its
-    wall time}.  Shared by every test of the session: a test that changes files works on its own copy.
+    {"path": the copy test_pipeline_e2e.py's tests work in (they rerun stages there), "pristine": an untouched
+    snapshot of it taken before any test saw it (other tests copy it), "stdout": the repro's output,
+    "seconds": its wall time, "env": its environment}.
+
+    One build for the whole session, whichever pytest-xdist worker asks first: the others wait on a file lock
+    in the session's shared temporary directory and read the build's record (``tiny_pipeline.json``).
     """
+    import fcntl
+    import json
+    import shutil
+
     from repo_copy import BIN, run, tiny_copy
 
-    dst, env = tiny_copy(tmp_path_factory.mktemp("pglab") / "repo", TINY_EXECUTOR)
-    start = time.perf_counter()
-    first = run([str(BIN / "dvc"), "repro"], dst, env, timeout=1800)
-    return {"path": dst, "env": env, "first": first, "seconds": time.perf_counter() - start}
+    shared = tmp_path_factory.getbasetemp() if worker_id == "master" else tmp_path_factory.getbasetemp().parent
+    record = shared / "tiny_pipeline.json"
+    with open(shared / "tiny_pipeline.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes, also if the build fails
+        if not record.exists():
+            dst, env = tiny_copy(shared / "tiny_pipeline" / "repo", TINY_EXECUTOR)
+            start = time.perf_counter()
+            first = run([str(BIN / "dvc"), "repro"], dst, env, timeout=1800)
+            seconds = time.perf_counter() - start
+            pristine = shared / "tiny_pipeline" / "pristine"
+            shutil.copytree(dst, pristine, symlinks=True)
+            built = {"path": str(dst), "pristine": str(pristine), "stdout": first.stdout, "seconds": seconds}
+            record.write_text(json.dumps({**built, "env": env}))
+    built = json.loads(record.read_text())
+    return {**built, "path": Path(built["path"]), "pristine": Path(built["pristine"])}

@@ -83,7 +83,11 @@ def test_every_help_is_plain_text():
 
 
 # ---------------------------------------------------------------- exact and estimate, each env
-@pytest.mark.parametrize("env", ENVS)
+@pytest.mark.parametrize(
+    "env",
+    # Taxi's 500 states make its exact gradient the one slow case (~10 s)
+    [pytest.param(env, marks=pytest.mark.slow) if env == "taxi" else env for env in ENVS],
+)
 def test_exact_works_on_every_env(env, capsys):
     code, out, err = run_cli(["exact", "--env", env], capsys)
     assert_clean(code, err, expect_error=False)

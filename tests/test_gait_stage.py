@@ -84,6 +84,7 @@ def metrics(d: Path) -> dict:
     return read_stage_results(d, "gait")
 
 
+@pytest.mark.slow  # runs the gait stage (a module fixture)
 def test_stage_writes_metrics_series_and_filmstrip(uninterrupted):
     m = metrics(uninterrupted)
     head = m["headline"]
@@ -113,6 +114,7 @@ def test_stage_writes_metrics_series_and_filmstrip(uninterrupted):
     assert not (uninterrupted / "data" / "gait" / "checkpoints").exists()  # the unit store is the only resume
 
 
+@pytest.mark.slow  # runs the gait stage (a module fixture)
 def test_mlflow_child_runs_share_metric_names(uninterrupted):
     from mlflow.tracking import MlflowClient
 

@@ -91,6 +91,7 @@ def test_the_tiny_profile_has_the_headline_entrants():
     assert entrant_names(EVAL) == NAMES
 
 
+@pytest.mark.slow  # runs the go_eval stage (a module fixture)
 def test_stage_writes_every_headline_key(stage):
     head = metrics(stage)["headline"]
     assert set(HEADLINE_KEYS) <= set(head)
@@ -116,6 +117,7 @@ def test_stage_writes_every_headline_key(stage):
     assert table["rows"]["mcts_lambda_0"]["winrate"]["games"] == EVAL["games_per_pair"]  # not featured in tiny
 
 
+@pytest.mark.slow  # runs the go_eval stage (a module fixture)
 def test_every_pair_plays_and_the_featured_pairs_their_game_counts(stage):
     m = metrics(stage)
     pairs = m["results"]["pairs"]
@@ -129,6 +131,7 @@ def test_every_pair_plays_and_the_featured_pairs_their_game_counts(stage):
     assert any(g["end"] == "move cap" for g in m["results"]["games"])  # 40 moves do not finish every 7x7 game
 
 
+@pytest.mark.slow  # runs the go_eval stage (a module fixture)
 def test_stage_writes_elo_with_cis_games_and_sgf(stage):
     m = metrics(stage)
     head = m["headline"]
@@ -150,6 +153,7 @@ def test_stage_writes_elo_with_cis_games_and_sgf(stage):
     assert rows[0].startswith("entrant,") and len(rows) == len(NAMES) + 1
 
 
+@pytest.mark.slow  # runs the go_eval stage (a module fixture)
 def test_stage_resumes_from_its_unit_store(stage):
     # As if killed while game 3 was in flight: only game 3 is played again, and its SGF written again.
     before = metrics(stage)
@@ -284,6 +288,7 @@ def test_a_game_fingerprint_changes_with_the_weights_its_players_load_only(tmp_p
     assert len(changed) == 2
 
 
+@pytest.mark.slow  # runs the go_eval stage (a module fixture)
 def test_work_counts_the_games_the_stage_plans(stage):
     from pglab.go.play.tournament import work
 

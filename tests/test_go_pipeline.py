@@ -43,6 +43,7 @@ def expert_data(tmp_path_factory):
     return out, summary
 
 
+@pytest.mark.slow  # plays GNU Go games for expert data (a module fixture)
 @pytest.mark.gnugo
 @needs_gnugo
 def test_expert_data_files(expert_data):
@@ -87,6 +88,7 @@ def test_same_seed_same_game():
     assert a.moves == b.moves and a.result == b.result
 
 
+@pytest.mark.slow  # plays GNU Go games for expert data (a module fixture)
 @pytest.mark.gnugo
 @needs_gnugo
 def test_both_policies_beat_uniform(expert_data):

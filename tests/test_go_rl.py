@@ -249,6 +249,7 @@ def stages(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow  # runs the go_rl and go_value stages (a module fixture)
 def test_rl_stage_writes_a_loadable_policy_and_winrates_with_cis(stages):
     m = metrics(stages, "go_rl")
     head = m["headline"]
@@ -269,6 +270,7 @@ def test_rl_stage_writes_a_loadable_policy_and_winrates_with_cis(stages):
     assert rows[0].startswith("iteration,winrate,ci_low,ci_high") and len(rows) == 1 + len(evals)
 
 
+@pytest.mark.slow  # runs the go_rl and go_value stages (a module fixture)
 def test_value_stage_writes_both_datasets_and_the_value_net(stages):
     head = metrics(stages, "go_value")["headline"]
     for name in ("one_per_game", "all_positions"):
@@ -311,6 +313,7 @@ def test_value_stage_writes_both_datasets_and_the_value_net(stages):
     assert rows[0].startswith("dataset,epoch,train_mse,test_mse") and len(rows) == 1 + 2 * epochs
 
 
+@pytest.mark.slow  # runs the go_rl and go_value stages (a module fixture)
 def test_value_stage_logs_a_child_run_per_dataset(stages):
     from mlflow.tracking import MlflowClient
 
@@ -369,6 +372,7 @@ def test_bad_rl_param_fails_naming_the_key(tmp_path, capsys):
     assert not (tmp_path / "metrics").exists()
 
 
+@pytest.mark.slow  # runs the go_rl and go_value stages (a module fixture)
 def test_report_section_renders_from_tracked_outputs(stages):
     from pglab.report.build import load_tracked
     from pglab.report.go_rl_section import go_rl_section
@@ -447,6 +451,7 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
     assert len({u.args[-1] for u in units}) == len(units)  # every chunk has its own seed
 
 
+@pytest.mark.slow  # runs the go_rl and go_value stages (a module fixture)
 def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(stages, tmp_path, monkeypatch):
     import shutil
 

@@ -50,6 +50,7 @@ def stages(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_expert_data_writes_games_tables_and_metrics(stages):
     head = metrics(stages, "go_expert_data")["headline"]
     assert head["games"] == EXPERT["n_games"]
@@ -63,6 +64,7 @@ def test_expert_data_writes_games_tables_and_metrics(stages):
     assert len(m["results"]["sample_game"]["final_board"]) == EXPERT["board_size"]
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_expert_data_resumes_from_its_unit_store(stages):
     # As if killed while game 3 was in flight: only game 3 is played again, and its SGF written again.
     before = metrics(stages, "go_expert_data")
@@ -86,6 +88,7 @@ def test_expert_data_work_is_one_unit_per_game(tmp_path):
     assert work(load_params(write_params(tmp_path / "b", expert=bigger))).units_by_kind == {"game": 40}
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_rollout_stage_metrics_checkpoint_and_curve(stages):
     from pglab.go.models.checkpoint import load_checkpoint
 
@@ -102,6 +105,7 @@ def test_rollout_stage_metrics_checkpoint_and_curve(stages):
     assert curves[0].startswith("policy,epoch") and len(curves) == 1 + ROLLOUT["epochs"]
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_sl_stage_measures_go_rollouts_checkpoint(stages):
     sl, ro = metrics(stages, "go_sl"), metrics(stages, "go_rollout")
     # go_sl recomputes p_pi's accuracy on the same test table from the loaded checkpoint.
@@ -110,6 +114,7 @@ def test_sl_stage_measures_go_rollouts_checkpoint(stages):
     assert sl["results"]["rollout_history"] == ro["results"]["history"]
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp_path, stages, capfd):
     import re
     import shutil
@@ -123,6 +128,7 @@ def test_sl_stage_without_rollout_checkpoint_fails_naming_it_before_training(tmp
     assert not (tmp_path / "data" / "go" / "sl").exists() and not (tmp_path / "metrics").exists()
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_sl_stage_metrics_checkpoints_and_curves(stages):
     m = metrics(stages, "go_sl")
     head, run = m["headline"], m["run"]
@@ -153,6 +159,7 @@ def test_sl_stage_metrics_checkpoints_and_curves(stages):
     assert curves[0].startswith("policy,epoch") and len(curves) == 1 + SL["sl"]["epochs"]
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_sl_and_rollout_stages_log_child_runs_with_shared_metric_names(stages):
     from mlflow.tracking import MlflowClient
 
@@ -169,6 +176,7 @@ def test_sl_and_rollout_stages_log_child_runs_with_shared_metric_names(stages):
         assert any(a.path == "checkpoint" for a in client.list_artifacts(r.info.run_id))
 
 
+@pytest.mark.slow  # runs the expert-data, rollout and SL stages (a module fixture)
 def test_report_section_renders_from_tracked_outputs(stages):
     from pglab.report.build import load_tracked
     from pglab.report.go_section import go_phase1_section

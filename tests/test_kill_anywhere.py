@@ -130,13 +130,13 @@ def finished(metrics: dict) -> dict:
 
 @pytest.fixture(scope="module")
 def killable(tiny_pipeline, tmp_path_factory):
-    """A private copy of the finished tiny pipeline (the shared one stays untouched) and its metrics.
+    """A private copy of the finished tiny pipeline (of its untouched snapshot) and its metrics.
 
     The copy starts a fresh MLflow store: the original's experiments keep their
     artifacts in the original checkout, which a stage run in a copy refuses.
     """
     root = tmp_path_factory.mktemp("kill") / "repo"
-    shutil.copytree(tiny_pipeline["path"], root, symlinks=True)
+    shutil.copytree(tiny_pipeline["pristine"], root, symlinks=True)
     (root / "mlflow.db").unlink(missing_ok=True)
     shutil.rmtree(root / "mlartifacts", ignore_errors=True)
     env = {**tiny_pipeline["env"], "PYTHONPATH": str(root / "src")}

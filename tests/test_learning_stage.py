@@ -6,6 +6,7 @@ metrics; one or two worker processes write the same metrics too.
 
 from pathlib import Path
 
+import pytest
 import yaml
 from stage_driver import ROOT, metrics, run_driver, save_params
 
@@ -89,6 +90,7 @@ def _run_small(directory: Path, monkeypatch, section: dict | None = None, **env)
     return metrics(directory, "learning")
 
 
+@pytest.mark.slow  # runs the learning stage twice
 def test_a_rerun_reuses_every_stored_unit_and_writes_the_same_metrics(tmp_path, monkeypatch):
     first = _run_small(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
     assert first["run"]["units"]["planned"] == first["run"]["units"]["computed"] == PLANNED

@@ -39,7 +39,7 @@ def repo(tiny_pipeline):
 def test_tiny_repro_runs_every_stage_within_budget(repo):
     stages = yaml.safe_load((repo["path"] / "dvc.yaml").read_text())["stages"]
     for stage in stages:
-        assert f"Running stage '{stage}'" in repo["first"].stdout
+        assert f"Running stage '{stage}'" in repo["stdout"]
     for stage, key in (
         ("go_rollout", "rollout_test_accuracy"),
         ("go_sl", "rollout_test_accuracy"),
@@ -112,6 +112,31 @@ def test_mlflow_holds_tagged_runs(repo):
         assert r.data.tags["pglab.git_dirty"] == "false"
     names = {frozenset(r.data.metrics) for r in children}
     assert len(names) == 1 and "grad/mse" in next(iter(names))  # the same metric names: comparable in the UI
+
+
+def test_results_travel_through_a_dvc_remote_without_recomputing(repo, tmp_path):
+    """Push from one clone, pull into a fresh one: dvc status clean, dvc repro a no-op, the reports there."""
+    path, env = repo["path"], repo["env"]
+    dvc = str(BIN / "dvc")
+    remote = tmp_path / "remote"
+    # it runs before the tests that rerun stages here (file order), so this repro finds nothing to do; it
+    # stays, so the test still holds when run alone after them
+    run([dvc, "repro"], path, env)
+    run([dvc, "remote", "add", "-d", "shared", str(remote)], path, env)
+    run(["git", "add", "-A"], path, env)
+    run(["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "a run and its remote"], path, env)
+    run([dvc, "push"], path, env)
+    clone = tmp_path / "clone"
+    run(["git", "clone", "-q", str(path), str(clone)], tmp_path, env)
+    assert not (clone / "reports" / "report.pdf").exists()
+    run([dvc, "pull"], clone, env)
+    status = run([dvc, "status"], clone, env)
+    assert "up to date" in status.stdout.lower(), status.stdout
+    again = run([dvc, "repro"], clone, env)
+    assert "Running stage" not in again.stdout
+    assert (clone / "reports" / "report.pdf").read_bytes().startswith(b"%PDF")
+    assert (clone / "reports" / "index.html").stat().st_size > 0
+    assert (clone / "data" / "go" / "sl" / "sl_policy.pt").is_file()
 
 
 def test_reports_exist_and_the_pdf_has_pages(repo):
@@ -262,29 +287,6 @@ def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backen
         assert series[name] == text, f"{name} differs between processes and {backend}"
     run_block = read_stage_results(dst, "gradient_study")["run"]
     assert run_block["executor"] == backend
-
-
-def test_results_travel_through_a_dvc_remote_without_recomputing(repo, tmp_path):
-    """Push from one clone, pull into a fresh one: dvc status clean, dvc repro a no-op, the reports there."""
-    path, env = repo["path"], repo["env"]
-    dvc = str(BIN / "dvc")
-    remote = tmp_path / "remote"
-    run([dvc, "repro"], path, env)  # other tests rerun stages: bring every output up to date first
-    run([dvc, "remote", "add", "-d", "shared", str(remote)], path, env)
-    run(["git", "add", "-A"], path, env)
-    run(["git", "-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "a run and its remote"], path, env)
-    run([dvc, "push"], path, env)
-    clone = tmp_path / "clone"
-    run(["git", "clone", "-q", str(path), str(clone)], tmp_path, env)
-    assert not (clone / "reports" / "report.pdf").exists()
-    run([dvc, "pull"], clone, env)
-    status = run([dvc, "status"], clone, env)
-    assert "up to date" in status.stdout.lower(), status.stdout
-    again = run([dvc, "repro"], clone, env)
-    assert "Running stage" not in again.stdout
-    assert (clone / "reports" / "report.pdf").read_bytes().startswith(b"%PDF")
-    assert (clone / "reports" / "index.html").stat().st_size > 0
-    assert (clone / "data" / "go" / "sl" / "sl_policy.pt").is_file()
 
 
 def test_the_readme_query_comparing_two_estimators_finds_their_child_runs(repo, capsys):

@@ -298,6 +298,7 @@ def test_the_tiny_study_runs_a_plugin_and_the_report_shows_it(tmp_path, monkeypa
     assert sum(PLUGIN in line for line in table.splitlines()) == len(unbiased)
 
 
+@pytest.mark.slow  # spawns a pool of two worker processes that import torch and the plugin
 def test_spawned_workers_resolve_plugins_by_name_with_the_serial_results(tmp_path, monkeypatch, installed):
     """Import path and entry point names travel to spawned workers, which import the plugins themselves."""
     section = {**SMALL, "estimators": ["reinforce", PLUGIN, ENTRY_POINT_NAME]}

@@ -21,6 +21,7 @@ def test_every_section_is_none_without_its_stage():
     assert SUMMARY(empty) is None
 
 
+@pytest.mark.slow  # builds the HTML and PDF reports
 def test_html_and_table_csvs_with_only_some_stages(tmp_path):
     if not (ROOT / "results" / "gradient_study.json").exists():
         pytest.skip("committed results needed")
