@@ -488,6 +488,7 @@ stages:
     deps:
       - experiments/report.py
       - src/pglab/report
+      - src/pglab/plan.py   # the stage list it reads
       - results/gradient_study.json
       - plots/gradient_study/quality.csv
       - plots/gradient_study/ratios.csv

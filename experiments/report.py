@@ -14,23 +14,15 @@ import tempfile
 from pathlib import Path
 
 from pglab.io import write_json
+from pglab.plan import STAGES
 from pglab.report.build import build
 from pglab.report.claims import claims_metric_view
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_metric_view
 
 STAGE = "report"
-EXPERIMENT_STAGES = [
-    "gradient_study",
-    "learning",
-    "gait",
-    "go_expert_data",
-    "go_rollout",
-    "go_sl",
-    "go_rl",
-    "go_value",
-    "go_eval",
-]
+EXPERIMENT_STAGES = [stage for stage in STAGES if stage != STAGE]
+"""The stages whose results the report reads: every stage of the pipeline (``pglab.plan.STAGES``) but itself."""
 
 
 def body(ctx: StageContext) -> None:

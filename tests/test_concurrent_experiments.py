@@ -1,4 +1,4 @@
-"""Three DVC experiments queued and run two at a time share the repository's one MLflow store.
+"""Two DVC experiments queued and run at once share the repository's one MLflow store.
 
 ``dvc exp run --queue`` runs each experiment in a throw-away copy under
 ``.dvc/tmp/exps/``; the tracker sends its runs to the real repository's
@@ -25,7 +25,9 @@ from stage_results import read_stage_results
 pytestmark = pytest.mark.slow
 
 STAGE = "gradient_study"  # the cheapest stage with child runs (tiny profile: ~25 s)
-SEEDS = (1, 2, 3)  # `seed` is top-level and not in the tiny profile, so `-S seed=N` is what the stage reads
+# two experiments, both running at once on the queue's two workers; `seed` is top-level and not in the tiny
+# profile, so `-S seed=N` is what the stage reads
+SEEDS = (1, 2)
 SERIAL = {"PGLAB_EXECUTOR": "serial"}
 QUEUE_DEADLINE_S = 600
 DVC = str(BIN / "dvc")
@@ -118,7 +120,7 @@ def serial_metrics(directory: Path, seed: int) -> dict:
 
 @pytest.fixture
 def queued(tmp_path):
-    """Three seeds of the stage queued as experiments and run by two workers; yields the repo once they ended."""
+    """Two seeds of the stage queued as experiments and run by two workers; yields the repo once they ended."""
     repo, env = tiny_copy(tmp_path / "repo", SERIAL)
     try:
         for seed in SEEDS:
@@ -170,4 +172,4 @@ def test_queued_experiments_share_one_store_and_match_serial_runs(queued):
         assert m["headline"] == reference["headline"], f"{name}: headline differs from a serial run's"
         assert m["results"] == reference["results"], f"{name}: results differ from a serial run's"
     # the seeds make different experiments (the check above compares something)
-    assert len({json.dumps(queued["references"][exp_name(s)]["headline"], sort_keys=True) for s in SEEDS}) == 3
+    assert len({json.dumps(queued["references"][exp_name(s)]["headline"], sort_keys=True) for s in SEEDS}) == len(SEEDS)

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pglab.plan import STAGES as PIPELINE_STAGES
 from pglab.report.claims import claims_json, claims_metric_view
 from pglab.tracking.dvc_outputs import (
     METRIC_TABLES,
@@ -32,7 +33,7 @@ from pglab.tracking.dvc_outputs import (
 
 ROOT = Path(__file__).resolve().parents[1]
 DVC = Path(sys.executable).parent / "dvc"
-STAGES = ["gradient_study", "learning", "gait", "go_expert_data", "go_rollout", "go_sl", "go_rl", "go_value", "go_eval"]
+STAGES = [stage for stage in PIPELINE_STAGES if stage != "report"]
 MAX_METRICS_PER_STAGE = 40
 NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 ROW_KEYS = {"value", "lo", "hi"}

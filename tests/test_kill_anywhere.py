@@ -7,9 +7,11 @@ Starting from the finished tiny pipeline (a copy of it), a stage of each kind
 own progress: its unit store holding a given share of the stage's planned
 units, go_rl's stored update steps, or the progress lines of a stage that runs
 in its driver alone (go_sl).  Right after the kill no output may be truncated;
-the rerun must then
+the rerun, on the serial backend (one process, no pool: the killed run had two
+workers), must then
 
-* write the uninterrupted run's ``headline`` and ``results`` exactly;
+* write the uninterrupted run's ``headline``, ``results`` and plot series exactly
+  (docs/DESIGN.md, "Reproducibility": whatever the backend or the number of workers);
 * reuse every unit the killed run stored and compute only the others
   (docs/DESIGN.md, "Units of work": a kill loses at most the units in flight);
 * leave no MLflow run of the stage RUNNING (the killed one is swept KILLED);
@@ -17,6 +19,11 @@ the rerun must then
 * leave ``dvc status`` clean but for the report: every output but the
   wall-clock numbers is byte-identical to before, so no later stage sees a
   changed dependency.
+
+gradient_study, the one stage on an executor that no kill point reruns, is
+rerun whole on the serial backend by
+``test_gradient_study_reruns_serially_to_the_same_results``; the ray backend
+runs the whole tiny pipeline in test_pipeline_e2e.py.
 """
 
 from __future__ import annotations
@@ -107,6 +114,9 @@ KILL_POINTS = [
     # go_expert_data (GNU Go self-play in pool workers) is killed late by
     # test_a_late_kill_loses_at_most_the_units_in_flight, with every check of kill_and_rerun
 ]
+LATE_KILL = KillPoint("go_expert_data", remaining=WORKERS)
+RERUN_SERIALLY = {"PGLAB_EXECUTOR": "serial"}
+"""The reruns' backend: what the killed runs on two pool workers computed, one process computes again."""
 
 
 # ------------------------------------------------------------------ the copy and what it held
@@ -128,6 +138,20 @@ def finished(metrics: dict) -> dict:
     return {"headline": metrics["headline"], "results": metrics["results"]}
 
 
+def plot_series(root: Path, stage: str) -> dict[str, list[dict]]:
+    """The stage's plot tables, by path, without their timing columns (``seconds``, ``seconds_per_estimate``,
+    ``episodes_per_second``: the machine's, not the params')."""
+    spec = yaml.safe_load((root / "dvc.yaml").read_text())["stages"][stage]
+    tables = {}
+    for entry in spec.get("plots", []):
+        path = root / (next(iter(entry)) if isinstance(entry, dict) else entry)
+        if path.suffix == ".csv" and path.is_file():
+            with path.open(newline="") as handle:
+                rows = list(csv.DictReader(handle))
+            tables[str(path.relative_to(root))] = [{k: v for k, v in row.items() if "second" not in k} for row in rows]
+    return tables
+
+
 @pytest.fixture(scope="module")
 def killable(tiny_pipeline, tmp_path_factory):
     """A private copy of the finished tiny pipeline (of its untouched snapshot) and its metrics.
@@ -141,9 +165,17 @@ def killable(tiny_pipeline, tmp_path_factory):
     shutil.rmtree(root / "mlartifacts", ignore_errors=True)
     env = {**tiny_pipeline["env"], "PYTHONPATH": str(root / "src")}
     reference = {path.stem: json.loads(path.read_text()) for path in (root / "results").glob("*.json")}
+    series = {stage: plot_series(root, stage) for stage in reference if stage != "claims"}
     assert not stale_stages(root, env), "the finished tiny pipeline is not up to date"
     rows: list[str] = []
-    yield {"root": root, "env": env, "reference": reference, "logs": tmp_path_factory.mktemp("kill-logs"), "rows": rows}
+    yield {
+        "root": root,
+        "env": env,
+        "reference": reference,
+        "series": series,
+        "logs": tmp_path_factory.mktemp("kill-logs"),
+        "rows": rows,
+    }
     print(f"\nkill -9 anywhere (tiny profile, {TINY_EXECUTOR}):", *rows, sep="\n  ")
 
 
@@ -334,9 +366,12 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     temps = check_no_partial_output(root, stage)
     planted = cut_short_write(stage_outputs(root, stage)[0])  # in a DVC out: .dvcignore keeps it out of its hash
 
-    run_checked([DVC, "repro", "-f", "-s", stage], root, env, timeout=1200)
+    rerun_env = {**{k: v for k, v in env.items() if k != "PGLAB_WORKERS"}, **RERUN_SERIALLY}
+    run_checked([DVC, "repro", "-f", "-s", stage], root, rerun_env, timeout=1200)
     metrics = read_stage_results(root, stage)
+    assert metrics["run"]["executor"] == ("none" if reference["run"]["executor"] == "none" else "serial")
     assert finished(metrics) == finished(reference), f"{stage}: the rerun after a kill changed its results"
+    assert plot_series(root, stage) == killable["series"][stage], f"{stage}: the rerun after a kill changed a plot"
     units = metrics["run"]["units"]
     assert units["planned"] == planned
     if store is not None:
@@ -374,10 +409,26 @@ def test_a_late_kill_loses_at_most_the_units_in_flight(killable):
     The killed run had at most one unit per worker in flight; everything it had
     finished is in the store, so the work lost is at most ``workers`` units.
     """
-    units = kill_and_rerun(killable, KillPoint("go_expert_data", remaining=WORKERS))
+    units = kill_and_rerun(killable, LATE_KILL)
     lost = units["computed"]
     print(
         f"\nlate kill of go_expert_data: {lost} of {units['planned']} games recomputed "
         f"({lost / units['planned']:.1%} of the stage)"
     )
     assert lost <= WORKERS
+
+
+def test_gradient_study_reruns_serially_to_the_same_results(killable):
+    """The one stage on an executor that no kill point reruns, rerun whole on the serial backend: the results and
+    plots of the run on two pool workers.  (go_rollout and go_sl run in their drivers alone: no backend.)"""
+    root, env, reference = killable["root"], killable["env"], killable["reference"]
+    pooled = {stage for stage, metrics in reference.items() if metrics.get("run", {}).get("executor") == "processes"}
+    assert pooled - {point.stage for point in [*KILL_POINTS, LATE_KILL]} == {"gradient_study"}
+    shutil.rmtree(root / UNIT_STORES["gradient_study"])  # computed again, not resumed
+    rerun_env = {**{k: v for k, v in env.items() if k != "PGLAB_WORKERS"}, **RERUN_SERIALLY}
+    run_checked([DVC, "repro", "-f", "-s", "gradient_study"], root, rerun_env, timeout=1200)
+    metrics = read_stage_results(root, "gradient_study")
+    assert metrics["run"]["executor"] == "serial"
+    assert finished(metrics) == finished(reference["gradient_study"]), "serial and processes differ"
+    assert plot_series(root, "gradient_study") == killable["series"]["gradient_study"], "a plot differs"
+    assert stale_stages(root, env) <= {"report"}

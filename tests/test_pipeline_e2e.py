@@ -2,7 +2,8 @@
 
 `dvc repro` succeeds, a second one does nothing, MLflow holds tagged runs, both
 reports exist, bad params fail fast naming the key, same params + seed give
-the same metrics, and an MLflow server over the store answers its REST API.
+the same metrics, an MLflow server over the store answers its REST API, the ray
+backend gives the same results and plots, and results travel through a DVC remote.
 """
 
 import csv
@@ -23,11 +24,8 @@ from stage_results import read_stage_results, results_file
 pytestmark = pytest.mark.slow
 
 
-BACKENDS = {
-    "processes": {"PGLAB_EXECUTOR": "processes", "PGLAB_WORKERS": "2"},
-    "ray": {"PGLAB_EXECUTOR": "ray", "PGLAB_WORKERS": "2"},
-    "serial": {"PGLAB_EXECUTOR": "serial"},
-}
+RAY = {"PGLAB_EXECUTOR": "ray", "PGLAB_WORKERS": "2"}
+"""The other backend the whole pipeline runs on (the shared run is on processes, 2 workers)."""
 
 
 @pytest.fixture(scope="module")
@@ -264,29 +262,31 @@ def _series(path: Path) -> dict:
     return out
 
 
-@pytest.mark.parametrize("backend", ["ray", "serial"])
-def test_the_tiny_pipeline_gives_identical_results_on_every_backend(repo, backend, tmp_path):
+def test_the_tiny_pipeline_gives_identical_results_on_the_ray_backend(repo, tmp_path):
     """Same params + seed, another executor: bit-identical results (docs/DESIGN.md, *Reproducibility*).
+
+    The serial backend (one process) reruns every stage on an executor in test_kill_anywhere.py, to the
+    same results and plots.
 
     Every stage but the report runs: the report computes nothing on an executor, and its claims
     (results/claims.json) are a function of the stages' results, compared here.
     """
     reference = _results(repo["path"])
     del reference["claims"]
-    dst, env = tiny_copy(tmp_path / "repo", BACKENDS[backend])
+    dst, env = tiny_copy(tmp_path / "repo", RAY)
     stages = [s for s in yaml.safe_load((dst / "dvc.yaml").read_text())["stages"] if s != "report"]
     run([str(BIN / "dvc"), "repro", *stages], dst, env, timeout=1200)
     assert not (dst / "reports" / "report.pdf").exists()  # the report did not run
     other = _results(dst)
     assert set(other) == set(reference)
     for stage in reference:
-        assert other[stage] == reference[stage], f"{stage}: results differ between processes and {backend}"
+        assert other[stage] == reference[stage], f"{stage}: results differ between processes and ray"
     series, reference_series = _series(dst), _series(repo["path"])
     assert set(series) == set(reference_series)
     for name, text in reference_series.items():
-        assert series[name] == text, f"{name} differs between processes and {backend}"
+        assert series[name] == text, f"{name} differs between processes and ray"
     run_block = read_stage_results(dst, "gradient_study")["run"]
-    assert run_block["executor"] == backend
+    assert run_block["executor"] == "ray"
 
 
 def test_the_readme_query_comparing_two_estimators_finds_their_child_runs(repo, capsys):

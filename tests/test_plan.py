@@ -5,9 +5,10 @@ import shutil
 from pathlib import Path
 
 import pytest
+import yaml
 
 from pglab.cli import main
-from pglab.plan import StagePlan, plan
+from pglab.plan import STAGES, StagePlan, plan
 from pglab.units import StageWork
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,3 +57,9 @@ def test_the_command_prints_every_stage_for_each_worker_count(capsys):
         assert stage in out
     assert "2 workers" in out and "16 workers" in out
     assert main(["plan", "--workers", "0"]) == 2
+
+
+def test_the_stage_list_is_dvc_yaml_s_in_its_order():
+    """pglab.plan.STAGES, which the report driver and the tests read, is dvc.yaml's list of stages."""
+    stages = yaml.safe_load((Path(__file__).resolve().parents[1] / "dvc.yaml").read_text())["stages"]
+    assert list(STAGES) == list(stages)
