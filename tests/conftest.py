@@ -14,8 +14,8 @@ SERIAL_FILES = ("test_pipeline_e2e.py", "test_executor.py")
 
 Both start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks
 every Ray process on the machine listens on loopback: one Ray user at a time.  They run first (the pipeline's
-file first), so the session's ``tiny_pipeline`` starts at once; its other user, test_kill_anywhere.py, keeps its
-place in the order and reaches it on the other worker when it is built.
+file first), so the session's ``tiny_pipeline`` starts at once; its other user, test_kill_anywhere.py, runs on
+the other worker once it is built (LONG_FILES).
 """
 SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
     "test_report_figures.py": "committed_sections",
@@ -25,11 +25,25 @@ SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
 (``committed_sections``: built once, not once per worker)."""
 
 
+LONG_FILES = (
+    "test_tracking_server.py",
+    "test_concurrent_experiments.py",
+    "test_go_rl.py",
+    "test_plugins.py",
+    "test_report_layout.py",
+    "test_gait_stage.py",
+    "test_kill_anywhere.py",
+)
+"""The other files that run stages or pipelines (≈ 40–200 s each), longest first, started before the short ones so
+that no long file is left for the end of the run.  test_kill_anywhere.py comes after ≈ 6 min of the others: by then
+the other worker has built the tiny pipeline it copies."""
+
+
 def pytest_collection_modifyitems(config, items):
-    """SERIAL_FILES first, in their order, so that their group, the longest, starts first (a stable sort: the rest
-    keep their order)."""
-    rank = {name: index for index, name in enumerate(SERIAL_FILES)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(SERIAL_FILES)))
+    """SERIAL_FILES first, so that their group, the longest, starts first; then LONG_FILES, then the rest (a stable
+    sort: the rest keep their order)."""
+    rank = {name: index for index, name in enumerate(SERIAL_FILES + LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 @pytest.hookimpl(optionalhook=True)
