@@ -49,14 +49,14 @@ def payload_digest(payload: dict) -> str:
     rest as its ``repr`` (``torch.load`` restores dicts in their saved order
     and floats exactly, so an intact file gives back the same text).
     """
-    h = hashlib.sha256()
+    digest = hashlib.sha256()
     head = {key: payload.get(key) for key in ("kind", "config", "meta")}
-    h.update(repr(head).encode())
+    digest.update(repr(head).encode())
     for name in sorted(payload["state_dict"]):
         tensor = payload["state_dict"][name].detach().cpu().contiguous()
-        h.update(f"\0{name}\0{tensor.dtype}\0{tuple(tensor.shape)}\0".encode())
-        h.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
-    return h.hexdigest()
+        digest.update(f"\0{name}\0{tensor.dtype}\0{tuple(tensor.shape)}\0".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
 
 
 def save_checkpoint(path: str | os.PathLike, model: nn.Module, meta: dict | None = None) -> Path:

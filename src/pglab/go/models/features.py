@@ -75,24 +75,24 @@ def _tables(board_size: int):
     n = board_size
     p = n * n
     words = (p + 63) // 64
-    nb = np.full((p, 4), p, dtype=np.int64)
+    neighbours = np.full((p, 4), p, dtype=np.int64)
     diag = np.full((p, 4), p, dtype=np.int64)
     for r in range(n):
-        for c in range(n):
-            for j, (dr, dc) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
-                rr, cc = r + dr, c + dc
-                if 0 <= rr < n and 0 <= cc < n:
-                    nb[r * n + c, j] = rr * n + cc
-            for j, (dr, dc) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-                rr, cc = r + dr, c + dc
-                if 0 <= rr < n and 0 <= cc < n:
-                    diag[r * n + c, j] = rr * n + cc
-    edge = (nb == p).any(1)
+        for col in range(n):
+            for j, (row_step, col_step) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
+                nbr_row, nbr_col = r + row_step, col + col_step
+                if 0 <= nbr_row < n and 0 <= nbr_col < n:
+                    neighbours[r * n + col, j] = nbr_row * n + nbr_col
+            for j, (row_step, col_step) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+                nbr_row, nbr_col = r + row_step, col + col_step
+                if 0 <= nbr_row < n and 0 <= nbr_col < n:
+                    diag[r * n + col, j] = nbr_row * n + nbr_col
+    edge = (neighbours == p).any(1)
     bits = np.zeros((p + 1, words), dtype=np.uint64)
     for i in range(p):
         bits[i, i // 64] = np.uint64(1) << np.uint64(i % 64)
-    neighbour_bits = np.bitwise_or.reduce(bits[nb], axis=1)  # (P, W): all neighbours of p
-    return nb, diag, edge, bits, neighbour_bits
+    neighbour_bits = np.bitwise_or.reduce(bits[neighbours], axis=1)  # (P, W): all neighbours of p
+    return neighbours, diag, edge, bits, neighbour_bits
 
 
 @dataclass
@@ -138,33 +138,33 @@ def tactics_batch(boards: np.ndarray, to_play) -> Tactics:
     boards, to_play = _check_boards(boards, to_play)
     nbatch, n = boards.shape[0], boards.shape[1]
     p = n * n
-    nb, _, _, bits, nbr_bits = _tables(n)
+    neighbours, _, _, bits, nbr_bits = _tables(n)
     flat = boards.reshape(nbatch, p)
     is_empty = flat == EMPTY
-    tp = to_play[:, None]
+    to_play_col = to_play[:, None]
 
-    labels_b, kb = ndimage.label(boards == BLACK, structure=_STACKED)
-    labels_w, kw = ndimage.label(boards == WHITE, structure=_STACKED)
-    gid = np.where(labels_b > 0, labels_b - 1, np.where(labels_w > 0, labels_w - 1 + kb, -1)).reshape(nbatch, p)
-    g = kb + kw  # sentinel group index = g
-    color = np.concatenate([np.full(kb, BLACK), np.full(kw, WHITE), [EMPTY]]).astype(np.int8)
-    sb, sp = np.nonzero(gid >= 0)
-    sid = gid[sb, sp]
+    labels_b, n_black = ndimage.label(boards == BLACK, structure=_STACKED)
+    labels_w, n_white = ndimage.label(boards == WHITE, structure=_STACKED)
+    gid = np.where(labels_b > 0, labels_b - 1, np.where(labels_w > 0, labels_w - 1 + n_black, -1)).reshape(nbatch, p)
+    g = n_black + n_white  # sentinel group index = g
+    color = np.concatenate([np.full(n_black, BLACK), np.full(n_white, WHITE), [EMPTY]]).astype(np.int8)
+    stone_batch, stone_point = np.nonzero(gid >= 0)
+    sid = gid[stone_batch, stone_point]
 
     empty_ext = np.concatenate([is_empty, np.zeros((nbatch, 1), bool)], axis=1)
-    empty_nbr_bits = _or4(np.where(empty_ext[:, nb, None], bits[nb][None], np.uint64(0)))  # (B, P, W)
+    empty_nbr_bits = _or4(np.where(empty_ext[:, neighbours, None], bits[neighbours][None], np.uint64(0)))  # (B, P, W)
     words = bits.shape[1]
     lib_bits = np.zeros((g + 1, words), dtype=np.uint64)
     stone_bits = np.zeros((g + 1, words), dtype=np.uint64)
     dil_bits = np.zeros((g + 1, words), dtype=np.uint64)
-    np.bitwise_or.at(lib_bits, sid, empty_nbr_bits[sb, sp])
-    np.bitwise_or.at(stone_bits, sid, bits[sp])
-    np.bitwise_or.at(dil_bits, sid, nbr_bits[sp])
+    np.bitwise_or.at(lib_bits, sid, empty_nbr_bits[stone_batch, stone_point])
+    np.bitwise_or.at(stone_bits, sid, bits[stone_point])
+    np.bitwise_or.at(dil_bits, sid, nbr_bits[stone_point])
     libs = np.bitwise_count(lib_bits).sum(1).astype(np.int32)
     sizes = np.bincount(sid, minlength=g + 1).astype(np.int32)
 
     gid_ext = np.concatenate([gid, np.full((nbatch, 1), -1, gid.dtype)], axis=1)
-    nbg = gid_ext[:, nb]  # (B, P, 4) neighbouring group ids
+    nbg = gid_ext[:, neighbours]  # (B, P, 4) neighbouring group ids
     nbg[nbg < 0] = g
     first = np.ones(nbg.shape, dtype=bool)
     for j in range(1, 4):
@@ -172,8 +172,8 @@ def tactics_batch(boards: np.ndarray, to_play) -> Tactics:
             first[:, :, j] &= nbg[:, :, j] != nbg[:, :, i]
     near = first & (nbg != g) & is_empty[:, :, None]
     ncolor = color[nbg]
-    own = near & (ncolor == tp[:, :, None])
-    opp = near & (ncolor == -tp[:, :, None])
+    own = near & (ncolor == to_play_col[:, :, None])
+    opp = near & (ncolor == -to_play_col[:, :, None])
     nlibs = libs[nbg]
     nsizes = sizes[nbg]
     cap = opp & (nlibs == 1)
@@ -183,7 +183,7 @@ def tactics_batch(boards: np.ndarray, to_play) -> Tactics:
     libs_after = np.bitwise_count(union & ~bits[:p][None]).sum(-1).astype(np.int32) * is_empty
     legal = is_empty & (libs_after > 0)
     group_libs = np.zeros((nbatch, p), dtype=np.int32)
-    group_libs[sb, sp] = libs[sid]
+    group_libs[stone_batch, stone_point] = libs[sid]
     return Tactics(
         group_libs=group_libs,
         capture_size=np.where(cap, nsizes, 0).sum(-1).astype(np.int32),
@@ -200,13 +200,13 @@ def eyes_batch(boards: np.ndarray, to_play) -> np.ndarray:
     """(B, P) own-eye points of the player to move (the ``eye`` of ``tactics_batch``, cheaply)."""
     boards, to_play = _check_boards(boards, to_play)
     nbatch, n = boards.shape[0], boards.shape[1]
-    nb, diag, edge, _, _ = _tables(n)
+    neighbours, diag, edge, _, _ = _tables(n)
     flat = boards.reshape(nbatch, n * n)
-    tp = to_play[:, None]
-    ext = np.concatenate([flat, tp], axis=1)
-    four_own = (ext[:, nb] == tp[:, :, None]).all(-1)
+    to_play_col = to_play[:, None]
+    ext = np.concatenate([flat, to_play_col], axis=1)
+    four_own = (ext[:, neighbours] == to_play_col[:, :, None]).all(-1)
     ext[:, -1] = EMPTY
-    diag_opp = (ext[:, diag] == -tp[:, :, None]).sum(-1)
+    diag_opp = (ext[:, diag] == -to_play_col[:, :, None]).sum(-1)
     return (flat == EMPTY) & four_own & (diag_opp < np.where(edge, 1, 2)[None])
 
 
@@ -251,11 +251,11 @@ def encode_batch(
     p = n * n
     t = tactics_batch(boards, to_play)
     flat = boards.reshape(nbatch, p)
-    tp = to_play[:, None]
+    to_play_col = to_play[:, None]
     is_legal = t.legal if legal is None else (np.asarray(legal, dtype=bool)[:, :p] & t.legal)
     planes = np.zeros((nbatch, num_planes(bins), p), dtype=np.uint8)
-    planes[:, 0] = flat == tp
-    planes[:, 1] = flat == -tp
+    planes[:, 0] = flat == to_play_col
+    planes[:, 1] = flat == -to_play_col
     planes[:, 2] = flat == EMPTY
     planes[:, 3] = 1
     if history is not None:

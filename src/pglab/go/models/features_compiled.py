@@ -55,55 +55,55 @@ def _encode(boards, to_play, history, legal, use_legal, bins, colour, nb, diag, 
     one = np.uint64(1)
     for b in range(nbatch):
         board = boards[b]
-        tp = to_play[b]
+        player = to_play[b]
         # groups: flood fill, then liberties, stones and the dilation (all neighbours) as bitsets
         gid[:] = -1
-        ng = 0
+        n_groups = 0
         for q in range(p):
             if board[q] == 0 or gid[q] >= 0:
                 continue
-            c = board[q]
-            g_color[ng], g_size[ng] = c, 0
-            g_lib_bits[ng, :] = 0
-            g_stone_bits[ng, :] = 0
-            g_dil_bits[ng, :] = 0
-            gid[q] = ng
+            point_colour = board[q]
+            g_color[n_groups], g_size[n_groups] = point_colour, 0
+            g_lib_bits[n_groups, :] = 0
+            g_stone_bits[n_groups, :] = 0
+            g_dil_bits[n_groups, :] = 0
+            gid[q] = n_groups
             stack[0] = q
             top = 1
             while top > 0:
                 top -= 1
                 s = stack[top]
-                g_size[ng] += 1
-                g_stone_bits[ng, s // 64] |= one << np.uint64(s % 64)
+                g_size[n_groups] += 1
+                g_stone_bits[n_groups, s // 64] |= one << np.uint64(s % 64)
                 for j in range(4):
                     t = nb[s, j]
                     if t == p:
                         continue
-                    g_dil_bits[ng, t // 64] |= one << np.uint64(t % 64)
+                    g_dil_bits[n_groups, t // 64] |= one << np.uint64(t % 64)
                     if board[t] == 0:
-                        g_lib_bits[ng, t // 64] |= one << np.uint64(t % 64)
-                    elif board[t] == c and gid[t] < 0:
-                        gid[t] = ng
+                        g_lib_bits[n_groups, t // 64] |= one << np.uint64(t % 64)
+                    elif board[t] == point_colour and gid[t] < 0:
+                        gid[t] = n_groups
                         stack[top] = t
                         top += 1
             libs = 0
-            for w in range(words):
-                libs += _popcount(g_lib_bits[ng, w])
-            g_libs[ng] = libs
-            ng += 1
+            for word in range(words):
+                libs += _popcount(g_lib_bits[n_groups, word])
+            g_libs[n_groups] = libs
+            n_groups += 1
         out = planes[b]
         for q in range(p):
-            c = board[q]
-            if c == tp:
+            point_colour = board[q]
+            if point_colour == player:
                 out[0, q] = 1
-            elif c == -tp:
+            elif point_colour == -player:
                 out[1, q] = 1
             else:
                 out[2, q] = 1
             out[3, q] = 1
             if colour:
-                out[4 + 5 * bins + 1, q] = 1 if tp == 1 else 0
-            if c != 0:
+                out[4 + 5 * bins + 1, q] = 1 if player == 1 else 0
+            if point_colour != 0:
                 v = min(g_libs[gid[q]], bins)  # liberties of the stone's group (0 on an impossible board)
                 if v > 0:
                     out[4 + bins + v - 1, q] = 1
@@ -122,10 +122,10 @@ def _encode(boards, to_play, history, legal, use_legal, bins, colour, nb, diag, 
                 if not seen:
                     near[count] = k
                     count += 1
-            for w in range(words):
-                union[w] = 0
-                dil[w] = 0
-                caps[w] = 0
+            for word in range(words):
+                union[word] = 0
+                dil[word] = 0
+                caps[word] = 0
             for j in range(4):
                 t = nb[q, j]
                 if t == p:
@@ -136,19 +136,19 @@ def _encode(boards, to_play, history, legal, use_legal, bins, colour, nb, diag, 
             capture_size, merged_size = 0, 1
             for i in range(count):
                 k = near[i]
-                if g_color[k] == tp:
+                if g_color[k] == player:
                     merged_size += g_size[k]
-                    for w in range(words):
-                        union[w] |= g_lib_bits[k, w]
-                        dil[w] |= g_dil_bits[k, w]
+                    for word in range(words):
+                        union[word] |= g_lib_bits[k, word]
+                        dil[word] |= g_dil_bits[k, word]
                 elif g_libs[k] == 1:
                     capture_size += g_size[k]
-                    for w in range(words):
-                        caps[w] |= g_stone_bits[k, w]
+                    for word in range(words):
+                        caps[word] |= g_stone_bits[k, word]
             libs_after = 0
-            for w in range(words):
-                bits = union[w] | (caps[w] & dil[w])
-                if w == q // 64:
+            for word in range(words):
+                bits = union[word] | (caps[word] & dil[word])
+                if word == q // 64:
                     bits &= ~(one << np.uint64(q % 64))
                 libs_after += _popcount(bits)
             is_legal = libs_after > 0 and (not use_legal or legal[b, q])
@@ -167,13 +167,13 @@ def _encode(boards, to_play, history, legal, use_legal, bins, colour, nb, diag, 
             eye = True
             for j in range(4):
                 t = nb[q, j]
-                if t != p and board[t] != tp:
+                if t != p and board[t] != player:
                     eye = False
             if eye:
                 opp = 0
                 for j in range(4):
                     t = diag[q, j]
-                    if t != p and board[t] == -tp:
+                    if t != p and board[t] == -player:
                         opp += 1
                 eye = opp < (1 if edge[q] else 2)
             if not eye:
@@ -209,7 +209,7 @@ def encode_batch(
     history = np.ascontiguousarray(np.asarray(history, dtype=np.int64).reshape(nbatch, -1))
     use_legal = legal is not None
     legal = np.ascontiguousarray(np.asarray(legal, dtype=bool)[:, :p]) if use_legal else np.ones((nbatch, p), bool)
-    nb, diag, edge, _, _ = _tables(n)
+    neighbours, diag, edge, _, _ = _tables(n)
     planes = np.zeros((nbatch, num_planes(bins, colour), p), dtype=np.uint8)
-    _encode(boards.reshape(nbatch, p), to_play, history, legal, use_legal, bins, colour, nb, diag, edge, planes)
+    _encode(boards.reshape(nbatch, p), to_play, history, legal, use_legal, bins, colour, neighbours, diag, edge, planes)
     return planes.reshape(nbatch, -1, n, n)

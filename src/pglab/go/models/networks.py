@@ -65,9 +65,9 @@ class PolicyNet(nn.Module):
         self.pass_head = nn.Linear(filters, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = self.trunk(x)
-        points = self.head(h).flatten(1) + self.point_bias
-        passes = self.pass_head(h.mean(dim=(2, 3)))
+        trunk_out = self.trunk(x)
+        points = self.head(trunk_out).flatten(1) + self.point_bias
+        passes = self.pass_head(trunk_out.mean(dim=(2, 3)))
         return torch.cat([points, passes], dim=1)
 
 
@@ -121,9 +121,9 @@ class ValueNet(nn.Module):
         self.out = nn.Linear(hidden, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = self.reduce(self.trunk(x))
-        h = (torch.relu(h) if self.bottleneck_relu else h).flatten(1)
-        return torch.tanh(self.out(torch.relu(self.fc(h)))).squeeze(1)
+        reduced = self.reduce(self.trunk(x))
+        reduced = (torch.relu(reduced) if self.bottleneck_relu else reduced).flatten(1)
+        return torch.tanh(self.out(torch.relu(self.fc(reduced)))).squeeze(1)
 
 
 def net_config(net: nn.Module) -> dict[str, Any]:

@@ -64,50 +64,50 @@ def _fill_logits(
             pw[0, q] = wpat[0, code[q]]
             pw[1, q] = wpat[1, code[q]]
     chg[0] = 0
-    c = info[fb.TO_PLAY]
-    ko = info[fb.KO]
+    to_play = info[fb.TO_PLAY]
+    ko_point = info[fb.KO]
     last = info[fb.LAST]
     prev = info[fb.PREV]
-    li = last if (last >= 0 and last < p) else p
+    last_index = last if (last >= 0 and last < p) else p
     pi = prev if (prev >= 0 and prev < p) else p
     n = 0
     for q in range(p):
-        out[q] = pw[c - 1, q] + wline[q] + wlast[li, q] + wprev[pi, q]
+        out[q] = pw[to_play - 1, q] + wline[q] + wlast[last_index, q] + wprev[pi, q]
         # legality and own-eye tests written out: a compiled call per point costs
         # more (reference counts of its array arguments) than the test itself
-        ok = color[q] == 0 and q != ko
-        if ok:
+        candidate = color[q] == 0 and q != ko_point
+        if candidate:
             free = False
             eye = True
             for j in range(4):
-                m = nb4[q, j]
-                if m >= 0:
-                    if color[m] == 0:
+                nbr = nb4[q, j]
+                if nbr >= 0:
+                    if color[nbr] == 0:
                         free = True
                         eye = False
-                    elif color[m] != c:
+                    elif color[nbr] != to_play:
                         eye = False
             if not free:
                 for j in range(4):
-                    m = nb4[q, j]
-                    if m < 0:
+                    nbr = nb4[q, j]
+                    if nbr < 0:
                         continue
-                    h = head[m]
-                    k = npl[h]
-                    atari = k > 0 and lsum[h] * lsum[h] == lsum2[h] * k
-                    if (color[m] == c and not atari) or (color[m] != c and atari):
+                    group_head = head[nbr]
+                    k = npl[group_head]
+                    atari = k > 0 and lsum[group_head] * lsum[group_head] == lsum2[group_head] * k
+                    if (color[nbr] == to_play and not atari) or (color[nbr] != to_play and atari):
                         free = True
                         break
-            ok = free
-            if ok and eye:
+            candidate = free
+            if candidate and eye:
                 opp = 0
                 for j in range(4):
-                    d = diag[q, j]
-                    if d >= 0 and color[d] == 3 - c:
+                    diag_point = diag[q, j]
+                    if diag_point >= 0 and color[diag_point] == 3 - to_play:
                         opp += 1
-                ok = opp >= (1 if edge[q] else 2)
-        legal[q] = ok
-        if ok:
+                candidate = opp >= (1 if edge[q] else 2)
+        legal[q] = candidate
+        if candidate:
             n += 1
     out[p] = wpass[0] + (wpass[1] if last == p else 0.0)
     legal[p] = n == 0
@@ -121,10 +121,28 @@ def _logits(b, g, w, out, legal) -> int:
     ``w`` = (patterns (2, 4^8), line (P,), last (P + 1, P), prev (P + 1, P), passes (2,)).
     legal[P] (pass) is set only when no point is a candidate, as ``agents.legal_mask``.
     """
-    pw = np.empty((2, b[0].shape[0]))
+    pattern_cache = np.empty((2, b[0].shape[0]))
     b[10][0] = b[10].shape[0]  # a fresh cache: read every weight
     return _fill_logits(
-        b[0], b[1], b[4], b[5], b[6], b[7], b[8], b[10], g[0], g[2], g[3], w[0], w[1], w[2], w[3], w[4], pw, out, legal
+        b[0],
+        b[1],
+        b[4],
+        b[5],
+        b[6],
+        b[7],
+        b[8],
+        b[10],
+        g[0],
+        g[2],
+        g[3],
+        w[0],
+        w[1],
+        w[2],
+        w[3],
+        w[4],
+        pattern_cache,
+        out,
+        legal,
     )
 
 
@@ -163,7 +181,7 @@ def _run_arrays(
     legal = np.empty(p + 1, np.bool_)
     cand = np.empty(p, np.int64)
     cum = np.empty(p)
-    pw = np.empty((2, p))
+    pattern_cache = np.empty((2, p))
     chg[0] = chg.shape[0]
     moves = 0
     while not fb._is_terminal(info, p, max_len):
@@ -184,25 +202,25 @@ def _run_arrays(
             wlast,
             wprev,
             wpass,
-            pw,
+            pattern_cache,
             z,
             legal,
         )
         action = p
         if n > 0:
             k = 0
-            mx = -np.inf
+            max_logit = -np.inf
             for q in range(p):
                 if legal[q]:
                     cand[k] = q
                     v = z[q] * inv_t
                     z[q] = v
-                    if v > mx:
-                        mx = v
+                    if v > max_logit:
+                        max_logit = v
                     k += 1
             total = 0.0
             for i in range(n):
-                total += np.exp(z[cand[i]] - mx)
+                total += np.exp(z[cand[i]] - max_logit)
                 cum[i] = total
             u = _uniform(rs) * total
             action = cand[n - 1]
@@ -280,24 +298,26 @@ def weight_tables(policy, board_size: int) -> tuple:
 
     if policy.tactical:
         raise ValueError("FastRollout supports the non-tactical RolloutPolicy only (tactical=False)")
-    wp = policy.pattern_weights.detach().cpu().numpy().astype(np.float64)
-    wd = policy.dense_weights.detach().cpu().numpy().astype(np.float64)
+    pattern_weights = policy.pattern_weights.detach().cpu().numpy().astype(np.float64)
+    dense_weights = policy.dense_weights.detach().cpu().numpy().astype(np.float64)
     wpass = policy.pass_weights.detach().cpu().numpy().astype(np.float64)
     cls, _ = pattern_classes()
     digits = (np.arange(4**8)[:, None] // 4 ** np.arange(8)[None, :]) % 4
     swapped = np.where(digits == 1, 2, np.where(digits == 2, 1, digits))
     swap = (swapped * 4 ** np.arange(8)[None, :]).sum(1)
-    wpat = np.stack([wp[cls], wp[cls[swap]]])  # [0]: Black to play, [1]: White
+    wpat = np.stack([pattern_weights[cls], pattern_weights[cls[swap]]])  # [0]: Black to play, [1]: White
     _, line, dist = _geometry(board_size)
     col = {name: i for i, name in enumerate(DENSE_FEATURES)}
-    wline = np.where(line == 0, wd[col["line_1"]], 0.0) + np.where(line == 1, wd[col["line_2"]], 0.0)
+    wline = np.where(line == 0, dense_weights[col["line_1"]], 0.0) + np.where(
+        line == 1, dense_weights[col["line_2"]], 0.0
+    )
     p = board_size * board_size
     wlast = np.zeros((p + 1, p))
     wprev = np.zeros((p + 1, p))
-    for d in range(1, 5):
-        wlast[:p][dist == d] = wd[col[f"last_d{d}"]]
-    for d in range(1, 3):
-        wprev[:p][dist == d] = wd[col[f"prev_d{d}"]]
+    for distance in range(1, 5):
+        wlast[:p][dist == distance] = dense_weights[col[f"last_d{distance}"]]
+    for distance in range(1, 3):
+        wprev[:p][dist == distance] = dense_weights[col[f"prev_d{distance}"]]
     return (np.ascontiguousarray(wpat), wline.astype(np.float64), wlast, wprev, wpass)
 
 
@@ -353,7 +373,7 @@ class FastRollout:
             self._check(s)
         hist = [np.asarray(state.history(), dtype=np.int64) for state in states]
         offsets = np.zeros(len(states) + 1, dtype=np.int64)
-        offsets[1:] = np.cumsum([len(h) for h in hist])
+        offsets[1:] = np.cumsum([len(game_history) for game_history in hist])
         flat = np.concatenate(hist) if hist else np.zeros(0, np.int64)
         out = np.zeros(len(states))
         counts = np.zeros(len(states), dtype=np.int64)
@@ -405,8 +425,8 @@ class FastRollout:
         """p_pi(a | s) at temperature T over the sensible legal moves (what a playout samples from)."""
         z, legal = self.logits(state)
         z = np.where(legal, z / self.temperature, -np.inf)
-        e = np.exp(z - z.max())
-        return e / e.sum()
+        exp_logits = np.exp(z - z.max())
+        return exp_logits / exp_logits.sum()
 
 
 def playouts_per_second(
@@ -421,5 +441,5 @@ def playouts_per_second(
     before = fast.moves_played
     start = time.perf_counter()
     fast.playout_many(states, seed)
-    dt = time.perf_counter() - start
-    return n / dt, dt / max(1, fast.moves_played - before) * 1e6
+    elapsed = time.perf_counter() - start
+    return n / elapsed, elapsed / max(1, fast.moves_played - before) * 1e6

@@ -50,18 +50,18 @@ _OFFSETS8 = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1
 def pattern_classes() -> tuple[np.ndarray, int]:
     """Map each of the 4^8 raw 3x3 codes to its symmetry class (0..K-1) and K."""
     digits = (np.arange(4**8)[:, None] // 4 ** np.arange(8)[None, :]) % 4
-    pos = {o: i for i, o in enumerate(_OFFSETS8)}
+    pos = {offset: i for i, offset in enumerate(_OFFSETS8)}
     transforms = []
     for k in range(4):
         for flip in (False, True):
             perm = []
-            for dr, dc in _OFFSETS8:
-                r, c = dr, dc
+            for row_step, col_step in _OFFSETS8:
+                r, col = row_step, col_step
                 for _ in range(k):
-                    r, c = c, -r
+                    r, col = col, -r
                 if flip:
-                    c = -c
-                perm.append(pos[(r, c)])
+                    col = -col
+                perm.append(pos[(r, col)])
             transforms.append(perm)
     codes = np.stack([(digits[:, perm] * 4 ** np.arange(8)[None, :]).sum(1) for perm in transforms])
     canon = codes.min(0)
@@ -75,13 +75,13 @@ def _geometry(board_size: int):
     p = n * n
     nb8 = np.full((p, 8), p, dtype=np.int64)
     for r in range(n):
-        for c in range(n):
-            for j, (dr, dc) in enumerate(_OFFSETS8):
-                if 0 <= r + dr < n and 0 <= c + dc < n:
-                    nb8[r * n + c, j] = (r + dr) * n + c + dc
-    rr, cc = np.divmod(np.arange(p), n)
-    line = np.minimum(np.minimum(rr, n - 1 - rr), np.minimum(cc, n - 1 - cc))
-    dist = np.abs(rr[:, None] - rr[None, :]) + np.abs(cc[:, None] - cc[None, :])
+        for col in range(n):
+            for j, (row_step, col_step) in enumerate(_OFFSETS8):
+                if 0 <= r + row_step < n and 0 <= col + col_step < n:
+                    nb8[r * n + col, j] = (r + row_step) * n + col + col_step
+    point_rows, point_cols = np.divmod(np.arange(p), n)
+    line = np.minimum(np.minimum(point_rows, n - 1 - point_rows), np.minimum(point_cols, n - 1 - point_cols))
+    dist = np.abs(point_rows[:, None] - point_rows[None, :]) + np.abs(point_cols[:, None] - point_cols[None, :])
     return nb8, line, dist
 
 
@@ -115,10 +115,10 @@ def rollout_features_batch(
             if history.shape[1] <= k:
                 break
             a = history[:, k]
-            ok = (a >= 0) & (a < p)
-            d = np.where(ok[:, None], dist[np.where(ok, a, 0)], 0)
+            on_board = (a >= 0) & (a < p)
+            move_dist = np.where(on_board[:, None], dist[np.where(on_board, a, 0)], 0)
             for j in range(limit):
-                dense[:, :, col + j] = d == j + 1
+                dense[:, :, col + j] = move_dist == j + 1
         last_pass = (history[:, 0] == p).astype(np.float32) if history.shape[1] else last_pass
     dense[:, :, 12] = line[None, :] == 0
     dense[:, :, 13] = line[None, :] == 1
@@ -149,8 +149,8 @@ class RolloutPolicy(nn.Module):
     def refresh(self) -> None:
         """Re-read the weights into the numpy fast path (after training or loading)."""
         self._numpy = tuple(
-            w.detach().cpu().numpy().astype(np.float64)
-            for w in (self.pattern_weights, self.dense_weights, self.pass_weights)
+            weights.detach().cpu().numpy().astype(np.float64)
+            for weights in (self.pattern_weights, self.dense_weights, self.pass_weights)
         )
 
     def load_state_dict(self, *args, **kwargs):
@@ -163,9 +163,9 @@ class RolloutPolicy(nn.Module):
         if self._numpy is None:
             self.refresh()
         assert self._numpy is not None  # refresh() sets it
-        wp, wd, wpass = self._numpy
+        pattern_weights, dense_weights, wpass = self._numpy
         patterns, dense, last_pass = rollout_features_batch(boards, to_play, history, self.tactical)
-        points = wp[patterns] + dense @ wd
+        points = pattern_weights[patterns] + dense @ dense_weights
         return np.concatenate([points, (wpass[0] + wpass[1] * last_pass)[:, None]], axis=1)
 
     def logits(self, board: np.ndarray, to_play: int, history=()) -> np.ndarray:
@@ -189,8 +189,8 @@ def playout_batch(
     p = n * n
     history = np.full((len(states), 2), -1, dtype=np.int64)
     for i, s in enumerate(states):
-        h = s.history()[::-1][:2]
-        history[i, : len(h)] = h
+        recent_moves = s.history()[::-1][:2]
+        history[i, : len(recent_moves)] = recent_moves
     while True:
         live = [i for i, s in enumerate(states) if not s.is_terminal()]
         if not live:
@@ -265,22 +265,22 @@ def fit_rollout(policy: RolloutPolicy, train, test, config: RolloutConfig) -> It
     if config.epochs < 1 or config.batch_size < 1 or config.lr <= 0:
         raise ValueError(f"invalid RolloutConfig {config}: epochs, batch_size >= 1 and lr > 0 needed")
     gen = torch.Generator().manual_seed(config.seed)
-    tr, te = _tensors(train, policy.tactical), _tensors(test, policy.tactical)
+    train_tensors, test_tensors = _tensors(train, policy.tactical), _tensors(test, policy.tactical)
     opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
-    n = len(tr[-1])
+    n = len(train_tensors[-1])
     start = time.perf_counter()
     for epoch in range(1, config.epochs + 1):
         policy.train()
         for idx in torch.randperm(n, generator=gen).split(config.batch_size):
-            pat, dense, last_pass, legal, moves = (t[idx] for t in tr)
+            pat, dense, last_pass, legal, moves = (t[idx] for t in train_tensors)
             z = policy(pat, dense, last_pass).masked_fill(~legal, float("-inf"))
             loss = nn.functional.cross_entropy(z, moves) + config.l2 * policy.pattern_weights.square().sum()
             opt.zero_grad()
             loss.backward()
             opt.step()
         policy.eval()
-        train_acc, train_loss = _accuracy(policy, tr)
-        test_acc, test_loss = _accuracy(policy, te)
+        train_acc, train_loss = _accuracy(policy, train_tensors)
+        test_acc, test_loss = _accuracy(policy, test_tensors)
         yield {
             "epoch": epoch,
             "train_loss": train_loss,

@@ -51,12 +51,12 @@ def fit_theta(
         p = 1.0 / (1.0 + np.exp(-(theta[i] - theta[j])))
         r = s - p
         grad = np.bincount(i, r, n_players) - np.bincount(j, r, n_players) - ridge * theta
-        w = p * (1 - p)
+        variance = p * (1 - p)
         hess = np.zeros((n_players, n_players))
-        np.add.at(hess, (i, i), -w)
-        np.add.at(hess, (j, j), -w)
-        np.add.at(hess, (i, j), w)
-        np.add.at(hess, (j, i), w)
+        np.add.at(hess, (i, i), -variance)
+        np.add.at(hess, (j, j), -variance)
+        np.add.at(hess, (i, j), variance)
+        np.add.at(hess, (j, i), variance)
         hess -= ridge * np.eye(n_players)
         step = np.linalg.solve(hess, grad)
         theta -= step
@@ -97,8 +97,8 @@ def bootstrap_elo(
     boot = np.empty((n_boot, n_players))
     for b in range(n_boot):
         k = rng.integers(len(s), size=len(s))
-        e = fit_theta(i[k], j[k], s[k], n_players, ridge) * ELO_PER_NAT
-        boot[b] = e - e[anchor] + anchor_rating
+        ratings = fit_theta(i[k], j[k], s[k], n_players, ridge) * ELO_PER_NAT
+        boot[b] = ratings - ratings[anchor] + anchor_rating
     alpha = (1 - level) / 2
     lo, hi = np.quantile(boot, [alpha, 1 - alpha], axis=0)
     return {"elo": point, "lo": lo, "hi": hi, "boot": boot}

@@ -254,15 +254,15 @@ class GtpClient:
     def _read_response(self, timeout: float) -> str:
         deadline = time.monotonic() + timeout
         proc, _, stdout = self._pipes()
-        fd = stdout.fileno()
+        stdout_fd = stdout.fileno()
         while b"\n\n" not in self._buf:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise GtpTimeout(f"{self.name} did not answer within {timeout:g} s")
-            ready, _, _ = select.select([fd], [], [], remaining)
+            ready, _, _ = select.select([stdout_fd], [], [], remaining)
             if not ready:
                 continue
-            chunk = os.read(fd, 65536)
+            chunk = os.read(stdout_fd, 65536)
             if not chunk:
                 raise GtpEngineError(f"{self.name} died (exit code {proc.poll()})")
             self._buf += chunk.replace(b"\r", b"")

@@ -219,15 +219,15 @@ def playable_sizes(agent: Agent) -> frozenset[int] | None:
 def capturing_move(state) -> int | None:
     """The legal move that captures the most opponent stones (lowest action on ties), or None."""
     n = int(state.get_game().get_parameters()["board_size"])
-    me = BLACK if state.current_player() == 0 else WHITE
-    theirs = int(np.sum(board_from_state(state, n) == -me))
+    own_colour = BLACK if state.current_player() == 0 else WHITE
+    theirs = int(np.sum(board_from_state(state, n) == -own_colour))
     best, best_taken = None, 0
     for action in state.legal_actions():
         if action == n * n:
             continue
         child = state.clone()
         child.apply_action(action)
-        taken = theirs - int(np.sum(board_from_state(child, n) == -me))
+        taken = theirs - int(np.sum(board_from_state(child, n) == -own_colour))
         if taken > best_taken:
             best, best_taken = action, taken
     return best
@@ -282,8 +282,8 @@ class GtpEngine:
         return self.position.state
 
     def _playable(self, size) -> bool:
-        ok = isinstance(size, int) and 2 <= size <= MAX_BOARD_SIZE
-        return ok and (self.sizes is None or size in self.sizes)
+        valid_size = isinstance(size, int) and 2 <= size <= MAX_BOARD_SIZE
+        return valid_size and (self.sizes is None or size in self.sizes)
 
     def _sizes_text(self) -> str:
         if not self.sizes:

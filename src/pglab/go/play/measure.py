@@ -95,10 +95,10 @@ def winrate_vs_gnugo(
     try:
         for i in range(n_games):
             client.set_random_seed(game_seed(seed, i))
-            me = AgentPlayer(make(i))
+            agent = AgentPlayer(make(i))
             them = GtpPlayer(client)
             color = BLACK if i % 2 == 0 else WHITE
-            black, white = (me, them) if color == BLACK else (them, me)
+            black, white = (agent, them) if color == BLACK else (them, agent)
             record = play_game(black, white, board_size, komi, scorer=client)
             records.append(record)
             winner = record.winner
@@ -175,12 +175,12 @@ def phase1_metrics(
     if compiled and not rollout.tactical:
         from pglab.go.models.rollout_compiled import FastRollout, playouts_per_second
 
-        rate, us = playouts_per_second(
+        rate, playout_us_per_move = playouts_per_second(
             FastRollout.from_policy(rollout, n, komi), n, komi, n=max(20, timing_states), seed=seed
         )
         metrics["rollout_playouts_per_second"] = rate
-        metrics["rollout_us_per_move_playout"] = us
-        metrics["sl_over_rollout_playout_time"] = metrics["sl_us_per_move"] / us
+        metrics["rollout_us_per_move_playout"] = playout_us_per_move
+        metrics["sl_over_rollout_playout_time"] = metrics["sl_us_per_move"] / playout_us_per_move
     records = {}
     if n_games:
         from concurrent.futures import ThreadPoolExecutor

@@ -132,7 +132,7 @@ def entrants(p: dict) -> dict[str, dict]:
 
 def needed_checkpoints(p: dict) -> dict[str, str]:
     """Only the checkpoints some entrant loads (the driver checks they exist before any game)."""
-    use = set().union(*(models_of(e) for e in entrants(p).values()))
+    use = set().union(*(models_of(entrant) for entrant in entrants(p).values()))
     return {key: value for key, value in p["checkpoints"].items() if key in use}
 
 
@@ -179,8 +179,8 @@ def schedule(
         a, b = sorted(pair, key=order.__getitem__)
         rounds.append(((a, b), range(games_per_pair, featured_games)))
     jobs: list[Job] = []
-    for (a, b), ks in rounds:
-        for k in ks:
+    for (a, b), game_numbers in rounds:
+        for k in game_numbers:
             black, white = (a, b) if k % 2 == 0 else (b, a)
             index = len(jobs)
             jobs.append(Job(index, black, white, game_seed(seed, index)))
@@ -197,11 +197,11 @@ def cost(setup: Setup, job: Job) -> float:
     """A rough relative cost: the plan puts the slow (MCTS) games first, so no worker idles at the end."""
 
     def one(name):
-        e = setup.entrants[name]
-        if e["kind"] != "mcts":
+        entrant = setup.entrants[name]
+        if entrant["kind"] != "mcts":
             return 1.0
-        sims = e.get("simulations", setup.mcts.get("simulations", 1))
-        return 1.0 + sims * (5.0 if e.get("lam", 0.5) > 0 else 1.0)
+        sims = entrant.get("simulations", setup.mcts.get("simulations", 1))
+        return 1.0 + sims * (5.0 if entrant.get("lam", 0.5) > 0 else 1.0)
 
     return one(job.black) + one(job.white)
 
@@ -255,10 +255,10 @@ def make_player(setup: Setup, name: str, seed: int):
     from pglab.go.play.match import AgentPlayer, GtpPlayer
     from pglab.go.search.mcts import MCTSAgent, MCTSConfig, build_mcts
 
-    e = setup.entrants[name]
-    kind = e["kind"]
+    entrant = setup.entrants[name]
+    kind = entrant["kind"]
     if kind == "gnugo":
-        client = _engine(setup, int(e["level"]), "player")
+        client = _engine(setup, int(entrant["level"]), "player")
         client.set_random_seed(seed)
         return GtpPlayer(client, name)
     agent: Agent
@@ -269,9 +269,11 @@ def make_player(setup: Setup, name: str, seed: int):
     elif kind in ("sl", "rl"):
         agent = SLAgent(_model(setup, kind), seed, greedy=not setup.policy_sampling, name=name)
     elif kind == "mcts":
-        cfg = MCTSConfig(**{**setup.mcts, **({"simulations": e["simulations"]} if "simulations" in e else {})})
-        lam = float(e.get("lam", 0.5))
-        prior = _model(setup, "sl") if e.get("prior", "sl") == "sl" else None
+        cfg = MCTSConfig(
+            **{**setup.mcts, **({"simulations": entrant["simulations"]} if "simulations" in entrant else {})}
+        )
+        lam = float(entrant.get("lam", 0.5))
+        prior = _model(setup, "sl") if entrant.get("prior", "sl") == "sl" else None
         fast = _playout_many(setup) if lam > 0 else None
         agent = MCTSAgent(
             build_mcts(
@@ -302,12 +304,12 @@ class _Timed:
         self.player.new_game(board_size, komi)
 
     def genmove(self, color):
-        t, c = time.perf_counter(), time.process_time()  # CPU time: this process only (not GNU Go's)
+        t, cpu_start = time.perf_counter(), time.process_time()  # CPU time: this process only (not GNU Go's)
         try:
             return self.player.genmove(color)
         finally:
             self.seconds += time.perf_counter() - t
-            self.cpu_seconds += time.process_time() - c
+            self.cpu_seconds += time.process_time() - cpu_start
 
     def play(self, color, action):
         self.player.play(color, action)
@@ -432,5 +434,5 @@ def score_of(record: GameRecord, name: str) -> float:
     color = BLACK if record.black == name else WHITE if record.white == name else None
     if color is None:
         raise ValueError(f"{name} did not play this game")
-    w = record.winner
-    return 0.5 if w == 0 else float(w == color)
+    winner = record.winner
+    return 0.5 if winner == 0 else float(winner == color)

@@ -110,11 +110,11 @@ def newcombe_interval(wins_1: float, games_1: int, wins_2: float, games_2: int, 
     """
     if games_1 <= 0 or games_2 <= 0:
         return float("nan"), float("nan")
-    p1, p2 = wins_1 / games_1, wins_2 / games_2
-    l1, u1 = wilson_interval(wins_1, games_1, z)
-    l2, u2 = wilson_interval(wins_2, games_2, z)
-    d = p1 - p2
-    return float(d - np.hypot(p1 - l1, u2 - p2)), float(d + np.hypot(u1 - p1, p2 - l2))
+    rate_1, rate_2 = wins_1 / games_1, wins_2 / games_2
+    lo_1, hi_1 = wilson_interval(wins_1, games_1, z)
+    lo_2, hi_2 = wilson_interval(wins_2, games_2, z)
+    diff = rate_1 - rate_2
+    return float(diff - np.hypot(rate_1 - lo_1, hi_2 - rate_2)), float(diff + np.hypot(hi_1 - rate_1, rate_2 - lo_2))
 
 
 def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> tuple[float, int]:
@@ -124,11 +124,18 @@ def _score(agent: str, opponent: str, jobs: Sequence[Job], records: dict[int, Ga
 
 def search_gain(searcher: str, policy: str, opponent: str, jobs: Sequence[Job], records: dict[int, GameRecord]) -> dict:
     """Win rate of ``searcher`` minus that of ``policy``, both against ``opponent``, with Newcombe's 95 % CI."""
-    w1, n1 = _score(searcher, opponent, jobs, records)
-    w2, n2 = _score(policy, opponent, jobs, records)
-    lo, hi = newcombe_interval(w1, n1, w2, n2)
-    value = w1 / n1 - w2 / n2 if n1 and n2 else float("nan")
-    return {"value": value, "lo": lo, "hi": hi, "games": n1 + n2, "games_search": n1, "games_policy": n2}
+    wins_1, games_1 = _score(searcher, opponent, jobs, records)
+    wins_2, games_2 = _score(policy, opponent, jobs, records)
+    lo, hi = newcombe_interval(wins_1, games_1, wins_2, games_2)
+    value = wins_1 / games_1 - wins_2 / games_2 if games_1 and games_2 else float("nan")
+    return {
+        "value": value,
+        "lo": lo,
+        "hi": hi,
+        "games": games_1 + games_2,
+        "games_search": games_1,
+        "games_policy": games_2,
+    }
 
 
 def lambda_table(
@@ -280,7 +287,7 @@ def timing(setup: Setup, jobs: Sequence[Job], records: dict[int, GameRecord]) ->
     vs_gnugo: dict[str, list[float]] = {}
     for j in jobs:
         info = records[j.index].info
-        against_gnugo = any(setup.entrants[o]["kind"] == "gnugo" for o in (j.black, j.white))
+        against_gnugo = any(setup.entrants[player]["kind"] == "gnugo" for player in (j.black, j.white))
         for side, name in (("black", j.black), ("white", j.white)):
             if setup.entrants[name]["kind"] != "mcts":
                 continue

@@ -129,10 +129,10 @@ def gtp_to_action(vertex: str, board_size: int) -> int:
 
 
 def parse_color(color: str) -> int:
-    c = color.strip().lower()
-    if c in ("b", "black"):
+    name = color.strip().lower()
+    if name in ("b", "black"):
         return BLACK
-    if c in ("w", "white"):
+    if name in ("w", "white"):
         return WHITE
     raise ValueError(f"invalid color {color!r}: expected b, w, black or white")
 
@@ -158,10 +158,10 @@ def board_from_ascii(text: str) -> np.ndarray:
     for i, line in enumerate(rows):
         if len(line) != n:
             raise ValueError(f"ASCII board row {i} has {len(line)} points, expected {n}")
-        for col, ch in enumerate(line.upper()):
-            if ch not in values:
-                raise ValueError(f"invalid character {ch!r} in ASCII board row {i}")
-            board[n - 1 - i, col] = values[ch]
+        for col, char in enumerate(line.upper()):
+            if char not in values:
+                raise ValueError(f"invalid character {char!r} in ASCII board row {i}")
+            board[n - 1 - i, col] = values[char]
     return board
 
 

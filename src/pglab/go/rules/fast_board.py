@@ -50,16 +50,16 @@ def geometry(board_size: int) -> tuple:
     nb8 = np.full((p, 8), -1, dtype=np.int64)
     diag = np.full((p, 4), -1, dtype=np.int64)
     for r in range(n):
-        for c in range(n):
-            for j, (dr, dc) in enumerate(_OFFSETS4):
-                if 0 <= r + dr < n and 0 <= c + dc < n:
-                    nb4[r * n + c, j] = (r + dr) * n + c + dc
-            for j, (dr, dc) in enumerate(_OFFSETS8):
-                if 0 <= r + dr < n and 0 <= c + dc < n:
-                    nb8[r * n + c, j] = (r + dr) * n + c + dc
-            for j, (dr, dc) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-                if 0 <= r + dr < n and 0 <= c + dc < n:
-                    diag[r * n + c, j] = (r + dr) * n + c + dc
+        for col in range(n):
+            for j, (row_step, col_step) in enumerate(_OFFSETS4):
+                if 0 <= r + row_step < n and 0 <= col + col_step < n:
+                    nb4[r * n + col, j] = (r + row_step) * n + col + col_step
+            for j, (row_step, col_step) in enumerate(_OFFSETS8):
+                if 0 <= r + row_step < n and 0 <= col + col_step < n:
+                    nb8[r * n + col, j] = (r + row_step) * n + col + col_step
+            for j, (row_step, col_step) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+                if 0 <= r + row_step < n and 0 <= col + col_step < n:
+                    diag[r * n + col, j] = (r + row_step) * n + col + col_step
     edge = (nb4 < 0).any(1)
     pow4 = 4 ** np.arange(8, dtype=np.int64)
     # a fixed seed: hashes only need to be equal for equal boards within one game
@@ -107,11 +107,11 @@ def reset(b, g) -> None:
         npl[i] = 0
         lsum[i] = 0
         lsum2[i] = 0
-        c = 0
+        point_code = 0
         for j in range(8):
             if nb8[i, j] < 0:
-                c += 3 * pow4[j]
-        code[i] = c
+                point_code += 3 * pow4[j]
+        code[i] = point_code
     info[KO] = -1
     info[TO_PLAY] = 1
     info[MOVES] = 0
@@ -185,8 +185,8 @@ def _is_eye(color, nb4, diag, edge, q, c) -> bool:
             return False
     opp = 0
     for j in range(4):
-        d = diag[q, j]
-        if d >= 0 and color[d] == 3 - c:
+        diag_point = diag[q, j]
+        if diag_point >= 0 and color[diag_point] == 3 - c:
             opp += 1
     return opp < (1 if edge[q] else 2)
 
@@ -206,8 +206,8 @@ def is_eye(b, g, q, c) -> bool:
 @njit(cache=True)
 def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4, nb8, pow4, zobrist, action) -> int:
     p = color.shape[0]
-    c = info[TO_PLAY]
-    o = 3 - c
+    to_play = info[TO_PLAY]
+    opponent = 3 - to_play
     captured = 0
     if action == p:
         info[KO] = -1
@@ -220,12 +220,12 @@ def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4,
             n = nb4[q, j]
             if n < 0:
                 continue
-            if color[n] == c or color[n] == 0:
+            if color[n] == to_play or color[n] == 0:
                 in_enemy_eye = False
-            if color[n] == c and nst[head[n]] > size:
+            if color[n] == to_play and nst[head[n]] > size:
                 size = nst[head[n]]
                 largest = head[n]
-        _set_color(color, code, info, chg, nb8, pow4, zobrist, q, c)
+        _set_color(color, code, info, chg, nb8, pow4, zobrist, q, to_play)
         if largest < 0:
             head[q] = q
             nxt[q] = q
@@ -237,13 +237,13 @@ def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4,
         else:
             for j in range(4):
                 n = nb4[q, j]
-                if n < 0 or color[n] != c or head[n] == largest:
+                if n < 0 or color[n] != to_play or head[n] == largest:
                     continue
-                h = head[n]
-                nst[largest] += nst[h]
-                npl[largest] += npl[h]
-                lsum[largest] += lsum[h]
-                lsum2[largest] += lsum2[h]
+                group = head[n]
+                nst[largest] += nst[group]
+                npl[largest] += npl[group]
+                lsum[largest] += lsum[group]
+                lsum2[largest] += lsum2[group]
                 cur = n
                 while True:
                     head[cur] = largest
@@ -267,36 +267,36 @@ def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4,
         for j in range(4):
             n = nb4[q, j]
             if n >= 0 and color[n] != 0:
-                h = head[n]
-                npl[h] -= 1
-                lsum[h] -= q + 1
-                lsum2[h] -= (q + 1) * (q + 1)
+                group = head[n]
+                npl[group] -= 1
+                lsum[group] -= q + 1
+                lsum2[group] -= (q + 1) * (q + 1)
         cap_point = -1
         for j in range(4):
             n = nb4[q, j]
-            if n < 0 or color[n] != o or npl[head[n]] != 0:
+            if n < 0 or color[n] != opponent or npl[head[n]] != 0:
                 continue
-            h = head[n]
-            captured += nst[h]
-            cap_point = h
+            group = head[n]
+            captured += nst[group]
+            cap_point = group
             cur = n
             while True:
-                nx = nxt[cur]
+                next_stone = nxt[cur]
                 _set_color(color, code, info, chg, nb8, pow4, zobrist, cur, 0)
                 head[cur] = cur
                 nxt[cur] = cur
                 for k in range(4):
-                    m = nb4[cur, k]
-                    if m >= 0 and color[m] != 0 and head[m] != h:
-                        hm = head[m]
-                        npl[hm] += 1
-                        lsum[hm] += cur + 1
-                        lsum2[hm] += (cur + 1) * (cur + 1)
-                cur = nx
+                    nbr = nb4[cur, k]
+                    if nbr >= 0 and color[nbr] != 0 and head[nbr] != group:
+                        nbr_group = head[nbr]
+                        npl[nbr_group] += 1
+                        lsum[nbr_group] += cur + 1
+                        lsum2[nbr_group] += (cur + 1) * (cur + 1)
+                cur = next_stone
                 if cur == n:
                     break
         info[KO] = cap_point if (in_enemy_eye and captured == 1) else -1
-    info[TO_PLAY] = o
+    info[TO_PLAY] = opponent
     info[MOVES] += 1
     info[PREV] = info[LAST]
     info[LAST] = action
@@ -405,9 +405,9 @@ def legal_mask(b, g, out) -> None:
     color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg = b
     p = color.shape[0]
     term = _is_terminal(info, p, g[6])
-    c = info[TO_PLAY]
+    to_play = info[TO_PLAY]
     for q in range(p):
-        out[q] = (not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, c)
+        out[q] = (not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, to_play)
     out[p] = not term
 
 
@@ -422,9 +422,9 @@ class FastBoard:
 
     @classmethod
     def from_moves(cls, moves, board_size: int = 9, komi: float = 7.5) -> FastBoard:
-        fb = cls(board_size, komi)
-        replay(fb.b, fb.g, np.asarray(list(moves), dtype=np.int64))
-        return fb
+        fast_board = cls(board_size, komi)
+        replay(fast_board.b, fast_board.g, np.asarray(list(moves), dtype=np.int64))
+        return fast_board
 
     def play(self, action: int) -> int:
         """Play a legal action; returns the stones captured."""
@@ -447,8 +447,8 @@ class FastBoard:
 
     def board(self) -> np.ndarray:
         """int8 (N, N) with BLACK = 1, WHITE = -1 (``board.board_from_state``'s convention)."""
-        c = self.b[0]
-        out = np.where(c == 1, BLACK, np.where(c == 2, WHITE, 0)).astype(np.int8)
+        colors = self.b[0]
+        out = np.where(colors == 1, BLACK, np.where(colors == 2, WHITE, 0)).astype(np.int8)
         return out.reshape(self.board_size, self.board_size)
 
     def is_terminal(self) -> bool:
@@ -581,11 +581,11 @@ def sensible_mask(b, g, out) -> None:
     color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg = b
     p = color.shape[0]
     term = _is_terminal(info, p, g[6])
-    c = info[TO_PLAY]
+    to_play = info[TO_PLAY]
     for q in range(p):
         out[q] = (
             (not term)
-            and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, c)
-            and not _is_eye(color, g[0], g[2], g[3], q, c)
+            and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, to_play)
+            and not _is_eye(color, g[0], g[2], g[3], q, to_play)
         )
     out[p] = not term

@@ -135,8 +135,8 @@ class Positions:
             return self._history[:, :length]
         hist = np.full((len(self), length), -1, dtype=np.int64)
         for i, s in enumerate(self.states):
-            h = s.history()[::-1][:length]
-            hist[i, : len(h)] = h
+            recent_moves = s.history()[::-1][:length]
+            hist[i, : len(recent_moves)] = recent_moves
         return hist
 
 
@@ -172,10 +172,10 @@ def inference_module(net: torch.nn.Module) -> Callable[[torch.Tensor], torch.Ten
         with torch.inference_mode(), warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)  # torch.compile would cost seconds per shape
             fast = torch.jit.optimize_for_inference(torch.jit.trace(net.eval(), x, check_trace=False))
-            ok = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
+            traced_matches = torch.allclose(fast(x), net(x), rtol=1e-4, atol=1e-5)
     except Exception:  # an untraceable network simply runs as it is
         return net
-    return fast if ok else net
+    return fast if traced_matches else net
 
 
 # --------------------------------------------------------------------- priors

@@ -108,8 +108,8 @@ class NodeView:
         """The leaf evaluation from the player to move's view (None before it)."""
         if not self.expanded:
             return None
-        vb = float(self.mcts.tree.nodes[T.VB][self.index])
-        return vb if self.player == 0 else -vb
+        leaf_value = float(self.mcts.tree.nodes[T.VB][self.index])
+        return leaf_value if self.player == 0 else -leaf_value
 
     @property
     def actions(self) -> np.ndarray:
@@ -129,7 +129,7 @@ class NodeView:
 
     @property
     def children(self) -> list[NodeView | None]:
-        return [None if c < 0 else self.mcts.view(int(c)) for c in self._edges(T.CHILD)]
+        return [None if child < 0 else self.mcts.view(int(child)) for child in self._edges(T.CHILD)]
 
 
 class MCTS:
@@ -239,8 +239,8 @@ class MCTS:
                 make_states=(lambda: [s for i, s in enumerate(make_states()) if i in set(rows.tolist())]),
             )
 
-        p1 = self.n * self.n + 1
-        priors = np.zeros((count, p1))
+        n_actions = self.n * self.n + 1
+        priors = np.zeros((count, n_actions))
         vnet = np.zeros(count)
         mix = getattr(self.evaluator, "lam", None) is not None and hasattr(self.evaluator, "rollout")
         if self.config.expand_threshold > 0 and not mix:
@@ -251,18 +251,18 @@ class MCTS:
             values = np.asarray(self.evaluator(pos, self.rng), dtype=np.float64)
         else:
             # AlphaGo's deferred expansion: priors where expanded, v_θ where new, a playout everywhere
-            ev: Any = self.evaluator  # a MixEvaluator (duck-typed as ``mix`` above): value, rollout and lam
-            lam = ev.lam
+            mix_evaluator: Any = self.evaluator  # a MixEvaluator (duck-typed as ``mix`` above): value, rollout and lam
+            lam = mix_evaluator.lam
             if expand.any():
                 priors[expand] = self.prior(positions(expand))
             cached = self.tree.nodes[T.VCACHE][self.leaf_node[:count]]
             vnet = np.where(fresh, 0.0, cached)
             if lam < 1 and fresh.any():
-                vnet[fresh] = ev.value(positions(fresh), self.rng)
+                vnet[fresh] = mix_evaluator.value(positions(fresh), self.rng)
             values = (1 - lam) * vnet
             if lam > 0:
-                values = values + lam * np.asarray(ev.rollout(positions(None), self.rng), dtype=np.float64)
-        self.tree.reserve(0, count * p1)
+                values = values + lam * np.asarray(mix_evaluator.rollout(positions(None), self.rng), dtype=np.float64)
+        self.tree.reserve(0, count * n_actions)
         T.expand_leaves(
             self.tree.nodes,
             self.tree.edges,
@@ -334,7 +334,7 @@ class MCTS:
             self.leaf_hist[0, : len(self.root_recent)] = self.root_recent
             self._evaluate(1, root_only=True)
         deadline = time.perf_counter() + cfg.max_seconds if cfg.max_seconds > 0 else math.inf
-        c_puct, vl = float(cfg.c_puct), float(cfg.virtual_loss)
+        c_puct, virtual_loss = float(cfg.c_puct), float(cfg.virtual_loss)
         done = 0
         while done < cfg.simulations and (done == 0 or time.perf_counter() < deadline):
             k = min(self.k, cfg.simulations - done)
@@ -350,7 +350,7 @@ class MCTS:
                 self.komi,
                 k,
                 c_puct,
-                vl,
+                virtual_loss,
                 self.leaves,
                 self.leaf_node,
                 self.leaf_hist,
@@ -364,7 +364,9 @@ class MCTS:
             )
             if count:
                 self._evaluate(count)
-            T.backup_paths(tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf, k, vl)
+            T.backup_paths(
+                tree.nodes, tree.edges, self.path_node, self.path_edge, self.path_len, self.path_leaf, k, virtual_loss
+            )
             done += k
         self.simulations_run += done
         self.root = self.view(0)
@@ -372,8 +374,8 @@ class MCTS:
 
     def best_action(self, root: NodeView) -> int:
         """The most visited root action (ties: the higher Q, then the higher prior)."""
-        n, w = root.N, root.W
-        q = np.divide(w, n, out=np.zeros_like(w), where=n > 0)
+        n, total_value = root.N, root.W
+        q = np.divide(total_value, n, out=np.zeros_like(total_value), where=n > 0)
         order = np.lexsort((root.P, q, n))
         return int(root.actions[order[-1]])
 

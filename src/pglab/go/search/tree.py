@@ -73,17 +73,17 @@ def new_edges(capacity: int) -> tuple:
 @njit(cache=True, inline="always")
 def _select(first, count, nsum, prior, visits, value, nd, c_puct) -> int:
     """The edge argmax_a Q + c P √max(1, ΣN) / (1 + N) of node nd (the first of equal scores)."""
-    f = first[nd]
+    first_edge = first[nd]
     s = math.sqrt(max(1.0, nsum[nd]))
     best = -np.inf
-    arg = f
-    for e in range(f, f + count[nd]):
-        n = visits[e]
-        q = value[e] / n if n > 0 else 0.0
-        v = q + c_puct * prior[e] * (s / (1.0 + n))
+    arg = first_edge
+    for edge in range(first_edge, first_edge + count[nd]):
+        n = visits[edge]
+        q = value[edge] / n if n > 0 else 0.0
+        v = q + c_puct * prior[edge] * (s / (1.0 + n))
         if v > best:
             best = v
-            arg = e
+            arg = edge
     return arg
 
 
@@ -91,12 +91,12 @@ def _select(first, count, nsum, prior, visits, value, nd, c_puct) -> int:
 def _backup(nodes, edges, path_node, path_edge, depth, vb, vl) -> None:
     player, nsum = nodes[PLAYER], nodes[NSUM]
     visits, value = edges[VISITS], edges[VALUE]
-    for d in range(depth):
-        nd = path_node[d]
-        e = path_edge[d]
-        visits[e] += 1.0 - vl
-        value[e] += vl + (vb if player[nd] == 1 else -vb)
-        nsum[nd] += 1.0 - vl
+    for step in range(depth):
+        node = path_node[step]
+        edge = path_edge[step]
+        visits[edge] += 1.0 - vl
+        value[edge] += vl + (vb if player[node] == 1 else -vb)
+        nsum[node] += 1.0 - vl
 
 
 @njit(cache=True)
@@ -131,74 +131,76 @@ def descend_batch(
     that ends on it again gets a new playout (``leaf_kind`` REVISIT) and expands
     it once it has been visited more than m times (REVISIT_EXPAND).
     """
-    first, count, player, terminal, expanded, vb, nsum, slot, visited, vcache = nodes
+    first, count, player, terminal, expanded, value_black, nsum, slot, visited, vcache = nodes
     action, prior, visits, value, child = edges
     hist_len = leaf_hist.shape[1]
     nleaves = 0
     for j in range(k):
         fb.copy_board(root_board, scratch)
-        nd = 0
+        node = 0
         depth = 0
         while True:
-            e = _select(first, count, nsum, prior, visits, value, nd, c_puct)
-            path_node[j, depth] = nd
-            path_edge[j, depth] = e
+            edge = _select(first, count, nsum, prior, visits, value, node, c_puct)
+            path_node[j, depth] = node
+            path_edge[j, depth] = edge
             depth += 1
-            visits[e] += vl
-            value[e] -= vl
-            nsum[nd] += vl
-            fb.play(scratch, g, action[e])
-            ch = child[e]
-            revisit = ch >= 0 and terminal[ch] == 0 and expanded[ch] == 0 and slot[ch] < 0
-            if ch < 0 or revisit:
+            visits[edge] += vl
+            value[edge] -= vl
+            nsum[node] += vl
+            fb.play(scratch, g, action[edge])
+            child_node = child[edge]
+            revisit = (
+                child_node >= 0 and terminal[child_node] == 0 and expanded[child_node] == 0 and slot[child_node] < 0
+            )
+            if child_node < 0 or revisit:
                 if revisit:
-                    visited[ch] += 1
-                    kind = REVISIT_EXPAND if visited[ch] > threshold else REVISIT
+                    visited[child_node] += 1
+                    kind = REVISIT_EXPAND if visited[child_node] > threshold else REVISIT
                 else:
-                    ch = used[0]
+                    child_node = used[0]
                     used[0] += 1
-                    child[e] = ch
-                    first[ch] = 0
-                    count[ch] = 0
-                    expanded[ch] = 0
-                    nsum[ch] = 0.0
-                    visited[ch] = 1
-                    vcache[ch] = 0.0
-                    player[ch] = scratch[8][fb.TO_PLAY]
+                    child[edge] = child_node
+                    first[child_node] = 0
+                    count[child_node] = 0
+                    expanded[child_node] = 0
+                    nsum[child_node] = 0.0
+                    visited[child_node] = 1
+                    vcache[child_node] = 0.0
+                    player[child_node] = scratch[8][fb.TO_PLAY]
                     kind = NEW_EXPAND if threshold == 0 else NEW_LEAF
                 if not revisit and fb.is_terminal(scratch, g):
-                    terminal[ch] = 1
-                    vb[ch] = fb.outcome(scratch, g, komi)
-                    slot[ch] = -1
+                    terminal[child_node] = 1
+                    value_black[child_node] = fb.outcome(scratch, g, komi)
+                    slot[child_node] = -1
                 else:
-                    terminal[ch] = 0
-                    vb[ch] = 0.0
-                    slot[ch] = nleaves
+                    terminal[child_node] = 0
+                    value_black[child_node] = 0.0
+                    slot[child_node] = nleaves
                     fb.store_row(scratch, leaves, nleaves)
-                    leaf_node[nleaves] = ch
+                    leaf_node[nleaves] = child_node
                     leaf_kind[nleaves] = kind
                     # the leaf's most recent moves: the path backwards, then the root's
-                    h = 0
-                    for d in range(depth - 1, -1, -1):
-                        if h < hist_len:
-                            leaf_hist[nleaves, h] = action[path_edge[j, d]]
-                            h += 1
+                    hist_pos = 0
+                    for step in range(depth - 1, -1, -1):
+                        if hist_pos < hist_len:
+                            leaf_hist[nleaves, hist_pos] = action[path_edge[j, step]]
+                            hist_pos += 1
                     for i in range(root_recent.shape[0]):
-                        if h < hist_len:
-                            leaf_hist[nleaves, h] = root_recent[i]
-                            h += 1
-                    while h < hist_len:
-                        leaf_hist[nleaves, h] = -1
-                        h += 1
+                        if hist_pos < hist_len:
+                            leaf_hist[nleaves, hist_pos] = root_recent[i]
+                            hist_pos += 1
+                    while hist_pos < hist_len:
+                        leaf_hist[nleaves, hist_pos] = -1
+                        hist_pos += 1
                     nleaves += 1
                 break
-            if terminal[ch] != 0 or expanded[ch] == 0:
+            if terminal[child_node] != 0 or expanded[child_node] == 0:
                 break
-            nd = ch
+            node = child_node
         path_len[j] = depth
-        path_leaf[j] = ch
-        if terminal[ch] != 0:
-            _backup(nodes, edges, path_node[j], path_edge[j], depth, vb[ch], vl)
+        path_leaf[j] = child_node
+        if terminal[child_node] != 0:
+            _backup(nodes, edges, path_node[j], path_edge[j], depth, value_black[child_node], vl)
     return nleaves
 
 
@@ -210,8 +212,8 @@ def leaf_inputs(leaves, count, g, boards, to_play, legal, sensible) -> None:
     for i in range(count):
         color = leaves[0][i]
         for q in range(p):
-            c = color[q]
-            boards[i, q] = 1 if c == 1 else (-1 if c == 2 else 0)
+            point_colour = color[q]
+            boards[i, q] = 1 if point_colour == 1 else (-1 if point_colour == 2 else 0)
         b = (
             leaves[0][i],
             leaves[1][i],
@@ -237,44 +239,44 @@ def expand_leaves(nodes, edges, used, leaf_node, count, priors, sensible, values
     ``values`` are from the leaf's player to move; ``vb`` stores them for
     Black; ``vnet`` (the value network's part, for later visits) is cached.
     """
-    first, ncount, player, terminal, expanded, vb, nsum, slot, visited, vcache = nodes
+    first, ncount, player, terminal, expanded, value_black, nsum, slot, visited, vcache = nodes
     action, prior, visits, value, child = edges
-    m = priors.shape[1]
+    n_moves = priors.shape[1]
     for i in range(count):
-        nd = leaf_node[i]
-        slot[nd] = -1
-        vcache[nd] = vnet[i]
-        vb[nd] = values[i] if player[nd] == 1 else -values[i]
+        node = leaf_node[i]
+        slot[node] = -1
+        vcache[node] = vnet[i]
+        value_black[node] = values[i] if player[node] == 1 else -values[i]
         if not expand[i]:
             continue
-        f = used[1]
-        c = 0
+        first_edge = used[1]
+        n_edges = 0
         total = 0.0
-        for a in range(m):
+        for a in range(n_moves):
             if sensible[i, a]:
-                action[f + c] = a
-                prior[f + c] = priors[i, a]
+                action[first_edge + n_edges] = a
+                prior[first_edge + n_edges] = priors[i, a]
                 total += priors[i, a]
-                visits[f + c] = 0.0
-                value[f + c] = 0.0
-                child[f + c] = -1
-                c += 1
-        for e in range(f, f + c):
-            prior[e] = prior[e] / total if total > 0 else 1.0 / c
-        first[nd] = f
-        ncount[nd] = c
-        used[1] += c
-        expanded[nd] = 1
+                visits[first_edge + n_edges] = 0.0
+                value[first_edge + n_edges] = 0.0
+                child[first_edge + n_edges] = -1
+                n_edges += 1
+        for edge in range(first_edge, first_edge + n_edges):
+            prior[edge] = prior[edge] / total if total > 0 else 1.0 / n_edges
+        first[node] = first_edge
+        ncount[node] = n_edges
+        used[1] += n_edges
+        expanded[node] = 1
 
 
 @njit(cache=True)
 def backup_paths(nodes, edges, path_node, path_edge, path_len, path_leaf, k, vl) -> None:
     """Back up every descent of the batch that ended on a (now evaluated) non-terminal leaf."""
-    terminal, vb = nodes[TERMINAL], nodes[VB]
+    terminal, value_black = nodes[TERMINAL], nodes[VB]
     for j in range(k):
         leaf = path_leaf[j]
         if terminal[leaf] == 0:
-            _backup(nodes, edges, path_node[j], path_edge[j], path_len[j], vb[leaf], vl)
+            _backup(nodes, edges, path_node[j], path_edge[j], path_len[j], value_black[leaf], vl)
 
 
 @njit(cache=True)
@@ -288,12 +290,12 @@ def compact(nodes, edges, root, new_nodes_, new_edges_, used, remap) -> None:
     queue = np.empty(used[0], np.int64)
     queue[0] = root
     remap[root] = 0
-    head, tail, ne = 0, 1, 0
+    head, tail, next_edge = 0, 1, 0
     while head < tail:
         old = queue[head]
         new = remap[old]
         head += 1
-        new_nodes_[FIRST][new] = ne
+        new_nodes_[FIRST][new] = next_edge
         new_nodes_[COUNT][new] = nodes[COUNT][old]
         new_nodes_[PLAYER][new] = nodes[PLAYER][old]
         new_nodes_[TERMINAL][new] = nodes[TERMINAL][old]
@@ -303,24 +305,24 @@ def compact(nodes, edges, root, new_nodes_, new_edges_, used, remap) -> None:
         new_nodes_[SLOT][new] = -1
         new_nodes_[VISITED][new] = nodes[VISITED][old]
         new_nodes_[VCACHE][new] = nodes[VCACHE][old]
-        f0 = nodes[FIRST][old]
+        old_first = nodes[FIRST][old]
         for i in range(nodes[COUNT][old]):
-            e, d = f0 + i, ne + i
-            new_edges_[ACTION][d] = edges[ACTION][e]
-            new_edges_[PRIOR][d] = edges[PRIOR][e]
-            new_edges_[VISITS][d] = edges[VISITS][e]
-            new_edges_[VALUE][d] = edges[VALUE][e]
-            ch = edges[CHILD][e]
-            if ch >= 0:
-                remap[ch] = tail
-                queue[tail] = ch
+            old_edge, new_edge = old_first + i, next_edge + i
+            new_edges_[ACTION][new_edge] = edges[ACTION][old_edge]
+            new_edges_[PRIOR][new_edge] = edges[PRIOR][old_edge]
+            new_edges_[VISITS][new_edge] = edges[VISITS][old_edge]
+            new_edges_[VALUE][new_edge] = edges[VALUE][old_edge]
+            child_node = edges[CHILD][old_edge]
+            if child_node >= 0:
+                remap[child_node] = tail
+                queue[tail] = child_node
                 tail += 1
-                new_edges_[CHILD][d] = remap[ch]
+                new_edges_[CHILD][new_edge] = remap[child_node]
             else:
-                new_edges_[CHILD][d] = -1
-        ne += nodes[COUNT][old]
+                new_edges_[CHILD][new_edge] = -1
+        next_edge += nodes[COUNT][old]
     used[0] = tail
-    used[1] = ne
+    used[1] = next_edge
 
 
 class Tree:
@@ -357,8 +359,8 @@ class Tree:
         return remap
 
     def edge_slice(self, node: int) -> slice:
-        f = int(self.nodes[FIRST][node])
-        return slice(f, f + int(self.nodes[COUNT][node]))
+        first_edge = int(self.nodes[FIRST][node])
+        return slice(first_edge, first_edge + int(self.nodes[COUNT][node]))
 
 
 def _grow(arrays: tuple, need: int) -> tuple:

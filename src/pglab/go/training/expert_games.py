@@ -78,8 +78,8 @@ def play_expert_game(
     )
     for _ in range(int(rng.integers(lo, hi + 1))):
         rows_cols = [divmod(a, n) for a in state.legal_actions() if a < n * n]
-        inner = [r * n + c for r, c in rows_cols if 0 < r < n - 1 and 0 < c < n - 1] or [
-            r * n + c for r, c in rows_cols
+        inner = [r * n + col for r, col in rows_cols if 0 < r < n - 1 and 0 < col < n - 1] or [
+            r * n + col for r, col in rows_cols
         ]
         if not inner:
             break

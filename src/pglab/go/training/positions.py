@@ -48,7 +48,9 @@ class PositionTable:
 
     def subset(self, index: np.ndarray) -> PositionTable:
         arrays = {
-            f.name: getattr(self, f.name)[index] for f in fields(self) if isinstance(getattr(self, f.name), np.ndarray)
+            table_field.name: getattr(self, table_field.name)[index]
+            for table_field in fields(self)
+            if isinstance(getattr(self, table_field.name), np.ndarray)
         }
         return PositionTable(board_size=self.board_size, komi=self.komi, **arrays)
 
@@ -103,8 +105,8 @@ def positions_from_records(
             rows["moves"].append(action)
             rows["game_id"].append(gid)
             rows["result"].append(rec.winner)
-            h = past[::-1][:history]
-            rows["history"].append(h + [-1] * (history - len(h)))
+            recent = past[::-1][:history]
+            rows["history"].append(recent + [-1] * (history - len(recent)))
             rows["legal"].append(legal[: p + 1])
             state.apply_action(int(action))
             past.append(int(action))
@@ -136,7 +138,11 @@ def save_table(path: str | os.PathLike, table: PositionTable) -> Path:
         buf,
         board_size=table.board_size,
         komi=table.komi,
-        **{f.name: getattr(table, f.name) for f in fields(table) if f.name not in ("board_size", "komi")},
+        **{
+            table_field.name: getattr(table, table_field.name)
+            for table_field in fields(table)
+            if table_field.name not in ("board_size", "komi")
+        },
     )
     return atomic_write_bytes(path, buf.getvalue())
 
@@ -184,7 +190,7 @@ def load_table(path: str | os.PathLike) -> PositionTable:
         raise UserError(f"position table {path} does not exist", path, TABLE_FIX.removeprefix("delete it and "))
     try:
         with np.load(path, allow_pickle=False) as data:
-            kwargs = {f.name: data[f.name] for f in fields(PositionTable)}
+            kwargs = {table_field.name: data[table_field.name] for table_field in fields(PositionTable)}
         kwargs["board_size"] = int(kwargs["board_size"])
         kwargs["komi"] = float(kwargs["komi"])
     except Exception as err:  # BadZipFile, zlib.error, KeyError, ValueError, EOFError, OSError...

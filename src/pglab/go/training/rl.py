@@ -132,9 +132,9 @@ def play_match(
     policy = MixedPolicy(
         env, [a, b], lambda td: (td["to_play"][:, 0].to(torch.int64) != color).to(torch.int64), gen, bins
     )
-    td = play(env, policy)
-    winner, _ = game_results(td)
-    return td, color, winner
+    trajectory = play(env, policy)
+    winner, _ = game_results(trajectory)
+    return trajectory, color, winner
 
 
 def score(color: torch.Tensor, winner: torch.Tensor) -> float:

@@ -67,9 +67,9 @@ class HistoryGoEnv(GoSelfPlayEnv):
         hist = np.full((len(self.states), self.history_len), -1, dtype=np.int64)
         ply = np.zeros((len(self.states), 1), dtype=np.int64)
         for i, s in enumerate(self.states):
-            h = s.history()
-            ply[i, 0] = len(h)
-            last = h[::-1][: self.history_len]
+            game_moves = s.history()
+            ply[i, 0] = len(game_moves)
+            last = game_moves[::-1][: self.history_len]
             hist[i, : len(last)] = last
         obs["history"] = torch.from_numpy(hist)
         obs["ply"] = torch.from_numpy(ply)
@@ -121,7 +121,7 @@ class MixedPolicy:
         n = td["board"].shape[-1]
         # rollout(break_when_all_done) hands a finished game its last live observation again,
         # so "over" is read from the env's states, not from the tensordict
-        active = np.array([not st.is_terminal() for st in self.env.states]) & legal.any(1)
+        active = np.array([not game_state.is_terminal() for game_state in self.env.states]) & legal.any(1)
         who = self.assign(td).clone()
         who[torch.from_numpy(~active)] = DONE
         planes = np.zeros((b, num_planes(self.bins), n, n), dtype=np.uint8)

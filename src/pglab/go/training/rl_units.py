@@ -100,16 +100,18 @@ def selfplay_chunk(
     The planes are 0/1, so they travel bit-packed along the plane axis (8x
     smaller); z is +-1 (int8) and actions fit int16.
     """
-    td, color, winner = play_match(_policy(config, rho), _policy(config, opponent), games, board_size, komi, seed, bins)
-    z = outcome_for_mover(td, winner)
-    own = live_steps(td) & (td["actor"] == 0)  # p_rho's moves only
-    planes = td["planes"][own].numpy()
-    _, length = game_results(td)
+    trajectory, color, winner = play_match(
+        _policy(config, rho), _policy(config, opponent), games, board_size, komi, seed, bins
+    )
+    z = outcome_for_mover(trajectory, winner)
+    own = live_steps(trajectory) & (trajectory["actor"] == 0)  # p_rho's moves only
+    planes = trajectory["planes"][own].numpy()
+    _, length = game_results(trajectory)
     return {
         "planes": np.packbits(planes, axis=1),
         "channels": planes.shape[1],
-        "mask": td["mask"][own].numpy(),
-        "action": td["action"][own].numpy().astype(np.int16),
+        "mask": trajectory["mask"][own].numpy(),
+        "action": trajectory["action"][own].numpy().astype(np.int16),
         "z": z[own].numpy().astype(np.int8),
         "score": score(color, winner),
         "games": games,
@@ -164,11 +166,11 @@ def evaluation_chunk(
     positions of these games (the final evaluation).
     """
     rho_net, sigma = _policy(config, rho), _sigma(sl_path)
-    td, color, winner = play_match(rho_net, sigma, games, board_size, komi, seed, bins)
+    trajectory, color, winner = play_match(rho_net, sigma, games, board_size, komi, seed, bins)
     out = {"score": score(color, winner), "games": games}
     if entropies:
-        live = live_steps(td)
-        planes, mask = td["planes"][live], td["mask"][live]
+        live = live_steps(trajectory)
+        planes, mask = trajectory["planes"][live], trajectory["mask"][live]
         out.update(
             positions=len(planes),
             entropy_rho=entropy_sum(rho_net, planes, mask),
@@ -237,13 +239,13 @@ class SelfPlayTraining:
             return []
         return [
             self._evaluation(
-                f"eval/{self.iteration:04d}/{c:02d}",
+                f"eval/{self.iteration:04d}/{chunk_index:02d}",
                 rho,
                 games,
-                stream_seed(self.config.seed, self.iteration, PURPOSE_EVAL, c),
+                stream_seed(self.config.seed, self.iteration, PURPOSE_EVAL, chunk_index),
                 entropies=False,
             )
-            for c, games in enumerate(chunk_sizes(self.config.eval_games))
+            for chunk_index, games in enumerate(chunk_sizes(self.config.eval_games))
         ]
 
     def _evaluation(self, key: str, rho: Shared, games: int, seed: int, entropies: bool) -> Unit:
@@ -267,13 +269,13 @@ class SelfPlayTraining:
 
     def iteration_units(self, share: Callable[[object], Shared]) -> list[Unit]:
         """Wave i: the self-play chunks vs the opponent drawn for i, and the evaluation if one is due."""
-        cfg, it = self.config, self.iteration
-        self._opponent = self.pool.sample(np.random.default_rng(stream_seed(cfg.seed, it, PURPOSE_POOL)))
+        cfg, iteration = self.config, self.iteration
+        self._opponent = self.pool.sample(np.random.default_rng(stream_seed(cfg.seed, iteration, PURPOSE_POOL)))
         rho, opponent = share(self.rho), share(self.pool.snapshots[self._opponent])
         self._rho_shared = rho
         selfplay = [
             Unit(
-                f"selfplay/{it:04d}/{c:02d}",
+                f"selfplay/{iteration:04d}/{chunk_index:02d}",
                 selfplay_chunk,
                 (
                     rho,
@@ -282,12 +284,12 @@ class SelfPlayTraining:
                     games,
                     self.board_size,
                     self.komi,
-                    stream_seed(cfg.seed, it, PURPOSE_TRAIN, c),
+                    stream_seed(cfg.seed, iteration, PURPOSE_TRAIN, chunk_index),
                     cfg.bins,
                 ),
-                meta={"iteration": it},
+                meta={"iteration": iteration},
             )
-            for c, games in enumerate(chunk_sizes(cfg.games))
+            for chunk_index, games in enumerate(chunk_sizes(cfg.games))
         ]
         return selfplay + self._eval_units(rho)
 
@@ -338,13 +340,13 @@ class SelfPlayTraining:
         rho = share(self.rho)
         final = [
             self._evaluation(
-                f"eval/final/{c:02d}",
+                f"eval/final/{chunk_index:02d}",
                 rho,
                 games,
-                stream_seed(self.config.seed, self.iteration, PURPOSE_FINAL, c),
+                stream_seed(self.config.seed, self.iteration, PURPOSE_FINAL, chunk_index),
                 entropies=True,
             )
-            for c, games in enumerate(chunk_sizes(self.final_games))
+            for chunk_index, games in enumerate(chunk_sizes(self.final_games))
         ]
         self.final_keys = [u.key for u in final]
         return self._eval_units(rho) + final

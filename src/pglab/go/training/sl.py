@@ -83,10 +83,10 @@ def apply_symmetry(x: torch.Tensor, k: int) -> torch.Tensor:
 def augment(x: torch.Tensor, y: torch.Tensor, generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """Each example of the batch under its own random symmetry."""
     perms = torch.from_numpy(symmetry_permutations(x.shape[-1]))
-    ks = torch.randint(0, 8, (x.shape[0],), generator=generator)
+    symmetries = torch.randint(0, 8, (x.shape[0],), generator=generator)
     x_out, y_out = torch.empty_like(x), torch.empty_like(y)
     for k in range(8):
-        idx = (ks == k).nonzero().squeeze(1)
+        idx = (symmetries == k).nonzero().squeeze(1)
         if len(idx):
             x_out[idx] = apply_symmetry(x[idx], k)
             y_out[idx] = perms[k][y[idx]]
@@ -99,11 +99,11 @@ def evaluate(net: nn.Module, x: np.ndarray, y: np.ndarray, batch_size: int = 102
     correct, loss = 0, 0.0
     with torch.inference_mode():
         for i in range(0, len(y), batch_size):
-            xb = torch.from_numpy(x[i : i + batch_size]).float()
-            yb = torch.from_numpy(np.asarray(y[i : i + batch_size], dtype=np.int64))
-            z = net(xb)
-            loss += float(nn.functional.cross_entropy(z, yb, reduction="sum"))
-            correct += int((z.argmax(1) == yb).sum())
+            x_batch = torch.from_numpy(x[i : i + batch_size]).float()
+            y_batch = torch.from_numpy(np.asarray(y[i : i + batch_size], dtype=np.int64))
+            z = net(x_batch)
+            loss += float(nn.functional.cross_entropy(z, y_batch, reduction="sum"))
+            correct += int((z.argmax(1) == y_batch).sum())
     return correct / max(1, len(y)), loss / max(1, len(y))
 
 
@@ -153,9 +153,9 @@ def fit_sl(
     if config.epochs < 1 or config.batch_size < 1 or config.lr <= 0:
         raise ValueError(f"invalid SLConfig {config}: epochs, batch_size >= 1 and lr > 0 needed")
     gen = torch.Generator().manual_seed(config.seed)
-    xt = torch.from_numpy(np.ascontiguousarray(x_train))
-    yt = torch.from_numpy(np.asarray(y_train, dtype=np.int64))
-    steps = config.epochs * ((len(yt) + config.batch_size - 1) // config.batch_size)
+    x_tensor = torch.from_numpy(np.ascontiguousarray(x_train))
+    y_tensor = torch.from_numpy(np.asarray(y_train, dtype=np.int64))
+    steps = config.epochs * ((len(y_tensor) + config.batch_size - 1) // config.batch_size)
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=config.lr, total_steps=steps)
     start, seen = time.perf_counter(), 0
@@ -163,19 +163,19 @@ def fit_sl(
         net.train()
         total, correct, count = 0.0, 0, 0
         out_of_time = False
-        for idx in torch.randperm(len(yt), generator=gen).split(config.batch_size):
-            xb, yb = xt[idx].float(), yt[idx]
+        for idx in torch.randperm(len(y_tensor), generator=gen).split(config.batch_size):
+            x_batch, y_batch = x_tensor[idx].float(), y_tensor[idx]
             if config.symmetries:
-                xb, yb = augment(xb, yb, gen)
-            z = net(xb)
-            loss = nn.functional.cross_entropy(z, yb)
+                x_batch, y_batch = augment(x_batch, y_batch, gen)
+            z = net(x_batch)
+            loss = nn.functional.cross_entropy(z, y_batch)
             opt.zero_grad()
             loss.backward()
             opt.step()
             sched.step()
-            total += loss.item() * len(yb)
-            correct += int((z.argmax(1) == yb).sum())
-            count += len(yb)
+            total += loss.item() * len(y_batch)
+            correct += int((z.argmax(1) == y_batch).sum())
+            count += len(y_batch)
             if config.max_seconds is not None and time.perf_counter() - start > config.max_seconds:
                 out_of_time = True
                 break

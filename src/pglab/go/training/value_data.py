@@ -90,7 +90,7 @@ class ValueSet:
             raise ValueError(f"a split by game needs at least 2 games, got {len(games)}: play more games")
         rng = np.random.default_rng(seed)
         rng.shuffle(games)
-        counts = {g: int(c) for g, c in zip(*np.unique(self.game, return_counts=True))}
+        counts = {g: int(count) for g, count in zip(*np.unique(self.game, return_counts=True))}
         test: set[int] = set()
         n_test = 0
         for g in games:
@@ -119,9 +119,9 @@ def play_scheme_batch(
     gen = torch.Generator().manual_seed(seed)
     u = torch.randint(1, u_max + 1, (games,), generator=gen)
     env = HistoryGoEnv(games, board_size, komi, history=bins)
-    td = play(env, MixedPolicy(env, [rho, sigma], _assign_scheme(u), gen, bins))
-    winner, _ = game_results(td)
-    return td, u, outcome_for_mover(td, winner)
+    trajectory = play(env, MixedPolicy(env, [rho, sigma], _assign_scheme(u), gen, bins))
+    winner, _ = game_results(trajectory)
+    return trajectory, u, outcome_for_mover(trajectory, winner)
 
 
 def one_per_game(
@@ -140,20 +140,20 @@ def one_per_game(
     Games are numbered ``first_game``, ``first_game + 1``, ... (their index in the whole set).
     """
     planes, z, game, ply, colour, dropped = [], [], [], [], [], 0
-    td, u, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
-    live = live_steps(td)
+    trajectory, u, z_games = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(trajectory)
     moves = np.full((games, u_max), -1, dtype=np.int64)
     for i in range(games):
         t = int(u[i])
-        if t >= td.shape[1] or not bool(live[i, t]):
+        if t >= trajectory.shape[1] or not bool(live[i, t]):
             dropped += 1
             continue
-        planes.append(td["planes"][i, t].numpy())
-        z.append(float(zt[i, t]))
+        planes.append(trajectory["planes"][i, t].numpy())
+        z.append(float(z_games[i, t]))
         game.append(first_game + i)
         ply.append(t)
-        colour.append(int(td["to_play"][i, t, 0]))
-        moves[i, :t] = td["action"][i, :t].numpy()
+        colour.append(int(trajectory["to_play"][i, t, 0]))
+        moves[i, :t] = trajectory["action"][i, :t].numpy()
     kept = np.asarray(game, np.int64) - first_game
     return ValueSet(
         _stack(planes, board_size, bins),
@@ -180,15 +180,15 @@ def all_positions(
 ) -> ValueSet:
     """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
     planes, z, game, ply, colour = [], [], [], [], []
-    td, _, zt = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
-    live = live_steps(td)
+    trajectory, _, z_games = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
+    live = live_steps(trajectory)
     for i in range(games):
         steps = np.flatnonzero(live[i].numpy())
-        planes.append(td["planes"][i, steps].numpy())
-        z.append(zt[i, steps].numpy())
+        planes.append(trajectory["planes"][i, steps].numpy())
+        z.append(z_games[i, steps].numpy())
         game.append(np.full(steps.size, first_game + i, dtype=np.int64))
         ply.append(steps)
-        colour.append(td["to_play"][i, steps, 0].numpy().astype(np.int8))
+        colour.append(trajectory["to_play"][i, steps, 0].numpy().astype(np.int8))
     return ValueSet(
         np.concatenate(planes),
         np.concatenate(z).astype(np.float32),

@@ -70,10 +70,10 @@ def mse(net: nn.Module, x: np.ndarray, z: np.ndarray, batch_size: int = 1024) ->
 
 
 def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-    ks = torch.randint(0, 8, (x.shape[0],), generator=generator)
+    symmetries = torch.randint(0, 8, (x.shape[0],), generator=generator)
     out = torch.empty_like(x)
     for k in range(8):
-        idx = (ks == k).nonzero().squeeze(1)
+        idx = (symmetries == k).nonzero().squeeze(1)
         if len(idx):
             out[idx] = apply_symmetry(x[idx], k)
     return out
@@ -98,16 +98,19 @@ def fit_value(
         raise ValueError("need non-empty train and test sets")
     best: tuple[float, dict[str, torch.Tensor] | None] = (float("inf"), None)
     gen = torch.Generator().manual_seed(config.seed)
-    xt, zt = torch.from_numpy(np.ascontiguousarray(x_train)), torch.from_numpy(np.asarray(z_train, np.float32))
+    x_tensor, z_tensor = (
+        torch.from_numpy(np.ascontiguousarray(x_train)),
+        torch.from_numpy(np.asarray(z_train, np.float32)),
+    )
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     start = time.perf_counter()
     for epoch in range(1, config.epochs + 1):
         net.train()
-        for idx in torch.randperm(len(zt), generator=gen).split(config.batch_size):
-            xb = xt[idx].float()
+        for idx in torch.randperm(len(z_tensor), generator=gen).split(config.batch_size):
+            x_batch = x_tensor[idx].float()
             if config.symmetries:
-                xb = _augment(xb, gen)
-            loss = ((zt[idx] - net(xb)) ** 2).mean()
+                x_batch = _augment(x_batch, gen)
+            loss = ((z_tensor[idx] - net(x_batch)) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -145,13 +148,22 @@ def clustered_mean(values: np.ndarray, game: np.ndarray) -> dict:
     err = np.asarray(values, dtype=np.float64)
     if len(err) == 0:
         raise ValueError("no positions to average")
-    m = float(err.mean())
+    mean = float(err.mean())
     games, inv = np.unique(game, return_inverse=True)
     g = len(games)
     sums = np.bincount(inv, weights=err)
     sizes = np.bincount(inv).astype(np.float64)
-    se = float(np.sqrt(g / max(1, g - 1) * np.sum((sums - m * sizes) ** 2)) / len(err)) if g > 1 else float("nan")
-    return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "positions": len(err), "games": g}
+    std_error = (
+        float(np.sqrt(g / max(1, g - 1) * np.sum((sums - mean * sizes) ** 2)) / len(err)) if g > 1 else float("nan")
+    )
+    return {
+        "value": mean,
+        "lo": mean - 1.96 * std_error,
+        "hi": mean + 1.96 * std_error,
+        "se": std_error,
+        "positions": len(err),
+        "games": g,
+    }
 
 
 def constant_predictor(z_train: np.ndarray) -> float:

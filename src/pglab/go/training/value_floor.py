@@ -68,20 +68,20 @@ def continuations(
     moves = np.asarray(moves, dtype=np.int64)
     gen = torch.Generator().manual_seed(seed)
     env = ContinuationEnv(np.repeat(moves, per_position, axis=0), board_size, komi, history=bins)
-    td = play(env, MixedPolicy(env, [rho], lambda t: torch.zeros(t.shape[0], dtype=torch.int64), gen, bins))
-    winner, _ = game_results(td)
-    z = td["to_play"][:, 0, 0].to(torch.int64) * winner
+    trajectory = play(env, MixedPolicy(env, [rho], lambda t: torch.zeros(t.shape[0], dtype=torch.int64), gen, bins))
+    winner, _ = game_results(trajectory)
+    z = trajectory["to_play"][:, 0, 0].to(torch.int64) * winner
     return z.numpy().astype(np.int8).reshape(len(moves), per_position)
 
 
 def floor_terms(z: np.ndarray) -> np.ndarray:
     """f_hat(s) = (1 - v_hat^2) M / (M - 1) per row of z (P, M), unbiased for 1 - v*(s)^2 (module docstring)."""
     z = np.asarray(z, dtype=np.float64)
-    m = z.shape[1]
-    if m < 2:
-        raise ValueError(f"the floor needs at least 2 continuations per position, got {m}")
+    n_continuations = z.shape[1]
+    if n_continuations < 2:
+        raise ValueError(f"the floor needs at least 2 continuations per position, got {n_continuations}")
     v_hat = z.mean(1)
-    return (1.0 - v_hat**2) * m / (m - 1)
+    return (1.0 - v_hat**2) * n_continuations / (n_continuations - 1)
 
 
 def mean_ci(values: np.ndarray) -> dict:
@@ -90,9 +90,9 @@ def mean_ci(values: np.ndarray) -> dict:
     n = len(values)
     if n == 0:
         raise ValueError("no values to average")
-    m = float(values.mean())
-    se = float(values.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
-    return {"value": m, "lo": m - 1.96 * se, "hi": m + 1.96 * se, "se": se, "n": n}
+    mean = float(values.mean())
+    std_error = float(values.std(ddof=1) / np.sqrt(n)) if n > 1 else float("nan")
+    return {"value": mean, "lo": mean - 1.96 * std_error, "hi": mean + 1.96 * std_error, "se": std_error, "n": n}
 
 
 def noise_floor(z: np.ndarray) -> dict:

@@ -139,9 +139,18 @@ def one_per_game_units(
     total, batch = int(section["games"]), int(section["batch"])
     return [
         _chunk_unit(
-            "one_per_game", c, batch, min(batch, total - c * batch), section, seed, board_size, komi, sl_path, rl_path
+            "one_per_game",
+            chunk,
+            batch,
+            min(batch, total - chunk * batch),
+            section,
+            seed,
+            board_size,
+            komi,
+            sl_path,
+            rl_path,
         )
-        for c in range(math.ceil(total / batch))
+        for chunk in range(math.ceil(total / batch))
     ]
 
 
@@ -150,8 +159,8 @@ def all_positions_units(
 ) -> list[Unit]:
     size = all_positions_chunk(section)
     return [
-        _chunk_unit("all_positions", c, size, size, section, seed, board_size, komi, sl_path, rl_path)
-        for c in range(first_chunk, first_chunk + chunks)
+        _chunk_unit("all_positions", chunk, size, size, section, seed, board_size, komi, sl_path, rl_path)
+        for chunk in range(first_chunk, first_chunk + chunks)
     ]
 
 
@@ -240,8 +249,8 @@ def fit_value_net(
     )
     net.eval()
     v_test = predict(net, x_test)
-    c = constant_predictor(train.z)
-    err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), c), test.z)
+    const_value = constant_predictor(train.z)
+    err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), const_value), test.z)
     return {
         "state_dict": {key: value.detach().numpy().copy() for key, value in net.state_dict().items()},
         "config": dict(net.config),
@@ -250,7 +259,7 @@ def fit_value_net(
         "train_games": int(len(np.unique(train.game))),
         "mse_train": clustered_mean(_squared_errors(predict(net, fitted.inputs(colour)), fitted.z), fitted.game),
         "mse_test": clustered_mean(err_net, test.game),
-        "constant": c,
+        "constant": const_value,
         "mse_constant": clustered_mean(err_const, test.game),
         "gain_over_constant": clustered_mean(err_net - err_const, test.game),
     }
@@ -279,16 +288,16 @@ def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed:
     """One fit per dataset and per smaller curve size, same net config and schedule, stored one by one."""
     net, train = dict(section["net"]), dict(section["train"])
     units = [
-        Unit(f"fit/{name}", fit_value_net, (tr, te, net, train, seed, board_size), meta={"dataset": name})
-        for name, (tr, te) in splits.items()
+        Unit(f"fit/{name}", fit_value_net, (train_set, test_set, net, train, seed, board_size), meta={"dataset": name})
+        for name, (train_set, test_set) in splits.items()
     ]
-    tr, te = splits["one_per_game"]
-    for n in curve_sizes(len(np.unique(tr.game)), section["curve"]):
+    train_set, test_set = splits["one_per_game"]
+    for n in curve_sizes(len(np.unique(train_set.game)), section["curve"]):
         units.append(
             Unit(
                 f"fit/one_per_game/games={n}",
                 fit_value_net,
-                (nested_subset(tr, n, seed), te, net, train, seed, board_size),
+                (nested_subset(train_set, n, seed), test_set, net, train, seed, board_size),
                 meta={"dataset": "curve", "games": n},
             )
         )
@@ -309,20 +318,20 @@ def floor_positions(test: ValueSet, section: dict) -> ValueSet:
 
 def floor_units(test: ValueSet, section: dict, seed: int, board_size: int, komi: float, rl_path: Path) -> list[Unit]:
     """Chunks of positions x continuations, about ``batch`` games at once, seeded from (seed, chunk)."""
-    m = int(section["floor"]["continuations"])
-    per_unit = max(1, int(section["batch"]) // m)
+    continuations = int(section["floor"]["continuations"])
+    per_unit = max(1, int(section["batch"]) // continuations)
     moves = floor_positions(test, section).moves
     if moves is None:
         raise ValueError("the floor continues the one-per-game test positions: their set must keep the moves")
     return [
         Unit(
-            f"floor/{c:04d}",
+            f"floor/{chunk:04d}",
             play_continuations,
-            (str(rl_path), moves[i : i + per_unit], m, board_size, komi, chunk_seed(seed, "floor", c)),
+            (str(rl_path), moves[i : i + per_unit], continuations, board_size, komi, chunk_seed(seed, "floor", chunk)),
             reads=(rl_path,),
             meta={"dataset": "floor"},
         )
-        for c, i in enumerate(range(0, len(moves), per_unit))
+        for chunk, i in enumerate(range(0, len(moves), per_unit))
     ]
 
 
@@ -342,10 +351,17 @@ def floor_summary(test: ValueSet, fit: dict, z: np.ndarray) -> dict:
 
 def curve_rows(fits: dict[str, dict]) -> list[dict]:
     """plots/go_value/mse_vs_games.csv: test MSE (one per game) with its CI per number of training games."""
-    points = [f for key, f in fits.items() if key == "one_per_game" or key.startswith("one_per_game/games=")]
+    points = [
+        fit_result for key, fit_result in fits.items() if key == "one_per_game" or key.startswith("one_per_game/games=")
+    ]
     return [
-        {"games": f["train_games"], "mse": f["mse_test"]["value"], "lo": f["mse_test"]["lo"], "hi": f["mse_test"]["hi"]}
-        for f in sorted(points, key=lambda f: f["train_games"])
+        {
+            "games": fit_result["train_games"],
+            "mse": fit_result["mse_test"]["value"],
+            "lo": fit_result["mse_test"]["lo"],
+            "hi": fit_result["mse_test"]["hi"],
+        }
+        for fit_result in sorted(points, key=lambda f: f["train_games"])
     ]
 
 
@@ -434,8 +450,10 @@ def work(params: dict) -> StageWork:
     fit = value["filters"] ** 2 * value["layers"] * board_size**2 * section["train"]["epochs"] * games
     # planned from the expected sizes: the test set's games and the training games (drops are few)
     test_games = max(1, round(section["test_fraction"] * games))
-    m = int(section["floor"]["continuations"])
-    floor_chunks = math.ceil(min(test_games, int(section["floor"]["positions"])) / max(1, int(section["batch"]) // m))
+    continuations = int(section["floor"]["continuations"])
+    floor_chunks = math.ceil(
+        min(test_games, int(section["floor"]["positions"])) / max(1, int(section["batch"]) // continuations)
+    )
     curve = len(curve_sizes(games - test_games, section["curve"]))
     return StageWork(
         {
@@ -447,7 +465,7 @@ def work(params: dict) -> StageWork:
         size_by_kind={
             "one_per_game": play * section["batch"],
             "all_positions": play,
-            "floor": play * max(1, int(section["batch"]) // m) * m // 2,
+            "floor": play * max(1, int(section["batch"]) // continuations) * continuations // 2,
             "fit": fit,
         },
     )
