@@ -89,17 +89,17 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Ten
     float64 regressions.
     """
     f64 = torch.float64
-    m = td[MASK_KEY].squeeze(-1).to(f64)
+    mask = td[MASK_KEY].squeeze(-1).to(f64)
     r = td["next", "reward"].squeeze(-1).to(f64)
     # The episode goes on after step t iff step t + 1 is still in it (the mask is
     # monotone in t: it drops the steps after the end and the absorbed ones).
-    alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
+    alive_next = torch.cat([mask[..., 1:], torch.zeros_like(mask[..., :1])], -1)
     if critic == "td":
         x = td["state_features"]
-        xn = td["next", "state_features"] * alive_next[..., None].to(x.dtype)
-        V = cross_fit(x, x - mdp.gamma * xn, r, m)
+        x_next = td["next", "state_features"] * alive_next[..., None].to(x.dtype)
+        V = cross_fit(x, x - mdp.gamma * x_next, r, mask)
         v = torch.einsum("kntp,knp->knt", x.to(f64), V)
-        v_next = torch.einsum("kntp,knp->knt", xn.to(f64), V)
+        v_next = torch.einsum("kntp,knp->knt", x_next.to(f64), V)
         return r + mdp.gamma * v_next - v, None
     phi_all = td["observation"]  # [k, N, T, A, d] float32
     a = td["action"]
@@ -109,23 +109,23 @@ def _signal(td: TensorDictBase, mdp: TabularMDP, critic: str) -> tuple[torch.Ten
         if critic == "compatible":
             pi = softmax_last(td["logits"].to(phi_all.dtype))
             onehot = torch.nn.functional.one_hot(a, phi_all.shape[-2]).to(pi.dtype)
-            X = _action_sum(onehot - pi, phi_all)  # psi
+            regressors = _action_sum(onehot - pi, phi_all)  # psi
         else:
-            X = _chosen(phi_all, a)
-        W = cross_fit(X, X, G, m * gamma_t)
-        w_all = full_fit(X, G, m * gamma_t) if critic == "compatible" else None
-        return torch.einsum("kntp,knp->knt", X.to(f64), W), w_all
+            regressors = _chosen(phi_all, a)
+        weights = cross_fit(regressors, regressors, G, mask * gamma_t)
+        w_all = full_fit(regressors, G, mask * gamma_t) if critic == "compatible" else None
+        return torch.einsum("kntp,knp->knt", regressors.to(f64), weights), w_all
     # q, advantage: Q(s, a; w) = [phi(s, a), 1]^T w, SARSA TD(0) fixed point.
     phi = _chosen(phi_all, a)
-    X = torch.cat([phi, torch.ones_like(phi[..., :1])], -1)
-    Xn = _next_step(X, alive_next)
-    W = cross_fit(X, X - mdp.gamma * Xn, r, m)
-    Q = torch.einsum("kntp,knp->knt", X.to(f64), W)
+    regressors = torch.cat([phi, torch.ones_like(phi[..., :1])], -1)
+    regressors_next = _next_step(regressors, alive_next)
+    weights = cross_fit(regressors, regressors - mdp.gamma * regressors_next, r, mask)
+    Q = torch.einsum("kntp,knp->knt", regressors.to(f64), weights)
     if critic == "q":
         return Q, None
     pi = softmax_last(td["logits"].to(f64))
     # float64 like Q, so that Q - sum_b pi(b) Q(s, b) cancels exactly where pi is one-hot.
-    Q_all = torch.einsum("kntad,knd->knta", phi_all.to(f64), W[..., :-1]) + W[..., -1][:, :, None, None]
+    Q_all = torch.einsum("kntad,knd->knta", phi_all.to(f64), weights[..., :-1]) + weights[..., -1][:, :, None, None]
     return Q - (pi * Q_all).sum(-1), None
 
 
@@ -138,24 +138,24 @@ def _actor_critic(
         raise ValueError(f"{getattr(mdp, 'name', mdp)}: the actor-critic estimators need a tabular MDP")
     check_estimate_args(mdp, theta, episodes, repetitions)
     start = time.perf_counter()
-    parts, ws = [], []
+    parts, natural_ws = [], []
     # Store only what the critic reads: x(s) for the TD critic, the logits (pi) for
     # the compatible and advantage critics.
     discard = (() if critic == "td" else ("state_features",)) + (
         () if critic in ("compatible", "advantage") else ("logits",)
     )
     next_keys = ("state_features",) if critic == "td" else ()  # x(s_{t+1}) of the TD error
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
+    for actor, chunk in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
         loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)  # V = 0: the estimator yields G_t
         with torch.no_grad():
-            loss.value_estimator(td)  # G_t, used by the Monte-Carlo-fitted critics
-            U, w = _signal(td, mdp, critic)
-        if w is not None:
-            ws.append(w)
-        gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
-        td["advantage"] = (U.unsqueeze(-1) * gamma_t).to(td["value_target"].dtype)
-        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
-    return estimates_from(parts, episodes, start, ws)
+            loss.value_estimator(chunk)  # G_t, used by the Monte-Carlo-fitted critics
+            signal, natural_w = _signal(chunk, mdp, critic)
+        if natural_w is not None:
+            natural_ws.append(natural_w)
+        gamma_t = mdp.gamma ** chunk["step_count"].to(torch.float64)
+        chunk["advantage"] = (signal.unsqueeze(-1) * gamma_t).to(chunk["value_target"].dtype)
+        parts.append(actor_gradient(mdp, actor, loss, chunk, episodes))
+    return estimates_from(parts, episodes, start, natural_ws)
 
 
 def _make(critic: str, doc: str) -> Callable[..., Estimates]:

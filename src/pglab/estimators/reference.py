@@ -38,53 +38,53 @@ def features(batch: Batch) -> torch.Tensor:
 def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, keep_x: bool) -> Batch:
     """B episodes of the log-linear policy; theta [d] shared by ``groups`` equal blocks of episodes."""
     g = torch.Generator().manual_seed(seed)
-    S, A, d, T = mdp.n_states, mdp.n_actions, mdp.n_features, mdp.horizon
-    phi = mdp.phi.float().reshape(S, A * d)
+    S, A, n_features, T = mdp.n_states, mdp.n_actions, mdp.n_features, mdp.horizon
+    phi = mdp.phi.float().reshape(S, A * n_features)
     x_table = state_feature_table(mdp.phi).float()
     cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
     r_table = mdp.r.float().reshape(-1)
-    th = theta.float().expand(groups, d).reshape(groups, d, 1)
+    theta_blocks = theta.float().expand(groups, n_features).reshape(groups, n_features, 1)
     s = torch.searchsorted(
         mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)
     ).squeeze(-1)
     alive = torch.ones(B)
-    psis, rewards, alives, xs = [], [], [], []
+    psis, rewards, alives, state_feats = [], [], [], []
     for _ in range(T):
-        f = phi.index_select(0, s).view(B, A, d)
-        pi = softmax_last(torch.bmm(f.view(groups, -1, d), th).view(B, A))
+        feats = phi.index_select(0, s).view(B, A, n_features)
+        pi = softmax_last(torch.bmm(feats.view(groups, -1, n_features), theta_blocks).view(B, A))
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
-        w = torch.nn.functional.one_hot(a, A).float() - pi
-        psis.append(torch.bmm(w.unsqueeze(1), f).squeeze(1))  # phi(s, a) - sum_b pi(b|s) phi(s, b)
+        centered_onehot = torch.nn.functional.one_hot(a, A).float() - pi
+        psis.append(torch.bmm(centered_onehot.unsqueeze(1), feats).squeeze(1))  # phi(s, a) - sum_b pi(b|s) phi(s, b)
         if keep_x:
-            xs.append(x_table.index_select(0, s))
-        sa = s * A + a
-        s2 = torch.searchsorted(cdf.index_select(0, sa), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
-        rewards.append(r_table.take(sa * S + s2))
+            state_feats.append(x_table.index_select(0, s))
+        state_action = s * A + a
+        next_s = torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        rewards.append(r_table.take(state_action * S + next_s))
         alives.append(alive)
-        alive = alive * (~mdp.terminal[s2]).float()
-        s = s2
-    m = torch.stack(alives, 1)
-    return Batch(torch.stack(psis, 1), torch.stack(rewards, 1) * m, m, torch.stack(xs, 1) if keep_x else None)
+        alive = alive * (~mdp.terminal[next_s]).float()
+        s = next_s
+    alive_mask = torch.stack(alives, 1)
+    return Batch(torch.stack(psis, 1), torch.stack(rewards, 1) * alive_mask, alive_mask, torch.stack(state_feats, 1) if keep_x else None)
 
 
 def sample_lqr(lqr, theta: torch.Tensor, B: int, seed: int, keep_x: bool) -> Batch:
     """B episodes of u ~ N(-K x, sigma^2 I); psi = vec(-(u - mu) x^T / sigma^2), x(s) = [x_i x_j, 1]."""
     g = torch.Generator().manual_seed(seed)
-    A, Bm, Q, Rm = (M.float() for M in (lqr.A, lqr.B, lqr.Q, lqr.R))
+    A, B_mat, Q, R_mat = (mat.float() for mat in (lqr.A, lqr.B, lqr.Q, lqr.R))
     K = lqr.gain(theta.float())
-    iu = torch.triu_indices(lqr.n, lqr.n)
+    upper_idx = torch.triu_indices(lqr.n, lqr.n)
     x = torch.randn(B, lqr.n, generator=g) @ torch.linalg.cholesky(lqr.Sigma0).float().T
-    psis, rewards, xs = [], [], []
+    psis, rewards, state_feats = [], [], []
     for _ in range(lqr.horizon):
-        mu = -x @ K.T
-        u = mu + lqr.sigma * torch.randn(B, lqr.m, generator=g)
-        psis.append((-(u - mu)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
+        mean_u = -x @ K.T
+        u = mean_u + lqr.sigma * torch.randn(B, lqr.m, generator=g)
+        psis.append((-(u - mean_u)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
         if keep_x:
-            xs.append(torch.cat([x.index_select(1, iu[0]) * x.index_select(1, iu[1]), x.new_ones(B, 1)], 1))
-        rewards.append(-((x @ Q) * x).sum(-1) - ((u @ Rm) * u).sum(-1))
-        x = x @ A.T + u @ Bm.T
+            state_feats.append(torch.cat([x.index_select(1, upper_idx[0]) * x.index_select(1, upper_idx[1]), x.new_ones(B, 1)], 1))
+        rewards.append(-((x @ Q) * x).sum(-1) - ((u @ R_mat) * u).sum(-1))
+        x = x @ A.T + u @ B_mat.T
     r = torch.stack(rewards, 1)
-    return Batch(torch.stack(psis, 1), r, torch.ones_like(r), torch.stack(xs, 1) if keep_x else None)
+    return Batch(torch.stack(psis, 1), r, torch.ones_like(r), torch.stack(state_feats, 1) if keep_x else None)
 
 
 def returns_to_go(r: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -109,28 +109,28 @@ def pure_torch_estimator(
     def view(t: torch.Tensor) -> torch.Tensor:
         return t.reshape(K, N, T, *t.shape[2:])
 
-    psi, r, m = view(batch.psi), view(batch.r).double(), view(batch.alive).double()
+    psi, r, alive_mask = view(batch.psi), view(batch.r).double(), view(batch.alive).double()
     gamma_t = gamma ** torch.arange(T, dtype=torch.float64)
     G = returns_to_go(r, gamma)
     if estimator == "reinforce":
-        U = G
+        weight_signal = G
     elif estimator == "reinforce_baseline":
         x = view(features(batch))
-        W = cross_fit(x, x, G, m)
-        U = G - torch.einsum("kntp,knp->knt", x.double(), W)
+        weights = cross_fit(x, x, G, alive_mask)
+        weight_signal = G - torch.einsum("kntp,knp->knt", x.double(), weights)
     elif estimator == "ac_td":
         x = view(features(batch))
-        alive_next = torch.cat([m[..., 1:], torch.zeros_like(m[..., :1])], -1)
-        xn = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], 2) * alive_next[..., None].float()
-        W = cross_fit(x, x - gamma * xn, r, m)
-        U = r + gamma * torch.einsum("kntp,knp->knt", xn.double(), W) - torch.einsum("kntp,knp->knt", x.double(), W)
+        alive_next = torch.cat([alive_mask[..., 1:], torch.zeros_like(alive_mask[..., :1])], -1)
+        x_next = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], 2) * alive_next[..., None].float()
+        weights = cross_fit(x, x - gamma * x_next, r, alive_mask)
+        weight_signal = r + gamma * torch.einsum("kntp,knp->knt", x_next.double(), weights) - torch.einsum("kntp,knp->knt", x.double(), weights)
     elif estimator == "ac_compatible":
-        W = cross_fit(psi, psi, G, m * gamma_t)
-        full_fit(psi, G, m * gamma_t)  # the natural-gradient estimate the TorchRL path also returns
-        U = torch.einsum("kntp,knp->knt", psi.double(), W)
+        weights = cross_fit(psi, psi, G, alive_mask * gamma_t)
+        full_fit(psi, G, alive_mask * gamma_t)  # the natural-gradient estimate the TorchRL path also returns
+        weight_signal = torch.einsum("kntp,knp->knt", psi.double(), weights)
     else:
         raise ValueError(f"no pure-torch reference for {estimator!r}")
-    weight = (U * gamma_t * m).float()
+    weight = (weight_signal * gamma_t * alive_mask).float()
     return torch.bmm(weight.reshape(K, 1, N * T), psi.reshape(K, N * T, -1)).squeeze(1).double() / N
 
 
@@ -138,24 +138,24 @@ def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> 
     """Mean discounted return of ``episodes`` episodes per row of thetas [R, d] (what FD needs)."""
     g = torch.Generator().manual_seed(seed)
     R, T = thetas.shape[0], mdp.horizon
-    S, A, d = mdp.n_states, mdp.n_actions, mdp.n_features
+    S, A, n_features = mdp.n_states, mdp.n_actions, mdp.n_features
     B = R * episodes
-    phi = mdp.phi.float().reshape(S, A * d)
+    phi = mdp.phi.float().reshape(S, A * n_features)
     cdf = mdp.P.cumsum(-1).float().reshape(S * A, S)
     r_table = mdp.r.float().reshape(-1)
-    th = thetas.float().reshape(R, d, 1)
+    theta_blocks = thetas.float().reshape(R, n_features, 1)
     s = torch.searchsorted(
         mdp.rho0.cumsum(-1).float().expand(B, -1).contiguous(), torch.rand(B, 1, generator=g)
     ).squeeze(-1)
     alive = torch.ones(B)
     ret = torch.zeros(B)
     for t in range(T):
-        f = phi.index_select(0, s).view(R, episodes * A, d)
-        pi = softmax_last(torch.bmm(f, th).view(B, A))
+        feats = phi.index_select(0, s).view(R, episodes * A, n_features)
+        pi = softmax_last(torch.bmm(feats, theta_blocks).view(B, A))
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
-        sa = s * A + a
-        s2 = torch.searchsorted(cdf.index_select(0, sa), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
-        ret += alive * r_table.take(sa * S + s2) * mdp.gamma**t
-        alive = alive * (~mdp.terminal[s2]).float()
-        s = s2
+        state_action = s * A + a
+        next_s = torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        ret += alive * r_table.take(state_action * S + next_s) * mdp.gamma**t
+        alive = alive * (~mdp.terminal[next_s]).float()
+        s = next_s
     return ret.reshape(R, episodes).mean(1)

@@ -148,9 +148,9 @@ class Traversals:
 
 def _quat_yaw_pitch(yaw: np.ndarray, pitch: np.ndarray) -> np.ndarray:
     """Quaternion (w, x, y, z) of R_z(yaw) R_y(pitch)."""
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    return np.stack([cy * cp, -sy * sp, cy * sp, sy * cp], axis=-1)
+    cos_yaw, sin_yaw = np.cos(yaw / 2), np.sin(yaw / 2)
+    cos_pitch, sin_pitch = np.cos(pitch / 2), np.sin(pitch / 2)
+    return np.stack([cos_yaw * cos_pitch, -sin_yaw * sin_pitch, cos_yaw * sin_pitch, sin_yaw * cos_pitch], axis=-1)
 
 
 class Evaluator:
@@ -187,26 +187,26 @@ class Evaluator:
         while len(self._models) < len(friction):
             self._models.append(copy.copy(self.model))
         models = self._models[: len(friction)]
-        for m, mu, k in zip(models, friction, gain):
-            m.geom_friction[:, 0] = mu
-            m.actuator_gainprm[:, 0] = k
-            m.actuator_biasprm[:, 1] = -k
+        for model, mu_friction, k in zip(models, friction, gain):
+            model.geom_friction[:, 0] = mu_friction
+            model.actuator_gainprm[:, 0] = k
+            model.actuator_biasprm[:, 1] = -k
         return models
 
     def initial_states(self, theta: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Full-physics start states [n, nstate]: standing on the locus centres."""
-        c, geo = self.config, self.geometry
+        cfg, geo = self.config, self.geometry
         n = int(theta.shape[0])
-        q0 = joint_targets(theta, np.zeros(1), geo, amplitude=0.0)[:, 0]
+        joints0 = joint_targets(theta, np.zeros(1), geo, amplitude=0.0)[:, 0]
         # Pitch so the front and rear ground lines are level: tan(pitch) = (H_f - H_r) / (x_r - x_f).
         x_f = geo.hip_x + theta[:, 1]
         x_r = -geo.hip_x + theta[:, 4]
         pitch = np.arctan2(theta[:, 9] - theta[:, 8], x_f - x_r)
-        z0 = x_f * np.sin(pitch) + theta[:, 8] * np.cos(pitch) + geo.foot_radius + 0.002
-        yaw = c.yaw_noise * rng.standard_normal(n)
-        xy = c.position_noise * rng.standard_normal((n, 2))
-        q0 = q0 + c.joint_noise * rng.standard_normal(q0.shape)
-        qpos = np.concatenate([xy, z0[:, None], _quat_yaw_pitch(yaw, pitch), q0], axis=1)
+        height0 = x_f * np.sin(pitch) + theta[:, 8] * np.cos(pitch) + geo.foot_radius + 0.002
+        yaw = cfg.yaw_noise * rng.standard_normal(n)
+        pos_xy = cfg.position_noise * rng.standard_normal((n, 2))
+        joints0 = joints0 + cfg.joint_noise * rng.standard_normal(joints0.shape)
+        qpos = np.concatenate([pos_xy, height0[:, None], _quat_yaw_pitch(yaw, pitch), joints0], axis=1)
         data = self._datas[0]
         states = np.empty((n, mujoco.mj_stateSize(self.model, _FULL)))
         for i in range(n):
@@ -217,10 +217,10 @@ class Evaluator:
 
     def controls(self, theta: np.ndarray, rng: np.random.Generator, gait_amplitude: float = 1.0) -> np.ndarray:
         """Noisy servo targets [n, T, 12] for the whole traversal (amplitude 0 = stand)."""
-        c = self.config
+        cfg = self.config
         q = joint_targets(theta, self._time, self.geometry, gait_amplitude * self._amplitude)
-        bias = c.ctrl_bias * rng.standard_normal((q.shape[0], 1, q.shape[2]))
-        noise = c.ctrl_noise * rng.standard_normal(q.shape) if c.ctrl_noise > 0 else 0.0
+        bias = cfg.ctrl_bias * rng.standard_normal((q.shape[0], 1, q.shape[2]))
+        noise = cfg.ctrl_noise * rng.standard_normal(q.shape) if cfg.ctrl_noise > 0 else 0.0
         return q + bias + noise
 
     def run(
@@ -236,24 +236,24 @@ class Evaluator:
         """
         rng = np.random.default_rng(rng)
         theta = clip_theta(theta)
-        c, n = self.config, theta.shape[0]
+        cfg, n = self.config, theta.shape[0]
         states0 = self.initial_states(theta, rng)
         ctrl = self.controls(theta, rng, gait_amplitude)
-        friction = rng.uniform(*c.friction_range, size=n)
-        gain = self._kp[None, :] * np.clip(1.0 + c.gain_noise * rng.standard_normal((n, self.model.nu)), 0.3, None)
+        friction = rng.uniform(*cfg.friction_range, size=n)
+        gain = self._kp[None, :] * np.clip(1.0 + cfg.gain_noise * rng.standard_normal((n, self.model.nu)), 0.3, None)
         models = self._models_for(friction, gain)
         state, _ = self._pool.rollout(models, self._datas, states0, ctrl)
         qpos = state[:, :, 1 : 1 + self._nq]
         return self._score(qpos, keep_qpos)
 
     def _score(self, qpos: np.ndarray, keep_qpos: bool) -> Traversals:
-        c = self.config
+        cfg = self.config
         z = qpos[:, :, 2]
-        qx, qy = qpos[:, :, 4], qpos[:, :, 5]
-        up_z = 1.0 - 2.0 * (qx**2 + qy**2)
-        fell = np.any((z < c.fall_height) | (up_z < c.fall_up_min), axis=1)
-        s0 = c.settle_step - 1
-        raw = 1000.0 * (qpos[:, -1, 0] - qpos[:, s0, 0]) / (c.duration - c.settle)
+        quat_x, quat_y = qpos[:, :, 4], qpos[:, :, 5]
+        up_z = 1.0 - 2.0 * (quat_x**2 + quat_y**2)
+        fell = np.any((z < cfg.fall_height) | (up_z < cfg.fall_up_min), axis=1)
+        settle_index = cfg.settle_step - 1
+        raw = 1000.0 * (qpos[:, -1, 0] - qpos[:, settle_index, 0]) / (cfg.duration - cfg.settle)
         speed = np.where(fell, 0.0, raw)
         return Traversals(speed=speed, fell=fell, raw_speed=raw, qpos=qpos.copy() if keep_qpos else None)
 

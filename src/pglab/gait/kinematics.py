@@ -35,13 +35,13 @@ def forward_kinematics(q: np.ndarray, l1: float, l2: float) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape[-1] != 3:
         raise ValueError(f"q must have a trailing dimension of 3, got shape {q.shape}")
-    q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
-    vx = -l2 * np.sin(q3)
-    vz = -(l1 + l2 * np.cos(q3))
-    wx, wy, wz = vx, -vz * np.sin(q2), vz * np.cos(q2)
-    px = wx * np.cos(q1) + wz * np.sin(q1)
-    pz = -wx * np.sin(q1) + wz * np.cos(q1)
-    return np.stack([px, wy, pz], axis=-1)
+    q_rotator, q_abductor, q_knee = q[..., 0], q[..., 1], q[..., 2]
+    v_x = -l2 * np.sin(q_knee)
+    v_z = -(l1 + l2 * np.cos(q_knee))
+    w_x, w_y, w_z = v_x, -v_z * np.sin(q_abductor), v_z * np.cos(q_abductor)
+    p_x = w_x * np.cos(q_rotator) + w_z * np.sin(q_rotator)
+    p_z = -w_x * np.sin(q_rotator) + w_z * np.cos(q_rotator)
+    return np.stack([p_x, w_y, p_z], axis=-1)
 
 
 def inverse_kinematics(p: np.ndarray, l1: float, l2: float, knee_sign: float | np.ndarray) -> np.ndarray:
@@ -63,13 +63,13 @@ def inverse_kinematics(p: np.ndarray, l1: float, l2: float, knee_sign: float | n
     r_min, r_max = abs(l1 - l2) + _MARGIN, l1 + l2 - _MARGIN
     scale = np.where(r > 0, np.clip(r, r_min, r_max) / np.maximum(r, 1e-12), 1.0)
     p = p * scale[..., None]
-    r2 = np.clip(r, r_min, r_max) ** 2
-    cos_q3 = np.clip((r2 - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
-    q3 = np.asarray(knee_sign, dtype=float) * np.arccos(cos_q3)
-    h = l1 + l2 * np.cos(q3)
-    q2 = np.arcsin(np.clip(p[..., 1] / h, -1.0 + 1e-9, 1.0 - 1e-9))
-    wx = -l2 * np.sin(q3)
-    wz = -h * np.cos(q2)
-    q1 = np.arctan2(p[..., 0], p[..., 2]) - np.arctan2(wx, wz)
-    q1 = (q1 + np.pi) % (2 * np.pi) - np.pi
-    return np.stack([q1, q2, q3], axis=-1)
+    r_squared = np.clip(r, r_min, r_max) ** 2
+    cos_q3 = np.clip((r_squared - l1**2 - l2**2) / (2 * l1 * l2), -1.0, 1.0)
+    q_knee = np.asarray(knee_sign, dtype=float) * np.arccos(cos_q3)
+    yz_radius = l1 + l2 * np.cos(q_knee)
+    q_abductor = np.arcsin(np.clip(p[..., 1] / yz_radius, -1.0 + 1e-9, 1.0 - 1e-9))
+    w_x = -l2 * np.sin(q_knee)
+    w_z = -yz_radius * np.cos(q_abductor)
+    q_rotator = np.arctan2(p[..., 0], p[..., 2]) - np.arctan2(w_x, w_z)
+    q_rotator = (q_rotator + np.pi) % (2 * np.pi) - np.pi
+    return np.stack([q_rotator, q_abductor, q_knee], axis=-1)

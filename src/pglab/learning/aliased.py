@@ -70,21 +70,21 @@ def enumerate_deterministic(mdp: TabularMDP, goal: list[int]) -> DeterministicRe
     rates: list[float] = []
     for choice in itertools.product(range(mdp.n_actions), repeat=len(classes)):
         probs = np.full((n_cls, mdp.n_actions), 1.0 / mdp.n_actions)
-        for c, a in zip(classes, choice):
-            probs[c] = np.eye(mdp.n_actions)[a]
+        for obs_class, a in zip(classes, choice):
+            probs[obs_class] = np.eye(mdp.n_actions)[a]
         pi = class_policy(mdp, probs)
-        fp = first_passage(mdp, pi, goal)
-        rate = float(rho0 @ fp["success"])
+        passage = first_passage(mdp, pi, goal)
+        rate = float(rho0 @ passage["success"])
         J = float(J_batch(mdp, pi=pi[None])[0])
-        mean_steps = float(np.nanmean(np.where(rho0 > 0, fp["steps"], np.nan))) if rate > 0 else np.inf
+        mean_steps = float(np.nanmean(np.where(rho0 > 0, passage["steps"], np.nan))) if rate > 0 else np.inf
         rates.append(rate)
         key = (rate, J, -mean_steps)
         if best_key is None or key > best_key:
             best_key = key
-            best = (dict(zip(classes, choice)), fp, J)
+            best = (dict(zip(classes, choice)), passage, J)
     assert best is not None  # product() yields at least one choice (the empty one)
-    actions, fp, J = best
-    return DeterministicResult(actions, fp["success"], fp["steps"], J, len(rates), np.array(rates))
+    actions, passage, J = best
+    return DeterministicResult(actions, passage["success"], passage["steps"], J, len(rates), np.array(rates))
 
 
 def realize(mdp: TabularMDP, actions: dict[int, int], scale: float = 40.0) -> torch.Tensor:
@@ -101,9 +101,9 @@ def realize(mdp: TabularMDP, actions: dict[int, int], scale: float = 40.0) -> to
         for a in range(mdp.n_actions):
             rows.append(mdp.phi[s, a].numpy())
             target.append(float(a == actions[int(cls[s])]))
-    X, y = np.array(rows), np.array(target)
-    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
-    if np.abs(X @ theta - y).max() > 1e-8:
+    features, y = np.array(rows), np.array(target)
+    theta, *_ = np.linalg.lstsq(features, y, rcond=None)
+    if np.abs(features @ theta - y).max() > 1e-8:
         raise ValueError(f"{mdp.name}: the features cannot express the deterministic map {actions}")
     return torch.as_tensor(scale * theta)
 
@@ -124,7 +124,7 @@ def q_learning(mdp: TabularMDP, episodes: int, runs: int, alpha: float, epsilon:
     """
     rng = np.random.default_rng(seed)
     cls = observation_classes(mdp)
-    C, A, S = int(cls.max()) + 1, mdp.n_actions, mdp.n_states
+    n_classes, A, S = int(cls.max()) + 1, mdp.n_actions, mdp.n_states
     P_cdf = np.cumsum(mdp.P.numpy(), -1)
     P_cdf[..., -1] = 1.0
     rho_cdf = np.cumsum(mdp.rho0.numpy())
@@ -132,32 +132,32 @@ def q_learning(mdp: TabularMDP, episodes: int, runs: int, alpha: float, epsilon:
     r_sas, terminal, T = mdp.r.numpy(), mdp.terminal.numpy(), mdp.horizon
     if T is None:
         raise ValueError(f"{mdp.name}: Q-learning's episodes need a finite horizon")
-    Q = np.zeros((runs, C, A))
+    Q = np.zeros((runs, n_classes, A))
     idx = np.arange(runs)
     returns = np.zeros((runs, episodes))
-    for ep in range(episodes):
+    for episode in range(episodes):
         s = np.searchsorted(rho_cdf, rng.random(runs), side="right")
         alive = ~terminal[s]
         for _ in range(T):
             if not alive.any():
                 break
-            o = cls[s]
-            greedy = Q[idx, o].argmax(-1)
+            obs = cls[s]
+            greedy = Q[idx, obs].argmax(-1)
             explore = rng.random(runs) < epsilon
             a = np.where(explore, rng.integers(0, A, runs), greedy)
-            s2 = np.minimum((rng.random((runs, 1)) > P_cdf[s, a]).sum(-1), S - 1)
-            r = r_sas[s, a, s2]
-            target = r + mdp.gamma * np.where(terminal[s2], 0.0, Q[idx, cls[s2]].max(-1))
-            Q[idx, o, a] += np.where(alive, alpha * (target - Q[idx, o, a]), 0.0)
-            returns[:, ep] += np.where(alive, r, 0.0)
-            s = np.where(alive, s2, s)
-            alive = alive & ~terminal[s2]
+            next_s = np.minimum((rng.random((runs, 1)) > P_cdf[s, a]).sum(-1), S - 1)
+            r = r_sas[s, a, next_s]
+            target = r + mdp.gamma * np.where(terminal[next_s], 0.0, Q[idx, cls[next_s]].max(-1))
+            Q[idx, obs, a] += np.where(alive, alpha * (target - Q[idx, obs, a]), 0.0)
+            returns[:, episode] += np.where(alive, r, 0.0)
+            s = np.where(alive, next_s, s)
+            alive = alive & ~terminal[next_s]
     return QLearningRun(Q=Q, returns=returns)
 
 
 def epsilon_greedy_probs(Q: np.ndarray, epsilon: float) -> np.ndarray:
     """[C, A] action probabilities of the epsilon-greedy policy of Q [C, A] (ties to the lowest action)."""
-    C, A = Q.shape
-    probs = np.full((C, A), epsilon / A)
-    probs[np.arange(C), Q.argmax(-1)] += 1 - epsilon
+    n_classes, A = Q.shape
+    probs = np.full((n_classes, A), epsilon / A)
+    probs[np.arange(n_classes), Q.argmax(-1)] += 1 - epsilon
     return probs

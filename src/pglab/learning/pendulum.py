@@ -158,11 +158,11 @@ def _critic_features(x: torch.Tensor) -> torch.Tensor:
 
 def _episodes(env, actor, horizon: int):
     """N episodes in one batched rollout: the tensordict [N, T] and the mask of steps inside an episode."""
-    td = env.rollout(horizon, actor, break_when_any_done=False, break_when_all_done=True)
-    done = td["next", "done"].squeeze(-1)
+    rollout = env.rollout(horizon, actor, break_when_any_done=False, break_when_all_done=True)
+    done = rollout["next", "done"].squeeze(-1)
     # step t belongs to the episode iff no done before t (rollout repeats an ended env's last step)
     before = torch.cumsum(done.int(), -1) - done.int()
-    return td, before == 0
+    return rollout, before == 0
 
 
 def _returns_to_go(r: torch.Tensor, mask: torch.Tensor, gamma: float) -> torch.Tensor:
@@ -221,7 +221,7 @@ def train(
     actor = gaussian_actor(torch.zeros(1, n), sigma, action_spec=env.action_spec)
     K = actor_K(actor)
     opt = torch.optim.Adam([K], lr=lr)
-    w = None
+    baseline_w = None
     if method == "actor_critic_gae":
         value_net = make_critic(n, critic.width, gamma, _stream_seed(seed, "pendulum", method, "critic"))
         gae = gae_estimator(value_net, gamma, critic.lmbda)
@@ -233,27 +233,27 @@ def train(
         if max_env_steps is not None and used >= max_env_steps:
             break
         with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):  # the actor's default is its mean
-            td, mask = _episodes(env, actor, horizon)
-        r = td["next", "reward"].squeeze(-1).to(torch.float64)
+            rollout, mask = _episodes(env, actor, horizon)
+        r = rollout["next", "reward"].squeeze(-1).to(torch.float64)
         G = _returns_to_go(r, mask, gamma)
-        X = _critic_features(td["observation"])
+        features = _critic_features(rollout["observation"])
         if method == "actor_critic_gae":
-            A = gae_advantages(gae, td, mask).to(torch.float64)
-        elif method == "reinforce" or w is None:
+            A = gae_advantages(gae, rollout, mask).to(torch.float64)
+        elif method == "reinforce" or baseline_w is None:
             A = G
         else:  # reinforce_baseline
-            A = G - X @ w
+            A = G - features @ baseline_w
         # The rollout ran without grad: recompute log pi(u|x; K) through the actor with it.
-        logp = actor.get_dist(td).log_prob(td["action"])
+        logp = actor.get_dist(rollout).log_prob(rollout["action"])
         loss = -(torch.where(mask, A, 0.0).to(logp.dtype) * logp).sum() / episodes
         opt.zero_grad()
         loss.backward()
         opt.step()
         if method == "actor_critic_gae":
-            critic_error.append(_fit_critic(value_net, critic_opt, td[mask], critic.epochs))
+            critic_error.append(_fit_critic(value_net, critic_opt, rollout[mask], critic.epochs))
         elif method != "reinforce":
-            Xm, y = X[mask], G[mask]
-            w = torch.linalg.solve(Xm.T @ Xm + 1e-3 * torch.eye(Xm.shape[1], dtype=Xm.dtype), Xm.T @ y)
+            features_in, y = features[mask], G[mask]
+            baseline_w = torch.linalg.solve(features_in.T @ features_in + 1e-3 * torch.eye(features_in.shape[1], dtype=features_in.dtype), features_in.T @ y)
         used += int(mask.sum())
         returns.append(float(torch.where(mask, r, 0.0).sum(-1).mean()))
         steps.append(used)
@@ -314,6 +314,6 @@ def evaluate(actor, env_seed: int, episodes: int) -> list[float]:
 
     env = make_env(env_seed, episodes)
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td, mask = _episodes(env, actor, int(MAX_RETURN))
+        rollout, mask = _episodes(env, actor, int(MAX_RETURN))
     env.close()
-    return torch.where(mask, td["next", "reward"].squeeze(-1), 0.0).sum(-1).reshape(-1).tolist()
+    return torch.where(mask, rollout["next", "reward"].squeeze(-1), 0.0).sum(-1).reshape(-1).tolist()

@@ -29,37 +29,37 @@ def payoffs(game: str = "matrix_mp") -> tuple[np.ndarray, np.ndarray]:
     import pyspiel
 
     g = pyspiel.load_game(game)
-    U1 = np.array([[g.row_utility(r, c) for c in range(g.num_cols())] for r in range(g.num_rows())])
-    U2 = np.array([[g.col_utility(r, c) for c in range(g.num_cols())] for r in range(g.num_rows())])
-    return U1, U2
+    row_payoff = np.array([[g.row_utility(r, col) for col in range(g.num_cols())] for r in range(g.num_rows())])
+    col_payoff = np.array([[g.col_utility(r, col) for col in range(g.num_cols())] for r in range(g.num_rows())])
+    return row_payoff, col_payoff
 
 
 def softmax(theta: np.ndarray) -> np.ndarray:
-    e = np.exp(theta - theta.max(-1, keepdims=True))
-    return e / e.sum(-1, keepdims=True)
+    exps = np.exp(theta - theta.max(-1, keepdims=True))
+    return exps / exps.sum(-1, keepdims=True)
 
 
 def exact_gradients(theta1: np.ndarray, theta2: np.ndarray, U1: np.ndarray, U2: np.ndarray):
     """(g_1, g_2) [R, 2]: each player's exact gradient of its own payoff (policy-gradient theorem)."""
-    p1, p2 = softmax(theta1), softmax(theta2)
-    v1 = p2 @ U1.T  # (U1 pi_2)(a) for each row action: [R, 2]
-    v2 = p1 @ U2  # (U2^T pi_1)(b): [R, 2]
-    g1 = p1 * (v1 - (p1 * v1).sum(-1, keepdims=True))
-    g2 = p2 * (v2 - (p2 * v2).sum(-1, keepdims=True))
-    return g1, g2
+    pi_1, pi_2 = softmax(theta1), softmax(theta2)
+    action_values_1 = pi_2 @ U1.T  # (U1 pi_2)(a) for each row action: [R, 2]
+    action_values_2 = pi_1 @ U2  # (U2^T pi_1)(b): [R, 2]
+    grad_1 = pi_1 * (action_values_1 - (pi_1 * action_values_1).sum(-1, keepdims=True))
+    grad_2 = pi_2 * (action_values_2 - (pi_2 * action_values_2).sum(-1, keepdims=True))
+    return grad_1, grad_2
 
 
 def sampled_gradients(theta1, theta2, U1, U2, games: int, rng: np.random.Generator):
     """REINFORCE estimates of (g_1, g_2) from ``games`` sampled plays per run."""
-    p1, p2 = softmax(theta1), softmax(theta2)
-    R = p1.shape[0]
-    a1 = (rng.random((R, games)) > p1[:, :1]).astype(int)
-    a2 = (rng.random((R, games)) > p2[:, :1]).astype(int)
-    r1, r2 = U1[a1, a2], U2[a1, a2]
-    e1, e2 = np.eye(2)[a1], np.eye(2)[a2]  # [R, M, 2]
-    g1 = (r1[..., None] * (e1 - p1[:, None])).mean(1)
-    g2 = (r2[..., None] * (e2 - p2[:, None])).mean(1)
-    return g1, g2
+    pi_1, pi_2 = softmax(theta1), softmax(theta2)
+    R = pi_1.shape[0]
+    action_1 = (rng.random((R, games)) > pi_1[:, :1]).astype(int)
+    action_2 = (rng.random((R, games)) > pi_2[:, :1]).astype(int)
+    payoff_1, payoff_2 = U1[action_1, action_2], U2[action_1, action_2]
+    onehot_1, onehot_2 = np.eye(2)[action_1], np.eye(2)[action_2]  # [R, M, 2]
+    grad_1 = (payoff_1[..., None] * (onehot_1 - pi_1[:, None])).mean(1)
+    grad_2 = (payoff_2[..., None] * (onehot_2 - pi_2[:, None])).mean(1)
+    return grad_1, grad_2
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ def simultaneous_gradient(
     game: str = "matrix_mp",
 ) -> PenniesRun:
     """Both players ascend at once from Pr[Heads] = p0; exact gradients if ``games`` is None, else sampled."""
-    U1, U2 = payoffs(game)
+    row_payoff, col_payoff = payoffs(game)
     rng = np.random.default_rng(seed)
 
     def logits(p):
@@ -101,10 +101,10 @@ def simultaneous_gradient(
     traj[:, 0] = [p0[0], p0[1]]
     for t in range(1, iterations + 1):
         if games is None:
-            g1, g2 = exact_gradients(th1, th2, U1, U2)
+            grad_1, grad_2 = exact_gradients(th1, th2, row_payoff, col_payoff)
         else:
-            g1, g2 = sampled_gradients(th1, th2, U1, U2, games, rng)
-        th1, th2 = th1 + eta * g1, th2 + eta * g2
+            grad_1, grad_2 = sampled_gradients(th1, th2, row_payoff, col_payoff, games, rng)
+        th1, th2 = th1 + eta * grad_1, th2 + eta * grad_2
         traj[:, t, 0], traj[:, t, 1] = softmax(th1)[:, 0], softmax(th2)[:, 0]
     avg = np.cumsum(traj, 1) / np.arange(1, iterations + 2)[None, :, None]
     return PenniesRun(p=traj, p_avg=avg)
@@ -112,29 +112,29 @@ def simultaneous_gradient(
 
 def nash_conv(p: float, q: float, game: str = "matrix_mp") -> float:
     """sum_i [best-response payoff - payoff] of the profile (Pr[Heads] = p, q); 0 at a Nash equilibrium."""
-    U1, U2 = payoffs(game)
+    row_payoff, col_payoff = payoffs(game)
     x, y = np.array([p, 1 - p]), np.array([q, 1 - q])
-    return float((U1 @ y).max() - x @ U1 @ y + (x @ U2).max() - x @ U2 @ y)
+    return float((row_payoff @ y).max() - x @ row_payoff @ y + (x @ col_payoff).max() - x @ col_payoff @ y)
 
 
 def exploitability(p: float, player: int = 0, game: str = "matrix_mp") -> float:
     """What a best-responding opponent gains against one player's Pr[Heads] = p, above the game value (0)."""
-    U1, U2 = payoffs(game)
+    row_payoff, col_payoff = payoffs(game)
     x = np.array([p, 1 - p])
     if player == 0:
-        return float((x @ U2).max())  # the column player's best response to x
-    return float((U1 @ x).max())
+        return float((x @ col_payoff).max())  # the column player's best response to x
+    return float((row_payoff @ x).max())
 
 
 def vector_field(n: int = 11, eta: float = 1.0, game: str = "matrix_mp") -> tuple[np.ndarray, ...]:
     """(P, Q, dP, dQ) on an n x n grid: the change in (Pr[Heads], Pr[Heads]) of one exact step."""
-    U1, U2 = payoffs(game)
-    ps = np.linspace(0.05, 0.95, n)
-    P, Q = np.meshgrid(ps, ps, indexing="xy")
+    row_payoff, col_payoff = payoffs(game)
+    probs = np.linspace(0.05, 0.95, n)
+    P, Q = np.meshgrid(probs, probs, indexing="xy")
     p, q = P.ravel(), Q.ravel()
     th1 = np.stack([np.log(p), np.log(1 - p)], -1)
     th2 = np.stack([np.log(q), np.log(1 - q)], -1)
-    g1, g2 = exact_gradients(th1, th2, U1, U2)
-    dP = softmax(th1 + eta * g1)[:, 0] - p
-    dQ = softmax(th2 + eta * g2)[:, 0] - q
-    return P, Q, dP.reshape(P.shape), dQ.reshape(P.shape)
+    grad_1, grad_2 = exact_gradients(th1, th2, row_payoff, col_payoff)
+    delta_p = softmax(th1 + eta * grad_1)[:, 0] - p
+    delta_q = softmax(th2 + eta * grad_2)[:, 0] - q
+    return P, Q, delta_p.reshape(P.shape), delta_q.reshape(P.shape)

@@ -124,7 +124,7 @@ def results(out: Outcomes, aggregate: dict[str, dict]) -> dict[str, Any]:
         },
         "aliased": out.aliased,
         "pennies": {
-            key: ({kk: vv for kk, vv in value.items() if "trajectory" not in kk} if isinstance(value, dict) else value)
+            key: ({entry: entry_value for entry, entry_value in value.items() if "trajectory" not in entry} if isinstance(value, dict) else value)
             for key, value in pennies.items()
         },
         "pendulum": [_pendulum_result(r) for r in out.pendulum],
@@ -141,48 +141,48 @@ def _pendulum_result(r: dict) -> dict:
 
 def series(out: Outcomes) -> dict[str, tuple[list[dict], list[str] | None]]:
     """plots/learning/<name>.csv: name -> (rows, columns where the series may be empty)."""
-    sb, al, pn = out.sutton_barto, out.aliased, out.pennies
+    sutton_barto_out, aliased_out, pennies_out = out.sutton_barto, out.aliased, out.pennies
     curves = [
         {
             "env": r["env"],
             "estimator": r["estimator"],
-            "episodes": e,
-            "J": m,
+            "episodes": episode_count,
+            "J": J_mean,
             "J_lo": lo,
             "J_hi": hi,
             "J_iqm": q,
             "J_star": out.optima[r["env"]]["J_star_loglinear"],
         }
         for r in out.curves
-        for e, m, lo, hi, q in zip(r["episodes"], r["J_mean"], r["J_lo"], r["J_hi"], r["J_iqm"])
+        for episode_count, J_mean, lo, hi, q in zip(r["episodes"], r["J_mean"], r["J_lo"], r["J_hi"], r["J_iqm"])
     ]
     sutton_barto = [
         {
             "figure": cfg["figure"],
             "config": cfg["label"],
             "episode": i + 1,
-            "return": m,
+            "return": J_mean,
             "return_lo": lo,
             "return_hi": hi,
         }
-        for cfg in sb["configs"]
-        for i, (m, lo, hi) in enumerate(zip(cfg["return_mean"], cfg["return_lo"], cfg["return_hi"]))
+        for cfg in sutton_barto_out["configs"]
+        for i, (J_mean, lo, hi) in enumerate(zip(cfg["return_mean"], cfg["return_lo"], cfg["return_hi"]))
     ]
     aliased = [
         {
             "policy": name,
             "cell": cell,
-            "success": al[name]["success_by_cell"][i],
-            "steps": al[name]["steps_by_cell"][i],
-            **{a: al[name]["probs_mean"][i][j] for j, a in enumerate("NESW")},
+            "success": aliased_out[name]["success_by_cell"][i],
+            "steps": aliased_out[name]["steps_by_cell"][i],
+            **{a: aliased_out[name]["probs_mean"][i][j] for j, a in enumerate("NESW")},
         }
         for name in ALIASED_SERIES
         for i, cell in enumerate(ALIASED_CELLS)
     ]
     pennies = [
-        {"mode": mode, "iteration": i * pn["every"], "p": t[0], "q": t[1], "p_avg": a[0], "q_avg": a[1]}
+        {"mode": mode, "iteration": i * pennies_out["every"], "p": t[0], "q": t[1], "p_avg": a[0], "q_avg": a[1]}
         for mode in ("exact", "sampled")
-        for i, (t, a) in enumerate(zip(pn[mode]["trajectory"], pn[mode]["average_trajectory"]))
+        for i, (t, a) in enumerate(zip(pennies_out[mode]["trajectory"], pennies_out[mode]["average_trajectory"]))
     ]
     pendulum = [
         {"method": r["method"], "seed": r["seed"], "env_steps": s, "return": v}

@@ -81,7 +81,7 @@ def reinforce(
     """
     rng = np.random.default_rng(seed)
     phi = mdp.phi.numpy().astype(np.float64)  # [S, A, d]
-    S, A, d = phi.shape
+    S, A, n_features = phi.shape
     P_cdf = np.cumsum(mdp.P.numpy(), -1)
     P_cdf[..., -1] = 1.0
     R_sas = mdp.r.numpy()
@@ -90,25 +90,25 @@ def reinforce(
     terminal = mdp.terminal.numpy()
     cls = observation_classes(mdp)
     gamma = mdp.gamma
-    theta = np.broadcast_to(np.asarray(theta0, np.float64), (runs, d)).copy()
+    theta = np.broadcast_to(np.asarray(theta0, np.float64), (runs, n_features)).copy()
     alpha = np.broadcast_to(np.asarray(alpha, np.float64), (runs,))
     alpha_w = np.broadcast_to(np.asarray(alpha_w, np.float64), (runs,))
-    w = np.zeros((runs, cls.max() + 1))
+    baseline_w = np.zeros((runs, cls.max() + 1))
     idx = np.arange(runs)
     returns = np.zeros((runs, episodes))
     lengths = np.zeros((runs, episodes), dtype=np.int64)
-    thetas = np.zeros((runs, episodes + 1, d))
+    thetas = np.zeros((runs, episodes + 1, n_features))
     truncated = 0
 
-    phi_flat = phi.reshape(S * A, d).T  # one matmul gives every state's logits
+    phi_flat = phi.reshape(S * A, n_features).T  # one matmul gives every state's logits
 
     def softmax(logits: np.ndarray) -> np.ndarray:
-        e = np.exp(logits - logits.max(-1, keepdims=True))
-        pi = e / e.sum(-1, keepdims=True)
+        exps = np.exp(logits - logits.max(-1, keepdims=True))
+        pi = exps / exps.sum(-1, keepdims=True)
         return _floor(pi, min_prob) if min_prob > 0 else pi
 
-    for ep in range(episodes):
-        thetas[:, ep] = theta
+    for episode in range(episodes):
+        thetas[:, episode] = theta
         # theta is fixed while the episode is generated: one policy table per episode.
         cdf_all = np.cumsum(softmax((theta @ phi_flat).reshape(runs, S, A)), -1)
         s = np.searchsorted(rho_cdf, rng.random(runs), side="right")
@@ -118,35 +118,35 @@ def reinforce(
             if not alive.any():
                 break
             a = np.minimum((rng.random((runs, 1)) > cdf_all[idx, s]).sum(-1), A - 1)
-            s2 = np.minimum((rng.random((runs, 1)) > P_cdf[s, a]).sum(-1), S - 1)
+            next_s = np.minimum((rng.random((runs, 1)) > P_cdf[s, a]).sum(-1), S - 1)
             states.append(s)
             actions.append(a)
-            rewards.append(np.where(alive, R_sas[s, a, s2], 0.0))
+            rewards.append(np.where(alive, R_sas[s, a, next_s], 0.0))
             alive_t.append(alive)
-            s = np.where(alive, s2, s)
-            alive = alive & ~terminal[s2]
+            s = np.where(alive, next_s, s)
+            alive = alive & ~terminal[next_s]
         if mdp.horizon is None:  # a finite horizon is part of the task, not a truncation
             truncated += int(alive.sum())
         rew = np.array(rewards)  # [L, R]
         mask = np.array(alive_t)
-        L = rew.shape[0]
+        n_steps = rew.shape[0]
         G = np.zeros_like(rew)
         acc = np.zeros(runs)
-        for t in range(L - 1, -1, -1):
+        for t in range(n_steps - 1, -1, -1):
             acc = rew[t] + gamma * acc
             G[t] = acc
-        returns[:, ep] = rew.sum(0)
-        lengths[:, ep] = mask.sum(0)
-        for t in range(L):
-            m = mask[t]
-            st, at = states[t], actions[t]
-            c = cls[st]
-            delta = G[t] - w[idx, c]
-            w[idx, c] += np.where(m, alpha_w * delta, 0.0)
-            phi_s = phi[st]  # [R, A, d]
+        returns[:, episode] = rew.sum(0)
+        lengths[:, episode] = mask.sum(0)
+        for t in range(n_steps):
+            step_alive = mask[t]
+            step_states, step_actions = states[t], actions[t]
+            obs_class = cls[step_states]
+            delta = G[t] - baseline_w[idx, obs_class]
+            baseline_w[idx, obs_class] += np.where(step_alive, alpha_w * delta, 0.0)
+            phi_s = phi[step_states]  # [R, A, d]
             pi = softmax(np.einsum("rad,rd->ra", phi_s, theta))  # at the current theta
-            psi = phi[st, at] - np.einsum("ra,rad->rd", pi, phi_s)
-            theta += np.where(m, alpha * gamma**t * delta, 0.0)[:, None] * psi
+            psi = phi[step_states, step_actions] - np.einsum("ra,rad->rd", pi, phi_s)
+            theta += np.where(step_alive, alpha * gamma**t * delta, 0.0)[:, None] * psi
     thetas[:, episodes] = theta
     return SBRun(returns=returns, lengths=lengths, truncated=truncated, theta=thetas)
 
@@ -155,8 +155,8 @@ def _floor(pi: np.ndarray, eps: float) -> np.ndarray:
     """Zhang's clip for two actions: a probability below eps becomes eps (the other 1 - eps)."""
     if pi.shape[-1] != 2:
         raise ValueError("min_prob is defined (as in the book's code) for two actions only")
-    p0 = np.clip(pi[..., 0], eps, 1 - eps)
-    return np.stack([p0, 1 - p0], -1)
+    p_first = np.clip(pi[..., 0], eps, 1 - eps)
+    return np.stack([p_first, 1 - p_first], -1)
 
 
 def short_corridor_value(p: float | np.ndarray) -> np.ndarray:

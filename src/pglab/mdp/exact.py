@@ -79,24 +79,24 @@ def _solve_finite(mdp: TabularMDP, pi: torch.Tensor, T: int) -> Solution:
     R = mdp.R
     P_alive = mdp.P * alive  # entering a terminal state ends the episode: no value after it
     V_next = torch.zeros(mdp.n_states, dtype=pi.dtype)
-    Qs, Vs = [], []
+    Q_slices, V_slices = [], []
     for _ in range(T):
         Q_t = R + mdp.gamma * P_alive @ V_next
         V_t = (pi * Q_t).sum(-1) * alive
-        Qs.append(Q_t)
-        Vs.append(V_t)
+        Q_slices.append(Q_t)
+        V_slices.append(V_t)
         V_next = V_t
-    Q = torch.stack(Qs[::-1])
-    V = torch.stack(Vs[::-1])
+    Q = torch.stack(Q_slices[::-1])
+    V = torch.stack(V_slices[::-1])
     P_pi = torch.einsum("sa,sax->sx", pi, P_alive)
-    d = mdp.rho0 * alive
-    ws = []
+    state_dist = mdp.rho0 * alive
+    slice_weights = []
     for t in range(T):
-        ws.append(d * mdp.gamma**t)
-        d = d @ P_pi
-    w = torch.stack(ws)
+        slice_weights.append(state_dist * mdp.gamma**t)
+        state_dist = state_dist @ P_pi
+    weights = torch.stack(slice_weights)
     J = (mdp.rho0 * V[0]).sum()
-    return Solution(J=J, pi=pi, V=V, Q=Q, w=w)
+    return Solution(J=J, pi=pi, V=V, Q=Q, w=weights)
 
 
 def _solve_stationary(mdp: TabularMDP, pi: torch.Tensor) -> Solution:
@@ -107,12 +107,12 @@ def _solve_stationary(mdp: TabularMDP, pi: torch.Tensor) -> Solution:
     # Terminal rows of P_pi are zeroed so that (I - gamma P_pi) is invertible for
     # proper policies even when gamma = 1.
     P_pi = P_pi * alive[:, None]
-    M = torch.eye(mdp.n_states, dtype=pi.dtype) - mdp.gamma * P_pi
-    V = torch.linalg.solve(M, R_pi)
+    system_matrix = torch.eye(mdp.n_states, dtype=pi.dtype) - mdp.gamma * P_pi
+    V = torch.linalg.solve(system_matrix, R_pi)
     Q = mdp.R + mdp.gamma * P_alive @ V
-    nu = torch.linalg.solve(M.T, mdp.rho0 * alive)
+    visitation = torch.linalg.solve(system_matrix.T, mdp.rho0 * alive)
     J = (mdp.rho0 * V).sum()
-    return Solution(J=J, pi=pi, V=V[None], Q=Q[None], w=nu[None])
+    return Solution(J=J, pi=pi, V=V[None], Q=Q[None], w=visitation[None])
 
 
 def J(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
@@ -142,7 +142,7 @@ def grad_central_differences(mdp: TabularMDP, theta: torch.Tensor, delta: float 
     """(J(theta + delta e_i) - J(theta - delta e_i)) / 2 delta of the exact J (§9.2.1)."""
     theta = theta.detach()
     eye = torch.eye(theta.numel(), dtype=theta.dtype)
-    return torch.stack([(J(mdp, theta + delta * e) - J(mdp, theta - delta * e)) / (2 * delta) for e in eye])
+    return torch.stack([(J(mdp, theta + delta * basis) - J(mdp, theta - delta * basis)) / (2 * delta) for basis in eye])
 
 
 def fisher(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
@@ -168,17 +168,17 @@ def compatible_critic_weights(mdp: TabularMDP, theta: torch.Tensor) -> torch.Ten
     sol = solve(mdp, theta)
     psi = score(mdp.phi, theta)
     b = torch.einsum("ts,sa,tsa,sad->d", sol.w, sol.pi, sol.Q, psi)
-    F = torch.einsum("ts,sa,sad,sae->de", sol.w, sol.pi, psi, psi)
-    return torch.linalg.pinv(F, hermitian=True) @ b
+    fisher = torch.einsum("ts,sa,sad,sae->de", sol.w, sol.pi, psi, psi)
+    return torch.linalg.pinv(fisher, hermitian=True) @ b
 
 
 def compatible_gradient(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
     """E_pi[psi(s, a) Q(s, a; w)] with the compatible least-squares w (Theorem 9.2: = grad J)."""
-    w = compatible_critic_weights(mdp, theta)
+    critic_weights = compatible_critic_weights(mdp, theta)
     theta = theta.detach()
     sol = solve(mdp, theta)
     psi = score(mdp.phi, theta)
-    Q_w = psi @ w
+    Q_w = psi @ critic_weights
     return torch.einsum("ts,sa,sa,sad->d", sol.w, sol.pi, Q_w, psi)
 
 
@@ -199,7 +199,7 @@ def optimal_state_baseline(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor
     sol = solve(mdp, theta)
     psi2 = score(mdp.phi, theta).pow(2).sum(-1)
     T = sol.w.shape[0]
-    c = sol.w * (mdp.gamma ** torch.arange(T, dtype=sol.w.dtype))[:, None] if mdp.horizon is not None else sol.w
-    num = torch.einsum("ts,sa,sa,tsa->s", c, sol.pi, psi2, sol.Q)
-    den = torch.einsum("ts,sa,sa->s", c, sol.pi, psi2)
+    step_weights = sol.w * (mdp.gamma ** torch.arange(T, dtype=sol.w.dtype))[:, None] if mdp.horizon is not None else sol.w
+    num = torch.einsum("ts,sa,sa,tsa->s", step_weights, sol.pi, psi2, sol.Q)
+    den = torch.einsum("ts,sa,sa->s", step_weights, sol.pi, psi2)
     return torch.where(den > 0, num / den.clamp_min(1e-300), torch.zeros_like(num))

@@ -14,7 +14,7 @@ from pglab.report.base import Figure, Section, Table, Tracked, ci, fmt
 def baseline_vs_none(t: Tracked) -> Section | None:
     if not t.has("gradient_study"):
         return None
-    m = t.metrics["gradient_study"]
+    metrics = t.metrics["gradient_study"]
     q = t.series["gradient_study"]["quality"]
     ratios = t.series["gradient_study"]["ratios"]
     q = q[q["estimator"].isin(["reinforce", "reinforce_baseline"])]
@@ -22,15 +22,15 @@ def baseline_vs_none(t: Tracked) -> Section | None:
     ratios = ratios[ratios["env"].isin(q["env"].unique())]
     if q.empty or ratios.empty:
         return None
-    head = {env: iv for env, iv in m["headline"]["baseline_variance_ratio"].items() if env in set(q["env"])}
-    N = m["headline"]["budget"]
-    K = m["headline"]["repetitions"]
-    claims = "; ".join(f"on {env} by {ci(iv)}× (N = {iv.get('budget', N)})" for env, iv in head.items())
+    head = {env: interval for env, interval in metrics["headline"]["baseline_variance_ratio"].items() if env in set(q["env"])}
+    N = metrics["headline"]["budget"]
+    K = metrics["headline"]["repetitions"]
+    claims = "; ".join(f"on {env} by {ci(interval)}× (N = {interval.get('budget', N)})" for env, interval in head.items())
     verdict = []
-    for env, iv in head.items():
-        if iv["lo"] > 1:
+    for env, interval in head.items():
+        if interval["lo"] > 1:
             verdict.append(f"{env}: the baseline reduces variance (CI above 1)")
-        elif iv["hi"] < 1:
+        elif interval["hi"] < 1:
             verdict.append(f"{env}: the baseline increases variance (CI below 1)")
         else:
             verdict.append(f"{env}: no significant difference (CI contains 1)")
@@ -39,16 +39,16 @@ def baseline_vs_none(t: Tracked) -> Section | None:
     fig_cos = figures.lines_with_bands(q, "cosine", "estimator", "env", logy=False, ylabel="mean cos(ĝ, ∇J)", hline=1.0)
     rows = []
     for (env, budget), g in q.groupby(["env", "budget"], sort=False):
-        by = {r["estimator"]: r for _, r in g.iterrows()}
-        r0, r1 = by.get("reinforce"), by.get("reinforce_baseline")
-        rr = ratios[(ratios["env"] == env) & (ratios["budget"] == budget)]
-        ratio = ci(rr.iloc[0].to_dict()) if len(rr) else "–"
+        by_estimator = {r["estimator"]: r for _, r in g.iterrows()}
+        row_plain, row_baseline = by_estimator.get("reinforce"), by_estimator.get("reinforce_baseline")
+        ratio_rows = ratios[(ratios["env"] == env) & (ratios["budget"] == budget)]
+        ratio = ci(ratio_rows.iloc[0].to_dict()) if len(ratio_rows) else "–"
         rows.append(
             [env, int(cast(float, budget))]  # a groupby key (typed Hashable): the budget column's number
-            + [fmt(r["variance"]) if r is not None else "–" for r in (r0, r1)]
+            + [fmt(r["variance"]) if r is not None else "–" for r in (row_plain, row_baseline)]
             + [ratio]
-            + [fmt(r["rel_mse"]) if r is not None else "–" for r in (r0, r1)]
-            + [fmt(r["p_value"], 2) if r is not None else "–" for r in (r0, r1)]
+            + [fmt(r["rel_mse"]) if r is not None else "–" for r in (row_plain, row_baseline)]
+            + [fmt(r["p_value"], 2) if r is not None else "–" for r in (row_plain, row_baseline)]
         )
     return Section(
         id="baseline-vs-none",

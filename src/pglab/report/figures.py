@@ -46,10 +46,10 @@ def data_lines(ax) -> list[Line2D]:
     caps) and single points are not series.
     """
     return [
-        ln
-        for ln in ax.get_lines()
-        if not ln.get_label().startswith("_")
-        or (len(np.atleast_1d(ln.get_xdata())) > 2 and ln.get_linestyle() not in ("None", "none", ""))
+        line
+        for line in ax.get_lines()
+        if not line.get_label().startswith("_")
+        or (len(np.atleast_1d(line.get_xdata())) > 2 and line.get_linestyle() not in ("None", "none", ""))
     ]
 
 
@@ -73,7 +73,7 @@ def unlabelled_axes(fig) -> list[str]:
         labelled = [collection for collection in ax.collections if not collection.get_label().startswith("_")]
         if len(lines) + len(labelled) <= 1:
             continue
-        missing = [ln.get_label() for ln in lines + labelled if ln.get_label() not in shown]
+        missing = [line.get_label() for line in lines + labelled if line.get_label() not in shown]
         if missing:
             bad.append(f"axes '{ax.get_title()}' ({ax.get_ylabel()}): unlabelled {missing}")
     return bad
@@ -133,11 +133,11 @@ def lines_with_bands(
                 continue
             for i, (name, g) in enumerate(sub.groupby(group, sort=False)):
                 g = g.sort_values(x)
-                c = palette.color(str(name), i)
+                colour = palette.color(str(name), i)
                 ax.plot(
-                    g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=c, ls=palette.linestyle(str(name))
+                    g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=colour, ls=palette.linestyle(str(name))
                 )
-                ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=c, lw=0)
+                ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=colour, lw=0)
             level = hline.get(key) if isinstance(hline, dict) else hline
             if level is not None:
                 ax.axhline(level, color="grey", lw=0.8, ls="--")
@@ -162,9 +162,9 @@ def _row_legend(row_axes, names: list[str]) -> None:
     """One legend for a row of panels, right of its last panel, in the order of ``names``."""
     handles, labels = [], []
     for ax in row_axes:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
+        for handle, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:
-                handles.append(h)
+                handles.append(handle)
                 labels.append(lab)
     order = sorted(range(len(labels)), key=lambda i: names.index(labels[i]) if labels[i] in names else len(names))
     if labels:
@@ -228,14 +228,14 @@ def panels_with_bands(
         y = panel["y"]
         for i, (name, g) in enumerate(df.groupby(group, sort=False)):
             g = g.sort_values(x)
-            c = colors.get(str(name)) or palette.color(str(name), i)
-            ax.plot(g[x], g[y], lw=1.2, label=labels.get(str(name), str(name)), color=c)
-            ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=c, lw=0)
+            colour = colors.get(str(name)) or palette.color(str(name), i)
+            ax.plot(g[x], g[y], lw=1.2, label=labels.get(str(name), str(name)), color=colour)
+            ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=colour, lw=0)
         if panel.get("hline") is not None:
             ax.axhline(panel["hline"], color="grey", lw=0.8, ls="--")
-        for px, py, label in panel.get("points", []):
-            ax.plot([px], [py], marker="*", ms=9, color="black", ls="none")
-            ax.annotate(label, (px, py), textcoords="offset points", xytext=(-4, 6), ha="right", fontsize=7)
+        for point_x, point_y, label in panel.get("points", []):
+            ax.plot([point_x], [point_y], marker="*", ms=9, color="black", ls="none")
+            ax.annotate(label, (point_x, point_y), textcoords="offset points", xytext=(-4, 6), ha="right", fontsize=7)
         if panel.get("ylim") is not None:
             ax.set_ylim(*panel["ylim"])
         ax.set_xlabel(xlabel)
@@ -256,7 +256,7 @@ def pvalue_heatmap(p: pd.DataFrame, claimed: pd.DataFrame, title: str = "") -> s
     floor = 1e-12
     fig, ax = plt.subplots(figsize=(1.6 + 0.62 * p.shape[1], 0.8 + 0.27 * p.shape[0]), layout="constrained")
     shown = np.ma.masked_invalid(np.clip(values, floor, 1.0))
-    im = ax.imshow(shown, cmap="cividis", norm=LogNorm(vmin=floor, vmax=1.0), aspect="auto")
+    image = ax.imshow(shown, cmap="cividis", norm=LogNorm(vmin=floor, vmax=1.0), aspect="auto")
     for i in range(p.shape[0]):
         for j in range(p.shape[1]):
             v = values[i, j]
@@ -277,7 +277,7 @@ def pvalue_heatmap(p: pd.DataFrame, claimed: pd.DataFrame, title: str = "") -> s
     for side in ax.spines.values():
         side.set_visible(False)
     ax.set_title(title, fontsize=8)
-    bar = fig.colorbar(im, ax=ax, shrink=0.8)
+    bar = fig.colorbar(image, ax=ax, shrink=0.8)
     bar.set_label("Hotelling p-value (log scale)", fontsize=7)
     return to_svg(fig)
 
@@ -319,13 +319,13 @@ def go_boards(boards: list[tuple[list[str], str]], size: float = 2.6) -> str:
             ax.plot([0, n - 1], [i, i], color="black", lw=0.6, zorder=1)
             ax.plot([i, i], [0, n - 1], color="black", lw=0.6, zorder=1)
         for r, line in enumerate(rows):
-            for x, ch in enumerate(line):
-                if ch in "XO":
+            for x, char in enumerate(line):
+                if char in "XO":
                     ax.add_patch(
                         plt.Circle(
                             (x, n - 1 - r),
                             0.45,
-                            facecolor="black" if ch == "X" else "white",
+                            facecolor="black" if char == "X" else "white",
                             edgecolor="black",
                             lw=0.6,
                             zorder=2,

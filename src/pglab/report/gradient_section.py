@@ -26,10 +26,10 @@ RATIO_CI = "CIs of ratios: jackknife on the log ratio (the percentile bootstrap 
 def _loaded(t: Tracked) -> tuple[dict, pd.DataFrame] | None:
     if not t.has(STAGE) or "quality" not in t.series.get(STAGE, {}):
         return None
-    m = t.metrics[STAGE]
-    if "compatible_rel_bias" not in m["headline"]:
+    metrics = t.metrics[STAGE]
+    if "compatible_rel_bias" not in metrics["headline"]:
         return None  # metrics of an older stage version
-    return m, t.series[STAGE]["quality"]
+    return metrics, t.series[STAGE]["quality"]
 
 
 def _curve_envs(q: pd.DataFrame) -> list[str]:
@@ -74,15 +74,15 @@ def _pvalue_figure(unb: dict) -> str:
         for env, by_est in unb.items()
         for est, r in by_est.items()
     ]
-    df = pd.DataFrame(cells)
-    order_env = list(dict.fromkeys(df["env"]))
+    frame = pd.DataFrame(cells)
+    order_env = list(dict.fromkeys(frame["env"]))
     family_order = [name for names in palette.FAMILIES.values() for name in names]
     order_est = sorted(
-        dict.fromkeys(df["estimator"]), key=lambda n: family_order.index(n) if n in family_order else len(family_order)
+        dict.fromkeys(frame["estimator"]), key=lambda n: family_order.index(n) if n in family_order else len(family_order)
     )
-    p = df.pivot(index="estimator", columns="env", values="p").reindex(index=order_est, columns=order_env)
+    p = frame.pivot(index="estimator", columns="env", values="p").reindex(index=order_est, columns=order_env)
     claimed = (
-        df.pivot(index="estimator", columns="env", values="claimed")
+        frame.pivot(index="estimator", columns="env", values="claimed")
         .reindex(index=order_est, columns=order_env)
         .fillna(False)
     )
@@ -93,9 +93,9 @@ def _ratio_vs_d(fd: pd.DataFrame) -> str:
     fig, ax = plt.subplots(figsize=(4.2, 3.0))
     for name, g in fd.groupby("estimator", sort=False):
         g = g.sort_values("d")
-        c = palette.color(str(name))
-        ax.plot(g["d"], g["value"], marker="o", ms=3, color=c, label=str(name))
-        ax.fill_between(g["d"], g["lo"], g["hi"], alpha=0.2, color=c)
+        colour = palette.color(str(name))
+        ax.plot(g["d"], g["value"], marker="o", ms=3, color=colour, label=str(name))
+        ax.fill_between(g["d"], g["lo"], g["hi"], alpha=0.2, color=colour)
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
     ax.set_xscale("log", base=2)
     ax.set_yscale("log")
@@ -110,15 +110,15 @@ def all_estimators(t: Tracked) -> Section | None:
     loaded = _loaded(t)
     if loaded is None:
         return None
-    m, q = loaded
+    metrics, q = loaded
     envs = _curve_envs(q)
-    qc = q[q["env"].isin(envs)]
-    K = m["headline"]["repetitions"]
-    fig_mse = figures.lines_with_bands(qc, "rel_mse", "estimator", "env", ylabel="MSE / ‖∇J‖²")
+    quality_curves = q[q["env"].isin(envs)]
+    K = metrics["headline"]["repetitions"]
+    fig_mse = figures.lines_with_bands(quality_curves, "rel_mse", "estimator", "env", ylabel="MSE / ‖∇J‖²")
     fig_cos = figures.lines_with_bands(
-        qc, "cosine", "estimator", "env", logy=False, ylabel="mean cos(ĝ, ∇J)", hline=1.0
+        quality_curves, "cosine", "estimator", "env", logy=False, ylabel="mean cos(ĝ, ∇J)", hline=1.0
     )
-    unb = m["results"]["unbiasedness"]
+    unb = metrics["results"]["unbiasedness"]
     rows, rejected, claimed = [], [], 0
     for env, by_est in unb.items():
         for est, r in by_est.items():
@@ -143,8 +143,8 @@ def all_estimators(t: Tracked) -> Section | None:
         if not rejected
         else f"rejected at p < 0.001: {', '.join(rejected)}"
     )
-    opt = m["headline"].get("optimal_baseline_variance_ratio", {})
-    opt_txt = "; ".join(f"{env} {ci_g(iv)}× (N = {iv['budget']})" for env, iv in opt.items())
+    opt = metrics["headline"].get("optimal_baseline_variance_ratio", {})
+    opt_txt = "; ".join(f"{env} {ci_g(interval)}× (N = {interval['budget']})" for env, interval in opt.items())
     cost = t.series[STAGE].get("cost")
     figs = [
         Figure(
@@ -173,7 +173,7 @@ def all_estimators(t: Tracked) -> Section | None:
             Table(
                 f"Variance ratio reinforce / reinforce_optimal_baseline (exact b*(s)): {opt_txt}. {RATIO_CI}.",
                 ["env", "N", "ratio [95% CI]"],
-                [[env, iv["budget"], ci_g(iv)] for env, iv in opt.items()],
+                [[env, interval["budget"], ci_g(interval)] for env, interval in opt.items()],
             )
         )
     appendix = [
@@ -226,15 +226,15 @@ def compatible_vs_generic(t: Tracked) -> Section | None:
     loaded = _loaded(t)
     if loaded is None:
         return None
-    m, q = loaded
-    h = m["headline"]
+    metrics, q = loaded
+    headline = metrics["headline"]
     sub = q[q["estimator"].isin(["ac_compatible", "ac_generic"]) & q["env"].isin(_curve_envs(q))].copy()
     if sub.empty:
         return None
     for col in ("bias", "bias_lo", "bias_hi"):
         sub[col.replace("bias", "rel_bias")] = sub[col] / sub["grad_norm"]
     fig = figures.lines_with_bands(sub, "rel_bias", "estimator", "env", logy=False, ylabel="bias / ‖∇J‖", hline=0.0)
-    comp, gen, ng = h["compatible_rel_bias"], h["generic_rel_bias"], h["natural_gradient_cosine"]
+    comp, gen, nat_grad_cos = headline["compatible_rel_bias"], headline["generic_rel_bias"], headline["natural_gradient_cosine"]
     claims = "; ".join(f"{env}: compatible {ci_g(comp[env])}, generic {ci_g(gen[env])}" for env in comp if env in gen)
     rows = [
         [
@@ -242,7 +242,7 @@ def compatible_vs_generic(t: Tracked) -> Section | None:
             comp[env]["budget"],
             ci_g(comp[env]),
             ci_g(gen[env]) if env in gen else "–",
-            ci_g(ng[env]) if env in ng else "–",
+            ci_g(nat_grad_cos[env]) if env in nat_grad_cos else "–",
         ]
         for env in comp
     ]
@@ -279,16 +279,16 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
     loaded = _loaded(t)
     if loaded is None:
         return None
-    m, _ = loaded
-    fd = t.series[STAGE].get("fd_vs_sf")
-    if fd is None or fd.empty:
+    metrics, _ = loaded
+    fd_series = t.series[STAGE].get("fd_vs_sf")
+    if fd_series is None or fd_series.empty:
         return None
-    h = m["headline"]["fd_over_sf_mse_per_step"]
-    central = {d: r["fd_central"] for d, r in h.items() if "fd_central" in r}
-    claim = ", ".join(f"d = {d}: {ci_g(iv)}×" for d, iv in sorted(central.items(), key=lambda kv: int(kv[0])))
+    ratios = metrics["headline"]["fd_over_sf_mse_per_step"]
+    central = {dim: r["fd_central"] for dim, r in ratios.items() if "fd_central" in r}
+    claim = ", ".join(f"d = {dim}: {ci_g(interval)}×" for dim, interval in sorted(central.items(), key=lambda kv: int(kv[0])))
     rows = [
         [int(r["d"]), r["estimator"], int(r["budget"]), ci_g({"value": r["value"], "lo": r["lo"], "hi": r["hi"]})]
-        for r in fd.sort_values(["d", "estimator"]).to_dict("records")
+        for r in fd_series.sort_values(["d", "estimator"]).to_dict("records")
     ]
     return Section(
         id="fd-vs-score-function",
@@ -302,7 +302,7 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
         ),
         figures=[
             Figure(
-                _ratio_vs_d(fd),
+                _ratio_vs_d(fd_series),
                 f"(MSE × steps) FD / score function vs d (log-log, 95% CI bands; {RATIO_CI}). "
                 f"Central differences: {claim}. Above 1 the score function is cheaper for the same error.",
             )
@@ -324,7 +324,7 @@ def critic_variants(t: Tracked) -> Section | None:
     _, q = loaded
     names = ["reinforce_baseline", "ac_q", "ac_advantage", "ac_td"]
     with_critics = set(q.loc[q["estimator"].isin(names[1:]), "env"])
-    sub = q[q["estimator"].isin(names) & q["env"].isin([e for e in _curve_envs(q) if e in with_critics])]
+    sub = q[q["estimator"].isin(names) & q["env"].isin([env_name for env_name in _curve_envs(q) if env_name in with_critics])]
     sub = sub.loc[sub.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
     if sub[sub["estimator"] != "reinforce_baseline"].empty:
         return None
@@ -357,7 +357,7 @@ def critic_variants(t: Tracked) -> Section | None:
             Figure(
                 fig,
                 "Bias (debiased) and variance at each env's largest budget with 95% bootstrap CIs. "
-                "Lowest relative MSE: " + "; ".join(f"{env}: {e}" for env, e in best.items()) + ".",
+                "Lowest relative MSE: " + "; ".join(f"{env}: {env_name}" for env, env_name in best.items()) + ".",
             )
         ],
         tables=[
@@ -374,27 +374,27 @@ def discount_weight(t: Tracked) -> Section | None:
     loaded = _loaded(t)
     if loaded is None:
         return None
-    m, q = loaded
-    nd = m["headline"]["no_discount_weight_rel_bias"]
-    if not nd:
+    metrics, q = loaded
+    no_discount = metrics["headline"]["no_discount_weight_rel_bias"]
+    if not no_discount:
         return None
-    sub = q[q["estimator"].isin(["reinforce", "reinforce_no_discount_weight"]) & q["env"].isin(list(nd))].copy()
+    sub = q[q["estimator"].isin(["reinforce", "reinforce_no_discount_weight"]) & q["env"].isin(list(no_discount))].copy()
     for col in ("bias", "bias_lo", "bias_hi"):
         sub[col.replace("bias", "rel_bias")] = sub[col] / sub["grad_norm"]
     curve = sub[sub["env"].isin(_curve_envs(q))]
     fig = figures.lines_with_bands(curve, "rel_bias", "estimator", "env", logy=False, ylabel="bias / ‖∇J‖", hline=0.0)
-    unb = m["results"]["unbiasedness"]
+    unb = metrics["results"]["unbiasedness"]
     rows = [
         [
             env,
-            iv["budget"],
-            ci_g(iv),
+            interval["budget"],
+            ci_g(interval),
             f"{unb[env]['reinforce_no_discount_weight']['p_value']:.3g}",
             f"{unb[env]['reinforce']['p_value']:.3g}",
         ]
-        for env, iv in nd.items()
+        for env, interval in no_discount.items()
     ]
-    claim = "; ".join(f"{env}: {ci_g(iv)}" for env, iv in nd.items())
+    claim = "; ".join(f"{env}: {ci_g(interval)}" for env, interval in no_discount.items())
     top = sub.loc[sub.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
     ref = top[top["estimator"] == "reinforce"]
     ref_txt = "; ".join(

@@ -35,26 +35,26 @@ def _grid_figure(al: pd.DataFrame) -> str:
     arrows = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
     for ax, name in zip(axes.flat, names):
         sub = al[al["policy"] == name].reset_index(drop=True)
-        for c in range(5):
-            ax.add_patch(plt.Rectangle((c, 0), 1, 1, fill=False, lw=0.8))
-            row = sub.iloc[c]
-            for a, (dx, dy) in arrows.items():
-                pr = float(row[a])
-                if pr > 0.02:
+        for cell in range(5):
+            ax.add_patch(plt.Rectangle((cell, 0), 1, 1, fill=False, lw=0.8))
+            row = sub.iloc[cell]
+            for a, (step_x, step_y) in arrows.items():
+                prob = float(row[a])
+                if prob > 0.02:
                     ax.arrow(
-                        c + 0.5,
+                        cell + 0.5,
                         0.5,
-                        0.38 * pr * dx,
-                        0.38 * pr * dy,
+                        0.38 * prob * step_x,
+                        0.38 * prob * step_y,
                         width=0.02,
                         head_width=0.08,
                         length_includes_head=True,
                         color=palette.OKABE_ITO["blue"],
                     )
-            ax.text(c + 0.5, 0.08, f"{row['success']:.2f}", ha="center", fontsize=7, color="#444")
-        for c, (label, colour) in zip((0, 2, 4), (("skull", "#d62728"), ("gold", "#bcbd22"), ("skull", "#d62728"))):
-            ax.add_patch(plt.Rectangle((c, -1), 1, 1, color=colour, alpha=0.35))
-            ax.text(c + 0.5, -0.5, label, ha="center", va="center", fontsize=7)
+            ax.text(cell + 0.5, 0.08, f"{row['success']:.2f}", ha="center", fontsize=7, color="#444")
+        for cell, (label, colour) in zip((0, 2, 4), (("skull", "#d62728"), ("gold", "#bcbd22"), ("skull", "#d62728"))):
+            ax.add_patch(plt.Rectangle((cell, -1), 1, 1, color=colour, alpha=0.35))
+            ax.text(cell + 0.5, -0.5, label, ha="center", va="center", fontsize=7)
         ax.set_xlim(-0.05, 5.05)
         ax.set_ylim(-1.05, 1.05)
         ax.set_aspect("equal")
@@ -66,10 +66,10 @@ def _grid_figure(al: pd.DataFrame) -> str:
 
 def _pennies_figure(pn: pd.DataFrame, field) -> str:
     fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.3))
-    P, Q, dP, dQ = field
+    P, Q, delta_p, delta_q = field
     for ax, mode in zip(axes, ("exact", "sampled")):
         sub = pn[pn["mode"] == mode]
-        ax.quiver(P, Q, dP, dQ, color="#bbbbbb", angles="xy", width=0.004)
+        ax.quiver(P, Q, delta_p, delta_q, color="#bbbbbb", angles="xy", width=0.004)
         ax.plot(sub["p"], sub["q"], lw=0.6, color=palette.OKABE_ITO["blue"], label="last iterate")
         ax.plot(sub["p_avg"], sub["q_avg"], lw=1.4, color=palette.OKABE_ITO["vermillion"], label="time average")
         ax.plot([0.5], [0.5], marker="*", ms=10, color="black", ls="none", label="Nash (½, ½)")
@@ -118,16 +118,16 @@ def stochastic_section(t: Tracked) -> Section | None:
         ["policy", "success rate", "success by cell", "steps by cell"],
         rows,
     )
-    ex, sa = pennies["exact"], pennies["sampled"]
+    exact, sampled = pennies["exact"], pennies["sampled"]
     s = t.series["learning"]
     cap2 = (
         "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps η = "
         f"{pennies['eta']}, {pennies['iterations']} iterations from the same start. The last iterate cycles and "
-        f"spirals out: its distance to (½, ½) ends at {ex['last_dist']:.3f} with exact gradients and "
-        f"{iv_or_point(sa['last_dist'])} with sampled ones ({sa['games']} plays per step, {sa['runs']} runs), while "
-        f"the time average ends at {ex['average_dist']:.3f} / {iv_or_point(sa['average_dist'])} — the Singh, Kearns & "
-        f"Mansour (2000) picture. NashConv of the last iterate {ex['nash_conv_last']:.3f}, of the time average "
-        f"{ex['nash_conv_average']:.3f}."
+        f"spirals out: its distance to (½, ½) ends at {exact['last_dist']:.3f} with exact gradients and "
+        f"{iv_or_point(sampled['last_dist'])} with sampled ones ({sampled['games']} plays per step, {sampled['runs']} runs), while "
+        f"the time average ends at {exact['average_dist']:.3f} / {iv_or_point(sampled['average_dist'])} — the Singh, Kearns & "
+        f"Mansour (2000) picture. NashConv of the last iterate {exact['nash_conv_last']:.3f}, of the time average "
+        f"{exact['nash_conv_average']:.3f}."
     )
     rows2 = [[key, f"{value:.3f}"] for key, value in pennies["exploitability"].items()]
     table2 = Table(
@@ -155,11 +155,11 @@ def _seed_bands(df: pd.DataFrame, x: str, y: str, group: str, grid: int = 40) ->
     rows = []
     for name, g in df.groupby(group, sort=False):
         hi = g.groupby("seed")[x].max().min()
-        xs = np.linspace(g[x].min(), hi, grid)
-        ys = np.array([np.interp(xs, s[x], s[y]) for _, s in g.groupby("seed")])
-        mean = ys.mean(0)
-        half = stats.t.ppf(0.975, len(ys) - 1) * ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else mean * np.nan
-        rows += [{group: name, x: a, y: m, f"{y}_lo": m - e, f"{y}_hi": m + e} for a, m, e in zip(xs, mean, half)]
+        x_grid = np.linspace(g[x].min(), hi, grid)
+        y_interp = np.array([np.interp(x_grid, s[x], s[y]) for _, s in g.groupby("seed")])
+        mean = y_interp.mean(0)
+        half = stats.t.ppf(0.975, len(y_interp) - 1) * y_interp.std(0, ddof=1) / np.sqrt(len(y_interp)) if len(y_interp) > 1 else mean * np.nan
+        rows += [{group: name, x: a, y: mean_y, f"{y}_lo": mean_y - half_width, f"{y}_hi": mean_y + half_width} for a, mean_y, half_width in zip(x_grid, mean, half)]
     return pd.DataFrame(rows)
 
 
@@ -227,8 +227,8 @@ def learning_curves_section(t: Tracked) -> Section | None:
     """§9.4: J vs episodes for every estimator, and Sutton & Barto Figs. 13.1/13.2."""
     if not t.has("learning") or "curves" not in t.series.get("learning", {}):
         return None
-    m = t.metrics["learning"]
-    headline, r = m["headline"], m["results"]
+    metrics = t.metrics["learning"]
+    headline, r = metrics["headline"], metrics["results"]
     s = t.series["learning"]
     cur = s["curves"]
     envs = list(dict.fromkeys(cur["env"]))
@@ -283,7 +283,7 @@ def learning_curves_section(t: Tracked) -> Section | None:
         f"Sutton & Barto Figs. 13.1/13.2 reproduced: per-step REINFORCE on the short corridor, {sbr['runs']} runs "
         f"(the book: 100), {sbr['episodes']} episodes, Pr[right] = 0.05 at the start, probabilities floored at 0.05 "
         "as in the book's code. Mean return of the last episodes: "
-        + "; ".join(f"{c['label']} {iv_or_point(c['final_return'])}" for c in sbr["configs"])
+        + "; ".join(f"{config['label']} {iv_or_point(config['final_return'])}" for config in sbr["configs"])
         + f" (v* = {headline['short_corridor_optimum']:.3f}, dashed)."
     )
     rows = [
@@ -291,11 +291,11 @@ def learning_curves_section(t: Tracked) -> Section | None:
     ]
     rows += [
         [
-            f"S&B {c['figure']}: {c['label']}",
-            iv_or_point(c["final_value"]),
+            f"S&B {config['figure']}: {config['label']}",
+            iv_or_point(config["final_value"]),
             f"{headline['short_corridor_optimum']:.3f} (figure: approaches v* within 1000 episodes)",
         ]
-        for c in sbr["configs"]
+        for config in sbr["configs"]
     ]
     table = Table(
         "Short corridor: exact value of the final policy (mean [95% t CI] over seeds) beside the "

@@ -70,7 +70,7 @@ def plan(section: dict[str, Any]) -> list[tuple[str, dict[str, Any], str, int]]:
     jobs = []
     for env, spec in section["envs"].items():
         task, _ = build_env(spec)
-        names = [e for e in spec.get("estimators", section["estimators"]) if get(e).applies(task)]
+        names = [est_name for est_name in spec.get("estimators", section["estimators"]) if get(est_name).applies(task)]
         for est in names:
             for b in sorted(spec.get("budgets", section["budgets"])):
                 jobs.append((env, spec, est, b))
@@ -125,7 +125,7 @@ def cell_reads(spec: dict[str, Any], estimator: str) -> tuple[str, ...]:
     files = [get(estimator).source, library.builder_source(spec["mdp"])]
     if spec["mdp"] == library.FILE:
         files.append(spec["path"])
-    return tuple(str(f) for f in files if f)
+    return tuple(str(file) for file in files if file)
 
 
 def work(params: dict[str, Any]) -> StageWork:
@@ -168,8 +168,8 @@ class Cell:
     def row(self) -> dict[str, Any]:
         """A flat record for CSV series and MLflow (no wall time: see :meth:`cost_row`)."""
         out: dict[str, Any] = {"env": self.env, "estimator": self.estimator, "budget": self.budget}
-        for name, iv in self.quality.items():
-            out[name], out[f"{name}_lo"], out[f"{name}_hi"] = iv.value, iv.lo, iv.hi
+        for name, interval in self.quality.items():
+            out[name], out[f"{name}_lo"], out[f"{name}_hi"] = interval.value, interval.lo, interval.hi
         out.update(grad_norm=float(np.linalg.norm(self.grad)), p_value=self.p_value, t2=self.t2, rank=self.rank)
         out["env_steps"] = self.env_steps
         out["episodes"] = self.episodes
@@ -240,9 +240,9 @@ def measure(
     rng = np.random.default_rng(s)
     quality = gradient_quality(G, grad, n_boot=bootstrap, rng=rng)
     test = hotelling_test(G, grad)
-    ng = None
+    nat_grad_cos = None
     if est.critic_weights is not None:
-        ng = mean_cosine(est.critic_weights.numpy(), exact.natural_gradient(mdp, theta).numpy(), bootstrap, rng)
+        nat_grad_cos = mean_cosine(est.critic_weights.numpy(), exact.natural_gradient(mdp, theta).numpy(), bootstrap, rng)
     return Cell(
         env=env_label,
         estimator=estimator,
@@ -256,12 +256,12 @@ def measure(
         env_steps=float(est.env_steps.double().mean()),
         seconds=est.seconds / G.shape[0],
         episodes=est.episodes,
-        natural_gradient_cosine=ng,
+        natural_gradient_cosine=nat_grad_cos,
     )
 
 
 def _by_key(cells: list[Cell]) -> dict[tuple[str, str, int], Cell]:
-    return {(c.env, c.estimator, c.budget): c for c in cells}
+    return {(cell.env, cell.estimator, cell.budget): cell for cell in cells}
 
 
 def variance_ratios(
@@ -270,12 +270,12 @@ def variance_ratios(
     """tr Cov(numerator) / tr Cov(denominator) per env and budget, with jackknife CIs on the log ratio."""
     by_key = _by_key(cells)
     out: dict[str, dict[str, dict[str, float]]] = {}
-    for (env, est, budget), c in by_key.items():  # the cells' order: envs as in params
+    for (env, est, budget), cell in by_key.items():  # the cells' order: envs as in params
         other = by_key.get((env, denominator, budget))
         if est != numerator or other is None:
             continue
         rng = np.random.default_rng(cell_seed(seed, env, "ratio", numerator, denominator, budget))
-        out.setdefault(env, {})[str(budget)] = variance_ratio(c.G, other.G, n_boot=bootstrap, rng=rng).as_dict()
+        out.setdefault(env, {})[str(budget)] = variance_ratio(cell.G, other.G, n_boot=bootstrap, rng=rng).as_dict()
     return out
 
 
@@ -287,17 +287,17 @@ def baseline_variance_ratios(cells: list[Cell], bootstrap: int, seed: int) -> di
 def top_budget_cells(cells: list[Cell], estimator: str) -> dict[str, Cell]:
     """Per env, the estimator's cell at that env's largest budget."""
     out: dict[str, Cell] = {}
-    for c in cells:
-        if c.estimator == estimator and (c.env not in out or c.budget > out[c.env].budget):
-            out[c.env] = c
+    for cell in cells:
+        if cell.estimator == estimator and (cell.env not in out or cell.budget > out[cell.env].budget):
+            out[cell.env] = cell
     return out
 
 
 def rel_bias(cell: Cell) -> dict[str, float]:
     """bias / ||grad J|| with its CI (the bias CI scaled by the same exact norm)."""
     norm = float(np.linalg.norm(cell.grad))
-    iv = cell.quality["bias"]
-    return {"value": iv.value / norm, "lo": iv.lo / norm, "hi": iv.hi / norm, "budget": cell.budget}
+    interval = cell.quality["bias"]
+    return {"value": interval.value / norm, "lo": interval.lo / norm, "hi": interval.hi / norm, "budget": cell.budget}
 
 
 def fd_over_sf_mse_per_step(
@@ -311,32 +311,32 @@ def fd_over_sf_mse_per_step(
     """
     by_key = _by_key(cells)
     out: dict[str, dict[str, dict[str, float]]] = {}
-    for env in dict.fromkeys(c.env for c in cells):
-        for fd in fd_estimators:
-            budgets = sorted(b for (e, n, b) in by_key if e == env and n == fd and (env, sf, b) in by_key)
+    for env in dict.fromkeys(cell.env for cell in cells):
+        for fd_name in fd_estimators:
+            budgets = sorted(b for (key_env, n, b) in by_key if key_env == env and n == fd_name and (env, sf, b) in by_key)
             if not budgets:
                 continue
-            a, b = by_key[(env, fd, budgets[-1])], by_key[(env, sf, budgets[-1])]
-            rng = np.random.default_rng(cell_seed(seed, env, "fd_over_sf", fd, budgets[-1]))
+            a, b = by_key[(env, fd_name, budgets[-1])], by_key[(env, sf, budgets[-1])]
+            rng = np.random.default_rng(cell_seed(seed, env, "fd_over_sf", fd_name, budgets[-1]))
             sq_a = ((a.G - a.grad) ** 2).sum(-1) * a.env_steps
             sq_b = ((b.G - b.grad) ** 2).sum(-1) * b.env_steps
-            iv = ratio_interval(sq_a, sq_b, lambda x: x.mean(-1), bootstrap, rng)
-            out.setdefault(env, {})[fd] = {**iv.as_dict(), "budget": budgets[-1], "d": int(a.G.shape[1])}
+            interval = ratio_interval(sq_a, sq_b, lambda x: x.mean(-1), bootstrap, rng)
+            out.setdefault(env, {})[fd_name] = {**interval.as_dict(), "budget": budgets[-1], "d": int(a.G.shape[1])}
     return out
 
 
 def unbiasedness(cells: list[Cell]) -> dict[str, dict[str, dict[str, Any]]]:
     """Hotelling's T^2 of H0: E[g_hat] = grad J per env and estimator at its largest budget."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
-    for c in cells:
-        prev = out.get(c.env, {}).get(c.estimator)
-        if prev is None or c.budget > prev["budget"]:
-            out.setdefault(c.env, {})[c.estimator] = {
-                "budget": c.budget,
-                "t2": c.t2,
-                "p_value": c.p_value,
-                "rank": c.rank,
-                "claimed_unbiased": get(c.estimator).unbiased,
+    for cell in cells:
+        prev = out.get(cell.env, {}).get(cell.estimator)
+        if prev is None or cell.budget > prev["budget"]:
+            out.setdefault(cell.env, {})[cell.estimator] = {
+                "budget": cell.budget,
+                "t2": cell.t2,
+                "p_value": cell.p_value,
+                "rank": cell.rank,
+                "claimed_unbiased": get(cell.estimator).unbiased,
             }
     return out
 
@@ -370,10 +370,10 @@ def pgt_vs_autograd(spec: dict[str, Any]) -> float:
     from pglab.mdp import lqr
 
     eye = torch.eye(theta.numel(), dtype=torch.float64)
-    fd = torch.stack(
-        [(lqr.J(mdp, mdp.gain(theta + 1e-5 * e)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * e))) / 2e-5 for e in eye]
+    fd_grad = torch.stack(
+        [(lqr.J(mdp, mdp.gain(theta + 1e-5 * basis)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * basis))) / 2e-5 for basis in eye]
     )
-    return float((mdp.grad(theta) - fd).abs().max())
+    return float((mdp.grad(theta) - fd_grad).abs().max())
 
 
 # --- GAE(lambda): the bias-variance trade-off of the advantage (docs/DESIGN.md, "GAE(λ)") ---------------
@@ -476,7 +476,7 @@ def best_lambda(sweep: GaeSweep, bootstrap: int, seed: int, level: float = 0.95)
     lambda and reports the lower and upper (1 - level)/2 quantiles of those argmins;
     ``share`` is how often each lambda won.
     """
-    errors = np.stack([((c.G - c.grad) ** 2).sum(-1) for c in sweep.cells])  # [L, K]
+    errors = np.stack([((cell.G - cell.grad) ** 2).sum(-1) for cell in sweep.cells])  # [L, K]
     lambdas = np.asarray(sweep.lambdas)
     rng = np.random.default_rng(cell_seed(seed, sweep.env, "gae_best_lambda", sweep.budget))
     idx = rng.integers(0, errors.shape[1], size=(bootstrap, errors.shape[1]))

@@ -79,7 +79,7 @@ def tables(cells: list[Cell], section: dict[str, Any], seed: int) -> dict[str, d
         "baseline": study.baseline_variance_ratios(cells, resamples, seed),
         "optimal": study.variance_ratios(cells, "reinforce", "reinforce_optimal_baseline", resamples, seed),
         "fd_over_sf": study.fd_over_sf_mse_per_step(
-            [c for c in cells if c.env in garnets], FD_ESTIMATORS, SF_REFERENCE, resamples, seed
+            [cell for cell in cells if cell.env in garnets], FD_ESTIMATORS, SF_REFERENCE, resamples, seed
         ),
     }
 
@@ -102,25 +102,25 @@ def headline(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, di
         },
         "natural_gradient_cosine": natural,
         "no_discount_weight_rel_bias": _rel_bias_at_top_budget(cells, "reinforce_no_discount_weight"),
-        "budget": max(c.budget for c in cells),
+        "budget": max(cell.budget for cell in cells),
         "repetitions": section["repetitions"],
     }
 
 
 def results(cells: list[Cell], section: dict[str, Any], by_budget: dict[str, dict]) -> dict[str, Any]:
     """Everything else that is a function of params + seed: exact checks, tables, every cell's row."""
-    envs_with_cells = list(dict.fromkeys(c.env for c in cells))
+    envs_with_cells = list(dict.fromkeys(cell.env for cell in cells))
     return {
         "exact_checks": {
             "short_corridor": study.short_corridor_exact(),
             "pgt_vs_autograd_max_abs": {env: study.pgt_vs_autograd(section["envs"][env]) for env in envs_with_cells},
         },
-        "exact_grad": {env: next(c.grad for c in cells if c.env == env).tolist() for env in envs_with_cells},
+        "exact_grad": {env: next(cell.grad for cell in cells if cell.env == env).tolist() for env in envs_with_cells},
         "baseline_variance_ratio_by_budget": by_budget["baseline"],
         "optimal_baseline_variance_ratio_by_budget": by_budget["optimal"],
         "unbiasedness": study.unbiasedness(cells),
         "ratio_interval": "jackknife on the log ratio (pglab.analysis.gradient_quality.ratio_interval)",
-        "cells": [c.row() for c in cells],  # no wall time (Cell.row leaves it to cost_row)
+        "cells": [cell.row() for cell in cells],  # no wall time (Cell.row leaves it to cost_row)
     }
 
 
@@ -128,16 +128,16 @@ def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[lis
     """plots/gradient_study/<name>.csv: name -> (rows, columns; columns given where a series may be empty)."""
 
     def ratio_rows(ratios: dict) -> list[dict]:
-        return [{"env": env, "budget": int(b), **iv} for env, r in ratios.items() for b, iv in r.items()]
+        return [{"env": env, "budget": int(b), **interval} for env, r in ratios.items() for b, interval in r.items()]
 
     return {
-        "quality": ([c.row() for c in cells], None),
-        "cost": ([c.cost_row() for c in cells], None),
+        "quality": ([cell.row() for cell in cells], None),
+        "cost": ([cell.cost_row() for cell in cells], None),
         # empty without the pair of estimators
         "ratios": (ratio_rows(by_budget["baseline"]), RATIO_COLUMNS),
         "optimal_ratios": (ratio_rows(by_budget["optimal"]), RATIO_COLUMNS),
         "fd_vs_sf": (
-            [{"env": env, "estimator": fd, **iv} for env, r in by_budget["fd_over_sf"].items() for fd, iv in r.items()],
+            [{"env": env, "estimator": fd_name, **interval} for env, r in by_budget["fd_over_sf"].items() for fd_name, interval in r.items()],
             FD_COLUMNS,
         ),
     }
@@ -170,10 +170,10 @@ def reduce(cells: list[Cell], section: dict[str, Any], seed: int, sweeps: Sequen
     }
     out_series = series(cells, by_budget)
     out_series["gae_lambda"] = ([{k: row[k] for k in GAE_COLUMNS} for row in res["gae"]["rows"]], GAE_COLUMNS)
-    estimates = {f"{c.env}/{c.estimator}/{c.budget}": c.G for c in cells}
+    estimates = {f"{cell.env}/{cell.estimator}/{cell.budget}": cell.G for cell in cells}
     for sweep in sweeps:
         estimates.update(
-            {f"{sweep.env}/ac_gae_lambda={lam}/{sweep.budget}": c.G for lam, c in zip(sweep.lambdas, sweep.cells)}
+            {f"{sweep.env}/ac_gae_lambda={lam}/{sweep.budget}": cell.G for lam, cell in zip(sweep.lambdas, sweep.cells)}
         )
     return Reduced(headline=head, results=res, series=out_series, estimates=estimates)
 
@@ -182,7 +182,7 @@ def headline_metrics(head: dict[str, Any]) -> dict[str, float]:
     """The headline's point values as flat MLflow metric names (``headline/<entry>/<env>``)."""
     flat = {}
     for key in HEADLINE_BY_ENV:
-        flat.update({f"headline/{key}/{env}": iv["value"] for env, iv in head[key].items()})
-    for d, by_fd in head["fd_over_sf_mse_per_step"].items():
-        flat.update({f"headline/fd_over_sf_mse_per_step/d{d}/{fd}": iv["value"] for fd, iv in by_fd.items()})
+        flat.update({f"headline/{key}/{env}": interval["value"] for env, interval in head[key].items()})
+    for dim, by_fd in head["fd_over_sf_mse_per_step"].items():
+        flat.update({f"headline/fd_over_sf_mse_per_step/d{dim}/{fd_name}": interval["value"] for fd_name, interval in by_fd.items()})
     return flat
