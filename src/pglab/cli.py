@@ -448,9 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(fn=cmd_plan)
 
     p = sub.add_parser("go", help="the AlphaGo phases on 9x9: `pglab go gtp --help`")
-    go = p.add_subparsers(dest="go_command", metavar="{gtp}", required=True)
+    go_commands = p.add_subparsers(dest="go_command", metavar="{gtp}", required=True)
     # the names of pglab.go.play.agents.AGENT_KINDS, spelled out: importing it would load torch for every command
-    go.add_parser(
+    go_commands.add_parser(
         "gtp",
         help="serve an agent (random, rollout, sl, mcts) as a GTP engine on stdin/stdout (see `pglab go gtp --help`)",
     )

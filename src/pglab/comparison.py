@@ -187,7 +187,7 @@ def compare(
     if not budgets or budgets[0] < 1:
         raise ValueError(f"budgets must be integers >= 1, got {budgets}")
     tasks = _envs(envs)
-    named = [_estimator(e) for e in estimators]
+    named = [_estimator(est_name) for est_name in estimators]
     if not named:
         raise ValueError("estimators: at least one estimator is needed")
     rows, exact = [], {}
@@ -206,8 +206,8 @@ def compare(
                 )
                 row.update(family=info.family, claimed_unbiased=info.unbiased, origin=info.origin)
                 rows.append(row)
-    df = pd.DataFrame(rows, columns=list(COLUMNS))
-    df.attrs["exact_grad"] = exact
+    frame = pd.DataFrame(rows, columns=list(COLUMNS))
+    frame.attrs["exact_grad"] = exact
     if log_to_mlflow:
         params = {
             "envs": list(tasks),
@@ -217,11 +217,13 @@ def compare(
             "bootstrap": bootstrap,
             "seed": seed,
         }
-        df.attrs["mlflow_run_id"] = log_comparison(df, params, experiment, Path(root or Path.cwd()))
-    return df
+        frame.attrs["mlflow_run_id"] = log_comparison(frame, params, experiment, Path(root or Path.cwd()))
+    return frame
 
 
-NUMERIC = [c for c in COLUMNS if c not in ("env", "estimator", "budget", "family", "claimed_unbiased", "origin")]
+NUMERIC = [
+    column for column in COLUMNS if column not in ("env", "estimator", "budget", "family", "claimed_unbiased", "origin")
+]
 
 
 def log_comparison(df, params: dict[str, Any], experiment: str, root: Path) -> str:

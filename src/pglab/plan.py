@@ -155,20 +155,20 @@ def format_plan(plans: list[StagePlan], workers: list[int], profile: str) -> str
     lines = [f"pglab plan: profile {profile}", head, "-" * len(head)]
     totals = [0.0 for _ in workers]
     unknown = [False for _ in workers]
-    for sp in plans:
-        costs = ", ".join(f"{c:.3g} {key}" for key, c in sp.cost_by_kind.items()) or (
-            "driver only" if sp.work is None else "not measured"
+    for stage_plan in plans:
+        costs = ", ".join(f"{cost:.3g} {key}" for key, cost in stage_plan.cost_by_kind.items()) or (
+            "driver only" if stage_plan.work is None else "not measured"
         )
         cells = []
         for i, n in enumerate(workers):
-            s = sp.seconds(n)
+            s = stage_plan.seconds(n)
             if s is None:
                 unknown[i] = True
             else:
                 totals[i] += s
             cells.append(f"{_duration(s):>12s}")
-        waves = sp.work.waves if sp.work else 1
-        lines.append(f"{sp.stage:15s} {sp.units:7d} {waves:5d}  {costs[:34]:34s}" + "".join(cells))
+        waves = stage_plan.work.waves if stage_plan.work else 1
+        lines.append(f"{stage_plan.stage:15s} {stage_plan.units:7d} {waves:5d}  {costs[:34]:34s}" + "".join(cells))
     lines.append("-" * len(head))
     lines.append(
         f"{'total':15s} {'':7s} {'':5s}  {'':34s}"

@@ -101,8 +101,8 @@ def _import_attr(name: str, what: str, built_in: Iterable[str]) -> Resolved:
 def entry_points(group: str) -> dict[str, importlib.metadata.EntryPoint]:
     """The installed packages' entry points of ``group``, by name (the first of a duplicated name wins)."""
     out: dict[str, importlib.metadata.EntryPoint] = {}
-    for ep in importlib.metadata.entry_points(group=group):
-        out.setdefault(ep.name, ep)
+    for entry_point in importlib.metadata.entry_points(group=group):
+        out.setdefault(entry_point.name, entry_point)
     return out
 
 
@@ -128,20 +128,21 @@ def resolve(name: str, built_in: dict[str, Any], group: str, what: str) -> Resol
         if not is_import_path(name):
             raise UnknownName(f"{what} {name!r}: an import path is 'module:attr'; {_known(built_in)}")
         return _import_attr(name, what, built_in)
-    ep = entry_points(group).get(name)
-    if ep is None:
+    entry_point = entry_points(group).get(name)
+    if entry_point is None:
         raise UnknownName(
             f"must be one of the built-in {what}s {', '.join(sorted(built_in))}, an import path module:attr "
             f"or an entry point of the group {group!r} of an installed package, got {name!r}"
         )
     try:
-        obj = ep.load()
+        obj = entry_point.load()
     except Exception as e:
         raise UnknownName(
-            f"{what} {name!r}: the entry point {ep.value!r} of {distribution_of(ep)} (group {group!r}) does not "
+            f"{what} {name!r}: the entry point {entry_point.value!r} of {distribution_of(entry_point)} (group "
+            f"{group!r}) does not "
             f"load: {type(e).__name__}: {one_line(e)}; {_known(built_in)}"
         ) from None
-    return Resolved(obj, f"entry point {distribution_of(ep)}", _source_of(obj))
+    return Resolved(obj, f"entry point {distribution_of(entry_point)}", _source_of(obj))
 
 
 def check_callable(resolved: Resolved, name: str, what: str, built_in: Iterable[str]) -> Callable:

@@ -89,8 +89,8 @@ def file_digest(path: str | Path) -> str:
     p = Path(path)
     if not p.is_file():
         return "missing"
-    st = p.stat()
-    return _file_digest(str(p.resolve()), st.st_mtime_ns, st.st_size)
+    stat = p.stat()
+    return _file_digest(str(p.resolve()), stat.st_mtime_ns, stat.st_size)
 
 
 @functools.lru_cache(maxsize=1)
@@ -99,20 +99,20 @@ def code_digest() -> str:
     import pglab
 
     root = Path(pglab.__file__).parent
-    h = hashlib.sha256()
+    hasher = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()
+        hasher.update(str(path.relative_to(root)).encode())
+        hasher.update(path.read_bytes())
+    return hasher.hexdigest()
 
 
 def fingerprint(unit: Unit) -> str:
-    h = hashlib.sha256()
-    h.update(f"{unit.fn.__module__}.{unit.fn.__qualname__}\0{unit.key}\0{code_digest()}".encode())
-    h.update(pickle.dumps(_canonical(unit.args), protocol=5))
+    hasher = hashlib.sha256()
+    hasher.update(f"{unit.fn.__module__}.{unit.fn.__qualname__}\0{unit.key}\0{code_digest()}".encode())
+    hasher.update(pickle.dumps(_canonical(unit.args), protocol=5))
     for path in unit.reads:
-        h.update(f"\0{file_digest(path)}".encode())
-    return h.hexdigest()
+        hasher.update(f"\0{file_digest(path)}".encode())
+    return hasher.hexdigest()
 
 
 def _file_name(key: str) -> str:
@@ -234,8 +234,8 @@ def run_units(
     summary = summary if summary is not None else RunSummary()
     summary.units += len(units)
     for unit in units:
-        fps[unit.key] = fp = fingerprint(unit)
-        hit = store.load(unit.key, fp) if store is not None else MISSING
+        fps[unit.key] = unit_fingerprint = fingerprint(unit)
+        hit = store.load(unit.key, unit_fingerprint) if store is not None else MISSING
         if hit is MISSING:
             todo.append(unit)
             continue

@@ -36,12 +36,12 @@ def _stats(G: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
     variance = ((G - mean[..., None, :]) ** 2).sum(-1).sum(-1) / max(K - 1, 1)
     norms = np.linalg.norm(G, axis=-1) * np.linalg.norm(g)
     cos = np.where(norms > 0, (G @ g) / np.where(norms > 0, norms, 1.0), 0.0)
-    gg = float(g @ g)
+    grad_sq = float(g @ g)
     return {
         "bias2": ((mean - g) ** 2).sum(-1) - variance / K,
         "variance": variance,
         "mse": mse,
-        "rel_mse": mse / gg if gg > 0 else np.full_like(mse, np.nan),
+        "rel_mse": mse / grad_sq if grad_sq > 0 else np.full_like(mse, np.nan),
         "cosine": cos.mean(-1),
     }
 
@@ -79,9 +79,9 @@ def gradient_quality(
         for name in STATISTICS
         if name != "bias"
     }
-    b2, shift = float(point["bias2"]), float(boot["bias2"].mean() - point["bias2"])
+    bias2, shift = float(point["bias2"]), float(boot["bias2"].mean() - point["bias2"])
     lo, hi = (float(np.quantile(boot["bias2"], q)) - shift for q in (a, 1 - a))
-    return {"bias": Interval(_root(b2), _root(lo), _root(hi)), **out}
+    return {"bias": Interval(_root(bias2), _root(lo), _root(hi)), **out}
 
 
 def _root(x: float) -> float:
@@ -201,11 +201,11 @@ def hotelling_test(G: np.ndarray, g: np.ndarray, rtol: float = 1e-5) -> Unbiased
     evals, evecs = np.linalg.eigh(S)
     keep = evals > rtol * max(evals.max(), 0.0) if evals.max() > 0 else np.zeros_like(evals, bool)
     r = int(keep.sum())
-    U = evecs[:, keep]
-    proj = U.T @ diff
-    outside = float(np.linalg.norm(diff - U @ proj))
+    basis = evecs[:, keep]
+    proj = basis.T @ diff
+    outside = float(np.linalg.norm(diff - basis @ proj))
     if r == 0 or r >= K:
         return UnbiasednessTest(float("nan"), float("nan"), r, outside)
-    T2 = float(K * (proj**2 / evals[keep]).sum())
-    F = (K - r) / (r * (K - 1)) * T2
-    return UnbiasednessTest(T2, float(stats.f.sf(F, r, K - r)), r, outside)
+    t_squared = float(K * (proj**2 / evals[keep]).sum())
+    f_stat = (K - r) / (r * (K - 1)) * t_squared
+    return UnbiasednessTest(t_squared, float(stats.f.sf(f_stat, r, K - r)), r, outside)

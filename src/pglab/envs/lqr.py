@@ -85,19 +85,19 @@ class LQREnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         x, u, t = tensordict["observation"], tensordict["action"], tensordict["step_count"]
         reward = -(((x @ self._Q) * x).sum(-1) + ((u @ self._R) * u).sum(-1))
-        x2 = x @ self._A.T + u @ self._B.T
-        t2 = t + 1
-        end = t2 >= self.lqr.horizon
+        x_next = x @ self._A.T + u @ self._B.T
+        t_next = t + 1
+        end = t_next >= self.lqr.horizon
         out = {
-            "observation": x2,
-            "step_count": t2,
+            "observation": x_next,
+            "step_count": t_next,
             "reward": reward.unsqueeze(-1),
             "done": end,
             "terminated": end.clone(),
             "truncated": torch.zeros_like(end),
         }
         if self.emits_state_features:
-            out["state_features"] = self._features(x2)
+            out["state_features"] = self._features(x_next)
         return TensorDict(out, batch_size=self.batch_size)
 
     def _set_seed(self, seed: int | None) -> None:

@@ -71,10 +71,10 @@ class TabularEnv(EnvBase):
         self.mdp = mdp
         self.absorbing = absorbing
         self.emits_state_features = state_features
-        S, A, d = mdp.n_states, mdp.n_actions, mdp.n_features
+        S, A, n_features = mdp.n_states, mdp.n_actions, mdp.n_features
         # Tables flattened to 2-D so that every per-step lookup is one index_select
         # (5-6x faster than advanced indexing phi[s], cdf[s, a] on [K, N] batches).
-        self._phi = mdp.phi.to(dtype).reshape(S, A * d)
+        self._phi = mdp.phi.to(dtype).reshape(S, A * n_features)
         self._x = state_feature_table(mdp.phi).to(dtype)
         cdf = mdp.P.cumsum(-1).to(torch.float64)
         cdf[..., -1] = 1.0  # guard against rounding: every uniform lands somewhere
@@ -87,14 +87,14 @@ class TabularEnv(EnvBase):
         self._generator = torch.Generator()
         B = self.batch_size
         self.observation_spec = Composite(
-            observation=Unbounded(shape=(*B, A, d), dtype=dtype),
+            observation=Unbounded(shape=(*B, A, n_features), dtype=dtype),
             state=Categorical(S, shape=B, dtype=torch.int64),
             step_count=Unbounded(shape=(*B, 1), dtype=torch.int64),
             absorbed=Categorical(2, shape=(*B, 1), dtype=torch.bool),
             shape=B,
         )
         if state_features:
-            self.observation_spec["state_features"] = Unbounded(shape=(*B, d + 1), dtype=dtype)
+            self.observation_spec["state_features"] = Unbounded(shape=(*B, n_features + 1), dtype=dtype)
         self.action_spec = Categorical(A, shape=B, dtype=torch.int64)
         self.reward_spec = Unbounded(shape=(*B, 1), dtype=dtype)
         self.done_spec = done_spec(B)
@@ -133,20 +133,20 @@ class TabularEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         s, a, t = tensordict["state"], tensordict["action"], tensordict["step_count"]
-        sa = s * self.mdp.n_actions + a
-        s2 = self._sample(self._cdf.index_select(0, sa.reshape(-1)).view(*s.shape, -1))
-        r = self._r.take(sa * self.mdp.n_states + s2).unsqueeze(-1)
-        t2 = t + 1
+        state_action = s * self.mdp.n_actions + a
+        next_s = self._sample(self._cdf.index_select(0, state_action.reshape(-1)).view(*s.shape, -1))
+        r = self._r.take(state_action * self.mdp.n_states + next_s).unsqueeze(-1)
+        t_next = t + 1
         if self.absorbing:
             # A finished episode stays in its terminal state and earns nothing until T.
             done_before = self._terminal[s]
-            s2 = torch.where(done_before, s, s2)
+            next_s = torch.where(done_before, s, next_s)
             r = r.masked_fill(done_before.unsqueeze(-1), 0.0)
-            at_goal = torch.zeros_like(t2, dtype=torch.bool)
+            at_goal = torch.zeros_like(t_next, dtype=torch.bool)
         else:
-            at_goal = self._terminal[s2].unsqueeze(-1)
-        at_horizon = (t2 >= self._horizon) if self._horizon is not None else torch.zeros_like(at_goal)
-        out = self._observe(s2, t2)
+            at_goal = self._terminal[next_s].unsqueeze(-1)
+        at_horizon = (t_next >= self._horizon) if self._horizon is not None else torch.zeros_like(at_goal)
+        out = self._observe(next_s, t_next)
         out.update(
             reward=r,
             done=at_goal | at_horizon,

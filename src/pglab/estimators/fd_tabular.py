@@ -69,12 +69,14 @@ def rollout_J(mdp: Task, thetas: torch.Tensor, episodes: int, seed: int) -> tupl
             actor = tasks.make_actor(mdp, rows.to(torch.float32))
             # J needs the rewards only: what else the actor and env write is dropped
             # as soon as the actor has acted.
-            td = collect_episodes(mdp, actor, (n, episodes), seed * 7919 + i, discard=tasks.return_only_discards(mdp))
-        m = td[MASK_KEY].squeeze(-1).to(torch.float64)
-        disc = mdp.gamma ** td["step_count"].squeeze(-1).to(torch.float64)
-        G = (td["next", "reward"].squeeze(-1).to(torch.float64) * disc * m).sum(-1)  # [n, M]
+            batch = collect_episodes(
+                mdp, actor, (n, episodes), seed * 7919 + i, discard=tasks.return_only_discards(mdp)
+            )
+        mask = batch[MASK_KEY].squeeze(-1).to(torch.float64)
+        disc = mdp.gamma ** batch["step_count"].squeeze(-1).to(torch.float64)
+        G = (batch["next", "reward"].squeeze(-1).to(torch.float64) * disc * mask).sum(-1)  # [n, M]
         values.append(G.mean(-1))
-        steps.append(m.sum((1, 2)))
+        steps.append(mask.sum((1, 2)))
     return torch.cat(values), torch.cat(steps)
 
 
@@ -85,20 +87,22 @@ def _finite_difference(
     start = time.perf_counter()
     theta_rows = per_repetition(theta.detach().to(torch.float64), repetitions)  # repetition k perturbs row k
     rows, call = _plan(method, mdp.n_features)
-    M = max(1, episodes // rows)
+    episodes_per_row = max(1, episodes // rows)
 
     if method in BATCHED:
         # Deterministic perturbations: every repetition's rows in one call of J.
         measured: list[torch.Tensor] = []
 
         def J(thetas: torch.Tensor) -> torch.Tensor:
-            values, steps = rollout_J(mdp, thetas, M, seed)
+            values, steps = rollout_J(mdp, thetas, episodes_per_row, seed)
             measured.append(steps)
             return values
 
         g = call(J, theta_rows, None).gradient
         env_steps = measured[0].reshape(repetitions, rows).sum(1).to(torch.int64)
-        return Estimates(g=g, episodes=rows * M, env_steps=env_steps, seconds=time.perf_counter() - start)
+        return Estimates(
+            g=g, episodes=rows * episodes_per_row, env_steps=env_steps, seconds=time.perf_counter() - start
+        )
 
     def generator(k: int) -> torch.Generator:
         return torch.Generator().manual_seed(seed * 1_000_003 + k)
@@ -111,7 +115,7 @@ def _finite_difference(
 
     for k in range(repetitions):
         call(record, theta_rows[k], generator(k))
-    values, steps = rollout_J(mdp, torch.cat(recorded), M, seed)
+    values, steps = rollout_J(mdp, torch.cat(recorded), episodes_per_row, seed)
     per_call = [r.shape[0] for r in recorded]
     replay = iter(zip(recorded, torch.split(values, per_call)))
 
@@ -123,7 +127,9 @@ def _finite_difference(
 
     g = torch.stack([call(replayed, theta_rows[k], generator(k)).gradient for k in range(repetitions)])
     env_steps = torch.stack([s.sum() for s in torch.split(steps, per_call)]).to(torch.int64)
-    return Estimates(g=g, episodes=per_call[0] * M, env_steps=env_steps, seconds=time.perf_counter() - start)
+    return Estimates(
+        g=g, episodes=per_call[0] * episodes_per_row, env_steps=env_steps, seconds=time.perf_counter() - start
+    )
 
 
 def _make(method: str) -> Callable[..., Estimates]:

@@ -92,11 +92,11 @@ def fd_forward(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate
     theta = _check_theta(theta, batch=True)
     points = theta.reshape(-1, theta.shape[-1])  # [K, d]
     delta = _per_coordinate(delta, points[0], "delta")
-    K, d = points.shape
+    K, dim = points.shape
     rows = torch.cat([points[:, None], points[:, None] + torch.diag(delta)], 1)  # [K, d + 1, d]
-    values = _call(J, rows.reshape(-1, d)).reshape(K, d + 1)
+    values = _call(J, rows.reshape(-1, dim)).reshape(K, dim + 1)
     g = (values[:, 1:] - values[:, :1]) / delta
-    return FDEstimate(g.reshape(theta.shape), d + 1, values[:, 0].reshape(theta.shape[:-1]))
+    return FDEstimate(g.reshape(theta.shape), dim + 1, values[:, 0].reshape(theta.shape[:-1]))
 
 
 def fd_central(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate:
@@ -112,12 +112,12 @@ def fd_central(J: Objective, theta: Tensor, delta: float | Tensor) -> FDEstimate
     theta = _check_theta(theta, batch=True)
     points = theta.reshape(-1, theta.shape[-1])  # [K, d]
     delta = _per_coordinate(delta, points[0], "delta")
-    K, d = points.shape
+    K, dim = points.shape
     step = torch.diag(delta)
     rows = torch.cat([points[:, None] + step, points[:, None] - step], 1)  # [K, 2d, d]
-    values = _call(J, rows.reshape(-1, d)).reshape(K, 2 * d)
-    g = (values[:, :d] - values[:, d:]) / (2 * delta)
-    return FDEstimate(g.reshape(theta.shape), 2 * d)
+    values = _call(J, rows.reshape(-1, dim)).reshape(K, 2 * dim)
+    g = (values[:, :dim] - values[:, dim:]) / (2 * delta)
+    return FDEstimate(g.reshape(theta.shape), 2 * dim)
 
 
 def random_directions(n: int, d: int, generator: torch.Generator | None, dtype=torch.float64) -> Tensor:
@@ -152,14 +152,14 @@ def fd_lstsq(
     """
     theta = _check_theta(theta)
     delta = _per_coordinate(delta, theta, "delta")
-    d = theta.shape[0]
+    dim = theta.shape[0]
     if n_value < 1:
         raise ValueError(f"n_value must be >= 1, got {n_value}")
-    u = _directions(directions, n_directions, d, generator, theta)
-    if u.shape[0] < d:
-        raise ValueError(f"fd_lstsq needs n_directions >= d = {d}, got {u.shape[0]}")
+    u = _directions(directions, n_directions, dim, generator, theta)
+    if u.shape[0] < dim:
+        raise ValueError(f"fd_lstsq needs n_directions >= d = {dim}, got {u.shape[0]}")
     delta_theta = u * delta
-    values = _call(J, torch.cat([theta[None].expand(n_value, d), theta[None] + delta_theta]))
+    values = _call(J, torch.cat([theta[None].expand(n_value, dim), theta[None] + delta_theta]))
     j_theta = values[:n_value].mean()
     delta_j = values[n_value:] - j_theta
     g = _lstsq(delta_theta, delta_j)
@@ -187,14 +187,14 @@ def fd_lstsq_joint(
     """
     theta = _check_theta(theta)
     delta = _per_coordinate(delta, theta, "delta")
-    d = theta.shape[0]
-    u = _directions(directions, n_directions, d, generator, theta)
-    if u.shape[0] < d + 1:
-        raise ValueError(f"fd_lstsq_joint needs n_directions >= d + 1 = {d + 1}, got {u.shape[0]}")
+    dim = theta.shape[0]
+    u = _directions(directions, n_directions, dim, generator, theta)
+    if u.shape[0] < dim + 1:
+        raise ValueError(f"fd_lstsq_joint needs n_directions >= d + 1 = {dim + 1}, got {u.shape[0]}")
     delta_theta = u * delta
     z = _call(J, theta[None] + delta_theta)
-    M = torch.cat([torch.ones(u.shape[0], 1, dtype=theta.dtype), delta_theta], dim=1)
-    x = _lstsq(M, z)
+    design = torch.cat([torch.ones(u.shape[0], 1, dtype=theta.dtype), delta_theta], dim=1)
+    x = _lstsq(design, z)
     return FDEstimate(x[1:], u.shape[0], x[0], {"delta_theta": delta_theta})
 
 
@@ -259,13 +259,13 @@ def fd_kohl_stone(
     """
     theta = _check_theta(theta)
     epsilon = _per_coordinate(epsilon, theta, "epsilon")
-    d = theta.shape[0]
+    dim = theta.shape[0]
     if signs is None:
-        z = kohl_stone_signs(n_policies, d, generator).to(theta.dtype)
+        z = kohl_stone_signs(n_policies, dim, generator).to(theta.dtype)
     else:
         z = torch.as_tensor(signs, dtype=theta.dtype)
-        if z.ndim != 2 or z.shape[1] != d or not torch.all((z == -1) | (z == 0) | (z == 1)):
-            raise ValueError(f"signs must be a [t, {d}] tensor with entries in {{-1, 0, 1}}")
+        if z.ndim != 2 or z.shape[1] != dim or not torch.all((z == -1) | (z == 0) | (z == 1)):
+            raise ValueError(f"signs must be a [t, {dim}] tensor with entries in {{-1, 0, 1}}")
     scores = _call(J, theta[None] + z * epsilon)
 
     def group_mean(level: float) -> Tensor:

@@ -64,24 +64,24 @@ def gae_sweep(
     start = time.perf_counter()
     parts: list[list[tuple[torch.Tensor, torch.Tensor]]] = [[] for _ in lambdas]
     # The loss recomputes pi from the observation: no logits stored; x(s_{t+1}) for delta_t.
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, ("logits",), ("state_features",)):
+    for actor, chunk in episode_chunks(mdp, theta, episodes, repetitions, seed, ("logits",), ("state_features",)):
         loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)  # V = 0: the estimator yields G_t
         with torch.no_grad():
-            loss.value_estimator(td)
-        x = td["state_features"]
-        critic = linear_value_operator(cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1)))
+            loss.value_estimator(chunk)
+        x = chunk["state_features"]
+        critic = linear_value_operator(cross_fit(x, x, chunk["value_target"].squeeze(-1), chunk[MASK_KEY].squeeze(-1)))
         with torch.no_grad():
             # V(s_t) and V(s_{t+1}) once for all lambdas: GAE reads them instead of calling the critic
             # (which copies the whole batch per call: ~75x the cost of the recursion itself)
-            td["state_value"] = critic(td.select("state_features"))["state_value"]
-            td["next", "state_value"] = critic(td["next"].select("state_features"))["state_value"]
-        gamma_t = mdp.gamma ** td["step_count"].to(torch.float64)
+            chunk["state_value"] = critic(chunk.select("state_features"))["state_value"]
+            chunk["next", "state_value"] = critic(chunk["next"].select("state_features"))["state_value"]
+        gamma_t = mdp.gamma ** chunk["step_count"].to(torch.float64)
         for i, lam in enumerate(lambdas):
             gae = GAE(gamma=mdp.gamma, lmbda=float(lam), value_network=None, differentiable=False)
             with torch.no_grad():
-                gae(td)  # advantage = sum_l (gamma lambda)^l delta_{t+l}, reset at each episode's end
-            td["advantage"] = (td["advantage"].to(torch.float64) * gamma_t).to(td["value_target"].dtype)
-            parts[i].append(actor_gradient(mdp, actor, loss, td, episodes))
+                gae(chunk)  # advantage = sum_l (gamma lambda)^l delta_{t+l}, reset at each episode's end
+            chunk["advantage"] = (chunk["advantage"].to(torch.float64) * gamma_t).to(chunk["value_target"].dtype)
+            parts[i].append(actor_gradient(mdp, actor, loss, chunk, episodes))
     return [estimates_from(p, episodes, start) for p in parts]
 
 

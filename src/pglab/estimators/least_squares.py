@@ -36,9 +36,9 @@ def normal_equations(
     after the weighting, one pass each, rather than copied to float64 first.
     """
     f64 = torch.float64
-    Xw = (X * weight.unsqueeze(-1).to(X.dtype)).flatten(1, 2).to(f64).transpose(1, 2)  # [k, p, nT]
-    A = Xw @ Y.flatten(1, 2).to(f64)
-    b = (Xw @ target.flatten(1, 2).to(f64).unsqueeze(-1)).squeeze(-1)
+    X_weighted = (X * weight.unsqueeze(-1).to(X.dtype)).flatten(1, 2).to(f64).transpose(1, 2)  # [k, p, nT]
+    A = X_weighted @ Y.flatten(1, 2).to(f64)
+    b = (X_weighted @ target.flatten(1, 2).to(f64).unsqueeze(-1)).squeeze(-1)
     return A, b
 
 
@@ -51,9 +51,12 @@ def cross_fit(X: torch.Tensor, Y: torch.Tensor, target: torch.Tensor, weight: to
     (with N = 1 fold 1 is empty and its w is 0: no baseline from no data).
     """
     N = X.shape[1]
-    ws = [fold_solve(*normal_equations(X[:, f::2], Y[:, f::2], target[:, f::2], weight[:, f::2])) for f in (0, 1)]
-    w = torch.stack(ws, dim=1)  # [k, 2, p]
-    return w[:, 1 - torch.arange(N) % 2]  # episode in fold f uses the other fold's w
+    fold_ws = [
+        fold_solve(*normal_equations(X[:, fold::2], Y[:, fold::2], target[:, fold::2], weight[:, fold::2]))
+        for fold in (0, 1)
+    ]
+    weights = torch.stack(fold_ws, dim=1)  # [k, 2, p]
+    return weights[:, 1 - torch.arange(N) % 2]  # episode in fold f uses the other fold's w
 
 
 def full_fit(X: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:

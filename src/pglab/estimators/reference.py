@@ -58,13 +58,22 @@ def sample_tabular(mdp, theta: torch.Tensor, B: int, groups: int, seed: int, kee
         if keep_x:
             state_feats.append(x_table.index_select(0, s))
         state_action = s * A + a
-        next_s = torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        next_s = (
+            torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g))
+            .squeeze(-1)
+            .clamp_max(S - 1)
+        )
         rewards.append(r_table.take(state_action * S + next_s))
         alives.append(alive)
         alive = alive * (~mdp.terminal[next_s]).float()
         s = next_s
     alive_mask = torch.stack(alives, 1)
-    return Batch(torch.stack(psis, 1), torch.stack(rewards, 1) * alive_mask, alive_mask, torch.stack(state_feats, 1) if keep_x else None)
+    return Batch(
+        torch.stack(psis, 1),
+        torch.stack(rewards, 1) * alive_mask,
+        alive_mask,
+        torch.stack(state_feats, 1) if keep_x else None,
+    )
 
 
 def sample_lqr(lqr, theta: torch.Tensor, B: int, seed: int, keep_x: bool) -> Batch:
@@ -80,7 +89,9 @@ def sample_lqr(lqr, theta: torch.Tensor, B: int, seed: int, keep_x: bool) -> Bat
         u = mean_u + lqr.sigma * torch.randn(B, lqr.m, generator=g)
         psis.append((-(u - mean_u)[:, :, None] * x[:, None, :] / lqr.sigma**2).reshape(B, -1))
         if keep_x:
-            state_feats.append(torch.cat([x.index_select(1, upper_idx[0]) * x.index_select(1, upper_idx[1]), x.new_ones(B, 1)], 1))
+            state_feats.append(
+                torch.cat([x.index_select(1, upper_idx[0]) * x.index_select(1, upper_idx[1]), x.new_ones(B, 1)], 1)
+            )
         rewards.append(-((x @ Q) * x).sum(-1) - ((u @ R_mat) * u).sum(-1))
         x = x @ A.T + u @ B_mat.T
     r = torch.stack(rewards, 1)
@@ -123,7 +134,11 @@ def pure_torch_estimator(
         alive_next = torch.cat([alive_mask[..., 1:], torch.zeros_like(alive_mask[..., :1])], -1)
         x_next = torch.cat([x[:, :, 1:], torch.zeros_like(x[:, :, :1])], 2) * alive_next[..., None].float()
         weights = cross_fit(x, x - gamma * x_next, r, alive_mask)
-        weight_signal = r + gamma * torch.einsum("kntp,knp->knt", x_next.double(), weights) - torch.einsum("kntp,knp->knt", x.double(), weights)
+        weight_signal = (
+            r
+            + gamma * torch.einsum("kntp,knp->knt", x_next.double(), weights)
+            - torch.einsum("kntp,knp->knt", x.double(), weights)
+        )
     elif estimator == "ac_compatible":
         weights = cross_fit(psi, psi, G, alive_mask * gamma_t)
         full_fit(psi, G, alive_mask * gamma_t)  # the natural-gradient estimate the TorchRL path also returns
@@ -154,7 +169,11 @@ def pure_torch_rollouts(mdp, thetas: torch.Tensor, episodes: int, seed: int) -> 
         pi = softmax_last(torch.bmm(feats, theta_blocks).view(B, A))
         a = torch.searchsorted(pi.cumsum(-1), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(A - 1)
         state_action = s * A + a
-        next_s = torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g)).squeeze(-1).clamp_max(S - 1)
+        next_s = (
+            torch.searchsorted(cdf.index_select(0, state_action), torch.rand(B, 1, generator=g))
+            .squeeze(-1)
+            .clamp_max(S - 1)
+        )
         ret += alive * r_table.take(state_action * S + next_s) * mdp.gamma**t
         alive = alive * (~mdp.terminal[next_s]).float()
         s = next_s

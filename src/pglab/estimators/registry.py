@@ -199,8 +199,8 @@ def available() -> Iterator[EstimatorInfo]:
 
     for name in ESTIMATORS:
         yield get(name)
-    for name, ep in plugins.entry_points(ENTRY_POINT_GROUP).items():
-        dist = plugins.distribution_of(ep)
+    for name, entry_point in plugins.entry_points(ENTRY_POINT_GROUP).items():
+        dist = plugins.distribution_of(entry_point)
         if name in ESTIMATORS:
             yield EstimatorInfo(
                 _not_loaded, "?", False, f"shadowed by the built-in {name}", (), name=name, origin=f"entry point {dist}"

@@ -111,12 +111,12 @@ def collect_episodes(
         auto_register_policy_transforms=False,
     )
     try:
-        td = next(iter(collector))
+        batch = next(iter(collector))
     finally:
         collector.shutdown()
-    _rehydrate_next(td, [k for k in next_keys if k in env.observation_spec and k not in discard])
-    td.set(MASK_KEY, first_episode_mask(td["next", "done"]) & tasks.absorbed_mask(td))
-    return td
+    _rehydrate_next(batch, [k for k in next_keys if k in env.observation_spec and k not in discard])
+    batch.set(MASK_KEY, first_episode_mask(batch["next", "done"]) & tasks.absorbed_mask(batch))
+    return batch
 
 
 def _rehydrate_next(td: TensorDictBase, keys: list[str]) -> None:
@@ -152,10 +152,11 @@ def check_estimate_args(mdp: Task, theta: torch.Tensor, episodes: int, repetitio
     """
     if episodes < 1 or repetitions < 1:
         raise ValueError(f"episodes and repetitions must be >= 1, got {episodes}, {repetitions}")
-    d = mdp.n_features
-    if theta.shape != (d,) and theta.shape != (repetitions, d):
+    n_features = mdp.n_features
+    if theta.shape != (n_features,) and theta.shape != (repetitions, n_features):
         raise ValueError(
-            f"theta must have shape [{d}] or [repetitions={repetitions}, {d}] for {mdp.name}, got {tuple(theta.shape)}"
+            f"theta must have shape [{n_features}] or [repetitions={repetitions}, {n_features}] for {mdp.name}, got "
+            f"{tuple(theta.shape)}"
         )
 
 
@@ -189,6 +190,6 @@ def episode_chunks(
         chunk_seed = seed * 7919 + i
         with seeded(chunk_seed):
             actor = tasks.make_actor(mdp, thetas[start : start + k])
-            td = collect_episodes(mdp, actor, (k, episodes), chunk_seed, discard, next_keys)
+            chunk = collect_episodes(mdp, actor, (k, episodes), chunk_seed, discard, next_keys)
         start += k
-        yield actor, td
+        yield actor, chunk

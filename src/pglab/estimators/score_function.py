@@ -140,8 +140,8 @@ def _reinforce(
     discard = tasks.distribution_keys(mdp) + (() if baseline == "learned" else ("state_features",))
     # Only the b*(s) table is evaluated at the successor state (by the value estimator).
     next_keys = ("state",) if baseline == "optimal" else ()
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
-        k = td.shape[0]
+    for actor, chunk in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, next_keys):
+        k = chunk.shape[0]
         if baseline == "optimal":
             critic = tabular_value_operator(b_star if b_star.ndim == 1 else b_star[start_k : start_k + k])
             start_k += k
@@ -149,19 +149,19 @@ def _reinforce(
             critic = constant_value_operator()  # b = 0 here: the estimator yields G_t
         loss = reinforce_loss(actor, critic, mdp.gamma)
         with torch.no_grad():
-            loss.value_estimator(td)  # advantage = G_t - b(s_t): b = 0 or the exact b*(s)
+            loss.value_estimator(chunk)  # advantage = G_t - b(s_t): b = 0 or the exact b*(s)
         if baseline == "learned":
-            x = td["state_features"]
+            x = chunk["state_features"]
             baseline_net = linear_value_operator(
-                cross_fit(x, x, td["value_target"].squeeze(-1), td[MASK_KEY].squeeze(-1))
+                cross_fit(x, x, chunk["value_target"].squeeze(-1), chunk[MASK_KEY].squeeze(-1))
             )
             with torch.no_grad():
                 # advantage = G_t - V(s_t; w): G_t (value_target) does not depend on the critic
                 # for lambda = 1, so the baseline is evaluated rather than the estimator re-run.
-                td["advantage"] = td["value_target"] - baseline_net(td.select("state_features"))["state_value"]
+                chunk["advantage"] = chunk["value_target"] - baseline_net(chunk.select("state_features"))["state_value"]
         if discount_weight and mdp.gamma != 1.0:
-            td["advantage"] = td["advantage"] * mdp.gamma ** td["step_count"].to(td["advantage"].dtype)
-        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
+            chunk["advantage"] = chunk["advantage"] * mdp.gamma ** chunk["step_count"].to(chunk["advantage"].dtype)
+        parts.append(actor_gradient(mdp, actor, loss, chunk, episodes))
     return estimates_from(parts, episodes, start)
 
 
@@ -219,15 +219,15 @@ def score_function_estimate(
     start = time.perf_counter()
     parts = []
     discard = tasks.distribution_keys(mdp) + ("state_features",)
-    for actor, td in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, ()):
+    for actor, chunk in episode_chunks(mdp, theta, episodes, repetitions, seed, discard, ()):
         loss = reinforce_loss(actor, constant_value_operator(), mdp.gamma)
         with torch.no_grad():
-            loss.value_estimator(td)  # value_target = advantage = G_t (the critic is 0)
-            mask = td[MASK_KEY].squeeze(-1)
-            returns = td["value_target"].squeeze(-1)
+            loss.value_estimator(chunk)  # value_target = advantage = G_t (the critic is 0)
+            mask = chunk[MASK_KEY].squeeze(-1)
+            returns = chunk["value_target"].squeeze(-1)
             advantage = signal(returns, mask).to(returns.dtype).reshape(returns.shape)
             if mdp.gamma != 1.0:
-                advantage = advantage * mdp.gamma ** td["step_count"].squeeze(-1).to(returns.dtype)
-            td["advantage"] = advantage.unsqueeze(-1)
-        parts.append(actor_gradient(mdp, actor, loss, td, episodes))
+                advantage = advantage * mdp.gamma ** chunk["step_count"].squeeze(-1).to(returns.dtype)
+            chunk["advantage"] = advantage.unsqueeze(-1)
+        parts.append(actor_gradient(mdp, actor, loss, chunk, episodes))
     return estimates_from(parts, episodes, start)

@@ -117,8 +117,8 @@ class Shared:
 
     def _fetch(self) -> Any:
         if self._kind == "file":
-            with open(self._payload, "rb") as f:
-                return pickle.load(f)
+            with open(self._payload, "rb") as handle:
+                return pickle.load(handle)
         import ray
 
         return ray.get(self._payload)

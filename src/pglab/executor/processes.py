@@ -89,8 +89,8 @@ class ProcessExecutor(Executor):
                         "the finished units are kept: rerun to resume"
                     )
                 for fut in finished:
-                    key, ok, value, seconds = fut.result()
-                    yield key, unwrap(key, ok, value), seconds
+                    key, succeeded, value, seconds = fut.result()
+                    yield key, unwrap(key, succeeded, value), seconds
         except BrokenProcessPool as e:
             self._stop()
             raise ExecutorError(

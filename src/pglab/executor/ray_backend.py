@@ -112,10 +112,10 @@ class RayExecutor(Executor):
                     )
                 for ref in finished:
                     try:
-                        key, ok, value, seconds = ray.get(ref)
+                        key, succeeded, value, seconds = ray.get(ref)
                     except ray.exceptions.RayError as e:  # retries used up, node lost, ...
                         raise ExecutorError(f"a Ray task failed beyond its {RETRIES} retries: {e}") from e
-                    yield key, unwrap(key, ok, value), seconds
+                    yield key, unwrap(key, succeeded, value), seconds
         except BaseException:
             for ref in pending:
                 ray.cancel(ref, force=True)

@@ -16,8 +16,8 @@ class SerialExecutor(Executor):
 
     def run(self, calls: Sequence[Call]) -> Iterator[tuple[str, Any, float]]:
         for call in calls:
-            key, ok, value, seconds = invoke(call)
-            yield key, unwrap(key, ok, value), seconds
+            key, succeeded, value, seconds = invoke(call)
+            yield key, unwrap(key, succeeded, value), seconds
 
     def close(self) -> None:
         clear_cache()

@@ -116,19 +116,19 @@ def foot_targets(theta: np.ndarray, t: np.ndarray, amplitude: np.ndarray | float
     out = np.empty((g.theta.shape[0], t.shape[1], len(LEGS), 3))
     for k, leg in enumerate(LEGS):
         front = leg[0] == "F"
-        h = (g.front_locus_height if front else g.rear_locus_height) * amp
-        xc = g.front_locus_x if front else g.rear_locus_x
-        yc = g.front_locus_y if front else g.rear_locus_y
+        locus_height = (g.front_locus_height if front else g.rear_locus_height) * amp
+        locus_x = g.front_locus_x if front else g.rear_locus_x
+        locus_y = g.front_locus_y if front else g.rear_locus_y
         body_h = g.front_body_height if front else g.rear_body_height
         side = 1.0 if leg[1] == "L" else -1.0
         phi = np.mod(t / g.cycle_time + PHASE_OFFSET[leg], 1.0)
         on_ground = phi < beta
         u_ground = phi / beta
         u_air = np.clip((phi - beta) / (1.0 - beta), 0.0, 1.0)
-        dx = np.where(on_ground, length / 2 - length * u_ground, -length / 2 * np.cos(np.pi * u_air))
-        lift = np.where(on_ground, 0.0, h * np.sin(np.pi * u_air))
-        out[..., k, 0] = xc + dx + g.skew_multiplier * lift
-        out[..., k, 1] = side * yc
+        stride_x = np.where(on_ground, length / 2 - length * u_ground, -length / 2 * np.cos(np.pi * u_air))
+        lift = np.where(on_ground, 0.0, locus_height * np.sin(np.pi * u_air))
+        out[..., k, 0] = locus_x + stride_x + g.skew_multiplier * lift
+        out[..., k, 1] = side * locus_y
         out[..., k, 2] = -body_h + lift
     return out
 

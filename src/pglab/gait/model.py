@@ -79,9 +79,9 @@ class AiboGeometry:
         """(x, y) of a leg's hip in the torso frame."""
         if leg not in LEGS:
             raise ValueError(f"unknown leg {leg!r}; expected one of {LEGS}")
-        sx = 1.0 if leg[0] == "F" else -1.0
-        sy = 1.0 if leg[1] == "L" else -1.0
-        return sx * self.hip_x, sy * self.hip_y
+        sign_x = 1.0 if leg[0] == "F" else -1.0
+        sign_y = 1.0 if leg[1] == "L" else -1.0
+        return sign_x * self.hip_x, sign_y * self.hip_y
 
     def knee_sign(self, leg: str) -> float:
         """-1 for front legs (elbow back), +1 for rear legs (knee forward)."""
@@ -94,20 +94,20 @@ def _leg_xml(g: AiboGeometry, leg: str) -> str:
     x, y = g.hip(leg)
     s = g.knee_sign(leg)
     knee_lo, knee_hi = (-2.4, 0.3) if s < 0 else (-0.3, 2.4)
-    l1, l2, r = g.upper_leg, g.lower_leg, g.foot_radius
+    upper_leg, lower_leg, r = g.upper_leg, g.lower_leg, g.foot_radius
     return f"""
       <body name="{leg}_upper" pos="{x} {y} 0">
         <joint name="{leg}_rotator" axis="0 1 0" range="-1.6 1.6"/>
         <joint name="{leg}_abductor" axis="1 0 0" range="-0.6 0.6"/>
-        <geom name="{leg}_upper_geom" type="capsule" fromto="0 0 0 0 0 {-l1}"
+        <geom name="{leg}_upper_geom" type="capsule" fromto="0 0 0 0 0 {-upper_leg}"
               size="0.011" mass="{g.upper_leg_mass}"/>
-        <body name="{leg}_lower" pos="0 0 {-l1}">
+        <body name="{leg}_lower" pos="0 0 {-upper_leg}">
           <joint name="{leg}_knee" axis="0 1 0" range="{knee_lo} {knee_hi}"/>
-          <geom name="{leg}_lower_geom" type="capsule" fromto="0 0 0 0 0 {-l2 + r}"
+          <geom name="{leg}_lower_geom" type="capsule" fromto="0 0 0 0 0 {-lower_leg + r}"
                 size="0.008" mass="{g.lower_leg_mass * 0.8}"/>
-          <geom name="{leg}_foot" type="sphere" pos="0 0 {-l2}" size="{r}"
+          <geom name="{leg}_foot" type="sphere" pos="0 0 {-lower_leg}" size="{r}"
                 mass="{g.lower_leg_mass * 0.2}" rgba="0.2 0.2 0.2 1"/>
-          <site name="{leg}_foot_site" pos="0 0 {-l2}" size="0.004"/>
+          <site name="{leg}_foot_site" pos="0 0 {-lower_leg}" size="0.004"/>
         </body>
       </body>"""
 

@@ -39,7 +39,7 @@ def configs(section: dict[str, Any]) -> tuple[SearchConfig, EvalConfig]:
     ε_i = :data:`pglab.gait.gait.EPSILON` (≈ 5 % of each parameter's range).
     """
     search = dict(section["search"])
-    epsilon = tuple(float(e) for e in EPSILON * search.pop("epsilon_scale"))
+    epsilon = tuple(float(eps) for eps in EPSILON * search.pop("epsilon_scale"))
     return SearchConfig(epsilon=epsilon, **search), EvalConfig(**section["evaluation"])
 
 

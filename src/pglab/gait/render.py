@@ -85,11 +85,11 @@ def filmstrip(
         out = evaluator.run(theta, seed, keep_qpos=True)
     finally:
         evaluator.close()
-    c = evaluator.config
-    t0 = c.settle if start is None else start
+    cfg = evaluator.config
+    time0 = cfg.settle if start is None else start
     length = float(theta[0, 10]) if span is None else span
-    times = t0 + np.linspace(0.0, length, n_frames, endpoint=False)
-    steps = np.clip(np.round(times / c.timestep).astype(int), 0, c.n_steps - 1)
+    times = time0 + np.linspace(0.0, length, n_frames, endpoint=False)
+    steps = np.clip(np.round(times / cfg.timestep).astype(int), 0, cfg.n_steps - 1)
     assert out.qpos is not None  # run(keep_qpos=True) keeps it
     return render_qpos(evaluator.model, out.qpos[0, steps], width, height)
 
@@ -121,11 +121,13 @@ def filmstrip_png(
     images = render_qpos(evaluator.model, np.concatenate(frames), width, height)
     rows = np.split(images, len(thetas))
     rows = [np.concatenate(list(row), axis=1) for row in rows]
-    h, w = rows[0].shape[:2]
-    fig, axes = plt.subplots(len(rows), 1, figsize=(w / 100, len(rows) * (h / 100 + 0.35)), dpi=100, squeeze=False)
+    strip_height, strip_width = rows[0].shape[:2]
+    fig, axes = plt.subplots(
+        len(rows), 1, figsize=(strip_width / 100, len(rows) * (strip_height / 100 + 0.35)), dpi=100, squeeze=False
+    )
     for ax, img, label in zip(axes[:, 0], rows, labels):
         ax.imshow(img)
-        ax.set_title(label, fontsize=max(8.0, w / 90))  # legible once the strip is scaled to the page width
+        ax.set_title(label, fontsize=max(8.0, strip_width / 90))  # legible once the strip is scaled to the page width
         ax.axis("off")
     fig.tight_layout(pad=0.2)
     buf = io.BytesIO()

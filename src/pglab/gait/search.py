@@ -136,7 +136,7 @@ class SearchState:
 
     @classmethod
     def from_dict(cls, data: dict) -> SearchState:
-        missing = {f for f in cls.__dataclass_fields__} - set(data)
+        missing = {field_name for field_name in cls.__dataclass_fields__} - set(data)
         if missing:
             raise ValueError(f"search state lacks keys {sorted(missing)}")
         state = cls(**{k: data[k] for k in cls.__dataclass_fields__})
@@ -254,54 +254,59 @@ def run_method(
     elif eval_config is not None and evaluator.config != eval_config:
         raise ValueError("evaluator was built for another EvalConfig than eval_config")
     if state is None:
-        st = SearchState.start(method, seed, np.asarray(search.theta_start))
+        search_state = SearchState.start(method, seed, np.asarray(search.theta_start))
     else:
-        st = SearchState.from_dict(state)
-        if st.method != method or st.seed != int(seed):
-            raise ValueError(f"state is for method={st.method!r}, seed={st.seed}; asked for {method!r}, seed={seed}")
-    generator = st.generator()
+        search_state = SearchState.from_dict(state)
+        if search_state.method != method or search_state.seed != int(seed):
+            raise ValueError(
+                f"state is for method={search_state.method!r}, seed={search_state.seed}; asked for {method!r}, "
+                f"seed={seed}"
+            )
+    generator = search_state.generator()
     cost = search.cost(method)
-    while st.evaluations + cost <= evaluations:
+    while search_state.evaluations + cost <= evaluations:
         J = _Objective(evaluator, search.repeats, generator)
-        step = _iterate(st, search, J, generator)
+        step = _iterate(search_state, search, J, generator)
         scores = np.concatenate(J.scores)
-        st.iteration += 1
-        st.evaluations += scores.size
-        st.falls += J.falls
+        search_state.iteration += 1
+        search_state.evaluations += scores.size
+        search_state.falls += J.falls
         record = {
-            "iteration": st.iteration,
-            "evaluations": st.evaluations,
+            "iteration": search_state.iteration,
+            "evaluations": search_state.evaluations,
             "speed_mean": float(scores.mean()),
             "speed_max": float(scores.max()),
             "falls": J.falls,
             "fall_rate": J.falls / scores.size,
             "step_norm": step,
-            "theta": list(st.theta),
+            "theta": list(search_state.theta),
         }
         if search.monitor_repeats:
             record["speed_theta"], record["fall_rate_theta"] = _score(
-                evaluator, st.theta, search.monitor_repeats, [st.seed, st.iteration, 1]
+                evaluator, search_state.theta, search.monitor_repeats, [search_state.seed, search_state.iteration, 1]
             )
-        st.records.append(record)
-        st.rng_state = _pack(generator)
+        search_state.records.append(record)
+        search_state.rng_state = _pack(generator)
         if on_iteration is not None:
-            on_iteration(st.to_dict(), record)
+            on_iteration(search_state.to_dict(), record)
     result = {
         "method": method,
-        "seed": st.seed,
+        "seed": search_state.seed,
         "param_names": list(PARAM_NAMES),
         "theta_start": list(search.theta_start),
-        "theta_final": list(st.theta),
-        "evaluations": st.evaluations,
-        "iterations": st.iteration,
-        "falls": st.falls,
-        "fall_rate": st.falls / max(st.evaluations, 1),
-        "records": list(st.records),
+        "theta_final": list(search_state.theta),
+        "evaluations": search_state.evaluations,
+        "iterations": search_state.iteration,
+        "falls": search_state.falls,
+        "fall_rate": search_state.falls / max(search_state.evaluations, 1),
+        "records": list(search_state.records),
     }
     if search.final_repeats:
-        words = [st.seed, 0, 2]
+        words = [search_state.seed, 0, 2]
         result["speed_start"], result["fall_rate_start"] = _score(
             evaluator, search.theta_start, search.final_repeats, words
         )
-        result["speed_final"], result["fall_rate_final"] = _score(evaluator, st.theta, search.final_repeats, words)
+        result["speed_final"], result["fall_rate_final"] = _score(
+            evaluator, search_state.theta, search.final_repeats, words
+        )
     return result

@@ -21,15 +21,15 @@ AT_BOUND = 0.01
 
 def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dict, dict]:
     """headline and results parts of results/gait.json (pure functions of the runs)."""
-    by = {method: [result for result in results if result["method"] == method] for method in methods}
-    start = t_interval([r["speed_start"] for r in by[methods[0]]])  # the same traversals for every method
+    by_method = {method: [result for result in results if result["method"] == method] for method in methods}
+    start = t_interval([r["speed_start"] for r in by_method[methods[0]]])  # the same traversals for every method
     span = UPPER - LOWER
     per_method = {}
-    for m, runs in by.items():
+    for method_name, runs in by_method.items():
         theta = np.array([run["theta_final"] for run in runs])
         near_lo = (theta - LOWER) <= AT_BOUND * span
         near_hi = (UPPER - theta) <= AT_BOUND * span
-        per_method[m] = {
+        per_method[method_name] = {
             "learned_speed_mm_s": t_interval([run["speed_final"] for run in runs]),
             "improvement_ratio": t_interval([run["speed_final"] / run["speed_start"] for run in runs]),
             "search_fall_rate": sum(run["falls"] for run in runs) / sum(run["evaluations"] for run in runs),
@@ -42,11 +42,11 @@ def summarise(results: list[dict], methods: list[str], budget: int) -> tuple[dic
         }
     headline = {
         "start_speed_mm_s": start,
-        "learned_speed_mm_s": {m: value["learned_speed_mm_s"] for m, value in per_method.items()},
+        "learned_speed_mm_s": {method_name: value["learned_speed_mm_s"] for method_name, value in per_method.items()},
         "evaluations": budget,
-        "improvement_ratio": {m: value["improvement_ratio"] for m, value in per_method.items()},
+        "improvement_ratio": {method_name: value["improvement_ratio"] for method_name, value in per_method.items()},
         "paper_improvement_ratio": round(PAPER["learned_mm_s"] / PAPER["start_mm_s"], 3),
-        "fall_rate": {m: value["search_fall_rate"] for m, value in per_method.items()},
+        "fall_rate": {method_name: value["search_fall_rate"] for method_name, value in per_method.items()},
         "ci": "mean over seeds with a two-sided 95% Student-t interval",
     }
     out = {
@@ -103,15 +103,15 @@ def param_rows(results: list[dict], methods: list[str]) -> list[dict]:
     for method in methods:
         theta = np.array([result["theta_final"] for result in results if result["method"] == method])
         for i, name in enumerate(PARAM_NAMES):
-            iv = t_interval(theta[:, i])
+            interval = t_interval(theta[:, i])
             rows.append(
                 {
                     "method": method,
                     "param": name,
                     "start": start[i],
-                    "learned": iv["value"],
-                    "learned_lo": iv["lo"],
-                    "learned_hi": iv["hi"],
+                    "learned": interval["value"],
+                    "learned_lo": interval["lo"],
+                    "learned_hi": interval["hi"],
                     "lower": float(LOWER[i]),
                     "upper": float(UPPER[i]),
                 }

@@ -60,14 +60,14 @@ def ascend(
         max_step_norm: if set, a step alpha g_hat longer than this is scaled down to it
             (a trust region that keeps a rare huge estimate from throwing a learner far away).
     """
-    fn = get(estimator).fn
+    estimate_fn = get(estimator).fn
     theta = theta0.to(torch.float64).expand(seeds, -1).clone()
     J = [J_batch(mdp, theta)]
     used = [0]
     steps = np.zeros(seeds)
     seconds = 0.0
     for u in range(updates):
-        est = fn(mdp, theta, episodes, repetitions=seeds, seed=(seed + 7919 * u) % 2**31)
+        est = estimate_fn(mdp, theta, episodes, repetitions=seeds, seed=(seed + 7919 * u) % 2**31)
         step = alpha * est.g.to(torch.float64)
         if max_step_norm is not None:
             norm = step.norm(dim=-1, keepdim=True)

@@ -61,16 +61,21 @@ class ChildRuns:
         }[kind](result)
 
     def _curve(self, res: dict) -> ChildRun:
-        c = self.section["curves"]
+        curves = self.section["curves"]
         env, est = res["env"], res["estimator"]
         return ChildRun(
             f"curves/{env}/{est}",
             {"experiment": "curves", "env": env, "estimator": est, "seeds": "aggregate"},
-            {"alpha": res["alpha"], "episodes_per_update": c["episodes"], "updates": c["updates"], "seeds": c["seeds"]},
+            {
+                "alpha": res["alpha"],
+                "episodes_per_update": curves["episodes"],
+                "updates": curves["updates"],
+                "seeds": curves["seeds"],
+            },
             {**_ci_metrics("learning/final_J", res["final"]), "learning/J_star": self.optima[env]["J_star_loglinear"]},
             [
-                (int(e), {"learning/J": m, "learning/J_iqm": q})
-                for e, m, q in zip(res["episodes"], res["J_mean"], res["J_iqm"])
+                (int(episode_count), {"learning/J": J_mean, "learning/J_iqm": q})
+                for episode_count, J_mean, q in zip(res["episodes"], res["J_mean"], res["J_iqm"])
             ],
         )
 
@@ -122,16 +127,16 @@ class ChildRuns:
         ]
 
     def _pendulum(self, res: dict) -> list[ChildRun]:
-        pp = self.section["pendulum"]
+        pendulum = self.section["pendulum"]
         params = {
-            "sigma": pp["sigma"],
-            "lr": pp["lr"],
-            "episodes": pp["episodes"],
-            "max_env_steps": pp["max_env_steps"],
+            "sigma": pendulum["sigma"],
+            "lr": pendulum["lr"],
+            "episodes": pendulum["episodes"],
+            "max_env_steps": pendulum["max_env_steps"],
         }
         steps = [(int(s), {"learning/return": r}) for s, r in zip(res["env_steps"], res["returns"])]
         if "critic_error" in res:  # actor_critic_gae: its critic's params and per-update relative error
-            params.update({f"critic_{k}": v for k, v in pp["critic"].items()})
+            params.update({f"critic_{k}": v for k, v in pendulum["critic"].items()})
             for (_, metrics), err in zip(steps, res["critic_error"]):
                 metrics["learning/critic_error"] = err
         return [

@@ -32,8 +32,8 @@ def V_batch(mdp: TabularMDP, pi: torch.Tensor) -> torch.Tensor:
     if mdp.horizon is None:
         P_pi = torch.einsum("rsa,sax->rsx", pi, P_alive) * alive[:, None]
         R_pi = (pi * R).sum(-1) * alive
-        M = torch.eye(mdp.n_states, dtype=torch.float64) - mdp.gamma * P_pi
-        return torch.linalg.solve(M, R_pi.unsqueeze(-1)).squeeze(-1)
+        system_matrix = torch.eye(mdp.n_states, dtype=torch.float64) - mdp.gamma * P_pi
+        return torch.linalg.solve(system_matrix, R_pi.unsqueeze(-1)).squeeze(-1)
     V = torch.zeros(pi.shape[0], mdp.n_states, dtype=torch.float64)
     for _ in range(mdp.horizon):
         Q = R + mdp.gamma * torch.einsum("sax,rx->rsa", P_alive, V)
@@ -67,15 +67,17 @@ def first_passage(mdp: TabularMDP, pi: torch.Tensor, goal: list[int]) -> dict[st
     P_pi = torch.einsum("sa,sax->sx", pi.to(torch.float64), mdp.P.to(torch.float64))
     g = torch.zeros(mdp.n_states, dtype=torch.float64)
     g[goal] = 1.0
-    d = torch.eye(mdp.n_states, dtype=torch.float64) * alive  # row s: distribution of s_t given s_0 = s, still running
+    state_dist = (
+        torch.eye(mdp.n_states, dtype=torch.float64) * alive
+    )  # row s: distribution of s_t given s_0 = s, still running
     success = torch.zeros(mdp.n_states, dtype=torch.float64)
     steps = torch.zeros(mdp.n_states, dtype=torch.float64)
     for t in range(1, T + 1):
-        nxt = d @ P_pi
+        nxt = state_dist @ P_pi
         hit = nxt @ g  # entered the goal at step t
         success += hit
         steps += t * hit
-        d = nxt * alive
+        state_dist = nxt * alive
     with np.errstate(invalid="ignore", divide="ignore"):
         mean_steps = np.where(success.numpy() > 0, steps.numpy() / success.numpy(), np.nan)
     return {"success": success.numpy(), "steps": mean_steps}

@@ -253,7 +253,10 @@ def train(
             critic_error.append(_fit_critic(value_net, critic_opt, rollout[mask], critic.epochs))
         elif method != "reinforce":
             features_in, y = features[mask], G[mask]
-            baseline_w = torch.linalg.solve(features_in.T @ features_in + 1e-3 * torch.eye(features_in.shape[1], dtype=features_in.dtype), features_in.T @ y)
+            baseline_w = torch.linalg.solve(
+                features_in.T @ features_in + 1e-3 * torch.eye(features_in.shape[1], dtype=features_in.dtype),
+                features_in.T @ y,
+            )
         used += int(mask.sum())
         returns.append(float(torch.where(mask, r, 0.0).sum(-1).mean()))
         steps.append(used)

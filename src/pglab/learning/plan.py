@@ -78,12 +78,12 @@ def units(section: dict[str, Any], seed: int) -> list[Unit]:
 def work(params: dict[str, Any]) -> StageWork:
     """How many units of each kind ``params`` (all of params.yaml, merged) would plan (``pglab plan``)."""
     section = params["learning"]
-    curves, sb, aliased, pennies = (section[key] for key in ("curves", "sutton_barto", "aliased", "pennies"))
+    curves, sutton_barto, aliased, pennies = (section[key] for key in ("curves", "sutton_barto", "aliased", "pennies"))
     envs = len(curves["envs"])
     # a unit's cost grows with the episodes (or iterations, env steps) it simulates
     sizes = {
         "curve": curves["seeds"] * curves["updates"] * curves["episodes"],
-        "sutton_barto": sb["runs"] * sb["episodes"] * (len(sb["alphas"]) + 1),
+        "sutton_barto": sutton_barto["runs"] * sutton_barto["episodes"] * (len(sutton_barto["alphas"]) + 1),
         "aliased": aliased.get("runs", 1) * (aliased["softmax"]["episodes"] + aliased["q_learning"]["episodes"]),
         "pennies": pennies.get("runs", 1) * pennies["iterations"],
         "pendulum": section["pendulum"]["max_env_steps"],

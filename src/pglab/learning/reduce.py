@@ -124,7 +124,11 @@ def results(out: Outcomes, aggregate: dict[str, dict]) -> dict[str, Any]:
         },
         "aliased": out.aliased,
         "pennies": {
-            key: ({entry: entry_value for entry, entry_value in value.items() if "trajectory" not in entry} if isinstance(value, dict) else value)
+            key: (
+                {entry: entry_value for entry, entry_value in value.items() if "trajectory" not in entry}
+                if isinstance(value, dict)
+                else value
+            )
             for key, value in pennies.items()
         },
         "pendulum": [_pendulum_result(r) for r in out.pendulum],

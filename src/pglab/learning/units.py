@@ -127,24 +127,24 @@ def sutton_barto_unit(p: dict, seed: int) -> dict:
         min_prob=p["min_prob"],
     )
     out = []
-    for i, c in enumerate(configs):
+    for i, cfg in enumerate(configs):
         rows = slice(i * R, (i + 1) * R)
         ret = run.returns[rows]
         bnd = band(ret)
-        th = run.theta[rows, -1]
-        pr = 1 / (1 + np.exp(-(th[:, 0] - th[:, 1])))
+        theta_last = run.theta[rows, -1]
+        p_right = 1 / (1 + np.exp(-(theta_last[:, 0] - theta_last[:, 1])))
         if p["min_prob"] > 0:
-            pr = np.clip(pr, p["min_prob"], 1 - p["min_prob"])
+            p_right = np.clip(p_right, p["min_prob"], 1 - p["min_prob"])
         last = ret[:, -p["final_window"] :].mean(1)
         out.append(
             {
-                **c,
+                **cfg,
                 "return_mean": bnd["mean"].tolist(),
                 "return_lo": bnd["lo"].tolist(),
                 "return_hi": bnd["hi"].tolist(),
                 "final_return": mean_ci(last),
-                "final_value": mean_ci(short_corridor_value(pr)),
-                "final_p_right": mean_ci(pr),
+                "final_value": mean_ci(short_corridor_value(p_right)),
+                "final_p_right": mean_ci(p_right),
                 "first_return": mean_ci(ret[:, : p["final_window"]].mean(1)),
             }
         )
@@ -152,12 +152,12 @@ def sutton_barto_unit(p: dict, seed: int) -> dict:
 
 
 def _cell_table(mdp, pi: torch.Tensor) -> dict:
-    fp = first_passage(mdp, pi, [GOLD])
+    passage = first_passage(mdp, pi, [GOLD])
     live = [s for s in range(mdp.n_states) if not bool(mdp.terminal[s])]
-    rate = float(mdp.rho0.numpy() @ fp["success"])
+    rate = float(mdp.rho0.numpy() @ passage["success"])
     return {
-        "success": [float(fp["success"][s]) for s in live],
-        "steps": [float(fp["steps"][s]) for s in live],
+        "success": [float(passage["success"][s]) for s in live],
+        "steps": [float(passage["steps"][s]) for s in live],
         "rate": rate,
         "probs": pi[live].tolist(),
     }
@@ -171,7 +171,10 @@ def aliased_unit(p: dict, seed: int) -> dict:
     det = aliased.enumerate_deterministic(mdp, [GOLD])
     J_solver = float(exact.J(mdp, aliased.realize(mdp, det.actions)))
     det_pi = aliased.class_policy(
-        mdp, np.stack([np.eye(mdp.n_actions)[det.actions.get(c, 0)] for c in range(int(max(det.actions)) + 1)])
+        mdp,
+        np.stack(
+            [np.eye(mdp.n_actions)[det.actions.get(obs_class, 0)] for obs_class in range(int(max(det.actions)) + 1)]
+        ),
     )
     q = p["q_learning"]
     q_learning = aliased.q_learning(mdp, q["episodes"], p["runs"], q["alpha"], q["epsilon"], _seed(seed, "q"))

@@ -199,7 +199,9 @@ def optimal_state_baseline(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor
     sol = solve(mdp, theta)
     psi2 = score(mdp.phi, theta).pow(2).sum(-1)
     T = sol.w.shape[0]
-    step_weights = sol.w * (mdp.gamma ** torch.arange(T, dtype=sol.w.dtype))[:, None] if mdp.horizon is not None else sol.w
+    step_weights = (
+        sol.w * (mdp.gamma ** torch.arange(T, dtype=sol.w.dtype))[:, None] if mdp.horizon is not None else sol.w
+    )
     num = torch.einsum("ts,sa,sa,tsa->s", step_weights, sol.pi, psi2, sol.Q)
     den = torch.einsum("ts,sa,sa->s", step_weights, sol.pi, psi2)
     return torch.where(den > 0, num / den.clamp_min(1e-300), torch.zeros_like(num))

@@ -77,16 +77,16 @@ def aliased_gridworld(horizon: int | None = 20) -> TabularMDP:
     below = {0: skull_l, 2: gold, 4: skull_r}
     P = torch.zeros(S, A, S, dtype=F64)
     walls = torch.zeros(S, 4, dtype=F64)
-    for c in range(top):
+    for col in range(top):
         nxt = {
-            0: c,  # N: wall everywhere on the top row
-            1: min(c + 1, top - 1),
-            2: below.get(c, c),
-            3: max(c - 1, 0),
+            0: col,  # N: wall everywhere on the top row
+            1: min(col + 1, top - 1),
+            2: below.get(col, col),
+            3: max(col - 1, 0),
         }
-        for a, s2 in nxt.items():
-            P[c, a, s2] = 1
-            walls[c, a] = float(s2 == c)
+        for a, next_s in nxt.items():
+            P[col, a, next_s] = 1
+            walls[col, a] = float(next_s == col)
     for s in (skull_l, gold, skull_r):
         P[s, :, s] = 1
     r = torch.zeros(S, A, S, dtype=F64)

@@ -38,15 +38,15 @@ class LQR:
     name: str = "lqr"
 
     def __post_init__(self) -> None:
-        n, m = self.B.shape
-        for name, M, shape in (
+        n, n_controls = self.B.shape
+        for name, matrix, shape in (
             ("A", self.A, (n, n)),
             ("Q", self.Q, (n, n)),
-            ("R", self.R, (m, m)),
+            ("R", self.R, (n_controls, n_controls)),
             ("Sigma0", self.Sigma0, (n, n)),
         ):
-            if M.shape != shape:
-                raise ValueError(f"LQR: {name} must have shape {shape}, got {tuple(M.shape)}")
+            if matrix.shape != shape:
+                raise ValueError(f"LQR: {name} must have shape {shape}, got {tuple(matrix.shape)}")
         if self.sigma < 0 or not 0 < self.gamma <= 1 or self.horizon < 1:
             raise ValueError(
                 f"LQR: need sigma >= 0, 0 < gamma <= 1, horizon >= 1; got {self.sigma}, {self.gamma}, {self.horizon}"
@@ -99,8 +99,8 @@ def grad_J(lqr: LQR, K: torch.Tensor) -> torch.Tensor:
 def _lyapunov(M: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
     """X = W + M X M^T, by the vectorised solve (I - M (x) M) vec X = vec W (small n only)."""
     n = M.shape[0]
-    X = torch.linalg.solve(torch.eye(n * n, dtype=M.dtype) - torch.kron(M, M), W.reshape(-1))
-    return X.reshape(n, n)
+    solution = torch.linalg.solve(torch.eye(n * n, dtype=M.dtype) - torch.kron(M, M), W.reshape(-1))
+    return solution.reshape(n, n)
 
 
 def fazel_gradient(lqr: LQR, K: torch.Tensor) -> torch.Tensor:
@@ -110,8 +110,8 @@ def fazel_gradient(lqr: LQR, K: torch.Tensor) -> torch.Tensor:
         raise ValueError("fazel_gradient: K does not stabilise A - BK (spectral radius >= 1)")
     P = _lyapunov(closed.T, lqr.Q + K.T @ lqr.R @ K)
     Sigma = _lyapunov(closed, lqr.Sigma0)
-    E = (lqr.R + lqr.B.T @ P @ lqr.B) @ K - lqr.B.T @ P @ lqr.A
-    return 2 * E @ Sigma
+    E_K = (lqr.R + lqr.B.T @ P @ lqr.B) @ K - lqr.B.T @ P @ lqr.A
+    return 2 * E_K @ Sigma
 
 
 def random_lqr(n: int = 3, m: int = 2, seed: int = 0, **kwargs) -> LQR:

@@ -83,8 +83,8 @@ def load_npz(path: str | Path) -> TabularMDP:
     if not path.is_file():
         raise UserError("no such MDP file", path=path, fix="pass the path of a .npz written by save_npz")
     try:
-        with np.load(path, allow_pickle=False) as f:
-            arrays = {k: f[k] for k in f.files}
+        with np.load(path, allow_pickle=False) as archive:
+            arrays = {k: archive[k] for k in archive.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
         raise UserError(
             f"not a readable .npz of MDP arrays ({one_line(e)})",
@@ -104,8 +104,8 @@ def load_npz(path: str | Path) -> TabularMDP:
     S, A = P.shape[:2]
     _shape(path, "P", P, (S, A, S), "(S, A, S)")
     if (P < 0).any():
-        s, a, s2 = (int(i) for i in np.argwhere(P < 0)[0])
-        _fail(path, f"P[{s}, {a}, {s2}] is {P[s, a, s2]:g}; probabilities must be >= 0")
+        s, a, next_s = (int(i) for i in np.argwhere(P < 0)[0])
+        _fail(path, f"P[{s}, {a}, {next_s}] is {P[s, a, next_s]:g}; probabilities must be >= 0")
     sums = P.sum(-1)
     bad = np.argwhere(np.abs(sums - 1) > TOLERANCE)
     if len(bad):
@@ -138,10 +138,10 @@ def load_npz(path: str | Path) -> TabularMDP:
         _fail(path, f"gamma is {gamma:g}; expected 0 < gamma <= 1")
     horizon = None
     if "horizon" in arrays:
-        h = arrays["horizon"]
-        if h.shape != () or h.dtype.kind not in "iu" or int(h) < 1:
-            _fail(path, f"horizon is {h!r}; expected an integer scalar >= 1 (or no horizon array)")
-        horizon = int(h)
+        horizon_array = arrays["horizon"]
+        if horizon_array.shape != () or horizon_array.dtype.kind not in "iu" or int(horizon_array) < 1:
+            _fail(path, f"horizon is {horizon_array!r}; expected an integer scalar >= 1 (or no horizon array)")
+        horizon = int(horizon_array)
     if horizon is None and gamma == 1.0 and not terminal.any():
         _fail(path, "no horizon, gamma = 1 and no terminal state: episodes never end")
     name = path.stem

@@ -29,7 +29,7 @@ class LinearGaussian(nn.Module):
 
     def forward(self, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         K = self.K.to(observation.dtype)
-        G, (m, n) = K.shape[:-2], K.shape[-2:]
+        G, (n_controls, n) = K.shape[:-2], K.shape[-2:]
         if not G:
             loc = -(observation @ K.T)
         elif observation.shape[: len(G)] != G:
@@ -37,8 +37,8 @@ class LinearGaussian(nn.Module):
         else:
             # One batched matmul per group, [g, rest, n] @ [g, n, m] (as LogLinear does).
             g = G.numel()
-            loc = -torch.bmm(observation.reshape(g, -1, n), K.reshape(g, m, n).transpose(1, 2))
-            loc = loc.reshape(*observation.shape[:-1], m)
+            loc = -torch.bmm(observation.reshape(g, -1, n), K.reshape(g, n_controls, n).transpose(1, 2))
+            loc = loc.reshape(*observation.shape[:-1], n_controls)
         return loc, torch.full_like(loc, self.sigma)
 
 

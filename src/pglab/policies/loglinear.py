@@ -32,7 +32,7 @@ class LogLinear(nn.Module):
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         theta = self.theta.to(observation.dtype)
-        G, d = theta.shape[:-1], theta.shape[-1]
+        G, n_features = theta.shape[:-1], theta.shape[-1]
         if not G:
             return observation @ theta
         if observation.shape[: len(G)] != G:
@@ -41,7 +41,7 @@ class LogLinear(nn.Module):
         # than the broadcasting einsum on [K, N, A, d] batches (and ~10x faster
         # than a broadcast product and sum).
         g = G.numel()
-        logits = torch.bmm(observation.reshape(g, -1, d), theta.reshape(g, d, 1))
+        logits = torch.bmm(observation.reshape(g, -1, n_features), theta.reshape(g, n_features, 1))
         return logits.reshape(observation.shape[:-1])
 
 
@@ -125,13 +125,13 @@ class LinearStateValue(nn.Module):
         self.w = nn.Parameter(w.detach().clone(), requires_grad=False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        w = self.w.to(x.dtype)
-        G, p = w.shape[:-1], w.shape[-1]
+        weights = self.w.to(x.dtype)
+        G, p = weights.shape[:-1], weights.shape[-1]
         if G and x.shape[: len(G)] == G:
             # w has one row per leading batch element: one bmm, ~2x faster than einsum.
             g = G.numel()
-            return torch.bmm(x.reshape(g, -1, p), w.reshape(g, p, 1)).reshape(*x.shape[:-1], 1)
-        return torch.einsum("...p,...p->...", x, _broadcast(w, x.ndim - 1)).unsqueeze(-1)
+            return torch.bmm(x.reshape(g, -1, p), weights.reshape(g, p, 1)).reshape(*x.shape[:-1], 1)
+        return torch.einsum("...p,...p->...", x, _broadcast(weights, x.ndim - 1)).unsqueeze(-1)
 
 
 def linear_value_operator(w: torch.Tensor) -> ValueOperator:

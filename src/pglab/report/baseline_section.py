@@ -22,10 +22,16 @@ def baseline_vs_none(t: Tracked) -> Section | None:
     ratios = ratios[ratios["env"].isin(q["env"].unique())]
     if q.empty or ratios.empty:
         return None
-    head = {env: interval for env, interval in metrics["headline"]["baseline_variance_ratio"].items() if env in set(q["env"])}
+    head = {
+        env: interval
+        for env, interval in metrics["headline"]["baseline_variance_ratio"].items()
+        if env in set(q["env"])
+    }
     N = metrics["headline"]["budget"]
     K = metrics["headline"]["repetitions"]
-    claims = "; ".join(f"on {env} by {ci(interval)}× (N = {interval.get('budget', N)})" for env, interval in head.items())
+    claims = "; ".join(
+        f"on {env} by {ci(interval)}× (N = {interval.get('budget', N)})" for env, interval in head.items()
+    )
     verdict = []
     for env, interval in head.items():
         if interval["lo"] > 1:

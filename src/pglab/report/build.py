@@ -55,11 +55,11 @@ def footer(root: Path, tracked: Tracked, params: dict[str, Any], commit: str, di
     runs = [
         {
             "stage": stage,
-            "experiment_id": m.get("run", {}).get("mlflow_experiment_id", "?"),
-            "run_id": m.get("run", {}).get("mlflow_parent_run_id", "?"),
-            "wall_time_s": m.get("run", {}).get("wall_time_s"),
+            "experiment_id": stage_metrics.get("run", {}).get("mlflow_experiment_id", "?"),
+            "run_id": stage_metrics.get("run", {}).get("mlflow_parent_run_id", "?"),
+            "wall_time_s": stage_metrics.get("run", {}).get("wall_time_s"),
         }
-        for stage, m in tracked.metrics.items()
+        for stage, stage_metrics in tracked.metrics.items()
     ]
     return {
         "commit": commit,
@@ -78,9 +78,9 @@ def number_tables(summary: Section | None, sections: list[Section]) -> list[Tabl
             table.name = "claims" if i == 0 else f"claims-{i + 1}"
             table.label = "Claims"
     appendix = []
-    for si, section in enumerate(sections, start=1):
-        for ti, table in enumerate(section.tables, start=1):
-            table.name, table.label = f"{si}-{ti}", f"Table {si}.{ti}"
+    for section_no, section in enumerate(sections, start=1):
+        for table_no, table in enumerate(section.tables, start=1):
+            table.name, table.label = f"{section_no}-{table_no}", f"Table {section_no}.{table_no}"
         for table in section.appendix:
             appendix.append(table)
             table.name = f"A-{len(appendix)}"
@@ -153,7 +153,9 @@ def build(
         + (["Appendix: full tables"] if appendix else [])
         + ["Reproducibility"],
         "table_heads": {f"{table.label}.": (table.caption, table.columns) for table in tables},
-        "figures": {f"{section.id}-{i + 1}.svg": f.svg for section in sections for i, f in enumerate(section.figures)},
+        "figures": {
+            f"{section.id}-{i + 1}.svg": figure.svg for section in sections for i, figure in enumerate(section.figures)
+        },
         "claims": claims_json(tracked.metrics),
     }
     if pdf:

@@ -81,14 +81,14 @@ def verdict(
     return REPRODUCED if ci_on_side and consistent else DIRECTION_ONLY
 
 
-GS, LN = "gradient_study", "learning"
+GRADIENT_STUDY, LEARNING = "gradient_study", "learning"
 CLAIMS: list[Claim] = [
     Claim(
         "stochastic_beats_deterministic_aliased",
         "Under aliasing a stochastic policy beats every deterministic one (success rate, aliased grid world)",
         "stochastic-policies",
-        (LN, "headline", "aliased_stochastic_success_rate"),
-        (LN, "headline", "aliased_best_deterministic_success_rate"),
+        (LEARNING, "headline", "aliased_stochastic_success_rate"),
+        (LEARNING, "headline", "aliased_best_deterministic_success_rate"),
         ">",
         "§9.1: deterministic maps get stuck",
         "best deterministic map",
@@ -98,8 +98,8 @@ CLAIMS: list[Claim] = [
         "Matching pennies: gradient play's last iterate cycles away from Nash, "
         "its time average converges (distance to (½, ½))",
         "stochastic-policies",
-        (LN, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
-        (LN, "headline", "pennies_sampled_average_dist_to_nash", "value"),
+        (LEARNING, "headline", "pennies_sampled_last_iterate_dist_to_nash"),
+        (LEARNING, "headline", "pennies_sampled_average_dist_to_nash", "value"),
         ">",
         "Singh, Kearns & Mansour 2000",
         "time average",
@@ -108,7 +108,7 @@ CLAIMS: list[Claim] = [
         "pgt_equals_autograd",
         "Policy-gradient theorem = autograd of the exact J (largest |difference|, tabular envs)",
         "ground-truth",
-        (GS, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"),
+        (GRADIENT_STUDY, "results", "exact_checks", "pgt_vs_autograd_max_abs", "*"),
         1e-8,
         "<",
         "Theorem 9.1 (exact)",
@@ -119,7 +119,7 @@ CLAIMS: list[Claim] = [
         "reinforce_unbiased",
         "REINFORCE is unbiased (Hotelling p of H₀: E ĝ = ∇J)",
         "all-estimators",
-        (GS, "results", "unbiasedness", "*", "reinforce", "p_value"),
+        (GRADIENT_STUDY, "results", "unbiasedness", "*", "reinforce", "p_value"),
         0.001,
         ">",
         "Williams 1992",
@@ -130,7 +130,7 @@ CLAIMS: list[Claim] = [
             f"baseline_cuts_variance_{env}",
             f"A baseline b(s) cuts the variance (var none / var baseline, {env})",
             "baseline-vs-none",
-            (GS, "headline", "baseline_variance_ratio", env),
+            (GRADIENT_STUDY, "headline", "baseline_variance_ratio", env),
             1.0,
             ">",
             "§9.4: where returns vary by state",
@@ -143,8 +143,8 @@ CLAIMS: list[Claim] = [
             f"generic_critic_biased_{env}",
             f"A generic critic is biased where the compatible one is not (bias/‖∇J‖, {env})",
             "compatible-vs-generic",
-            (GS, "headline", "generic_rel_bias", env),
-            (GS, "headline", "compatible_rel_bias", env, "value"),
+            (GRADIENT_STUDY, "headline", "generic_rel_bias", env),
+            (GRADIENT_STUDY, "headline", "compatible_rel_bias", env, "value"),
             ">",
             "Theorem 9.2",
             "compatible's bias",
@@ -156,7 +156,7 @@ CLAIMS: list[Claim] = [
             f"gae_best_lambda_{env}",
             f"GAE: an intermediate λ minimises the gradient's MSE, below λ = 1 and in [0.9, 0.99] ({env})",
             "gae-lambda",
-            (GS, "headline", "gae_best_lambda", env),
+            (GRADIENT_STUDY, "headline", "gae_best_lambda", env),
             1.0,
             "<",
             "Schulman et al. 2016: λ ∈ [0.9, 0.99]",
@@ -169,7 +169,7 @@ CLAIMS: list[Claim] = [
         "compatible_w_natural_gradient",
         "The compatible critic's w points along F⁻¹∇J (cosine)",
         "compatible-vs-generic",
-        (GS, "headline", "natural_gradient_cosine", "*"),
+        (GRADIENT_STUDY, "headline", "natural_gradient_cosine", "*"),
         0.0,
         ">",
         "Theorem 9.2: cosine 1 (± 0.1)",
@@ -180,8 +180,8 @@ CLAIMS: list[Claim] = [
         "fd_cost_grows_with_d",
         "Finite differences' cost grows with d ((MSE × steps) FD central / score function at the largest d)",
         "fd-vs-score-function",
-        (GS, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
-        (GS, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"),
+        (GRADIENT_STUDY, "headline", "fd_over_sf_mse_per_step", "@max", "fd_central"),
+        (GRADIENT_STUDY, "headline", "fd_over_sf_mse_per_step", "@min", "fd_central", "value"),
         ">",
         "§9.2.1: d + 1 rollout groups",
         "smallest d",
@@ -190,7 +190,7 @@ CLAIMS: list[Claim] = [
         "dropping_discount_biases",
         "Dropping γᵗ biases REINFORCE (bias/‖∇J‖, garnet d = 8, γ = 0.9)",
         "discount-weight",
-        (GS, "headline", "no_discount_weight_rel_bias", "garnet_d8"),
+        (GRADIENT_STUDY, "headline", "no_discount_weight_rel_bias", "garnet_d8"),
         0.0,
         ">",
         "Thomas 2014; Nota & Thomas 2020",
@@ -200,8 +200,8 @@ CLAIMS: list[Claim] = [
         "sutton_barto_fig_13_1",
         "S&B Fig. 13.1: REINFORCE (α = 2⁻¹³) approaches v* within 1000 episodes (exact J of the final policy)",
         "learning-curves",
-        (LN, "headline", "sutton_barto_final_value", "alpha=2^-13"),
-        (LN, "results", "sutton_barto", "configs", 1, "first_return", "value"),
+        (LEARNING, "headline", "sutton_barto_final_value", "alpha=2^-13"),
+        (LEARNING, "results", "sutton_barto", "configs", 1, "first_return", "value"),
         ">",
         "v* = −11.657 (± 1)",
         "start policy",
@@ -211,8 +211,8 @@ CLAIMS: list[Claim] = [
         "sutton_barto_fig_13_2",
         "S&B Fig. 13.2: REINFORCE with baseline approaches v* within 1000 episodes",
         "learning-curves",
-        (LN, "headline", "sutton_barto_final_value", "baseline alpha_theta=2^-9, alpha_w=2^-6"),
-        (LN, "results", "sutton_barto", "configs", 3, "first_return", "value"),
+        (LEARNING, "headline", "sutton_barto_final_value", "baseline alpha_theta=2^-9, alpha_w=2^-6"),
+        (LEARNING, "results", "sutton_barto", "configs", 3, "first_return", "value"),
         ">",
         "v* = −11.657 (± 1)",
         "start policy",
@@ -414,7 +414,7 @@ def evaluate(claim: Claim, metrics: dict[str, Any]) -> dict[str, Any]:
 
 def evaluate_all(metrics: dict[str, Any]) -> dict[str, dict[str, Any]]:
     """Every claim's evaluation, keyed by the claim's key, in :data:`CLAIMS` order."""
-    return {c.key: evaluate(c, metrics) for c in CLAIMS}
+    return {claim.key: evaluate(claim, metrics) for claim in CLAIMS}
 
 
 VERDICTS = (REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED, NOT_MEASURED)

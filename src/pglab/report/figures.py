@@ -135,7 +135,14 @@ def lines_with_bands(
                 g = g.sort_values(x)
                 colour = palette.color(str(name), i)
                 ax.plot(
-                    g[x], g[y], marker="o", ms=2.5, lw=1.2, label=str(name), color=colour, ls=palette.linestyle(str(name))
+                    g[x],
+                    g[y],
+                    marker="o",
+                    ms=2.5,
+                    lw=1.2,
+                    label=str(name),
+                    color=colour,
+                    ls=palette.linestyle(str(name)),
                 )
                 ax.fill_between(g[x], g[f"{y}_lo"], g[f"{y}_hi"], alpha=0.15, color=colour, lw=0)
             level = hline.get(key) if isinstance(hline, dict) else hline

@@ -48,31 +48,31 @@ def _lambda_figure(df: pd.DataFrame, best: dict[str, dict], schulman: tuple[floa
 def gae_section(t: Tracked) -> Section | None:
     if not t.has("gradient_study"):
         return None
-    m = t.metrics["gradient_study"]
-    best = m["headline"].get("gae_best_lambda") or {}
-    df = t.series["gradient_study"].get("gae_lambda")
-    if not best or df is None or df.empty:
+    metrics = t.metrics["gradient_study"]
+    best = metrics["headline"].get("gae_best_lambda") or {}
+    frame = t.series["gradient_study"].get("gae_lambda")
+    if not best or frame is None or frame.empty:
         return None
-    gae = m["results"]["gae"]
+    gae = metrics["results"]["gae"]
     lo_s, hi_s = gae["schulman_range"]
-    K = m["headline"]["repetitions"]
-    fig = _lambda_figure(df, best, (lo_s, hi_s))
+    K = metrics["headline"]["repetitions"]
+    fig = _lambda_figure(frame, best, (lo_s, hi_s))
     rows, verdicts = [], []
-    for env, iv in best.items():
-        inside = lo_s <= iv["value"] <= hi_s
-        overlap = iv["lo"] <= hi_s and iv["hi"] >= lo_s
+    for env, interval in best.items():
+        inside = lo_s <= interval["value"] <= hi_s
+        overlap = interval["lo"] <= hi_s and interval["hi"] >= lo_s
         rows.append(
             [
                 env,
-                iv["budget"],
-                f"{iv['value']:g} [{iv['lo']:g}, {iv['hi']:g}]",
-                fmt(iv["mse"]),
-                fmt(iv["mse_at_1"]),
+                interval["budget"],
+                f"{interval['value']:g} [{interval['lo']:g}, {interval['hi']:g}]",
+                fmt(interval["mse"]),
+                fmt(interval["mse_at_1"]),
                 f"[{lo_s:g}, {hi_s:g}]",
                 "inside" if inside else ("CI overlaps" if overlap else "outside"),
             ]
         )
-        verdicts.append(f"{env}: λ* = {iv['value']:g} [{iv['lo']:g}, {iv['hi']:g}]")
+        verdicts.append(f"{env}: λ* = {interval['value']:g} [{interval['lo']:g}, {interval['hi']:g}]")
     return Section(
         id="gae-lambda",
         title="GAE's λ: bias against variance",

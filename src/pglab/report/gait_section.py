@@ -44,8 +44,8 @@ def _bands(curves: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
 def _filmstrip_img(m: dict) -> str | None:
     """The stage's filmstrip as an inline <img>, or None if the file is not there."""
     candidates = [m.get("run", {}).get("filmstrip_file"), m["results"].get("filmstrip", {}).get("path")]
-    for c in filter(None, candidates):
-        path = Path(c)
+    for candidate in filter(None, candidates):
+        path = Path(candidate)
         if path.is_file():
             data = base64.b64encode(path.read_bytes()).decode("ascii")
             return f'<img src="data:image/png;base64,{data}" alt="gait filmstrip" style="max-width:100%;height:auto">'
@@ -76,8 +76,8 @@ def _bound_note(res: dict) -> tuple[str, dict[str, str]]:
 def gait_section(t: Tracked) -> Section | None:
     if not t.has("gait") or "curves" not in t.series.get("gait", {}):
         return None
-    m = t.metrics["gait"]
-    head, res = m["headline"], m["results"]
+    metrics = t.metrics["gait"]
+    head, res = metrics["headline"], metrics["results"]
     paper = res["paper"]
     methods = list(head["learned_speed_mm_s"])
     n_seeds = head["start_speed_mm_s"]["n"]
@@ -103,20 +103,20 @@ def gait_section(t: Tracked) -> Section | None:
         ],
         xlabel="traversals used",
     )
-    ks = "kohl_stone" if "kohl_stone" in methods else methods[0]
+    ks_method = "kohl_stone" if "kohl_stone" in methods else methods[0]
     best = max(methods, key=lambda k: head["learned_speed_mm_s"][k]["value"])
     falls = ", ".join(f"{k} {head['fall_rate'][k]:.1%}" for k in methods)
     caption_curves = (
         f"Speed vs traversals, mean over {n_seeds} seeds with 95% Student-t bands (dashed: the start gait, "
-        f"{ci(start, 0)} mm/s). {ks} raised the speed to {ci(head['learned_speed_mm_s'][ks], 0)} mm/s, "
-        f"×{ci(head['improvement_ratio'][ks])} the start, in {budget} traversals; the Aibo gained "
+        f"{ci(start, 0)} mm/s). {ks_method} raised the speed to {ci(head['learned_speed_mm_s'][ks_method], 0)} mm/s, "
+        f"×{ci(head['improvement_ratio'][ks_method])} the start, in {budget} traversals; the Aibo gained "
         f"×{head['paper_improvement_ratio']:.2f} in ≈ {paper['traversals']} (star). Fastest learned gait on "
         f"average: {best}, {ci(head['learned_speed_mm_s'][best], 0)} mm/s. Falls during the search: {falls}."
     )
     bound_note, marks = _bound_note(res)
 
     figs = [Figure(fig_curves, caption_curves)]
-    img = _filmstrip_img(m)
+    img = _filmstrip_img(metrics)
     if img is not None:
         film = res["filmstrip"]
         figs.append(

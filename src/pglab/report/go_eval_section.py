@@ -166,8 +166,8 @@ def _search_parts(head: dict, paper: dict, sims: int) -> tuple[list[Figure], lis
 def go_eval_section(t: Tracked) -> Section | None:
     if not t.has("go_eval") or "elo" not in t.series.get("go_eval", {}):
         return None
-    m = t.metrics["go_eval"]
-    head, res, run = m["headline"], m["results"], m.get("run", {})
+    metrics = t.metrics["go_eval"]
+    head, res, run = metrics["headline"], metrics["results"], metrics.get("run", {})
     paper, ours_to_paper = head["paper"], head["ours_to_paper"]
     elo, n, sims = head["elo"], head["board_size"], head["simulations"]
     anchor = head["anchor"]
@@ -274,8 +274,8 @@ def go_eval_section(t: Tracked) -> Section | None:
                 wr_rows,
             )
         )
-    gs = run.get("mcts_game_seconds_vs_gnugo", {})
-    timing = "; ".join(f"{label(k)}: {v:.0f} s" for k, v in sorted(gs.items()))
+    game_seconds = run.get("mcts_game_seconds_vs_gnugo", {})
+    timing = "; ".join(f"{label(k)}: {v:.0f} s" for k, v in sorted(game_seconds.items()))
     intro = (
         "AlphaGo's search (Silver et al. 2016): PUCT selection a = argmax Q(s,a) + c_puct P(s,a) √N(s) / (1 + "
         f"N(s,a)) with c_puct = {paper['c_puct']:g} and priors P from the SL policy p_σ, leaves valued by "

@@ -49,11 +49,11 @@ def _winrate_figure(curve, paper: dict) -> str:
 
 def _floor_and_constant(ax, head: dict, x0: float, x1: float) -> None:
     """The noise floor (line and 95% band) and the best constant's test MSE, as horizontal references."""
-    fl, const = head.get("value_mse_floor"), head.get("value_mse_constant")
-    if fl is not None and fl.get("lo") is not None:
-        ax.fill_between([x0, x1], fl["lo"], fl["hi"], color="black", alpha=0.12, lw=0)
-    if fl is not None:
-        ax.axhline(fl["value"], color="black", lw=0.9, label=f"noise floor E[1 − v*²] = {fl['value']:.3f}")
+    floor, const = head.get("value_mse_floor"), head.get("value_mse_constant")
+    if floor is not None and floor.get("lo") is not None:
+        ax.fill_between([x0, x1], floor["lo"], floor["hi"], color="black", alpha=0.12, lw=0)
+    if floor is not None:
+        ax.axhline(floor["value"], color="black", lw=0.9, label=f"noise floor E[1 − v*²] = {floor['value']:.3f}")
     if const is not None:
         ax.axhline(const["value"], color="black", lw=0.8, ls="-.", label=f"best constant = {const['value']:.3f}")
 
@@ -61,10 +61,10 @@ def _floor_and_constant(ax, head: dict, x0: float, x1: float) -> None:
 def _mse_figure(curves, paper: dict, head: dict) -> str:
     fig, axes = plt.subplots(1, 2, figsize=(6.8, 3.0), squeeze=False, sharey=True)
     for ax, name in zip(axes[0], ("one_per_game", "all_positions")):
-        c = palette.color(name)
+        colour = palette.color(name)
         g = curves[curves["dataset"] == name].sort_values("epoch")
-        ax.plot(g["epoch"], g["test_mse"], marker="o", ms=3, color=c, label="test (held-out games)")
-        ax.plot(g["epoch"], g["train_mse"], marker="o", ms=3, color=c, ls=":", label="train")
+        ax.plot(g["epoch"], g["test_mse"], marker="o", ms=3, color=colour, label="test (held-out games)")
+        ax.plot(g["epoch"], g["train_mse"], marker="o", ms=3, color=colour, ls=":", label="train")
         if name == "one_per_game":
             _floor_and_constant(ax, head, g["epoch"].min(), g["epoch"].max())
         a = paper[name]
@@ -90,9 +90,9 @@ def _games_figure(curve, head: dict) -> str:
     """Test MSE (one position per game) against the training games, log x, 95% CIs, the floor and the constant."""
     fig, ax = plt.subplots(figsize=(4.6, 2.8))
     g = curve.sort_values("games")
-    c = palette.color("one_per_game")
-    ax.fill_between(g["games"], g["lo"], g["hi"], color=c, alpha=0.2, lw=0)
-    ax.plot(g["games"], g["mse"], marker="o", ms=3, color=c, label="v_θ test MSE (95% CI)")
+    colour = palette.color("one_per_game")
+    ax.fill_between(g["games"], g["lo"], g["hi"], color=colour, alpha=0.2, lw=0)
+    ax.plot(g["games"], g["mse"], marker="o", ms=3, color=colour, label="v_θ test MSE (95% CI)")
     _floor_and_constant(ax, head, g["games"].min(), g["games"].max())
     ax.set_xscale("log")
     ax.set_xticks(g["games"], [f"{int(n):,}" for n in g["games"]])  # the fitted sizes, not powers of ten
@@ -133,8 +133,8 @@ def _mse(iv: dict) -> str:
 def go_rl_section(t: Tracked) -> Section | None:
     if not t.has("go_rl") or "winrate" not in t.series.get("go_rl", {}):
         return None
-    rl = t.metrics["go_rl"]
-    head, paper = rl["headline"], rl["headline"]["paper"]
+    rl_metrics = t.metrics["go_rl"]
+    head, paper = rl_metrics["headline"], rl_metrics["headline"]["paper"]
     n = head["board_size"]
     final = _wilson(head["rl_vs_sl_winrate"], head["rl_vs_sl_ci_low"], head["rl_vs_sl_ci_high"])
     figs = [
@@ -168,58 +168,64 @@ def go_rl_section(t: Tracked) -> Section | None:
     intro_value = ""
     if t.has("go_value") and "mse" in t.series.get("go_value", {}):
         v = t.metrics["go_value"]
-        vh, vres = v["headline"], v["results"]["datasets"]
-        vp = vh["paper"]
+        value_headline, vres = v["headline"], v["results"]["datasets"]
+        value_paper = value_headline["paper"]
         one, allp = vres["one_per_game"], vres["all_positions"]
         figs.append(
             Figure(
-                _mse_figure(t.series["go_value"]["mse"], vp, vh),
+                _mse_figure(t.series["go_value"]["mse"], value_paper, value_headline),
                 (
-                    f"Value network v_θ: train/test MSE per epoch, the same net and schedule on {vh['positions']:,} "
+                    "Value network v_θ: train/test MSE per epoch, the same net and schedule on "
+                    f"{value_headline['positions']:,} "
                     f"positions either one per game ({one['games']:,} games) or all positions of {allp['games']} "
                     f"games, split by game. Final train/test MSE: one per game {_mse(one['mse_train'])} / "
                     f"{_mse(one['mse_test'])} (gap {one['gap']:+.3f}); all positions {_mse(allp['mse_train'])} / "
                     f"{_mse(allp['mse_test'])} (gap {allp['gap']:+.3f}); 95% CIs clustered by game. AlphaGo: "
-                    f"{vp['one_per_game']['train_mse']} / {vp['one_per_game']['test_mse']} vs "
-                    f"{vp['all_positions']['train_mse']} / {vp['all_positions']['test_mse']} on {vp['positions']:,} "
+                    f"{value_paper['one_per_game']['train_mse']} / {value_paper['one_per_game']['test_mse']} vs "
+                    f"{value_paper['all_positions']['train_mse']} / {value_paper['all_positions']['test_mse']} on "
+                    f"{value_paper['positions']:,} "
                     "positions."
                     + (
-                        f" Black line and band: the noise floor E[1 − v*(s)²] = {_mse(vh['value_mse_floor'])}, from "
-                        f"{vh['floor_continuations']} p_ρ continuations of each of {vh['value_mse_floor']['n']} "
+                        " Black line and band: the noise floor E[1 − v*(s)²] = "
+                        f"{_mse(value_headline['value_mse_floor'])}, from "
+                        f"{value_headline['floor_continuations']} p_ρ continuations of each of "
+                        f"{value_headline['value_mse_floor']['n']} "
                         "held-out positions; dash-dotted: the best constant (mean training z), "
-                        f"{_mse(vh['value_mse_constant'])}."
-                        if isinstance(vh.get("value_mse_floor"), dict)
+                        f"{_mse(value_headline['value_mse_constant'])}."
+                        if isinstance(value_headline.get("value_mse_floor"), dict)
                         else ""
                     )
                 ),
             )
         )
-        if "mse_vs_games" in t.series["go_value"] and isinstance(vh.get("value_mse_floor"), dict):
+        if "mse_vs_games" in t.series["go_value"] and isinstance(value_headline.get("value_mse_floor"), dict):
             curve = t.series["go_value"]["mse_vs_games"]
             figs.append(
                 Figure(
-                    _games_figure(curve, vh),
+                    _games_figure(curve, value_headline),
                     (
-                        f"Test MSE of v_θ (one position per game, the same {vh['value_mse_test_one_per_game']['n']:,} "
+                        "Test MSE of v_θ (one position per game, the same "
+                        f"{value_headline['value_mse_test_one_per_game']['n']:,} "
                         "test positions) against the number of training games (nested subsets, log scale), 95% CIs "
                         "clustered by game; the floor and the best constant as in the previous figure. Excess over the "
-                        f"floor at {int(curve['games'].max()):,} games: {_mse(vh['value_mse_excess_over_floor'])}; "
-                        f"gain over the constant (paired): {_mse(vh['value_mse_gain_over_constant'])}."
+                        f"floor at {int(curve['games'].max()):,} games: "
+                        f"{_mse(value_headline['value_mse_excess_over_floor'])}; "
+                        f"gain over the constant (paired): {_mse(value_headline['value_mse_gain_over_constant'])}."
                     ),
                 )
             )
         for name in ("one_per_game", "all_positions"):
-            d = vres[name]
+            dataset = vres[name]
             rows.append(
                 [
                     f"v_θ MSE train / test, {DATASET_LABELS[name]}",
-                    f"{_mse(d['mse_train'])} / {_mse(d['mse_test'])}",
-                    f"{vp[name]['train_mse']} / {vp[name]['test_mse']}",
-                    f"{d['positions']:,} positions",
-                    f"{vp['positions']:,} positions",
+                    f"{_mse(dataset['mse_train'])} / {_mse(dataset['mse_test'])}",
+                    f"{value_paper[name]['train_mse']} / {value_paper[name]['test_mse']}",
+                    f"{dataset['positions']:,} positions",
+                    f"{value_paper['positions']:,} positions",
                 ]
             )
-        rows += _value_rows(vh)
+        rows += _value_rows(value_headline)
         dropped = one["games_dropped"]
         intro_value = (
             " The value network v_θ regresses the outcome z (for the player to move) on positions of self-play "

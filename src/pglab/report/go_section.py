@@ -33,9 +33,9 @@ def _accuracy_figure(curves, paper: dict, uniform: float) -> str:
         if g.empty:
             ax.set_axis_off()
             continue
-        c = palette.color(policy)
-        ax.plot(g["epoch"], g["test_accuracy"], marker="o", ms=3, color=c, label="test (held-out games)")
-        ax.plot(g["epoch"], g["train_accuracy"], marker="o", ms=3, color=c, ls=":", label="train (augmented)")
+        colour = palette.color(policy)
+        ax.plot(g["epoch"], g["test_accuracy"], marker="o", ms=3, color=colour, label="test (held-out games)")
+        ax.plot(g["epoch"], g["train_accuracy"], marker="o", ms=3, color=colour, ls=":", label="train (augmented)")
         for y, label in anchors[policy]:
             ax.axhline(y, color="grey", lw=0.8, ls="--")
             ax.annotate(label, (g["epoch"].min(), y), textcoords="offset points", xytext=(0, 3), fontsize=7)
@@ -63,8 +63,8 @@ def _wilson(head: dict, policy: str) -> str:
 def go_phase1_section(t: Tracked) -> Section | None:
     if not t.has("go_sl") or "accuracy" not in t.series.get("go_sl", {}):
         return None
-    m = t.metrics["go_sl"]
-    head, res, run = m["headline"], m["results"], m.get("run", {})
+    metrics = t.metrics["go_sl"]
+    head, res, run = metrics["headline"], metrics["results"], metrics.get("run", {})
     paper = head["paper"]
     n = head["board_size"]
     expert = t.metrics.get("go_expert_data")
@@ -161,20 +161,20 @@ def go_phase1_section(t: Tracked) -> Section | None:
         )
     ]
     if expert:
-        e = expert["headline"]
+        expert_headline = expert["headline"]
         tables.append(
             Table(
                 "The expert data: GNU Go self-play games, split by game into train and test.",
                 ["games", "board", "GNU Go level", "train positions", "test positions", "Black wins", "mean moves"],
                 [
                     [
-                        e["games"],
-                        f"{e['board_size']}×{e['board_size']}",
-                        e["gnugo_level"],
-                        f"{e['positions_train']:,}",
-                        f"{e['positions_test']:,}",
-                        f"{e['black_win_rate']:.1%}",
-                        f"{e['mean_moves']:.1f}",
+                        expert_headline["games"],
+                        f"{expert_headline['board_size']}×{expert_headline['board_size']}",
+                        expert_headline["gnugo_level"],
+                        f"{expert_headline['positions_train']:,}",
+                        f"{expert_headline['positions_test']:,}",
+                        f"{expert_headline['black_win_rate']:.1%}",
+                        f"{expert_headline['mean_moves']:.1f}",
                     ]
                 ],
             )

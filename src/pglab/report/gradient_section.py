@@ -78,7 +78,8 @@ def _pvalue_figure(unb: dict) -> str:
     order_env = list(dict.fromkeys(frame["env"]))
     family_order = [name for names in palette.FAMILIES.values() for name in names]
     order_est = sorted(
-        dict.fromkeys(frame["estimator"]), key=lambda n: family_order.index(n) if n in family_order else len(family_order)
+        dict.fromkeys(frame["estimator"]),
+        key=lambda n: family_order.index(n) if n in family_order else len(family_order),
     )
     p = frame.pivot(index="estimator", columns="env", values="p").reindex(index=order_est, columns=order_env)
     claimed = (
@@ -234,7 +235,11 @@ def compatible_vs_generic(t: Tracked) -> Section | None:
     for col in ("bias", "bias_lo", "bias_hi"):
         sub[col.replace("bias", "rel_bias")] = sub[col] / sub["grad_norm"]
     fig = figures.lines_with_bands(sub, "rel_bias", "estimator", "env", logy=False, ylabel="bias / ‖∇J‖", hline=0.0)
-    comp, gen, nat_grad_cos = headline["compatible_rel_bias"], headline["generic_rel_bias"], headline["natural_gradient_cosine"]
+    comp, gen, nat_grad_cos = (
+        headline["compatible_rel_bias"],
+        headline["generic_rel_bias"],
+        headline["natural_gradient_cosine"],
+    )
     claims = "; ".join(f"{env}: compatible {ci_g(comp[env])}, generic {ci_g(gen[env])}" for env in comp if env in gen)
     rows = [
         [
@@ -285,7 +290,9 @@ def fd_vs_score_function(t: Tracked) -> Section | None:
         return None
     ratios = metrics["headline"]["fd_over_sf_mse_per_step"]
     central = {dim: r["fd_central"] for dim, r in ratios.items() if "fd_central" in r}
-    claim = ", ".join(f"d = {dim}: {ci_g(interval)}×" for dim, interval in sorted(central.items(), key=lambda kv: int(kv[0])))
+    claim = ", ".join(
+        f"d = {dim}: {ci_g(interval)}×" for dim, interval in sorted(central.items(), key=lambda kv: int(kv[0]))
+    )
     rows = [
         [int(r["d"]), r["estimator"], int(r["budget"]), ci_g({"value": r["value"], "lo": r["lo"], "hi": r["hi"]})]
         for r in fd_series.sort_values(["d", "estimator"]).to_dict("records")
@@ -324,7 +331,10 @@ def critic_variants(t: Tracked) -> Section | None:
     _, q = loaded
     names = ["reinforce_baseline", "ac_q", "ac_advantage", "ac_td"]
     with_critics = set(q.loc[q["estimator"].isin(names[1:]), "env"])
-    sub = q[q["estimator"].isin(names) & q["env"].isin([env_name for env_name in _curve_envs(q) if env_name in with_critics])]
+    sub = q[
+        q["estimator"].isin(names)
+        & q["env"].isin([env_name for env_name in _curve_envs(q) if env_name in with_critics])
+    ]
     sub = sub.loc[sub.groupby(["env", "estimator"], sort=False)["budget"].idxmax()]
     if sub[sub["estimator"] != "reinforce_baseline"].empty:
         return None
@@ -378,7 +388,9 @@ def discount_weight(t: Tracked) -> Section | None:
     no_discount = metrics["headline"]["no_discount_weight_rel_bias"]
     if not no_discount:
         return None
-    sub = q[q["estimator"].isin(["reinforce", "reinforce_no_discount_weight"]) & q["env"].isin(list(no_discount))].copy()
+    sub = q[
+        q["estimator"].isin(["reinforce", "reinforce_no_discount_weight"]) & q["env"].isin(list(no_discount))
+    ].copy()
     for col in ("bias", "bias_lo", "bias_hi"):
         sub[col.replace("bias", "rel_bias")] = sub[col] / sub["grad_norm"]
     curve = sub[sub["env"].isin(_curve_envs(q))]

@@ -14,12 +14,12 @@ def ground_truth(t: Tracked) -> Section | None:
     checks = t.metrics["gradient_study"]["results"].get("exact_checks")
     if not checks:
         return None
-    sc = checks["short_corridor"]
+    corridor = checks["short_corridor"]
     rows = [
-        ["best Pr[right]", fmt(sc["best_p"], 6), "2 − √2 ≈ 0.5858", "Sutton & Barto Ex. 13.1"],
-        ["v* (best value)", fmt(sc["v_star"], 6), "−11.657", "Sutton & Barto Ex. 13.1"],
-        ["ε-greedy right (ε = 0.1)", fmt(sc["eps_greedy_right"], 6), "−44.21", "Sutton & Barto Ex. 13.1"],
-        ["ε-greedy left (ε = 0.1)", fmt(sc["eps_greedy_left"], 6), "−82.11", "Sutton & Barto Ex. 13.1"],
+        ["best Pr[right]", fmt(corridor["best_p"], 6), "2 − √2 ≈ 0.5858", "Sutton & Barto Ex. 13.1"],
+        ["v* (best value)", fmt(corridor["v_star"], 6), "−11.657", "Sutton & Barto Ex. 13.1"],
+        ["ε-greedy right (ε = 0.1)", fmt(corridor["eps_greedy_right"], 6), "−44.21", "Sutton & Barto Ex. 13.1"],
+        ["ε-greedy left (ε = 0.1)", fmt(corridor["eps_greedy_left"], 6), "−82.11", "Sutton & Barto Ex. 13.1"],
     ]
     agree = checks["pgt_vs_autograd_max_abs"]
     rows2 = [[env, f"{value:.1e}"] for env, value in agree.items()]

@@ -124,8 +124,10 @@ def stochastic_section(t: Tracked) -> Section | None:
         "Matching pennies (OpenSpiel matrix_mp), both players log-linear, simultaneous policy-gradient steps η = "
         f"{pennies['eta']}, {pennies['iterations']} iterations from the same start. The last iterate cycles and "
         f"spirals out: its distance to (½, ½) ends at {exact['last_dist']:.3f} with exact gradients and "
-        f"{iv_or_point(sampled['last_dist'])} with sampled ones ({sampled['games']} plays per step, {sampled['runs']} runs), while "
-        f"the time average ends at {exact['average_dist']:.3f} / {iv_or_point(sampled['average_dist'])} — the Singh, Kearns & "
+        f"{iv_or_point(sampled['last_dist'])} with sampled ones ({sampled['games']} plays per step, {sampled['runs']} "
+        "runs), while "
+        f"the time average ends at {exact['average_dist']:.3f} / {iv_or_point(sampled['average_dist'])} — the Singh, "
+        "Kearns & "
         f"Mansour (2000) picture. NashConv of the last iterate {exact['nash_conv_last']:.3f}, of the time average "
         f"{exact['nash_conv_average']:.3f}."
     )
@@ -158,8 +160,15 @@ def _seed_bands(df: pd.DataFrame, x: str, y: str, group: str, grid: int = 40) ->
         x_grid = np.linspace(g[x].min(), hi, grid)
         y_interp = np.array([np.interp(x_grid, s[x], s[y]) for _, s in g.groupby("seed")])
         mean = y_interp.mean(0)
-        half = stats.t.ppf(0.975, len(y_interp) - 1) * y_interp.std(0, ddof=1) / np.sqrt(len(y_interp)) if len(y_interp) > 1 else mean * np.nan
-        rows += [{group: name, x: a, y: mean_y, f"{y}_lo": mean_y - half_width, f"{y}_hi": mean_y + half_width} for a, mean_y, half_width in zip(x_grid, mean, half)]
+        half = (
+            stats.t.ppf(0.975, len(y_interp) - 1) * y_interp.std(0, ddof=1) / np.sqrt(len(y_interp))
+            if len(y_interp) > 1
+            else mean * np.nan
+        )
+        rows += [
+            {group: name, x: a, y: mean_y, f"{y}_lo": mean_y - half_width, f"{y}_hi": mean_y + half_width}
+            for a, mean_y, half_width in zip(x_grid, mean, half)
+        ]
     return pd.DataFrame(rows)
 
 

@@ -84,7 +84,7 @@ CYCLE = [OKABE_ITO[key] for key in ("blue", "vermillion", "green", "orange", "pu
 
 def family(name: str) -> str:
     """The estimator family of ``name`` ('other' for anything else)."""
-    return next((f for f, names in FAMILIES.items() if name in names), "other")
+    return next((family_name for family_name, names in FAMILIES.items() if name in names), "other")
 
 
 def color(name: str, index: int = 0) -> str:

@@ -242,7 +242,9 @@ def measure(
     test = hotelling_test(G, grad)
     nat_grad_cos = None
     if est.critic_weights is not None:
-        nat_grad_cos = mean_cosine(est.critic_weights.numpy(), exact.natural_gradient(mdp, theta).numpy(), bootstrap, rng)
+        nat_grad_cos = mean_cosine(
+            est.critic_weights.numpy(), exact.natural_gradient(mdp, theta).numpy(), bootstrap, rng
+        )
     return Cell(
         env=env_label,
         estimator=estimator,
@@ -313,7 +315,9 @@ def fd_over_sf_mse_per_step(
     out: dict[str, dict[str, dict[str, float]]] = {}
     for env in dict.fromkeys(cell.env for cell in cells):
         for fd_name in fd_estimators:
-            budgets = sorted(b for (key_env, n, b) in by_key if key_env == env and n == fd_name and (env, sf, b) in by_key)
+            budgets = sorted(
+                b for (key_env, n, b) in by_key if key_env == env and n == fd_name and (env, sf, b) in by_key
+            )
             if not budgets:
                 continue
             a, b = by_key[(env, fd_name, budgets[-1])], by_key[(env, sf, budgets[-1])]
@@ -371,7 +375,10 @@ def pgt_vs_autograd(spec: dict[str, Any]) -> float:
 
     eye = torch.eye(theta.numel(), dtype=torch.float64)
     fd_grad = torch.stack(
-        [(lqr.J(mdp, mdp.gain(theta + 1e-5 * basis)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * basis))) / 2e-5 for basis in eye]
+        [
+            (lqr.J(mdp, mdp.gain(theta + 1e-5 * basis)) - lqr.J(mdp, mdp.gain(theta - 1e-5 * basis))) / 2e-5
+            for basis in eye
+        ]
     )
     return float((mdp.grad(theta) - fd_grad).abs().max())
 

@@ -137,7 +137,11 @@ def series(cells: list[Cell], by_budget: dict[str, dict]) -> dict[str, tuple[lis
         "ratios": (ratio_rows(by_budget["baseline"]), RATIO_COLUMNS),
         "optimal_ratios": (ratio_rows(by_budget["optimal"]), RATIO_COLUMNS),
         "fd_vs_sf": (
-            [{"env": env, "estimator": fd_name, **interval} for env, r in by_budget["fd_over_sf"].items() for fd_name, interval in r.items()],
+            [
+                {"env": env, "estimator": fd_name, **interval}
+                for env, r in by_budget["fd_over_sf"].items()
+                for fd_name, interval in r.items()
+            ],
             FD_COLUMNS,
         ),
     }
@@ -184,5 +188,10 @@ def headline_metrics(head: dict[str, Any]) -> dict[str, float]:
     for key in HEADLINE_BY_ENV:
         flat.update({f"headline/{key}/{env}": interval["value"] for env, interval in head[key].items()})
     for dim, by_fd in head["fd_over_sf_mse_per_step"].items():
-        flat.update({f"headline/fd_over_sf_mse_per_step/d{dim}/{fd_name}": interval["value"] for fd_name, interval in by_fd.items()})
+        flat.update(
+            {
+                f"headline/fd_over_sf_mse_per_step/d{dim}/{fd_name}": interval["value"]
+                for fd_name, interval in by_fd.items()
+            }
+        )
     return flat

@@ -182,8 +182,8 @@ def _artifact_location(uri: str, experiment: str) -> str | None:
     """
     if not uri.startswith("sqlite:///"):
         return None
-    db = Path(uri.removeprefix("sqlite:///")).resolve()
-    return (db.parent / "mlartifacts" / experiment).as_uri()
+    db_file = Path(uri.removeprefix("sqlite:///")).resolve()
+    return (db_file.parent / "mlartifacts" / experiment).as_uri()
 
 
 class TrackingError(RuntimeError):
@@ -204,23 +204,26 @@ def _check_artifact_location(uri: str, experiment: str, location: str) -> None:
     expected = _artifact_location(uri, experiment)
     if expected is None or not location.startswith("file://") or location == expected:
         return
-    db = _store_file(uri)
+    db_file = _store_file(uri)
     raise TrackingError(
-        f"{db}: experiment {experiment!r} keeps its artifacts in {location.removeprefix('file://')}, not beside this "
+        f"{db_file}: experiment {experiment!r} keeps its artifacts in {location.removeprefix('file://')}, not beside "
+        "this "
         f"store ({expected.removeprefix('file://')}): the store was copied from another checkout. Move it away "
-        f"(mv {db} {db}.copied) to start a fresh one here, or point MLFLOW_TRACKING_URI at the original's store."
+        f"(mv {db_file} {db_file}.copied) to start a fresh one here, or point MLFLOW_TRACKING_URI at the original's "
+        "store."
     )
 
 
 def _damaged(uri: str, error: Exception) -> TrackingError:
-    db = _store_file(uri)
-    where = str(db) if db else uri
+    db_file = _store_file(uri)
+    where = str(db_file) if db_file else uri
     return TrackingError(
         f"{where}: the MLflow store cannot be read ({type(error).__name__}: {str(error).splitlines()[0][:200]}). "
         + (
-            f"If the file is damaged, move it away (mv {db} {db}.damaged) to start a fresh store; the runs in it "
+            f"If the file is damaged, move it away (mv {db_file} {db_file}.damaged) to start a fresh store; the runs "
+            "in it "
             "are lost, metrics/, plots/ and data/ are not."
-            if db
+            if db_file
             else "Is the tracking server up?"
         )
     )
@@ -236,14 +239,14 @@ def _creation_lock(uri: str):
     ignored like ``mlflow.db-*``) makes the second wait for the first; a
     server does its own creation.
     """
-    db = _store_file(uri)
-    if db is None:
+    db_file = _store_file(uri)
+    if db_file is None:
         yield
         return
     import fcntl
 
-    db.parent.mkdir(parents=True, exist_ok=True)
-    with open(db.with_name(db.name + "-pglab.lock"), "a") as lock:
+    db_file.parent.mkdir(parents=True, exist_ok=True)
+    with open(db_file.with_name(db_file.name + "-pglab.lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             yield
