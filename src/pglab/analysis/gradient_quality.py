@@ -151,13 +151,18 @@ def variance_ratio(
 
 
 def mean_cosine(
-    W: np.ndarray, target: np.ndarray, n_boot: int = 1000, rng: np.random.Generator | None = None, level: float = 0.95
+    weights: np.ndarray,
+    target: np.ndarray,
+    n_boot: int = 1000,
+    rng: np.random.Generator | None = None,
+    level: float = 0.95,
 ) -> Interval:
-    """Mean over K of cos(w_k, target) with a percentile bootstrap CI (e.g. critic w vs F^-1 grad J)."""
+    """Mean over K of cos(w_k, target), the K rows w_k in ``weights``, with a percentile bootstrap CI (e.g. critic
+    w vs F^-1 grad J)."""
     rng = rng if rng is not None else np.random.default_rng(0)
-    W, target = np.asarray(W, np.float64), np.asarray(target, np.float64)
-    norms = np.linalg.norm(W, axis=-1) * np.linalg.norm(target)
-    cos = np.where(norms > 0, (W @ target) / np.where(norms > 0, norms, 1.0), 0.0)
+    weights, target = np.asarray(weights, np.float64), np.asarray(target, np.float64)
+    norms = np.linalg.norm(weights, axis=-1) * np.linalg.norm(target)
+    cos = np.where(norms > 0, (weights @ target) / np.where(norms > 0, norms, 1.0), 0.0)
     boot = cos[bootstrap_indices(len(cos), n_boot, rng)].mean(-1)
     a = (1 - level) / 2
     return Interval(float(cos.mean()), float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a)))

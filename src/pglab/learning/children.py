@@ -28,11 +28,10 @@ class ChildRun:
     steps: list[tuple[int, dict[str, float]]] = field(default_factory=list)
 
 
-def _ci_metrics(prefix: str, iv: dict | float) -> dict[str, float]:
+def _ci_metrics(prefix: str, estimate: dict | float) -> dict[str, float]:
     """An interval as three metrics; a plain number (no spread over runs) is its own interval."""
-    if not isinstance(iv, dict):
-        iv = {"value": iv, "lo": iv, "hi": iv}
-    return {prefix: iv["value"], f"{prefix}_lo": iv["lo"], f"{prefix}_hi": iv["hi"]}
+    interval = estimate if isinstance(estimate, dict) else {"value": estimate, "lo": estimate, "hi": estimate}
+    return {prefix: interval["value"], f"{prefix}_lo": interval["lo"], f"{prefix}_hi": interval["hi"]}
 
 
 class ChildRuns:

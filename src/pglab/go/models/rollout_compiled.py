@@ -65,7 +65,7 @@ def _fill_logits(
             pw[1, q] = wpat[1, code[q]]
     chg[0] = 0
     to_play = info[fb.TO_PLAY]
-    ko_point = info[fb.KO]
+    ko_point = info[fb.KO_POINT]
     last = info[fb.LAST]
     prev = info[fb.PREV]
     last_index = last if (last >= 0 and last < p) else p

@@ -37,7 +37,7 @@ from pglab.go.rules.board import BLACK, WHITE, check_board_size
 _OFFSETS8 = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 _OFFSETS4 = ((1, 0), (-1, 0), (0, 1), (0, -1))
 # info slots of the per-game int64 array
-KO, TO_PLAY, MOVES, LAST, PREV, SUPERKO, HASH, NHASH = range(8)
+KO_POINT, TO_PLAY, MOVES, LAST, PREV, SUPERKO, HASH, NHASH = range(8)
 _INFO = 8
 
 
@@ -112,7 +112,7 @@ def reset(b, g) -> None:
             if nb8[i, j] < 0:
                 point_code += 3 * pow4[j]
         code[i] = point_code
-    info[KO] = -1
+    info[KO_POINT] = -1
     info[TO_PLAY] = 1
     info[MOVES] = 0
     info[LAST] = -1
@@ -194,7 +194,7 @@ def _is_eye(color, nb4, diag, edge, q, c) -> bool:
 @njit(cache=True)
 def is_legal(b, g, q, c) -> bool:
     """Point q (not pass) is legal for colour c (1 black, 2 white): empty, not the ko point, not suicide."""
-    return _is_legal(b[0], b[1], b[4], b[5], b[6], g[0], b[8][KO], q, c)
+    return _is_legal(b[0], b[1], b[4], b[5], b[6], g[0], b[8][KO_POINT], q, c)
 
 
 @njit(cache=True)
@@ -210,7 +210,7 @@ def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4,
     opponent = 3 - to_play
     captured = 0
     if action == p:
-        info[KO] = -1
+        info[KO_POINT] = -1
     else:
         q = action
         in_enemy_eye = True
@@ -295,7 +295,7 @@ def _play(color, head, nxt, nst, npl, lsum, lsum2, code, info, hashes, chg, nb4,
                 cur = next_stone
                 if cur == n:
                     break
-        info[KO] = cap_point if (in_enemy_eye and captured == 1) else -1
+        info[KO_POINT] = cap_point if (in_enemy_eye and captured == 1) else -1
     info[TO_PLAY] = opponent
     info[MOVES] += 1
     info[PREV] = info[LAST]
@@ -407,7 +407,7 @@ def legal_mask(b, g, out) -> None:
     term = _is_terminal(info, p, g[6])
     to_play = info[TO_PLAY]
     for q in range(p):
-        out[q] = (not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, to_play)
+        out[q] = (not term) and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO_POINT], q, to_play)
     out[p] = not term
 
 
@@ -585,7 +585,7 @@ def sensible_mask(b, g, out) -> None:
     for q in range(p):
         out[q] = (
             (not term)
-            and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO], q, to_play)
+            and _is_legal(color, head, npl, lsum, lsum2, g[0], info[KO_POINT], q, to_play)
             and not _is_eye(color, g[0], g[2], g[3], q, to_play)
         )
     out[p] = not term

@@ -100,7 +100,7 @@ class NodeView:
         """pyspiel's ``returns()`` of a finished game (Black, White), else None."""
         if not self.terminal:
             return None
-        z = float(self.mcts.tree.nodes[T.VB][self.index])
+        z = float(self.mcts.tree.nodes[T.VALUE_BLACK][self.index])
         return [z, -z]
 
     @property
@@ -108,7 +108,7 @@ class NodeView:
         """The leaf evaluation from the player to move's view (None before it)."""
         if not self.expanded:
             return None
-        leaf_value = float(self.mcts.tree.nodes[T.VB][self.index])
+        leaf_value = float(self.mcts.tree.nodes[T.VALUE_BLACK][self.index])
         return leaf_value if self.player == 0 else -leaf_value
 
     @property

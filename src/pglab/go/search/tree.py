@@ -36,7 +36,7 @@ from numba import njit
 import pglab.go.rules.fast_board as fb
 
 # node fields, edge fields: positions in the tuples ``Tree.nodes`` / ``Tree.edges``
-FIRST, COUNT, PLAYER, TERMINAL, EXPANDED, VB, NSUM, SLOT, VISITED, VCACHE = range(10)
+FIRST, COUNT, PLAYER, TERMINAL, EXPANDED, VALUE_BLACK, NSUM, SLOT, VISITED, VCACHE = range(10)
 ACTION, PRIOR, VISITS, VALUE, CHILD = range(5)
 # the kinds of leaf a descent ends on: a new node expanded at once, a new node left as a leaf (priors
 # deferred: AlphaGo's expansion threshold), a leaf visited again, a leaf visited again and now expanded
@@ -272,7 +272,7 @@ def expand_leaves(nodes, edges, used, leaf_node, count, priors, sensible, values
 @njit(cache=True)
 def backup_paths(nodes, edges, path_node, path_edge, path_len, path_leaf, k, vl) -> None:
     """Back up every descent of the batch that ended on a (now evaluated) non-terminal leaf."""
-    terminal, value_black = nodes[TERMINAL], nodes[VB]
+    terminal, value_black = nodes[TERMINAL], nodes[VALUE_BLACK]
     for j in range(k):
         leaf = path_leaf[j]
         if terminal[leaf] == 0:
@@ -300,7 +300,7 @@ def compact(nodes, edges, root, new_nodes_, new_edges_, used, remap) -> None:
         new_nodes_[PLAYER][new] = nodes[PLAYER][old]
         new_nodes_[TERMINAL][new] = nodes[TERMINAL][old]
         new_nodes_[EXPANDED][new] = nodes[EXPANDED][old]
-        new_nodes_[VB][new] = nodes[VB][old]
+        new_nodes_[VALUE_BLACK][new] = nodes[VALUE_BLACK][old]
         new_nodes_[NSUM][new] = nodes[NSUM][old]
         new_nodes_[SLOT][new] = -1
         new_nodes_[VISITED][new] = nodes[VISITED][old]
@@ -340,7 +340,7 @@ class Tree:
         self.used[:] = (1, 0)
         n = self.nodes
         n[FIRST][0] = n[COUNT][0] = n[TERMINAL][0] = n[EXPANDED][0] = 0
-        n[PLAYER][0], n[VB][0], n[NSUM][0], n[SLOT][0], n[VISITED][0] = player, 0.0, 0.0, -1, 1
+        n[PLAYER][0], n[VALUE_BLACK][0], n[NSUM][0], n[SLOT][0], n[VISITED][0] = player, 0.0, 0.0, -1, 1
 
     def reserve(self, nodes: int, edges: int) -> None:
         """Room for ``nodes`` more nodes and ``edges`` more edges."""
