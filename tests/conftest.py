@@ -117,7 +117,7 @@ def committed_sections():
 
 
 @pytest.fixture(scope="session")
-def tiny_pipeline(tmp_path_factory, worker_id):
+def tiny_pipeline(tmp_path_factory):
     """The tiny pipeline, run once per session with `dvc repro` on the processes backend (2 workers), in a copy.
 
     {"path": the copy test_pipeline_e2e.py's tests work in (they rerun stages there), "pristine": an untouched
@@ -133,7 +133,9 @@ def tiny_pipeline(tmp_path_factory, worker_id):
 
     from repo_copy import BIN, run, tiny_copy
 
-    shared = tmp_path_factory.getbasetemp() if worker_id == "master" else tmp_path_factory.getbasetemp().parent
+    # an xdist worker's base temp is one folder of the session's; without xdist the session has only its own
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
     record = shared / "tiny_pipeline.json"
     with open(shared / "tiny_pipeline.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes, also if the build fails

@@ -48,7 +48,7 @@ import yaml
 from conftest import TINY_EXECUTOR
 from repo_copy import BIN
 from repo_copy import run as run_checked
-from stage_results import read_stage_results
+from stage_results import plot_rows, read_stage_results
 
 pytestmark = pytest.mark.slow
 
@@ -139,17 +139,10 @@ def finished(metrics: dict) -> dict:
 
 
 def plot_series(root: Path, stage: str) -> dict[str, list[dict]]:
-    """The stage's plot tables, by path, without their timing columns (``seconds``, ``seconds_per_estimate``,
-    ``episodes_per_second``: the machine's, not the params')."""
+    """The stage's plot tables, by path (``plot_rows``: without the timing columns)."""
     spec = yaml.safe_load((root / "dvc.yaml").read_text())["stages"][stage]
-    tables = {}
-    for entry in spec.get("plots", []):
-        path = root / (next(iter(entry)) if isinstance(entry, dict) else entry)
-        if path.suffix == ".csv" and path.is_file():
-            with path.open(newline="") as handle:
-                rows = list(csv.DictReader(handle))
-            tables[str(path.relative_to(root))] = [{k: v for k, v in row.items() if "second" not in k} for row in rows]
-    return tables
+    paths = [root / (next(iter(entry)) if isinstance(entry, dict) else entry) for entry in spec.get("plots", [])]
+    return {str(path.relative_to(root)): plot_rows(path) for path in paths if path.suffix == ".csv" and path.is_file()}
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ the same metrics, an MLflow server over the store answers its REST API, the ray
 backend gives the same results and plots, and results travel through a DVC remote.
 """
 
-import csv
 import json
 import shutil
 import socket
@@ -19,7 +18,7 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 from repo_copy import BIN, ROOT, run, tiny_copy
-from stage_results import read_stage_results, results_file
+from stage_results import plot_rows, read_stage_results, results_file
 
 pytestmark = pytest.mark.slow
 
@@ -251,15 +250,8 @@ def _results(path: Path) -> dict:
 
 
 def _series(path: Path) -> dict:
-    """Every plot series a stage wrote, by path, without its timing columns (``seconds``,
-    ``seconds_per_estimate``, ``episodes_per_second``: the machine's, not the params'); the rest is
-    decided by params + seed alone."""
-    out = {}
-    for table in sorted((path / "plots").rglob("*.csv")):
-        with table.open(newline="") as handle:
-            rows = list(csv.DictReader(handle))
-        out[str(table.relative_to(path))] = [{k: v for k, v in row.items() if "second" not in k} for row in rows]
-    return out
+    """Every plot series the stages wrote, by path (``plot_rows``: without the timing columns)."""
+    return {str(table.relative_to(path)): plot_rows(table) for table in sorted((path / "plots").rglob("*.csv"))}
 
 
 def test_the_tiny_pipeline_gives_identical_results_on_the_ray_backend(repo, tmp_path):
