@@ -240,6 +240,8 @@ go_value:
     hidden: 64
     colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
     bottleneck_relu: false  # no ReLU on the 1-channel 1x1 conv: it died in a run and left v constant
+  trunk_from_sigma: false  # true: start from p_sigma's convolutions (net must then be 64 x 6, first_kernel 3);
+                           # no robust gain measured up to 5,400 games: benchmarks/go_value_trunk.py
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
     epochs: 30         # early stopping keeps the best epoch on the validation games
     batch_size: 128
@@ -285,6 +287,9 @@ go_eval:
       - [mcts_lambda_0, gnugo_l1]     # the lambda table's "vp"
       - [mcts_lambda_1, gnugo_l1]     # the lambda table's "rp"
       # mcts_lambda_0.5 vs gnugo_l5 plays the round robin's games only here (64 in the paper profile)
+    extended:          # pairs that play more than `games` in all: their further games come last
+      - pair: [mcts_lambda_0.5, gnugo_l1]   # the headline claim (>= 50%) needs a narrower interval than 20 games give
+        games: 40
   max_moves: 0         # 0: OpenSpiel's 2 N^2 only (games vs random take ~100 moves, 2x the others: not capped)
   policy_sampling: true
   rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.models.rollout_compiled); numpy: rollout.playout_batch

@@ -11,7 +11,8 @@ Reads ``go_value`` from params.yaml, p_sigma (data/go/sl/sl_policy.pt) and p_rho
   the same number of positions.
 
 Both are split train/test by game and fit by a ValueNet of the same config and
-training schedule (``pglab.go.training.value_fit``); train/test MSE per epoch go to
+training schedule (``pglab.go.training.value_fit``), from a random start or,
+with ``trunk_from_sigma``, from p_sigma's convolutions; train/test MSE per epoch go to
 one MLflow child run per dataset. The gap test - train is the result
 (AlphaGo: 0.19 / 0.37 on all KGS positions vs 0.226 / 0.234 on one per game).
 95% CIs of the final MSEs are clustered by game (positions of one game are
@@ -41,6 +42,7 @@ import time
 
 import numpy as np
 
+from pglab.errors import UserError
 from pglab.go.models.checkpoint import load_model, save_checkpoint
 from pglab.go.training.value_units import (
     DATASETS,
@@ -64,6 +66,7 @@ STAGE = "go_value"
 SL_POLICY = ("data", "go", "sl", "sl_policy.pt")
 RL_POLICY = ("data", "go", "rl", "rl_policy.pt")
 OUT = ("data", "go", "value")
+TRUNK_SHAPE = ("filters", "layers", "first_kernel")  # what trunk_from_sigma copies must have p_sigma's shape
 CHECKPOINT = {"one_per_game": "value_net.pt", "all_positions": "value_net_all_positions.pt"}
 
 
@@ -73,6 +76,15 @@ def body(ctx: StageContext) -> None:
     sigma, rho = load_model(sl_path, "policy"), load_model(rl_path, "policy")
     if rho.config != sigma.config:
         raise ValueError(f"{rl_path} and {sl_path} have different architectures: re-run go_rl")
+    if section["trunk_from_sigma"]:
+        for key in TRUNK_SHAPE:
+            if section["net"][key] != sigma.config[key]:
+                raise UserError(
+                    f"go_value.net.{key} is {section['net'][key]}, but trunk_from_sigma needs p_sigma's "
+                    f"{sigma.config[key]}",
+                    sl_path,
+                    f"set go_value.net.{key}: {sigma.config[key]} or trunk_from_sigma: false",
+                )
     board_size = sigma.config["board_size"]
     komi = ctx.params["go_expert_data"]["komi"]
     out = ctx.root.joinpath(*OUT)
@@ -126,7 +138,7 @@ def body(ctx: StageContext) -> None:
     test = splits["one_per_game"][1]
     # the floor's continuations first: a run killed in a fit replays none of them
     units = floor_units(test, section, ctx.seed, board_size, komi, rl_path) + fit_units(
-        splits, section, ctx.seed, board_size
+        splits, section, ctx.seed, board_size, sl_path
     )
     done = ctx.run_units(units, on_result=fitted, desc=f"{STAGE} floor and fits", what="unit")
     fits = {key.split("/", 1)[1]: result for key, result in done.items() if key.startswith("fit/")}

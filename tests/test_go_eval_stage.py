@@ -193,6 +193,18 @@ def test_bad_params_name_the_key(tmp_path):
     with pytest.raises(ParamsError, match=r"go_eval.featured.pairs\[1\]: .* listed twice"):
         load_params(write_params(tmp_path / "g", bad))
     bad = json.loads(json.dumps(EVAL))
+    bad["featured"]["extended"] = [{"pair": ["rl", "gnugo_l1"], "games": 40}]
+    with pytest.raises(ParamsError, match=r"go_eval.featured.extended\[0\].pair: must be one of featured.pairs"):
+        load_params(write_params(tmp_path / "h", bad))
+    bad = json.loads(json.dumps(EVAL))
+    pair = EVAL["featured"]["pairs"][0]
+    bad["featured"]["extended"] = [{"pair": pair, "games": EVAL["featured"]["games"]}]
+    with pytest.raises(ParamsError, match=r"go_eval.featured.extended\[0\].games: must be > featured.games"):
+        load_params(write_params(tmp_path / "i", bad))
+    bad["featured"]["extended"] = [{"pair": pair, "games": 9}, {"pair": pair[::-1], "games": 9}]
+    with pytest.raises(ParamsError, match=r"go_eval.featured.extended\[1\].pair: .* listed twice"):
+        load_params(write_params(tmp_path / "j", bad))
+    bad = json.loads(json.dumps(EVAL))
     bad["mcts"]["simulations"] = 0
     with pytest.raises(ParamsError, match=r"go_eval.mcts.simulations: must be an integer >= 1"):
         load_params(write_params(tmp_path / "b", bad))
@@ -316,6 +328,22 @@ def test_schedule_every_pair_featured_counts_alternating_colours_and_distinct_se
     assert len(set(seeds)) == len(seeds)
     # more featured games leave the round robin's games (and their seeds) as they were
     assert schedule(names, 2, seed=7, featured_games=8, featured_pairs=featured)[: len(jobs) - 8] == jobs[:-8]
+
+
+def test_an_extended_pair_plays_its_further_games_last_and_leaves_the_others_as_they_were():
+    from pglab.go.play.tournament import schedule
+
+    names = ["sl", "mcts_lambda_0.5", "gnugo_l1", "gnugo_l5"]
+    featured = [["mcts_lambda_0.5", "gnugo_l1"], ["sl", "gnugo_l1"]]
+    jobs = schedule(names, 2, seed=7, featured_games=6, featured_pairs=featured)
+    longer = schedule(names, 2, 7, 6, featured, extended=[(["gnugo_l1", "mcts_lambda_0.5"], 11)])
+    assert longer[: len(jobs)] == jobs
+    extra = longer[len(jobs) :]
+    assert len(extra) == 5 and all({j.black, j.white} == {"mcts_lambda_0.5", "gnugo_l1"} for j in extra)
+    # the pair's game k keeps the colour rule across the extension: games 6, 8, 10 have the earlier entrant Black
+    assert [j.black == "mcts_lambda_0.5" for j in extra] == [True, False, True, False, True]
+    seeds = [j.seed for j in longer] + [j.seed + 1 for j in longer]
+    assert len(set(seeds)) == len(seeds)
 
 
 def test_games_of_one_colour_differ_with_distinct_seeds_and_repeat_with_one(tmp_path):

@@ -488,3 +488,54 @@ def test_bad_value_floor_param_fails_naming_the_key(tmp_path):
     path.write_text(yaml.safe_dump(params, sort_keys=False))
     with pytest.raises(ParamsError, match="go_value.floor.continuations"):
         load_params(path)
+
+
+def test_copy_trunk_gives_the_value_net_p_sigma_s_features_and_refuses_another_shape():
+    from pglab.go.models.networks import copy_trunk
+
+    torch.manual_seed(3)  # more filters than input planes: the inner layers' inputs are the filters
+    sigma = PolicyNet(board_size=N, in_planes=num_planes(4), filters=32, layers=3).eval()
+    value = ValueNet(board_size=N, in_planes=num_planes(4), filters=32, layers=3, first_kernel=5, colour_plane=True)
+    copy_trunk(value, sigma)
+    planes = (torch.rand(5, num_planes(4), N, N) < 0.3).float()
+    with_colour = torch.cat([planes, torch.ones(5, 1, N, N)], dim=1)  # the colour plane gets zero weights
+    with torch.no_grad():
+        assert torch.allclose(value.trunk(with_colour), sigma.trunk(planes), atol=1e-6)
+    wider = ValueNet(board_size=N, in_planes=num_planes(4), filters=48, layers=3, first_kernel=5)
+    with pytest.raises(ValueError, match="trunk shapes differ"):
+        copy_trunk(wider, sigma)
+    with pytest.raises(ValueError, match="layers and input planes"):
+        copy_trunk(ValueNet(board_size=N, in_planes=num_planes(4), filters=32, layers=4, first_kernel=5), sigma)
+    with pytest.raises(ValueError, match="trunk shapes differ"):
+        copy_trunk(ValueNet(board_size=N, in_planes=num_planes(4), filters=32, layers=3, first_kernel=3), sigma)
+
+
+def test_a_fit_from_p_sigma_starts_from_its_convolutions(tmp_path):
+    from pglab.go.training.value_units import fit_value_net
+
+    sigma = tiny_net(4)
+    path = save_checkpoint(tmp_path / "sl.pt", sigma, meta={"stage": "test"})
+    positions = one_per_game(tiny_net(0), sigma, 24, N, KOMI, u_max=8, seed=1)
+    train, test = positions.split_by_game(0.25, 0)
+    net = {"filters": 8, "layers": 3, "first_kernel": 5, "hidden": 4, "colour_plane": True, "bottleneck_relu": False}
+    schedule = {"epochs": 1, "batch_size": 8, "lr": 1e-12, "weight_decay": 0.0, "symmetries": True}
+    fitted = fit_value_net(train, test, net, schedule, 0, N, trunk_from=str(path))
+    scratch = fit_value_net(train, test, net, schedule, 0, N)
+    first = torch.from_numpy(fitted["state_dict"]["trunk.convs.0.weight"])
+    assert torch.allclose(first[:, :-1], sigma.trunk.convs[0].weight, atol=1e-6)  # a step of 1e-12 moves nothing
+    assert torch.all(first[:, -1].abs() < 1e-9)  # the colour plane starts unused (Adam moved it by ~1e-12)
+    assert not np.allclose(fitted["test_v"], scratch["test_v"])
+
+
+def test_trunk_from_sigma_with_another_shape_fails_naming_the_key_before_any_game(tmp_path, capsys):
+    path = write_params(tmp_path)
+    params = yaml.safe_load(path.read_text())
+    params["go_value"]["trunk_from_sigma"] = True
+    params["go_value"]["net"]["filters"] = params["go_sl"]["sl"]["filters"] + 1
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    rl = tmp_path / "data" / "go" / "rl" / "rl_policy.pt"
+    rl.parent.mkdir(parents=True)
+    rl.write_bytes((tmp_path / "data" / "go" / "sl" / "sl_policy.pt").read_bytes())
+    assert run_driver("go_value", tmp_path) != 0
+    assert "go_value.net.filters" in capsys.readouterr().err
+    assert not (tmp_path / "data" / "go" / "value" / "units").exists()

@@ -94,4 +94,5 @@ go_eval:
       - [mcts_lambda_0, gnugo_l1]
       - [mcts_lambda_1, gnugo_l1]
       - [mcts_lambda_0.5, gnugo_l10]
+    extended: []   # every featured pair plays `games` (64 each)
 report: {}

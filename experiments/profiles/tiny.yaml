@@ -99,6 +99,7 @@ go_eval:
   featured:
     games: 2
     pairs: [[mcts_lambda_0.5, gnugo_l1], [sl, gnugo_l1], [mcts_lambda_0.5, gnugo_l5]]
+    extended: []   # every featured pair plays `games`
   max_moves: 40
   elo:
     bootstrap: 100

@@ -481,6 +481,11 @@ class GoValue(ParamsModel):
     batch: Count = Field(description="games played at once")
     test_fraction: Annotated[float, Float(gt=0.0, le=0.5)] = Field(description="share of games held out")
     net: ValueNetShape = Field(description="pglab.go.models.networks.ValueNet")
+    trunk_from_sigma: Annotated[bool, Bool()] = Field(
+        False,
+        description="start v_theta's convolutions from p_sigma's (net.filters, layers and first_kernel must be "
+        "p_sigma's); false: a random initialisation",
+    )
     train: ValueParams = Field(description="pglab.go.training.value_fit.ValueConfig, the same for both datasets")
     floor: Floor = Field(description="the noise floor E[1 - v*(s)^2] of the test MSE")
     curve: Annotated[list[Annotated[float, Float(gt=0.0, le=1.0)]], Unique()] = Field(
@@ -495,9 +500,19 @@ class Checkpoints(ParamsModel):
     value: Annotated[str, Str()] = Field(description="v_theta (go_value)")
 
 
+class ExtendedPair(ParamsModel):
+    pair: list[Annotated[str, Str()]] = Field(description="one of featured.pairs")
+    games: Count = Field(description="its games in all (round robin's and featured.games included)")
+
+
 class Featured(ParamsModel):
     games: Count = Field(description="games in all (round robin's included) of each featured pair")
     pairs: list[list[Annotated[str, Str()]]] = Field(description="the pairs the headline claims rest on")
+    extended: list[ExtendedPair] = Field(
+        default_factory=list,
+        description="featured pairs that play more than `games` (a claim that needs a narrower interval); their "
+        "further games come after every featured pair's, so the other games keep their seeds",
+    )
 
 
 class Elo(ParamsModel):
@@ -576,6 +591,19 @@ class GoEval(ParamsModel):
             if frozenset(pair) in seen:
                 raise fail(f"{pair!r} is listed twice", at=f"featured.pairs[{i}]")
             seen.add(frozenset(pair))
+        extended: set[frozenset[str]] = set()
+        for i, more in enumerate(featured.extended):
+            if frozenset(more.pair) not in seen or len(more.pair) != 2:
+                raise fail("must be one of featured.pairs", more.pair, at=f"featured.extended[{i}].pair")
+            if frozenset(more.pair) in extended:
+                raise fail(f"{more.pair!r} is listed twice", at=f"featured.extended[{i}].pair")
+            extended.add(frozenset(more.pair))
+            if more.games <= featured.games:
+                raise fail(
+                    f"must be > featured.games ({featured.games}): an extended pair plays more games",
+                    more.games,
+                    at=f"featured.extended[{i}].games",
+                )
         return self
 
 

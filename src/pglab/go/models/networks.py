@@ -126,6 +126,38 @@ class ValueNet(nn.Module):
         return torch.tanh(self.out(torch.relu(self.fc(reduced)))).squeeze(1)
 
 
+def copy_trunk(value_net: ValueNet, policy_net: PolicyNet) -> ValueNet:
+    """Start ``value_net``'s convolutions from ``policy_net``'s (transfer from p_sigma; docs/DESIGN.md, phase 3).
+
+    The policy net's trunk already maps a position to features of where
+    to play, learnt from every expert position; the value net has one
+    position per game to learn from. The colour-to-play plane, which the
+    policy net lacks, gets zero weights, so at the start the value net sees
+    exactly p_sigma's features. Both trunks must have the same shape.
+    """
+    value_convs = [conv for conv in value_net.trunk.convs if isinstance(conv, nn.Conv2d)]
+    policy_convs = [conv for conv in policy_net.trunk.convs if isinstance(conv, nn.Conv2d)]
+    planes = policy_net.config["in_planes"]
+    if len(value_convs) != len(policy_convs) or value_net.config["in_planes"] != planes:
+        raise ValueError("the value net's trunk must have the policy net's layers and input planes")
+    with torch.no_grad():
+        for layer, (target, source) in enumerate(zip(value_convs, policy_convs, strict=True)):
+            extra_inputs = target.weight.shape[1] - source.weight.shape[1]
+            most_extra = 1 if layer == 0 else 0  # the colour plane, an input of the first layer only
+            same_outputs = target.weight.shape[0] == source.weight.shape[0]
+            same_kernel = target.weight.shape[2:] == source.weight.shape[2:]
+            if not (same_outputs and same_kernel and 0 <= extra_inputs <= most_extra):
+                raise ValueError(
+                    f"trunk shapes differ: {tuple(target.weight.shape)} vs {tuple(source.weight.shape)} "
+                    "(filters and first_kernel must be the policy net's)"
+                )
+            target.weight.zero_()
+            target.weight[:, : source.weight.shape[1]].copy_(source.weight)
+            if target.bias is not None and source.bias is not None:  # Trunk's convolutions have biases
+                target.bias.copy_(source.bias)
+    return value_net
+
+
 def net_config(net: nn.Module) -> dict[str, Any]:
     """The constructor arguments a pglab network keeps in ``config`` (board size, planes, ...)."""
     config = getattr(net, "config", None)

@@ -5,7 +5,8 @@ Data Table 7) rated its variants and other programs by a Bradley-Terry fit
 to tournament games. Here every pair of entrants plays ``games_per_pair``
 games (the Elo round robin; no pair is left out), and the *featured* pairs,
 the ones the headline claims rest on (MCTS λ = 0.5 and p_σ against GNU Go,
-the λ ablation), play ``featured.games`` games in all. Colours alternate
+the λ ablation), play ``featured.games`` games in all, and the pairs of
+``featured.extended`` more (a claim that needs a narrower interval). Colours alternate
 within a pair (its k-th game: the entrant named first in the tournament's
 order is Black for even k), so a featured pair with an even game count plays
 each colour equally often.
@@ -157,15 +158,17 @@ def schedule(
     seed: int,
     featured_games: int = 0,
     featured_pairs: Sequence[Sequence[str]] = (),
+    extended: Sequence[tuple[Sequence[str], int]] = (),
 ) -> list[Job]:
-    """Every unordered pair plays ``games_per_pair`` games; each featured pair plays ``featured_games`` in all.
+    """Every unordered pair plays ``games_per_pair`` games; each featured pair plays ``featured_games`` in all,
+    and each (pair, games) of ``extended`` (a featured pair) ``games`` in all.
 
     The round robin comes first (indices 0 .. P·games_per_pair − 1, pairs in
     the order of ``names``), then the featured pairs' further games, in the
-    order given, so more featured games leave the round robin's games (their
-    seeds and stored units) as they were. Game k of a pair (counting its
-    round-robin games first) has the entrant earlier in ``names`` as Black
-    for even k.
+    order given, then the extended pairs' further games, so more featured or
+    extended games leave the earlier games (their seeds and stored units) as
+    they were. Game k of a pair (counting its round-robin games first) has
+    the entrant earlier in ``names`` as Black for even k.
     """
     from pglab.go.training.expert_games import game_seed
 
@@ -178,6 +181,9 @@ def schedule(
     for pair in featured_pairs:
         a, b = sorted(pair, key=order.__getitem__)
         rounds.append(((a, b), range(games_per_pair, featured_games)))
+    for pair, games in extended:
+        a, b = sorted(pair, key=order.__getitem__)
+        rounds.append(((a, b), range(featured_games, games)))
     jobs: list[Job] = []
     for (a, b), game_numbers in rounds:
         for k in game_numbers:
@@ -190,7 +196,8 @@ def schedule(
 def schedule_from_params(p: dict, seed: int) -> list[Job]:
     """The games of the go_eval section ``p`` (what the driver plays and :func:`work` counts)."""
     featured = p["featured"]
-    return schedule(entrant_names(p), p["games_per_pair"], seed, featured["games"], featured["pairs"])
+    extended = [(more["pair"], more["games"]) for more in featured.get("extended", [])]
+    return schedule(entrant_names(p), p["games_per_pair"], seed, featured["games"], featured["pairs"], extended)
 
 
 def cost(setup: Setup, job: Job) -> float:

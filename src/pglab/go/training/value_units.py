@@ -38,7 +38,7 @@ import torch
 
 from pglab.executor import cached
 from pglab.go.models.checkpoint import load_model
-from pglab.go.models.networks import ValueNet
+from pglab.go.models.networks import ValueNet, copy_trunk
 from pglab.go.training.value_data import ValueSet, all_positions, concatenate, first_positions, one_per_game
 from pglab.go.training.value_fit import ValueConfig, clustered_mean, constant_predictor, fit_value, predict
 from pglab.go.training.value_floor import continuations, floor_terms, mean_ci, noise_floor
@@ -214,7 +214,13 @@ def _squared_errors(v: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 def fit_value_net(
-    train: ValueSet, test: ValueSet, net_config: dict, train_config: dict, seed: int, board_size: int
+    train: ValueSet,
+    test: ValueSet,
+    net_config: dict,
+    train_config: dict,
+    seed: int,
+    board_size: int,
+    trunk_from: str | None = None,
 ) -> dict:
     """One unit: v_theta fit on ``train`` (per-epoch train/test MSE), then its clustered MSEs on both sets.
 
@@ -226,10 +232,14 @@ def fit_value_net(
     and the paired difference MSE_net - MSE_const (same test positions).
     A training set of fewer than ``MIN_GAMES_FOR_VALIDATION`` games (the
     all-positions set of a tiny run) is fitted whole, to the last epoch.
+    ``trunk_from``: p_sigma's checkpoint, whose convolutions start the fit
+    (``networks.copy_trunk``); None: a random initialisation.
     """
     torch.manual_seed(seed)
     colour = bool(net_config.get("colour_plane", False))
     net = ValueNet(board_size=board_size, in_planes=train.planes.shape[1], **net_config)
+    if trunk_from is not None:
+        copy_trunk(net, _policy(trunk_from))
     config = ValueConfig(**train_config, seed=seed)
     fitted, val = train, None
     if config.validation_fraction > 0 and len(np.unique(train.game)) >= MIN_GAMES_FOR_VALIDATION:
@@ -284,11 +294,24 @@ def nested_subset(train: ValueSet, games: int, seed: int) -> ValueSet:
     return train.subset(np.flatnonzero(np.isin(train.game, order[:games])))
 
 
-def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed: int, board_size: int) -> list[Unit]:
-    """One fit per dataset and per smaller curve size, same net config and schedule, stored one by one."""
+def fit_units(
+    splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed: int, board_size: int, sl_path: Path
+) -> list[Unit]:
+    """One fit per dataset and per smaller curve size, same net config and schedule, stored one by one.
+
+    With ``trunk_from_sigma`` every fit starts from p_sigma's convolutions (and reads its checkpoint).
+    """
     net, train = dict(section["net"]), dict(section["train"])
+    trunk = str(sl_path) if section.get("trunk_from_sigma") else None
+    reads = (sl_path,) if trunk else ()
     units = [
-        Unit(f"fit/{name}", fit_value_net, (train_set, test_set, net, train, seed, board_size), meta={"dataset": name})
+        Unit(
+            f"fit/{name}",
+            fit_value_net,
+            (train_set, test_set, net, train, seed, board_size, trunk),
+            reads=reads,
+            meta={"dataset": name},
+        )
         for name, (train_set, test_set) in splits.items()
     ]
     train_set, test_set = splits["one_per_game"]
@@ -297,7 +320,8 @@ def fit_units(splits: dict[str, tuple[ValueSet, ValueSet]], section: dict, seed:
             Unit(
                 f"fit/one_per_game/games={n}",
                 fit_value_net,
-                (nested_subset(train_set, n, seed), test_set, net, train, seed, board_size),
+                (nested_subset(train_set, n, seed), test_set, net, train, seed, board_size, trunk),
+                reads=reads,
                 meta={"dataset": "curve", "games": n},
             )
         )
