@@ -191,7 +191,7 @@ def go_eval_section(t: Tracked) -> Section | None:
         f"{head['games_per_pair']} per pair"
         + (f", {featured['games']} for each of {len(featured['pairs'])} featured pairs" if featured["pairs"] else "")
         + "".join(
-            f", {more['games']} for {label(more['pair'][0])} – {label(more['pair'][1])}"
+            f", {more['games']} for “{label(more['pair'][0])}” against “{label(more['pair'][1])}”"
             for more in featured.get("extended", [])
         )
         + " with colours alternating"
