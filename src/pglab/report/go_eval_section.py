@@ -188,7 +188,7 @@ def go_eval_section(t: Tracked) -> Section | None:
         )
     featured = head.get("featured") or {"games": head["games_per_pair"], "pairs": []}
     design = (
-        f"{head['games_per_pair']} per pair"
+        f"{head['games_per_pair']} games per pair"
         + (f", {featured['games']} for each of {len(featured['pairs'])} featured pairs" if featured["pairs"] else "")
         + "".join(
             f", {more['games']} for “{label(more['pair'][0])}” against “{label(more['pair'][1])}”"
@@ -286,7 +286,7 @@ def go_eval_section(t: Tracked) -> Section | None:
         "(1 − λ) v_θ(s_L) + λ z_L (z from a p_π rollout), values backed up with the sign of the player to move; "
         "the move played is the most visited. Leaves are evaluated in batches with a virtual loss. "
         f"The tournament puts the MCTS mixes beside the policies without search and GNU Go; every pair plays "
-        f"({design} games); the featured pairs are the ones the claims rest on (MCTS λ = 0.5 and p_σ against GNU Go, "
+        f"({design}); the featured pairs are the ones the claims rest on (MCTS λ = 0.5 and p_σ against GNU Go, "
         f"the λ ablation). Every move searches a fixed {sims} simulations (never a wall-clock cap, so the games "
         "do not depend on the machine), and every game has its own seed. Honest caveats: "
         f"{sims} simulations per move is a small search (AlphaGo: ~10^5 per move; this tournament took "
