@@ -7,7 +7,8 @@ AlphaGo evaluated its policy networks), PUCT MCTS with p_sigma priors and
 leaf value (1 - λ) v_theta + λ z for each λ in ``lambdas``, and GNU Go at
 ``gnugo_levels`` through GTP, each MCTS move a fixed ``mcts.simulations``.
 Round robin, ``games_per_pair`` games for every pair, and ``featured.games``
-for each of ``featured.pairs`` (the pairs the headline claims rest on),
+for each of ``featured.pairs`` (the pairs the headline claims rest on), more
+for each of ``featured.extended`` (a claim that needs a narrower interval),
 colours alternating, one unit of work per game (``pglab.go.play.tournament``)
 on the executor the environment names (``PGLAB_EXECUTOR``, ``PGLAB_WORKERS``);
 every game is saved as SGF under data/go/eval/sgf/ as it arrives, and kept in
