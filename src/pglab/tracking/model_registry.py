@@ -96,6 +96,21 @@ def _fluent(uri: str, experiment_id: str) -> Iterator[None]:
                 os.environ[key] = value
 
 
+def _skip_package_scan() -> None:
+    """Spare ``log_model`` its scan of every installed distribution (≈ 2 s per process).
+
+    MLflow checks the logged requirements (``torch==...`` and its own pin) against the environment, and to
+    name packages it first maps every importable module to its distribution by reading each installed
+    package's file list (``importlib_metadata.packages_distributions``), once per process. The two packages
+    checked are importable under their own names, so the map they need is theirs alone; the check itself
+    still runs on the installed versions. (A private name of the pinned MLflow: if it goes, MLflow scans.)
+    """
+    from mlflow.utils import requirements_utils
+
+    if getattr(requirements_utils, "_MODULES_TO_PACKAGES", ...) is None:
+        requirements_utils._MODULES_TO_PACKAGES = {"torch": ["torch"], "mlflow": ["mlflow"]}
+
+
 def sha256_of(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -135,6 +150,7 @@ def log_network(
         shown = os.path.relpath(path, root) if root is not None else str(path)
         version_tags.update({TAG_CHECKPOINT: shown, TAG_CHECKPOINT_SHA256: sha256_of(path)})
         extra_files = [str(path)]
+    _skip_package_scan()
     was_training = network.training
     network.eval()
     try:
