@@ -18,7 +18,8 @@
 - A run never stays RUNNING: errors and SIGTERM end it FAILED / KILLED, and a
   new execution of a stage marks RUNNING runs of dead processes KILLED.
 - sqlite "database is locked" (two experiments at once) is retried, and a new
-  store's tables are created by one process at a time.
+  store's tables are created by one process at a time, as a copy of MLflow's
+  empty schema built once per MLflow version (:mod:`pglab.tracking.store_template`).
 - A tracking server (``MLFLOW_TRACKING_URI=http://...``) that stops answering
   ends the stage after ~10 s (bounded retries, :data:`HTTP_DEFAULTS`) with one
   :class:`TrackingError` naming the URI; the stage's files and stored units stay.
@@ -40,6 +41,7 @@ from typing import Any, TypeVar
 
 from pglab.tracking.experiment_notes import NOTE_TAG, NOTES
 from pglab.tracking.provenance import git_commit, git_dirty
+from pglab.tracking.store_template import seed_new_store
 
 T = TypeVar("T")
 
@@ -381,6 +383,8 @@ class StageTracker:
     def _open_parent(self, client_class) -> None:
         try:
             with _creation_lock(self.uri):  # the client opens the store, which creates a new one's tables
+                if (db_file := _store_file(self.uri)) is not None:
+                    seed_new_store(db_file)  # MLflow's empty schema, copied instead of migrated (seconds)
                 self.client = client_class(tracking_uri=self.uri)
                 self.experiment_id = self._experiment_id()
             self._sweep_stale_runs()
