@@ -108,7 +108,7 @@ def _skip_package_scan() -> None:
     from mlflow.utils import requirements_utils
 
     if getattr(requirements_utils, "_MODULES_TO_PACKAGES", ...) is None:
-        requirements_utils._MODULES_TO_PACKAGES = {"torch": ["torch"], "mlflow": ["mlflow"]}
+        setattr(requirements_utils, "_MODULES_TO_PACKAGES", {"torch": ["torch"], "mlflow": ["mlflow"]})  # noqa: B010
 
 
 def sha256_of(path: Path) -> str:
