@@ -27,7 +27,7 @@ from pglab.go.play.tournament import (
     unit_key,
 )
 from pglab.go.play.tournament_reduce import elo_rows, entrant_metrics, headline_metrics, timing, tournament_metrics
-from pglab.go.rules.sgf import write_sgf
+from pglab.go.rules.sgf import remove_other_sgfs, write_sgf
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_series, write_stage_metrics
 
@@ -53,6 +53,7 @@ def body(ctx: StageContext) -> None:
 
     results_by_key = ctx.run_units(plan_games(setup, jobs), on_result=write_game, what="game")
     records = {job.index: results_by_key[unit_key(job)] for job in jobs}
+    remove_other_sgfs(out_dir / "sgf", (sgf_name(job) for job in jobs))  # an earlier schedule's games
     headline, results, elo = tournament_metrics(section, setup, names, jobs, records, ctx.seed)
 
     write_series(ctx.root, STAGE, "elo", elo_rows(names, setup, elo))

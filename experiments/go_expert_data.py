@@ -18,7 +18,7 @@ import os
 import sys
 import time
 
-from pglab.go.rules.sgf import write_sgf
+from pglab.go.rules.sgf import remove_other_sgfs, write_sgf
 from pglab.go.training.expert_games import expert_metrics, plan_games, save_tables, sgf_path
 from pglab.stage import StageContext, run_stage
 from pglab.tracking import write_stage_metrics
@@ -42,6 +42,7 @@ def body(ctx: StageContext) -> None:
     started = time.perf_counter()
     records = list(ctx.run_units(units, on_result=write_game, what="game").values())
     seconds = time.perf_counter() - started
+    remove_other_sgfs(out_dir / "sgf", (sgf_path(out_dir, unit.meta["index"]) for unit in units))  # a larger n_games
     tables = save_tables(records, out_dir, ctx.seed, section["test_fraction"], section.get("opening_in_tables", True))
     headline, results = expert_metrics(records, tables, section["level"], section["board_size"])
     results["paths"] = {name: os.path.relpath(path, ctx.root) for name, path in tables["paths"].items()}

@@ -23,7 +23,7 @@ import torch
 from pglab.go.models.checkpoint import save_checkpoint
 from pglab.go.models.networks import PolicyNet
 from pglab.go.play.measure import phase1_metrics
-from pglab.go.rules.sgf import write_sgf
+from pglab.go.rules.sgf import remove_other_sgfs, write_sgf
 from pglab.go.training.phase1_stages import TIMING, TRAIN_THREADS, accuracy_rows, fit_logged, load_rollout, sl_documents
 from pglab.go.training.positions import load_table
 from pglab.go.training.sl import SLConfig, fit_sl
@@ -75,9 +75,13 @@ def body(ctx: StageContext) -> None:
         timing_states=evaluation["timing_states"],
         compiled=evaluation.get("compiled_rollout", True),
     )
-    for name, recs in records.items():
-        for game_index, rec in enumerate(recs):
-            write_sgf(ctx.root.joinpath(*OUT, "games_vs_gnugo", f"{name}_{game_index:03d}.sgf"), rec)
+    games_dir = ctx.root.joinpath(*OUT, "games_vs_gnugo")
+    written = [
+        write_sgf(games_dir / f"{name}_{game_index:03d}.sgf", rec)
+        for name, recs in records.items()
+        for game_index, rec in enumerate(recs)
+    ]
+    remove_other_sgfs(games_dir, written)  # an earlier run's games beyond this one's count
 
     headline, results = sl_documents(phase1, records, sl_net, x_test, sl_hist, rollout_meta, train, test, evaluation)
     write_series(ctx.root, STAGE, "accuracy", accuracy_rows("sl", sl_hist))

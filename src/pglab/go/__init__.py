@@ -38,6 +38,7 @@ play/       agents, engines, matches and the ladder
     elo               Bradley-Terry ratings with bootstrap CIs
     tournament        the round robin as one unit per game (GNU Go through GTP), stage go_eval
     tournament_reduce games -> Elo, pair tables, win rates (stage go_eval)
+    scoring_gap       a policy's games scored two ways: Tromp-Taylor on the final board against the referee's
 
 training/   the data and the learning of the three phases
     expert_games      GNU Go self-play "expert" games as units of work -> position tables (stage go_expert_data)

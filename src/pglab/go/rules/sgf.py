@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Iterable
 from pathlib import Path
 
 from sgfmill import sgf
@@ -140,6 +141,19 @@ def _parse(data: bytes) -> tuple[GameRecord, str | None]:
 def write_sgf(path: str | os.PathLike, record: GameRecord) -> Path:
     """Write atomically (temp file + rename) and return the path."""
     return atomic_write_bytes(path, record_to_sgf(record))
+
+
+def remove_other_sgfs(folder: str | os.PathLike, keep: Iterable[str | os.PathLike]) -> int:
+    """Delete the ``*.sgf`` files in ``folder`` that are not in ``keep``; how many.
+
+    A stage whose output folder persists between runs (its unit store lives there) would otherwise keep
+    the records of games an earlier, larger schedule played: files of another run beside this one's.
+    """
+    kept = {Path(path).name for path in keep}
+    stale = [path for path in Path(folder).glob("*.sgf") if path.name not in kept]
+    for path in stale:
+        path.unlink()
+    return len(stale)
 
 
 def read_sgf(path: str | os.PathLike) -> GameRecord:
