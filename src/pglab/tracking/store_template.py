@@ -66,12 +66,12 @@ def seed_new_store(db_file: Path) -> bool:
     shutil.copyfile(template, partial)
     now_ms = int(time.time() * 1000)
     default_location = str(Path.cwd().resolve() / "mlruns" / "0")  # MLflow's own default for a sqlite store
-    with sqlite3.connect(partial) as db:
-        db.execute(
+    with sqlite3.connect(partial) as database:
+        database.execute(
             "UPDATE experiments SET artifact_location = ?, creation_time = ?, last_update_time = ? "
             "WHERE experiment_id = 0",
             (default_location, now_ms, now_ms),
         )
-    db.close()
+    database.close()
     os.replace(partial, db_file)
     return True
