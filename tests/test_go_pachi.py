@@ -67,9 +67,44 @@ def test_a_playout_count_below_pachis_minimum_is_refused(playouts):
         pachi_argv(playouts=playouts, binary="pachi")
 
 
-def test_pachi_argv_is_one_thread_seeded():
-    assert pachi_argv(playouts=600, seed=7, binary="pachi") == ["pachi", "-t", "=600", "threads=1", "-s", "7"]
+def test_pachi_argv_is_one_thread_seeded_without_pondering():
+    options = "threads=1,pondering=0,sure_win_threshold=2"
+    assert pachi_argv(playouts=600, seed=7, binary="pachi") == ["pachi", "-t", "=600", options, "-s", "7"]
     assert pachi_argv(seconds=0.5, binary="pachi")[1:3] == ["-t", "0.5"]
+
+
+def test_a_tournament_game_starts_pachi_with_the_games_seed(monkeypatch):
+    from pglab.go.play import gtp_client
+    from pglab.go.play.tournament import Setup, make_player
+
+    started = []
+    monkeypatch.setattr(gtp_client.GtpClient, "__init__", lambda self, argv, **kw: started.append(argv))
+    setup = Setup(entrants={"pachi_p500": {"kind": "pachi", "playouts": 500}}, checkpoints={}, board_size=9, komi=7.5)
+    make_player(setup, "pachi_p500", 1234)
+    assert started[0][-2:] == ["-s", "1234"] and "pondering=0" in started[0][3]
+
+
+def pachi_moves(seed: int, pause: float, moves: int = 6) -> list[str]:
+    """Pachi at its minimum playouts plays both sides; ``pause`` seconds pass after each move."""
+    import time
+
+    from pglab.go.play.gtp_client import GtpClient
+
+    with GtpClient(pachi_argv(playouts=500, seed=seed), timeout=60, name="pachi") as client:
+        client.new_game(9, 7.5)
+        played = []
+        for turn in range(moves):
+            played.append(client.send(f"genmove {'bw'[turn % 2]}"))
+            time.sleep(pause)  # the opponent's thinking time: a pondering Pachi searches meanwhile
+    return played
+
+
+@needs_pachi
+def test_pachi_repeats_its_moves_at_one_seed_however_long_the_opponent_thinks():
+    """Without ``pondering=0`` the paused game differed from the unpaused one (measured)."""
+    first = pachi_moves(5, pause=0.0)
+    assert pachi_moves(5, pause=0.2) == first
+    assert pachi_moves(6, pause=0.0) != first  # the seed reaches the search (seeds 5 and 6 differ by move 1)
 
 
 # ------------------------------------------------------------------ params
