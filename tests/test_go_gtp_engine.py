@@ -471,3 +471,44 @@ def test_wilson_interval():
     lo, hi = wilson_interval(10, 20)
     assert lo == pytest.approx(0.299, abs=1e-3) and hi == pytest.approx(0.701, abs=1e-3)
     assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
+
+
+# ------------------------------------------------------------------ the background build
+def test_protocol_commands_are_answered_before_the_agent_is_built_and_genmove_waits_for_it():
+    import threading
+
+    from pglab.go.play.gtp_engine import AgentLoader
+
+    release = threading.Event()
+    net = PolicyNet(board_size=5, in_planes=num_planes(), filters=4, layers=2)
+
+    def build():
+        release.wait()  # the build is held until the protocol commands are answered
+        return SLAgent(net), 5
+
+    engine = GtpEngine(AgentLoader(build, "sl"), board_size=None, komi=0.5)
+    assert engine.handle("1 name") == "=1 pglab-sl\n\n" and engine.handle("protocol_version") == "= 2\n\n"
+    assert engine.handle("time_settings 60 5 1") == "=\n\n" and engine.handle("known_command genmove") == "= true\n\n"
+    assert not engine.agent_ready  # answered while the build is still held
+    release.set()
+    move = engine.handle("genmove b")
+    assert engine.agent_ready and engine.board_size == 5  # the built network's size
+    assert move.startswith("= ") and engine.position.moves and engine.position.moves[-1][1] < 5 * 5 + 1
+
+
+def test_a_failed_background_build_is_a_gtp_error_for_each_command_that_needs_the_agent():
+    import io as text_io
+
+    from pglab.go.play.gtp_engine import AgentLoader
+
+    def build():
+        raise RuntimeError("the checkpoint vanished")
+
+    stderr = text_io.StringIO()
+    engine = GtpEngine(AgentLoader(build, "sl", stderr), board_size=None, komi=7.5)
+    assert engine.handle("name") == "= pglab-sl\n\n"
+    for command in ("genmove b", "boardsize 9", "play b c3"):
+        answer = engine.handle(command)
+        assert answer.startswith("? the agent could not be built: RuntimeError: the checkpoint vanished"), answer
+    assert stderr.getvalue().count("\n") == 1 and "the checkpoint vanished" in stderr.getvalue()
+    assert engine.handle("quit") == "=\n\n" and engine.quit

@@ -12,14 +12,15 @@ fill their own eyes; they pass when no other legal move is left.
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import pyspiel
-import torch
 
-from pglab.go.models.features import encode, eyes_batch
 from pglab.go.rules.board import board_from_state, game_board_size, to_play
+
+if TYPE_CHECKING:  # torch is imported where a network runs: the GTP engine answers before it is loaded
+    import torch
 
 
 @runtime_checkable
@@ -44,6 +45,8 @@ def legal_mask(state: pyspiel.State, sensible: bool = True, board: np.ndarray | 
     legal = np.array(state.legal_actions_mask(), dtype=bool)
     p = legal.shape[0] - 1
     if sensible:
+        from pglab.go.models.features import eyes_batch
+
         if board is None:
             board = board_from_state(state, game_board_size(state.get_game()))
         legal[:p] &= ~eyes_batch(board[None], to_play(state))[0]
@@ -105,6 +108,10 @@ class SLAgent:
         size = getattr(self.net, "board_size", n)
         if size != n:
             raise ValueError(f"{self.name}: the network is for {size}x{size} boards, not {n}x{n}")
+        import torch
+
+        from pglab.go.models.features import encode
+
         legal = np.asarray(state.legal_actions_mask(), dtype=bool)
         x = encode(board_from_state(state, n), to_play(state), state.history()[::-1], legal, self.bins)
         with torch.inference_mode():

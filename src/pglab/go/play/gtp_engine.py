@@ -38,14 +38,27 @@ Commands (``list_commands``):
                      stored; the search uses them (a per-move time cap) only
                      if the engine runs with ``--use-time``, so by default a
                      game does not depend on the machine's speed.
+
+Start: ``pglab go gtp`` checks its flags, params and checkpoint paths at once
+(a bad one is one line on stderr, exit 2), then builds the agent (torch, the
+checkpoints, the compiled playouts: seconds) in a background thread
+(:class:`AgentLoader`) while it already answers. The commands that do not
+touch the agent or the board (protocol_version, name, version, known_command,
+list_commands, quit, time_settings, time_left) are answered at once; every
+other command waits for the agent. A failure of the build is one line on
+stderr and ``? the agent could not be built: ...`` for each command that needs
+the agent, never a hang.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
+import threading
 import traceback
+import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -234,12 +247,62 @@ def capturing_move(state) -> int | None:
     return best
 
 
+class AgentLoader:
+    """Builds ``(agent, board size)`` in a daemon thread started at construction; ``result()`` waits for it.
+
+    A failure is kept (and written to stderr once, as one line): ``result()``
+    raises it as a one-line ValueError, so the engine answers ``? ...``.
+    ``adopt`` runs once in the thread that first gets the result (the one that will run the agent).
+    """
+
+    def __init__(
+        self,
+        build: Callable[[], tuple[Agent, int]],
+        name: str,
+        stderr: IO | None = None,
+        adopt: Callable[[], None] | None = None,
+    ):
+        self.name = name
+        self._build = build
+        self._adopt = adopt
+        self._stderr = stderr
+        self._done = threading.Event()
+        self._built: tuple[Agent, int] | None = None
+        self._error: str | None = None
+        self._thread = threading.Thread(target=self._run, name="pglab-gtp-agent", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self._built = self._build()
+        except BaseException as err:  # whatever it was, the engine must answer, not hang
+            self._error = f"the agent could not be built: {type(err).__name__}: {err}".replace("\n", " ")
+            print(f"pglab go gtp: error: {self._error}", file=self._stderr or sys.stderr, flush=True)
+        finally:
+            self._done.set()
+
+    @property
+    def done(self) -> bool:
+        """The build has finished (built or failed)."""
+        return self._done.is_set()
+
+    def result(self) -> tuple[Agent, int]:
+        self._done.wait()
+        if self._built is None:
+            raise ValueError(self._error or "the agent could not be built")
+        adopt, self._adopt = self._adopt, None
+        if adopt is not None:
+            adopt()
+        return self._built
+
+
 # ------------------------------------------------------------------ engine
 @dataclass(frozen=True)
 class Command:
     run: Callable[[GtpEngine, list[str]], str]
     args: tuple[int, int]  # least and most arguments
     usage: str
+    needs_agent: bool = True  # waits for a background-built agent (it reads the agent or the board)
 
 
 class GtpEngine:
@@ -251,17 +314,33 @@ class GtpEngine:
 
     def __init__(
         self,
-        agent: Agent,
-        board_size: int = 9,
+        agent: Agent | AgentLoader,
+        board_size: int | None = 9,
         komi: float = 7.5,
         name: str | None = None,
         use_time: bool = False,
         seconds_per_move: float | None = None,
     ):
+        """``agent`` is built, or an :class:`AgentLoader` building it; ``board_size`` None: the loader's size."""
         if seconds_per_move is not None and not (0 < seconds_per_move <= MAX_SECONDS):
             raise ValueError(f"--seconds-per-move must be in (0, {MAX_SECONDS:g}], got {seconds_per_move:g}")
-        self.agent = agent
         self.name = name or f"pglab-{agent.name}"
+        self.clock: Clock | None = None
+        self.time_left: dict[int, tuple[float, int]] = {}
+        self.use_time = bool(use_time)
+        self.seconds_per_move = seconds_per_move
+        self.quit = False
+        self._loader: AgentLoader | None = None
+        self._load_error: str | None = None
+        if isinstance(agent, AgentLoader):
+            # until the agent is built only commands that touch neither it nor the board run
+            self._loader, self._requested = agent, (board_size, komi)
+            self.position = Position.empty(board_size or 9, komi)
+            return
+        self._adopt(agent, 9 if board_size is None else board_size, komi)
+
+    def _adopt(self, agent: Agent, board_size: int, komi: float) -> None:
+        self._agent = agent
         self.sizes = playable_sizes(agent)
         if not self._playable(board_size):
             why = (
@@ -271,11 +350,32 @@ class GtpEngine:
             )
             raise ValueError(f"agent {agent.name!r} cannot play on a {board_size}x{board_size} board ({why})")
         self.position = Position.empty(board_size, komi)
-        self.clock: Clock | None = None
-        self.time_left: dict[int, tuple[float, int]] = {}
-        self.use_time = bool(use_time)
-        self.seconds_per_move = seconds_per_move
-        self.quit = False
+
+    @property
+    def agent_ready(self) -> bool:
+        """The agent is built and adopted (always, unless a loader is still building it)."""
+        return self._loader is None
+
+    @property
+    def agent(self) -> Agent:
+        """The agent (waits for a background build; a failed one is a ValueError)."""
+        self._wait_for_agent()
+        return self._agent
+
+    def _wait_for_agent(self) -> None:
+        if self._loader is None:
+            return
+        if self._load_error is None:
+            try:
+                agent, built_size = self._loader.result()
+                requested_size, komi = self._requested
+                self._adopt(agent, built_size if requested_size is None else requested_size, komi)
+            except ValueError as err:
+                self._load_error = str(err)
+            else:
+                self._loader = None
+                return
+        raise ValueError(self._load_error)
 
     # --------------------------------------------------------- reading
     @property
@@ -338,6 +438,8 @@ class GtpEngine:
         least, most = command.args
         if not least <= len(args) <= most:
             raise ValueError(f"syntax error: usage: {name} {command.usage}".rstrip())
+        if command.needs_agent:
+            self._wait_for_agent()
         return command.run(self, args)
 
     # ------------------------------------------------------ commands
@@ -539,12 +641,12 @@ def _simple(text: str) -> Callable[[GtpEngine, list[str]], str]:
 
 
 COMMANDS: dict[str, Command] = {
-    "protocol_version": Command(_simple("2"), (0, 0), ""),
-    "name": Command(lambda engine, args: engine.name, (0, 0), ""),
-    "version": Command(_simple("0.1"), (0, 0), ""),
-    "known_command": Command(GtpEngine.cmd_known_command, (1, 1), "<command>"),
-    "list_commands": Command(lambda engine, args: "\n".join(COMMANDS), (0, 0), ""),
-    "quit": Command(GtpEngine.cmd_quit, (0, 0), ""),
+    "protocol_version": Command(_simple("2"), (0, 0), "", needs_agent=False),
+    "name": Command(lambda engine, args: engine.name, (0, 0), "", needs_agent=False),
+    "version": Command(_simple("0.1"), (0, 0), "", needs_agent=False),
+    "known_command": Command(GtpEngine.cmd_known_command, (1, 1), "<command>", needs_agent=False),
+    "list_commands": Command(lambda engine, args: "\n".join(COMMANDS), (0, 0), "", needs_agent=False),
+    "quit": Command(GtpEngine.cmd_quit, (0, 0), "", needs_agent=False),
     "boardsize": Command(GtpEngine.cmd_boardsize, (1, 1), "<size>"),
     "clear_board": Command(GtpEngine.cmd_clear_board, (0, 0), ""),
     "komi": Command(GtpEngine.cmd_komi, (1, 1), "<komi>"),
@@ -556,8 +658,10 @@ COMMANDS: dict[str, Command] = {
     "showboard": Command(GtpEngine.cmd_showboard, (0, 0), ""),
     "final_score": Command(GtpEngine.cmd_final_score, (0, 0), ""),
     "final_status_list": Command(GtpEngine.cmd_final_status_list, (1, 1), "alive|dead|seki"),
-    "time_settings": Command(GtpEngine.cmd_time_settings, (3, 3), "<main_time> <byo_yomi_time> <byo_yomi_stones>"),
-    "time_left": Command(GtpEngine.cmd_time_left, (3, 3), "<color> <time> <stones>"),
+    "time_settings": Command(
+        GtpEngine.cmd_time_settings, (3, 3), "<main_time> <byo_yomi_time> <byo_yomi_stones>", needs_agent=False
+    ),
+    "time_left": Command(GtpEngine.cmd_time_left, (3, 3), "<color> <time> <stones>", needs_agent=False),
 }
 
 
@@ -614,20 +718,94 @@ ParamsLoader = Callable[[str], "dict | None"]
 
 
 def build_engine(args: argparse.Namespace, params: dict | None = None, root: str = ".") -> GtpEngine:
-    """The agent and engine of parsed arguments; ValueError (one line) for a bad option or checkpoint.
+    """The agent and engine of parsed arguments, built now; ValueError (one line) for a bad option or checkpoint.
 
     ``params`` (the validated params file, or None) gives the mcts agent go_eval's
     settings and checkpoints (resolved under ``root``) and the initial komi. A checkpoint may be a
     registered model, ``models:/<name>/<version|latest>``: the file inside it is read.
     """
-    from pglab.go.play.gtp_search import GoEvalSearchAgent, search_choice
+    name, komi = check_arguments(args, params, root)
+    agent, board_size = build_agent(args, params, root, komi)
+    return GtpEngine(agent, board_size, komi, use_time=args.use_time, seconds_per_move=args.seconds_per_move)
+
+
+def start_engine(
+    args: argparse.Namespace, params: dict | None = None, root: str = ".", stderr: IO | None = None
+) -> GtpEngine:
+    """The engine of parsed arguments, its agent (the same one :func:`build_engine` builds) built in the background.
+
+    What is cheap to check (flags, params, checkpoint paths) is checked here: ValueError (one line).
+    An explicit ``--board-size`` for an agent with networks waits for them (whether they play that
+    size is known only then), so a size they cannot play is still refused at start.
+    """
+    if args.board_size is not None and args.agent != "random":
+        return build_engine(args, params, root)
+    name, komi = check_arguments(args, params, root)
+
+    def one_torch_thread() -> None:
+        import torch
+
+        torch.set_num_threads(1)  # batch-1 inference: extra threads only add latency (set per OpenMP thread)
+
+    def build() -> tuple[Agent, int]:
+        one_torch_thread()
+        return build_agent(args, params, root, komi)
+
+    loader = AgentLoader(build, name, stderr, adopt=one_torch_thread)
+    return GtpEngine(loader, args.board_size, komi, use_time=args.use_time, seconds_per_move=args.seconds_per_move)
+
+
+def check_arguments(args: argparse.Namespace, params: dict | None, root: str) -> tuple[str, float]:
+    """(the agent's name, the initial komi), with no network loaded; ValueError (one line) for a bad option.
+
+    Resolves registered checkpoints (``models:/...``) to their files in ``args``; the mcts
+    agent's settings and checkpoints are validated by go_eval's own :func:`search_choice`.
+    """
+    from pglab.go.play.gtp_search import search_choice
     from pglab.tracking import checkpoint_file
 
     for option in ("checkpoint", "value_checkpoint", "rollout_checkpoint"):
         setattr(args, option, checkpoint_file(getattr(args, option, None)))
-
+    if args.seconds_per_move is not None and not (0 < args.seconds_per_move <= MAX_SECONDS):
+        raise ValueError(f"--seconds-per-move must be in (0, {MAX_SECONDS:g}], got {args.seconds_per_move:g}")
+    if args.board_size is not None and not 2 <= args.board_size <= MAX_BOARD_SIZE:
+        size = args.board_size
+        raise ValueError(f"agent {args.agent!r} cannot play on a {size}x{size} board (sizes are 2 to {MAX_BOARD_SIZE})")
     expert = (params or {}).get("go_expert_data", {})
     komi = args.komi if args.komi is not None else float(expert.get("komi", 7.5))
+    if args.agent == "mcts":  # the size is a stand-in: the choice is made again once the prior's size is read
+        choice = search_choice((params or {}).get("go_eval"), vars(args), args.board_size or 9, komi, root)
+        name, paths = choice.name, list(choice.setup.checkpoints.values())
+    elif args.agent != "random" and args.checkpoint is None:
+        raise ValueError(f"agent {args.agent!r} needs a checkpoint file (--checkpoint)")
+    else:
+        name, paths = args.agent, [] if args.checkpoint is None else [args.checkpoint]
+    for path in paths:
+        check_checkpoint_file(path)
+    return name, komi
+
+
+def check_checkpoint_file(path: str) -> None:
+    """A checkpoint that is missing, unreadable or not a torch file (a zip) is a one-line UserError, without torch.
+
+    The same first checks as ``load_checkpoint``'s; a file that passes them may still fail to load
+    (then the background build reports it).
+    """
+    from pglab.errors import UserError, corrupt
+
+    fix = "check the path, or rerun the stage that writes it (dvc repro)"
+    if not Path(path).is_file():
+        raise UserError(f"checkpoint file {path} does not exist", path, fix)
+    if not os.access(path, os.R_OK):
+        raise UserError(f"checkpoint file {path} is not readable", path, fix)
+    if not zipfile.is_zipfile(path):  # torch.save writes a zip, whose directory is at the end
+        raise corrupt("checkpoint file", path, "it is cut short or not a torch file (no zip directory at its end)", fix)
+
+
+def build_agent(args: argparse.Namespace, params: dict | None, root: str, komi: float) -> tuple[Agent, int]:
+    """(the agent, the initial board size: --board-size, else its networks' size): the slow part of a start."""
+    from pglab.go.play.gtp_search import GoEvalSearchAgent, search_choice
+
     agent: Agent
     if args.agent == "mcts":
         board_size = args.board_size if args.board_size is not None else _probe_size(args, params, root)
@@ -640,7 +818,7 @@ def build_engine(args: argparse.Namespace, params: dict | None = None, root: str
     if board_size is None:
         sizes = playable_sizes(agent)
         board_size = min(sizes) if sizes else 9
-    return GtpEngine(agent, board_size, komi, use_time=args.use_time, seconds_per_move=args.seconds_per_move)
+    return agent, board_size
 
 
 def _probe_size(args: argparse.Namespace, params: dict | None, root: str) -> int:
@@ -667,13 +845,10 @@ def main(argv: list[str] | None = None, load_params: ParamsLoader | None = None)
         args = build_parser().parse_args(argv)
     except SystemExit as exit_:  # argparse exits on --help and on errors
         return int(exit_.code or 0)
-    import torch
-
-    torch.set_num_threads(1)  # batch-1 inference: extra threads only add latency
     try:
         params = load_params(args.params) if load_params is not None else None
         root = str(Path(args.params).resolve().parent)
-        engine = build_engine(args, params, root)
+        engine = start_engine(args, params, root)
     except ValueError as err:
         print(f"pglab go gtp: error: {err}", file=sys.stderr)
         return 2

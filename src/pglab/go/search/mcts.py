@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import pyspiel
@@ -44,7 +44,9 @@ import pglab.go.rules.fast_board as fb
 from pglab.fields import Bool, Float, Int, ParamsModel
 from pglab.go.rules.board import game_board_size, game_komi
 from pglab.go.search import tree as T
-from pglab.go.search.evaluators import Evaluator, Positions, Prior
+
+if TYPE_CHECKING:  # the evaluators import torch: MCTSConfig validates without it (the GTP engine's start)
+    from pglab.go.search.evaluators import Evaluator, Prior
 
 
 class MCTSConfig(ParamsModel):
@@ -223,6 +225,8 @@ class MCTS:
         kind = self.leaf_kind[:count]
         expand = (kind == T.NEW_EXPAND) | (kind == T.REVISIT_EXPAND)
         fresh = (kind == T.NEW_EXPAND) | (kind == T.NEW_LEAF)
+
+        from pglab.go.search.evaluators import Positions
 
         def positions(rows):
             """Positions of the leaves ``rows`` (all: with their compiled boards, for the playouts)."""
