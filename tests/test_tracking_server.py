@@ -2,11 +2,12 @@
 
 An ``mlflow server`` on 127.0.0.1 (its own sqlite backend and artifact root in
 a temporary directory) receives every run, tag, metric and artifact of the
-tiny profile's gradient_study and gait stages; checked through its REST API.
-A server killed while a stage runs stops the stage with one line naming the
-URI; the stage's files are whole, and a rerun resumes from the unit store.
-The tests with a server are slow (~3-5 min on 2 cores); two fast ones check
-the tracker's error handling without one.
+gradient_study and gait stages on the tiny profile, with the smaller sections
+of tests/small_sections.py (every kind of child run and artifact, a few of
+each); checked through its REST API.  A server killed while a stage runs stops
+the stage with one line naming the URI; the stage's files are whole, and a
+rerun resumes from the unit store.  The tests with a server are slow; two fast
+ones check the tracker's error handling without one.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 from repo_copy import BIN, tiny_copy
+from small_sections import GAIT, GRADIENT_STUDY, use_sections
 from stage_driver import load_driver
 from stage_results import read_stage_results
 
@@ -35,7 +37,8 @@ from pglab.studies import gradient_children
 from pglab.tracking import read_metric_view, write_metric_view
 
 STAGES = ("gradient_study", "gait")  # the cheapest stages with child runs; gait logs artifacts on every run
-READY_TIMEOUT_S = 120  # `mlflow server` needs ~18 s to answer on an idle machine
+SECTIONS = {"gradient_study": GRADIENT_STUDY, "gait": GAIT}  # gait: >= 2 searches, for the kill between them
+READY_TIMEOUT_S = 120  # `mlflow server` needs ~8 CPU-s to answer (without its job runner; with it ~25)
 KILLED_STAGE_TIMEOUT_S = 300
 # the metrics' run block: one child run per cell and GAE lambda / search
 CHILD_COUNT = {"gradient_study": "child_runs", "gait": "runs"}
@@ -70,6 +73,9 @@ class Server:
     def start(self) -> Server:
         self.directory.mkdir(parents=True, exist_ok=True)
         env = {k: v for k, v in os.environ.items() if not k.startswith("MLFLOW_")}
+        # no job runner: it serves MLflow's GenAI jobs (nine more processes, ~15 CPU-s at each start), never
+        # a run, a metric or an artifact
+        env["MLFLOW_SERVER_ENABLE_JOB_EXECUTION"] = "false"
         self.process = subprocess.Popen(
             [
                 str(BIN / "mlflow"),
@@ -189,9 +195,10 @@ def test_a_failed_end_of_the_runs_never_hides_the_stage_error(monkeypatch, tmp_p
 
 @pytest.fixture(scope="module")
 def tracked(tmp_path_factory):
-    """The tiny profile's gradient_study and gait run against a fresh server; the server stays up for the checks."""
+    """gradient_study and gait (SECTIONS) run against a fresh server; the server stays up for the checks."""
     base = tmp_path_factory.mktemp("tracking_server")
-    repo, _ = tiny_copy(base / "repo", {})
+    repo, env = tiny_copy(base / "repo", {})
+    use_sections(repo, env, SECTIONS)
     server = Server(base / "server").start()
     try:
         for stage in STAGES:
@@ -296,7 +303,8 @@ def test_every_artifact_reaches_the_server_byte_for_byte(tracked, tmp_path):
 @pytest.mark.slow
 def test_a_server_killed_mid_stage_stops_it_with_one_line_and_a_rerun_resumes(tracked, tmp_path):
     """Kill the server once gait's first search is tracked; the stage stops, its files are whole; rerun resumes."""
-    repo, _ = tiny_copy(tmp_path / "repo", {})
+    repo, copy_env = tiny_copy(tmp_path / "repo", {})
+    use_sections(repo, copy_env, SECTIONS)  # the sections `tracked` ran: its results are the uninterrupted run's
     # a previous complete run's results and metric view: still there, byte for byte, after the failed run
     previous_results = (tracked["repo"] / "results" / "gait.json").read_bytes()
     previous_view = read_metric_view(tracked["repo"] / "metrics" / "gait")
@@ -363,5 +371,5 @@ def wait_for_child_run(server: Server, stage: subprocess.Popen) -> None:
             [experiment.experiment_id], filter_string="tags.`pglab.role` = 'child'"
         ):
             return
-        time.sleep(0.5)
+        time.sleep(0.2)  # a search takes ~1 s: the kill lands while the next one runs
     raise AssertionError("no child run appeared on the server")
