@@ -3,8 +3,11 @@
 ``dvc exp run --queue`` runs each experiment in a throw-away copy under
 ``.dvc/tmp/exps/``; the tracker sends its runs to the real repository's
 ``mlflow.db`` (``pglab.tracking.mlflow_tracker.store_root``), where two stage
-processes write at once: sqlite's lock is retried, never reported.  Each
-experiment must give the metrics of a serial run with its seed.
+processes write at once (their parent runs overlap in time): sqlite's lock is
+retried, never reported.  Each experiment must give the metrics of a serial
+run with its seed.  The stage runs a smaller section than the tiny profile's
+(``SECTION``): every kind of child run, units long enough that the two
+experiments' runs overlap.
 """
 
 from __future__ import annotations
@@ -19,17 +22,23 @@ import pytest
 import yaml
 from mlflow.tracking import MlflowClient
 from repo_copy import BIN, run, tiny_copy
+from small_sections import GRADIENT_STUDY, use_sections
 from stage_driver import load_driver
 from stage_results import read_stage_results
 
 pytestmark = pytest.mark.slow
 
-STAGE = "gradient_study"  # the cheapest stage with child runs (tiny profile: ~25 s)
+STAGE = "gradient_study"  # the cheapest stage with child runs
+SECTION = {**GRADIENT_STUDY, "repetitions": 600, "budgets": [64]}
+"""Every kind of child run (cells, a GAE sweep, an exact unit); 600 estimates of 64 episodes per cell make the units
+last seconds, so that the two experiments' stages track at once (checked: their parent runs overlap)."""
 # two experiments, both running at once on the queue's two workers; `seed` is top-level and not in the tiny
 # profile, so `-S seed=N` is what the stage reads
 SEEDS = (1, 2)
 SERIAL = {"PGLAB_EXECUTOR": "serial"}
 QUEUE_DEADLINE_S = 600
+STATUS_EVERY = 5
+"""Polls of the experiments' refs (git, cheap) per ``dvc queue status`` (~2 CPU-s each) while the queue runs."""
 DVC = str(BIN / "dvc")
 
 
@@ -81,15 +90,28 @@ def queue_status(repo: Path, env: dict) -> dict[str, str]:
     return statuses
 
 
+def experiment_refs(repo: Path, env: dict) -> set[str]:
+    """The names of the experiments committed so far (refs/exps/<baseline>/<name>: written when one succeeds)."""
+    refs = run(["git", "for-each-ref", "--format=%(refname)", "refs/exps"], repo, env).stdout.split()
+    return {ref.rsplit("/", 1)[-1] for ref in refs}
+
+
 def wait_for_queue(repo: Path, env: dict) -> dict[str, str]:
-    """Poll until every queued experiment has ended (bounded by QUEUE_DEADLINE_S)."""
+    """Poll until every queued experiment has ended (bounded by QUEUE_DEADLINE_S).
+
+    ``dvc queue status`` says when one failed, but costs a dvc start: it runs every STATUS_EVERY polls, and at
+    once when every experiment's ref is there.
+    """
     deadline = time.time() + QUEUE_DEADLINE_S
+    polls = 0
     while True:
-        statuses = queue_status(repo, env)
-        if len(statuses) == len(SEEDS) and all(s in ("Success", "Failed") for s in statuses.values()):
-            return statuses
+        if polls % STATUS_EVERY == 0 or experiment_refs(repo, env) >= {exp_name(seed) for seed in SEEDS}:
+            statuses = queue_status(repo, env)
+            if len(statuses) == len(SEEDS) and all(s in ("Success", "Failed") for s in statuses.values()):
+                return statuses
         if time.time() > deadline:
             raise AssertionError(f"the queue did not finish in {QUEUE_DEADLINE_S} s: {statuses}")
+        polls += 1
         time.sleep(3)
 
 
@@ -122,12 +144,14 @@ def serial_metrics(directory: Path, seed: int) -> dict:
 def queued(tmp_path):
     """Two seeds of the stage queued as experiments and run by two workers; yields the repo once they ended."""
     repo, env = tiny_copy(tmp_path / "repo", SERIAL)
+    use_sections(repo, env, {STAGE: SECTION})
     try:
         for seed in SEEDS:
             run([DVC, "exp", "run", "--queue", "-n", exp_name(seed), "-S", f"seed={seed}", STAGE], repo, env)
         run([DVC, "queue", "start", "-j", "2"], repo, env)
         # the references run meanwhile, in a copy of their own (its own store), on the same two cores
-        reference_dir, _ = tiny_copy(tmp_path / "reference", SERIAL)
+        reference_dir, reference_env = tiny_copy(tmp_path / "reference", SERIAL)
+        use_sections(reference_dir, reference_env, {STAGE: SECTION})
         references = {exp_name(seed): serial_metrics(reference_dir, seed) for seed in SEEDS}
         statuses = wait_for_queue(repo, env)
         yield {"repo": repo, "env": env, "statuses": statuses, "references": references}
@@ -154,6 +178,9 @@ def test_queued_experiments_share_one_store_and_match_serial_runs(queued):
         by_exp.setdefault(r.data.tags.get("pglab.dvc_exp"), []).append(r)
     assert set(by_exp) == {exp_name(s) for s in SEEDS}  # every run tagged with its experiment's name
     assert {r.info.status for r in runs} == {"FINISHED"}  # none FAILED, none left RUNNING
+    # the two stages tracked at once: each parent run started before the other ended
+    spans = [(r.info.start_time, r.info.end_time) for r in runs if r.data.tags.get("pglab.role") == "parent"]
+    assert len(spans) == len(SEEDS) and max(start for start, _ in spans) < min(end for _, end in spans), spans
 
     for seed in SEEDS:
         name = exp_name(seed)
