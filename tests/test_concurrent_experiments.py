@@ -29,9 +29,10 @@ from stage_results import read_stage_results
 pytestmark = pytest.mark.slow
 
 STAGE = "gradient_study"  # the cheapest stage with child runs
-SECTION = {**GRADIENT_STUDY, "repetitions": 600, "budgets": [64]}
-"""Every kind of child run (cells, a GAE sweep, an exact unit); 600 estimates of 64 episodes per cell make the units
-last seconds, so that the two experiments' stages track at once (checked: their parent runs overlap)."""
+SECTION = {**GRADIENT_STUDY, "repetitions": 1000, "budgets": [64]}
+"""Every kind of child run (cells, a GAE sweep, an exact unit); 1000 estimates of 64 episodes per cell make a parent
+run last ~4-5 s on an idle machine, the second stage starting ~2 s after the first: the two stages track at once
+(checked: their parent runs overlapped by 2.7 s; 600 estimates left 0.6 s)."""
 # two experiments, both running at once on the queue's two workers; `seed` is top-level and not in the tiny
 # profile, so `-S seed=N` is what the stage reads
 SEEDS = (1, 2)
