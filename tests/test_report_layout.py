@@ -3,9 +3,8 @@
 - Every table's caption starts on the page where its header row is printed (the caption is the first
   row of the table's header, so WeasyPrint repeats it with the header and can never strand it).
 - No page is left nearly empty except the last page of a section (or of the document).  "Nearly empty"
-  is measured by ink, not text: the figures' glyphs are SVG paths that pdftotext cannot see, so a page full
-  of figures has few text lines.  A page is nearly empty when its lowest inked row (above the page footer)
-  lies in the top quarter of the page.
+  is measured by ink, not text: a page full of figures has few text lines of its own.  A page is nearly
+  empty when its lowest inked row (above the page footer) lies in the top quarter of the page.
 """
 
 from __future__ import annotations

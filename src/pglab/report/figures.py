@@ -1,4 +1,4 @@
-"""Matplotlib figures as inline SVG strings (the HTML embeds them; WeasyPrint prints them).
+"""Matplotlib figures as inline SVG strings (the HTML embeds them; WeasyPrint prints them), their text as text.
 
 Every figure goes through :func:`to_svg`, which first hands the live figure to
 each callable in :data:`AUDITS` (the tests check there that every line is
@@ -22,7 +22,18 @@ from matplotlib.lines import Line2D
 from pglab.report import palette
 
 plt.switch_backend("Agg")  # files only, never a window
-plt.rcParams.update({"font.size": 9, "axes.spines.top": False, "axes.spines.right": False, "svg.hashsalt": "pglab"})
+# Text as SVG <text> elements in the figure's font stack (DejaVu Sans first, then sans-serif), not one path
+# per glyph: writing glyph paths was most of savefig's cost and drawing them most of WeasyPrint's, and as
+# text the figures' labels are searchable and selectable in both the HTML and the PDF.
+plt.rcParams.update(
+    {
+        "font.size": 9,
+        "axes.spines.top": False,
+        "axes.spines.right": False,
+        "svg.hashsalt": "pglab",
+        "svg.fonttype": "none",
+    }
+)
 MAX_LINES = 7
 AUDITS: list[Callable[[matplotlib.figure.Figure], None]] = []
 
