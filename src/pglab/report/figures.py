@@ -23,7 +23,7 @@ from pglab.report import palette
 
 plt.switch_backend("Agg")  # files only, never a window
 # Text as SVG <text> elements in the figure's font stack (DejaVu Sans first, then sans-serif), not one path
-# per glyph: writing glyph paths was most of savefig's cost and drawing them most of WeasyPrint's, and as
+# per glyph: drawing the glyph paths was half of WeasyPrint's PDF cost (benchmarks/report_cost.py), and as
 # text the figures' labels are searchable and selectable in both the HTML and the PDF.
 plt.rcParams.update(
     {
