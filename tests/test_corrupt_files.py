@@ -204,6 +204,7 @@ def same_model(a, b) -> bool:
     return type(a) is type(b) and sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
 
 
+@pytest.mark.slow  # loads a checkpoint once per flipped byte
 def test_no_flipped_byte_of_a_checkpoint_loads_other_weights(tmp_path):
     # torch.load checks no CRC: without the stored SHA-256 most of these flips would load silently
     path = write_policy(tmp_path / "sl.pt")

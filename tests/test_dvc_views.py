@@ -189,6 +189,7 @@ def dvc(repo: Path, *args: str) -> str:
     return subprocess.run([str(DVC), *args], cwd=repo, env=env, check=True, capture_output=True, text=True).stdout
 
 
+@pytest.mark.slow  # runs dvc metrics show and diff
 @pytest.mark.dvc  # make setup installs dvc: missing, the test fails
 def test_dvc_metrics_show_and_diff_of_the_tracked_views_are_readable(tmp_path):
     docs = tracked_documents()

@@ -68,6 +68,7 @@ def test_a_shared_object_reaches_every_unit_once_by_content(executor):
     assert out == {f"sum/{i}": float(np.arange(1000.0).sum()) + i for i in range(4)}
 
 
+@pytest.mark.slow  # a spawned pool whose two workers each import torch
 def test_processes_use_both_workers():
     with ProcessExecutor(2) as ex:
         pids = {r["pid"] for _, r, _ in ex.run([Call(f"w/{i}", where, (i, 0.3)) for i in range(6)])}

@@ -250,6 +250,7 @@ def _run_small_study(directory, monkeypatch, section=SMALL_STUDY, **env):
     return metrics(directory, "gradient_study")
 
 
+@pytest.mark.slow  # runs the gradient_study stage twice
 def test_a_rerun_reuses_every_stored_cell_and_a_new_budget_computes_only_its_cells(tmp_path, monkeypatch):
     first = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
     again = _run_small_study(tmp_path, monkeypatch, PGLAB_EXECUTOR="serial")
@@ -271,6 +272,7 @@ GYM_GAE_STUDY = {
 }
 
 
+@pytest.mark.slow  # runs the gradient_study stage on Gymnasium envs
 def test_the_stage_runs_gymnasium_envs_and_the_gae_sweep(tmp_path, monkeypatch):
     import csv
 

@@ -32,6 +32,7 @@ def test_the_deep_names_are_the_deep_stages():
     assert gradients.BUILT_IN == names.BUILT_IN and plan.PPO_SIGNAL == names.PPO_SIGNAL == gradients.PPO_SIGNAL
 
 
+@pytest.mark.slow  # a fresh interpreter loads the params
 def test_loading_the_params_imports_no_torchrl():
     probe = (
         "import sys; from pglab.config import load_params; "

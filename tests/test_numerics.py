@@ -63,6 +63,7 @@ def pinned_runs() -> list[dict]:
     return [run_training(numerics.PINS), run_training(numerics.PINS)]
 
 
+@pytest.mark.slow  # trains p_sigma in three subprocesses (the pinned_runs fixture and a lower cap)
 def test_the_code_path_matters(pinned_runs) -> None:
     """Without the pins, the lower cap trains the same network to other weights: the pins are not a no-op."""
     lower = run_training(LOWER_CAP)
@@ -71,6 +72,7 @@ def test_the_code_path_matters(pinned_runs) -> None:
     assert lower["numpy"] != pinned_runs[0]["numpy"]
 
 
+@pytest.mark.slow  # trains p_sigma twice in subprocesses (the pinned_runs fixture)
 def test_two_pinned_runs_are_bit_identical(pinned_runs) -> None:
     first, second = pinned_runs
     assert (first["torch"], first["numpy"]) == (second["torch"], second["numpy"])

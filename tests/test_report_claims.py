@@ -110,6 +110,7 @@ def test_every_claim_is_measured_on_the_committed_metrics():
     json.dumps(out)  # plain JSON
 
 
+@pytest.mark.slow  # builds every report section from the committed results (committed_sections)
 def test_every_claim_links_to_a_section_of_the_report(committed_sections):
     if len(committed_sections["tracked"].metrics) < 9:
         pytest.skip("the committed metrics of every stage are needed")

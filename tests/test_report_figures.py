@@ -19,16 +19,19 @@ def audited(committed_sections):
     return committed_sections["audited"]
 
 
+@pytest.mark.slow  # builds every report section from the committed results (committed_sections)
 def test_every_section_draws_figures(audited):
     names = {name for name, _, _ in audited}
     assert {"baseline_vs_none", "all_estimators", "learning_curves_section", "gait_section"} <= names
 
 
+@pytest.mark.slow  # builds every report section from the committed results (committed_sections)
 def test_no_multi_line_axes_without_labels(audited):
     bad = [(name, problem) for name, problems, _ in audited for problem in problems]
     assert not bad, bad
 
 
+@pytest.mark.slow  # builds every report section from the committed results (committed_sections)
 def test_no_panel_draws_more_than_max_lines(audited):
     crowded = [(name, counts) for name, _, counts in audited if counts and max(counts) > figures.MAX_LINES]
     assert not crowded, crowded

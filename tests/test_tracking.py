@@ -27,6 +27,7 @@ def _runs(uri, experiment):
     return client.search_runs([exp.experiment_id], max_results=1000)
 
 
+@pytest.mark.slow  # logs 3,600 metrics to a sqlite store
 def test_parent_and_children_carry_tags_and_metrics(store, tmp_path):
     with StageTracker(tmp_path, "study", "study", {"a": {"b": 1}}, "h123", "tiny") as tr:
         for i in range(3):
@@ -83,6 +84,7 @@ def _start(tmp_path):
     return proc
 
 
+@pytest.mark.slow  # a stage subprocess, signalled
 def test_sigterm_ends_runs_killed(store, tmp_path):
     proc = _start(tmp_path)
     proc.send_signal(signal.SIGTERM)
@@ -90,6 +92,7 @@ def test_sigterm_ends_runs_killed(store, tmp_path):
     assert {r.info.status for r in _runs(store, "killed")} == {"KILLED"}
 
 
+@pytest.mark.slow  # two stage subprocesses, one SIGKILLed
 def test_runs_of_a_sigkilled_stage_are_swept_by_the_next_execution(store, tmp_path):
     proc = _start(tmp_path)
     os.kill(proc.pid, signal.SIGKILL)
