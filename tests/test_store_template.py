@@ -12,10 +12,17 @@ from pglab.tracking import StageTracker, store_template
 from pglab.tracking.store_template import seed_new_store, template_path
 
 
+def clauses(sql: str | None) -> list[str]:
+    """A CREATE statement's lines as a sorted list: MLflow's own builds list a table's CHECK constraints in an
+    order that varies from process to process (alembic recreates the table from a set), the clauses do not."""
+    return sorted(line.strip().rstrip(",").strip() for line in (sql or "").splitlines())
+
+
 def schema(db_file: Path) -> dict:
-    """Every table's and index's SQL, the migration head, and the Default experiment's row but its times."""
+    """Every table's and index's SQL clauses, the migration head, and the Default experiment's row but its times."""
     with sqlite3.connect(db_file) as db:
-        objects = sorted(db.execute("SELECT type, name, sql FROM sqlite_master WHERE name NOT LIKE 'sqlite_%'"))
+        rows = db.execute("SELECT type, name, sql FROM sqlite_master WHERE name NOT LIKE 'sqlite_%'")
+        objects = sorted((kind, name, clauses(sql)) for kind, name, sql in rows)
         head = db.execute("SELECT version_num FROM alembic_version").fetchall()
         default = db.execute(
             "SELECT experiment_id, name, artifact_location, lifecycle_stage FROM experiments"
