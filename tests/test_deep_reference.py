@@ -4,6 +4,7 @@ finite difference of J on InvertedPendulum-v5; PPO's estimator against ClipPPOLo
 from dataclasses import dataclass
 
 import numpy as np
+import pytest
 import torch
 from scipy import stats
 from torch import nn
@@ -124,6 +125,7 @@ def _set_theta(agent, flat: torch.Tensor) -> None:
             offset += p.numel()
 
 
+@pytest.mark.slow  # a common-random-numbers central difference on MuJoCo
 def test_the_reference_agrees_with_a_crn_central_difference_on_inverted_pendulum():
     """d/dh J(theta + h u) at h = 0 two ways: u . (reference per episode) and (J(+h) - J(-h)) / 2h with common
     random numbers.  gamma = 1 (J the undiscounted return, the reference exact for it); u the direction of an

@@ -256,6 +256,7 @@ def test_the_same_check_catches_a_broken_covariance():
     assert not within_standard_error(G, shifted)
 
 
+@pytest.mark.slow  # a coverage study of bootstrap intervals
 def test_bootstrap_variance_intervals_cover_the_exact_variance():
     """The study's percentile-bootstrap CI of tr Cov, over many seeds, against the exact variance.
 

@@ -23,8 +23,11 @@ def _ray_executor(ray_local):
     return RayExecutor(2)
 
 
-# the ray backend is slow: a local Ray instance to start (an integration with Ray; make test runs it)
-@pytest.fixture(params=["serial", "processes", pytest.param("ray", marks=pytest.mark.slow)])
+# processes: a spawned pool whose workers import torch (≈ 2 s a test); ray: a local Ray instance. Both run in
+# make test; the quick loop checks the contract on the serial backend.
+@pytest.fixture(
+    params=["serial", pytest.param("processes", marks=pytest.mark.slow), pytest.param("ray", marks=pytest.mark.slow)]
+)
 def executor(request):
     if request.param == "serial":
         ex = SerialExecutor()
@@ -75,6 +78,7 @@ def test_processes_use_both_workers():
     assert len(pids) == 2 and os.getpid() not in pids
 
 
+@pytest.mark.slow  # a spawned pool, stopped after its stall limit
 def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
     import psutil
 

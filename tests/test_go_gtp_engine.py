@@ -417,6 +417,7 @@ def test_main_reports_bad_checkpoint(tmp_path, capsys):
     assert main(["--agent", "nope"]) == 2
 
 
+@pytest.mark.slow  # a game of GNU Go against the engine
 @pytest.mark.gnugo
 def test_gnugo_plays_the_engine_through_the_match_driver(tmp_path):
     net = PolicyNet(board_size=5, in_planes=num_planes(), filters=4, layers=2)

@@ -358,6 +358,7 @@ def test_independent_board_model():
 
 
 # --------------------------------------------------------------- end to end
+@pytest.mark.slow  # the engine as a subprocess
 def test_subprocess_engine_answers_after_binary_junk_and_a_huge_line():
     rng = np.random.default_rng(17)
     junk = bytes(rng.integers(0, 256, size=4096, dtype=np.uint8))

@@ -99,6 +99,7 @@ def pachi_moves(seed: int, pause: float, moves: int = 6) -> list[str]:
     return played
 
 
+@pytest.mark.slow  # four Pachi engines, twelve searches
 @needs_pachi
 def test_pachi_repeats_its_moves_at_one_seed_however_long_the_opponent_thinks():
     """Without ``pondering=0`` the paused game differed from the unpaused one (measured)."""
@@ -164,6 +165,7 @@ def test_a_tournament_with_pachi_but_no_binary_fails_before_any_game(tmp_path, m
 
 
 # ------------------------------------------------------------------ a real game
+@pytest.mark.slow  # a whole game of Pachi against GNU Go
 @needs_pachi
 @pytest.mark.gnugo
 def test_pachi_plays_a_real_gtp_game_against_gnugo(tmp_path):

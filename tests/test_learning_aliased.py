@@ -55,6 +55,7 @@ def test_q_learning_greedy_policy_is_no_better_than_the_best_deterministic_one()
     assert greedy["hi"] <= res["best_deterministic"]["success_rate"] + 1e-12
 
 
+@pytest.mark.slow  # two learning runs
 def test_same_seed_same_results():
     # compared as JSON: NaN (no success from a cell, hence no mean steps) equals itself there
     assert json.dumps(aliased_unit(TINY, seed=2)) == json.dumps(aliased_unit(TINY, seed=2))
