@@ -5,8 +5,8 @@ Starting from the finished tiny pipeline (a copy of it), a stage of each kind
 ``dvc repro -f -s <stage>`` runs in its own process group, and the whole group
 (DVC, the driver, its workers) gets SIGKILL at a point read from the stage's
 own progress: its unit store holding a given share of the stage's planned
-units, go_rl's stored update steps, or the progress lines of a stage that runs
-in its driver alone (go_sl).  Right after the kill no output may be truncated;
+units, go_rl's stored update steps, or a progress line (go_sl, which runs in
+its driver alone; go_value's second wave starting).  Right after the kill no output may be truncated;
 the rerun, on the serial backend (one process, no pool: the killed run had two
 workers), must then
 
@@ -80,7 +80,7 @@ class KillPoint:
     share: float | None = None  # kill once the store holds this share of the planned units
     remaining: int | None = None  # kill once no more than this many planned units are not stored
     updates: int | None = None  # go_rl: kill once this many update steps are stored
-    progress: str | None = None  # stages without units: a regex their progress output reaches
+    progress: str | None = None  # a regex the run's progress output reaches (a stage without units, or a wave's start)
 
     @property
     def name(self) -> str:
@@ -108,8 +108,10 @@ KILL_POINTS = [
     KillPoint("go_sl", progress=r"go_sl: timing and \d+ games"),
     # a stage whose units include serial update steps
     KillPoint("go_rl", updates=2),
-    # games generated in units, then fits
-    KillPoint("go_value", share=0.5),
+    # games generated in units, then fits: killed as the second wave starts. A share of the store is no kill
+    # point here: the parent registers v_theta as the first fit arrives, while the workers finish the rest,
+    # whose results it then stores within milliseconds (seen in CI: all 8 stored before the kill landed)
+    KillPoint("go_value", progress=r"go_value floor and fits: +0%"),
     # GNU Go engines in pool workers: the tournament
     KillPoint("go_eval", share=0.5),
     # two waves on the pool whose second is planned from the first's results (PPO runs, then the chunks and
@@ -366,6 +368,8 @@ def kill_and_rerun(killable: dict, point: KillPoint) -> dict:
     rerun_env = {**{k: v for k, v in env.items() if k != "PGLAB_WORKERS"}, **RERUN_SERIALLY}
     run_checked([DVC, "repro", "-f", "-s", stage], root, rerun_env, timeout=1200)
     metrics = read_stage_results(root, stage)
+    if store is not None:
+        assert killed.stored < planned, f"{stage}: the kill landed after all {planned} units were stored"
     assert metrics["run"]["executor"] == ("none" if reference["run"]["executor"] == "none" else "serial")
     assert finished(metrics) == finished(reference), f"{stage}: the rerun after a kill changed its results"
     assert plot_series(root, stage) == killable["series"][stage], f"{stage}: the rerun after a kill changed a plot"
