@@ -23,7 +23,7 @@ def _ray_executor(ray_local):
     return RayExecutor(2)
 
 
-# processes: a spawned pool whose workers import torch (≈ 2 s a test); ray: a local Ray instance. Both run in
+# processes: a pool forked from a server that imports torch (≈ 2 s a test); ray: a local Ray instance. Both run in
 # make test; the quick loop checks the contract on the serial backend.
 @pytest.fixture(
     params=["serial", pytest.param("processes", marks=pytest.mark.slow), pytest.param("ray", marks=pytest.mark.slow)]
@@ -47,7 +47,7 @@ def test_every_backend_returns_every_result_under_its_key(executor):
 
 def test_the_pinned_code_path_reaches_every_backends_workers(executor):
     """Each worker reports the math libraries' code path after compiling a numba kernel: the pinned one
-    (pglab.numerics), in spawned pool workers and Ray workers alike, not only in this process."""
+    (pglab.numerics), in pool workers and Ray workers alike, not only in this process."""
     from pglab import numerics
 
     out = [result for _, result, _ in executor.run([Call(f"path/{i}", code_path, (i,)) for i in range(4)])]
@@ -71,14 +71,14 @@ def test_a_shared_object_reaches_every_unit_once_by_content(executor):
     assert out == {f"sum/{i}": float(np.arange(1000.0).sum()) + i for i in range(4)}
 
 
-@pytest.mark.slow  # a spawned pool whose two workers each import torch
+@pytest.mark.slow  # a pool whose fork server imports torch
 def test_processes_use_both_workers():
     with ProcessExecutor(2) as ex:
         pids = {r["pid"] for _, r, _ in ex.run([Call(f"w/{i}", where, (i, 0.3)) for i in range(6)])}
     assert len(pids) == 2 and os.getpid() not in pids
 
 
-@pytest.mark.slow  # a spawned pool, stopped after its stall limit
+@pytest.mark.slow  # a pool, stopped after its stall limit
 def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
     import psutil
 
@@ -95,7 +95,10 @@ def test_a_hung_unit_fails_after_the_stall_limit_and_the_workers_are_stopped():
         except psutil.Error:
             return ""
 
-    workers = [c for c in psutil.Process().children(recursive=True) if "spawn_main" in command(c)]
+    # the workers are the fork server's children; the server itself stays for the process's next pool
+    servers = [c for c in psutil.Process().children() if "multiprocessing.forkserver" in command(c)]
+    assert servers, "no fork server started the pool"
+    workers = [worker for server in servers for worker in server.children()]
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert not alive
 

@@ -1,8 +1,18 @@
-"""A local pool of spawned worker processes with a stall watchdog.
+"""A local pool of worker processes forked from a fresh server, with a stall watchdog.
 
-* ``spawn``, not fork: the driver may hold torch's thread pools, which a
-  forked child can deadlock on; a ``ProcessPoolExecutor`` (unlike
-  ``mp.Pool``) reports a dead worker instead of waiting for it forever.
+* ``forkserver``, not fork: the driver may hold torch's thread pools, which a
+  forked child can deadlock on.  The server is a fresh interpreter that has
+  run nothing but imports: it loads torch and the modules of the pool's unit
+  functions once, and each worker is forked from it ready to work.  A spawned
+  worker imported them itself: ≈ 6 CPU-s per worker per stage, paid twice by
+  a two-worker pool (``benchmarks/pool_start.py``).  A
+  ``ProcessPoolExecutor`` (unlike ``mp.Pool``) reports a dead worker instead
+  of waiting for it forever.
+* A worker gets the driver's environment as it is when the pool starts (the
+  server's is the one of its own start, the first pool's in the process):
+  GNU Go's ``PATH`` and the tracking settings are read at run time.  What is
+  read at import (the pinned numerics) is the same in both: pglab.numerics
+  sets it before torch first loads, and it never changes in a process.
 * A stall watchdog turns a hung unit (nothing finished for ``stall_seconds``)
   into a clear error; the results already handed back are the caller's.
 * Shared objects are written once to a temporary file that each worker reads
@@ -28,9 +38,10 @@ from pglab.io import atomic_write_bytes
 
 @contextmanager
 def without_main_module():
-    """Spawned workers skip re-running the parent's ``__main__`` (a stage driver).
+    """Workers skip re-running the parent's ``__main__`` (a stage driver).
 
-    A spawned child imports the parent's main script before it unpickles its
+    A new worker (spawned, or forked from the server and then prepared as a
+    spawned one) imports the parent's main script before it unpickles its
     job; for a stage driver that is MLflow and the stage runner, ≈ 7 CPU-seconds
     per worker for nothing: the worker needs only the module of its function.
     Workers start on the first ``submit``, so hiding the path for it is enough.
@@ -48,6 +59,27 @@ def without_main_module():
         main.__file__ = path
 
 
+def preloaded_modules(calls: Sequence[Call]) -> list[str]:
+    """What the fork server imports before it forks a worker: torch and the units' own modules.
+
+    A function of the driver's ``__main__`` is left to the worker (the server
+    never runs a driver's script).
+    """
+    modules = {"torch", invoke.__module__}
+    for call in calls:
+        fn = getattr(call.fn, "func", call.fn)  # a functools.partial's function
+        module = getattr(fn, "__module__", None)
+        if module and module != "__main__":
+            modules.add(module)
+    return sorted(modules)
+
+
+def adopt_environment(environment: dict[str, str]) -> None:
+    """A pool worker's initializer: the driver's environment as it was when the pool started."""
+    os.environ.clear()
+    os.environ.update(environment)
+
+
 class ProcessExecutor(Executor):
     name = "processes"
 
@@ -57,9 +89,15 @@ class ProcessExecutor(Executor):
         self._pool: ProcessPoolExecutor | None = None
         self._shared_dir: str | None = None
 
-    def _ensure_pool(self) -> ProcessPoolExecutor:
+    def _ensure_pool(self, calls: Sequence[Call]) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+            context = mp.get_context("forkserver")
+            # read only when the process's server starts (its first pool); later pools' workers import
+            # what else they need themselves
+            context.set_forkserver_preload(preloaded_modules(calls))
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=context, initializer=adopt_environment, initargs=(dict(os.environ),)
+            )
         return self._pool
 
     def share(self, obj: Any) -> Shared:
@@ -77,7 +115,7 @@ class ProcessExecutor(Executor):
     def run(self, calls: Sequence[Call]) -> Iterator[tuple[str, Any, float]]:
         if not calls:
             return
-        pool = self._ensure_pool()
+        pool = self._ensure_pool(calls)
         try:
             with without_main_module():
                 pending = {pool.submit(invoke, call) for call in calls}
