@@ -6,7 +6,7 @@ back as it arrives; it never decides a result.  The backend comes from the
 environment, never from params.yaml, so switching it reruns no DVC stage:
 
 * ``PGLAB_EXECUTOR=serial`` (in-process; the default with one worker),
-  ``processes`` (a spawn pool; the default with more) or ``ray``;
+  ``processes`` (a local process pool; the default with more) or ``ray``;
 * ``PGLAB_WORKERS=N`` (default: the cores this process may use);
 * ``RAY_ADDRESS=HOST:PORT`` joins a running Ray cluster (else a local
   instance on 127.0.0.1 sized to ``PGLAB_WORKERS``).
