@@ -67,8 +67,8 @@ def preloaded_modules(calls: Sequence[Call]) -> list[str]:
     """
     modules = {"torch", invoke.__module__}
     for call in calls:
-        fn = getattr(call.fn, "func", call.fn)  # a functools.partial's function
-        module = getattr(fn, "__module__", None)
+        function = getattr(call.fn, "func", call.fn)  # a functools.partial's function
+        module = getattr(function, "__module__", None)
         if module and module != "__main__":
             modules.add(module)
     return sorted(modules)
