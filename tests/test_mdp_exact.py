@@ -147,3 +147,39 @@ def test_episodes_cannot_start_in_a_terminal_state():
     P[:, 0, 1] = 1
     with pytest.raises(ValueError, match="rho0 puts mass on a terminal state"):
         TabularMDP(P, torch.ones(2, 1), torch.tensor([0.5, 0.5]), torch.tensor([False, True]), torch.zeros(2, 1, 1))
+
+
+def test_the_blockwise_pseudo_inverse_is_the_pseudo_inverse():
+    """pinv_psd on a PSD matrix whose blocks interleave, each of rank |A| - 1 as a state's Fisher block is (the
+    score sums to zero over actions), with one block left zero (a state never visited): the pseudo-inverse built
+    from each block's known eigenvectors and eigenvalues, as torch's pinv of the whole matrix gives it."""
+    from pglab.mdp.exact import pinv_psd
+
+    generator = torch.Generator().manual_seed(11)
+    size, block = 24, 4
+    order = torch.randperm(size, generator=generator)  # block k holds the indices order[4k : 4k + 4]
+    matrix = torch.zeros(size, size, dtype=torch.float64)
+    known = torch.zeros(size, size, dtype=torch.float64)
+    for start in range(0, size - block, block):
+        vectors, _ = torch.linalg.qr(torch.randn(block, block, generator=generator, dtype=torch.float64))
+        values = torch.tensor([0.5, 1.0, 3.0, 0.0], dtype=torch.float64) * (1 + start)
+        inverted = torch.tensor([1 / v if v else 0.0 for v in values.tolist()], dtype=torch.float64)
+        index = order[start : start + block].unsqueeze(1), order[start : start + block].unsqueeze(0)
+        matrix[index] = vectors @ torch.diag(values) @ vectors.T
+        known[index] = vectors @ torch.diag(inverted) @ vectors.T
+    inverse = pinv_psd(matrix)
+    assert torch.allclose(inverse, known, atol=1e-12, rtol=1e-10)
+    assert torch.allclose(torch.linalg.pinv(matrix, hermitian=True), known, atol=1e-12, rtol=1e-10)
+    assert inverse[order[-block:]].abs().max() == 0.0
+
+
+def test_the_natural_gradient_of_a_one_hot_policy_is_its_compatible_fit():
+    """Frozen Lake's one-hot (s, a) features make F block diagonal (one block per state): the blockwise F^+ grad J
+    is the compatible critic fitted by weighted least squares on the exact Q (Theorem 9.2)."""
+    from pglab.mdp import library
+
+    mdp = library.MDPS["frozen_lake_4x4"]()
+    theta = torch.randn(mdp.n_features, generator=torch.Generator().manual_seed(7), dtype=torch.float64)
+    w, _ = compatible_fit_by_least_squares(mdp, theta)
+    natural = natural_gradient(mdp, theta)
+    assert torch.allclose(w, natural, atol=1e-7 * w.norm(), rtol=1e-7)

@@ -153,9 +153,41 @@ def fisher(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
     return torch.einsum("ts,sa,sad,sae->de", sol.w, sol.pi, psi, psi)
 
 
+def pinv_psd(matrix: torch.Tensor) -> torch.Tensor:
+    """The pseudo-inverse M^+ of a symmetric positive semi-definite M, block by block.
+
+    A Fisher matrix is block diagonal when no feature is shared between states
+    (one-hot (s, a) features: one block per state, |A| x |A|), and the
+    pseudo-inverse of a block-diagonal matrix is the block diagonal of its
+    blocks' pseudo-inverses.  The blocks are the connected components of M's
+    non-zero pattern; each is diagonalised on its own, and an eigenvalue counts
+    as zero at or below ``torch.linalg.pinv``'s cutoff for the whole matrix
+    (n eps max |lambda|, n its size).  Taxi's 3000 x 3000 Fisher matrix took
+    36 s as one matrix and takes milliseconds as its 500 blocks; a matrix with
+    one component is the one pinv it always was.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    size = matrix.shape[0]
+    count, labels = connected_components((matrix != 0).numpy(), directed=False)
+    if count == 1:
+        return torch.linalg.pinv(matrix, hermitian=True)
+    labels_t = torch.from_numpy(labels)
+    blocks = [torch.nonzero(labels_t == component).flatten() for component in range(count)]
+    spectra = [torch.linalg.eigh(matrix[index][:, index]) for index in blocks]
+    largest = max(float(values.abs().max()) for values, _ in spectra)
+    cutoff = size * torch.finfo(matrix.dtype).eps * largest
+    inverse = torch.zeros_like(matrix)
+    for index, (values, vectors) in zip(blocks, spectra, strict=True):
+        kept = values.abs() > cutoff
+        kept_vectors = vectors[:, kept]
+        inverse[index.unsqueeze(1), index.unsqueeze(0)] = (kept_vectors / values[kept]) @ kept_vectors.T
+    return inverse
+
+
 def natural_gradient(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
     """F^+ grad J (pseudo-inverse: F is singular along directions pi ignores)."""
-    return torch.linalg.pinv(fisher(mdp, theta), hermitian=True) @ grad_pgt(mdp, theta)
+    return pinv_psd(fisher(mdp, theta)) @ grad_pgt(mdp, theta)
 
 
 def compatible_critic_weights(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
@@ -169,7 +201,7 @@ def compatible_critic_weights(mdp: TabularMDP, theta: torch.Tensor) -> torch.Ten
     psi = score(mdp.phi, theta)
     b = torch.einsum("ts,sa,tsa,sad->d", sol.w, sol.pi, sol.Q, psi)
     fisher = torch.einsum("ts,sa,sad,sae->de", sol.w, sol.pi, psi, psi)
-    return torch.linalg.pinv(fisher, hermitian=True) @ b
+    return pinv_psd(fisher) @ b
 
 
 def compatible_gradient(mdp: TabularMDP, theta: torch.Tensor) -> torch.Tensor:
