@@ -94,9 +94,12 @@ def main() -> None:
                 argv = [sys.executable, __file__, "--child", way, unit, "--workers", str(args.workers)]
                 out = subprocess.run(argv, capture_output=True, text=True, check=True).stdout
                 seen[way].append(json.loads(out.strip().splitlines()[-1]))
-        median = {way: {k: statistics.median(r[k] for r in rows) for k in ("wall", "cpu")} for way, rows in seen.items()}
-        for way, m in median.items():
-            print(f"  {unit:15s} {way:10s} wall {m['wall']:5.2f} s   cpu {m['cpu']:5.2f} s")
+        median = {
+            way: {key: statistics.median(row[key] for row in rows) for key in ("wall", "cpu")}
+            for way, rows in seen.items()
+        }
+        for way, cost in median.items():
+            print(f"  {unit:15s} {way:10s} wall {cost['wall']:5.2f} s   cpu {cost['cpu']:5.2f} s")
         spawn, fork = median["spawn"], median["forkserver"]
         print(
             f"  {unit:15s} spawn / forkserver: wall {spawn['wall'] / fork['wall']:.2f}x, "
