@@ -322,8 +322,7 @@ class GtpEngine:
         seconds_per_move: float | None = None,
     ):
         """``agent`` is built, or an :class:`AgentLoader` building it; ``board_size`` None: the loader's size."""
-        if seconds_per_move is not None and not (0 < seconds_per_move <= MAX_SECONDS):
-            raise ValueError(f"--seconds-per-move must be in (0, {MAX_SECONDS:g}], got {seconds_per_move:g}")
+        check_seconds_per_move(seconds_per_move)
         self.name = name or f"pglab-{agent.name}"
         self.clock: Clock | None = None
         self.time_left: dict[int, tuple[float, int]] = {}
@@ -766,8 +765,7 @@ def check_arguments(args: argparse.Namespace, params: dict | None, root: str) ->
 
     for option in ("checkpoint", "value_checkpoint", "rollout_checkpoint"):
         setattr(args, option, checkpoint_file(getattr(args, option, None)))
-    if args.seconds_per_move is not None and not (0 < args.seconds_per_move <= MAX_SECONDS):
-        raise ValueError(f"--seconds-per-move must be in (0, {MAX_SECONDS:g}], got {args.seconds_per_move:g}")
+    check_seconds_per_move(args.seconds_per_move)
     if args.board_size is not None and not 2 <= args.board_size <= MAX_BOARD_SIZE:
         size = args.board_size
         raise ValueError(f"agent {args.agent!r} cannot play on a {size}x{size} board (sizes are 2 to {MAX_BOARD_SIZE})")
@@ -783,6 +781,12 @@ def check_arguments(args: argparse.Namespace, params: dict | None, root: str) ->
     for path in paths:
         check_checkpoint_file(path)
     return name, komi
+
+
+def check_seconds_per_move(seconds: float | None) -> None:
+    """``--seconds-per-move`` is unset or in (0, MAX_SECONDS]; ValueError (one line) otherwise."""
+    if seconds is not None and not (0 < seconds <= MAX_SECONDS):
+        raise ValueError(f"--seconds-per-move must be in (0, {MAX_SECONDS:g}], got {seconds:g}")
 
 
 def check_checkpoint_file(path: str) -> None:

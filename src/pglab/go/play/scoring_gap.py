@@ -17,8 +17,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
+from pglab.analysis.intervals import t_interval
 from pglab.go.rules.board import BLACK, WHITE, area_score, board_from_state, make_game, parse_result
 from pglab.go.rules.record import GameRecord
 
@@ -67,11 +67,11 @@ def game_scores(record: GameRecord, agent: str) -> GameScores:
     return GameScores(float(tromp_taylor), float(referee), captured, after_pass)
 
 
-def scoring_gap(records: Iterable[GameRecord], agent: str, opponent: str, confidence: float = 0.95) -> dict:
-    """Both scores of every game of ``agent`` against ``opponent``, and their paired difference with a t interval.
+def scoring_gap(records: Iterable[GameRecord], agent: str, opponent: str) -> dict:
+    """Both scores of every game of ``agent`` against ``opponent``, and their paired difference with a 95% t interval.
 
     Returns ``{"games", "wins_tromp_taylor", "wins_referee", "margin_tromp_taylor", "margin_referee",
-    "gap": {value, lo, hi} (Tromp-Taylor minus referee, points per game), "captured_per_game",
+    "gap": {value, lo, hi, n} (Tromp-Taylor minus referee, points per game), "captured_per_game",
     "moves_after_opponent_passed_per_game"}``.
     """
     games = [game_scores(r, agent) for r in records if {r.black, r.white} == {agent, opponent}]
@@ -79,15 +79,13 @@ def scoring_gap(records: Iterable[GameRecord], agent: str, opponent: str, confid
         raise ValueError(f"{len(games)} game(s) of {agent} against {opponent}: an interval needs at least 2")
     tromp_taylor = np.array([g.tromp_taylor for g in games])
     referee = np.array([g.referee for g in games])
-    gap = tromp_taylor - referee
-    half = stats.t.ppf(0.5 + confidence / 2, len(gap) - 1) * gap.std(ddof=1) / np.sqrt(len(gap))
     return {
         "games": len(games),
         "wins_tromp_taylor": int(np.sum(tromp_taylor > 0)),
         "wins_referee": int(np.sum(referee > 0)),
         "margin_tromp_taylor": float(tromp_taylor.mean()),
         "margin_referee": float(referee.mean()),
-        "gap": {"value": float(gap.mean()), "lo": float(gap.mean() - half), "hi": float(gap.mean() + half)},
+        "gap": t_interval(tromp_taylor - referee),
         "captured_per_game": float(np.mean([g.captured for g in games])),
         "moves_after_opponent_passed_per_game": float(np.mean([g.moves_after_opponent_passed for g in games])),
     }
