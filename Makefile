@@ -67,10 +67,13 @@ lint: setup  ## ruff check, ruff format --check and mypy on src/pglab
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy src/pglab
 
-# two pytest-xdist workers, each test file whole in one (tests/conftest.py keeps the pipeline files together);
-# XDIST= runs serially
-XDIST ?= -n 2 --dist loadfile --no-loadscope-reorder
-test: setup  ## run the test suite on 2 workers (includes a tiny-profile dvc repro in a temporary copy)
+# one pytest-xdist worker more than the machine has cores, each test file whole in one (tests/conftest.py keeps
+# the pipeline files together): many tests wait on another process (GNU Go, Pachi, an MLflow server, DVC, a
+# killed stage's rerun), so two workers on 2 cores kept them busy 73% of the run and three keep them busy ~99%
+# (CONTRIBUTING has the times); XDIST= runs serially
+TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
+XDIST ?= -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+test: setup  ## run the test suite on nproc + 1 workers (includes a tiny-profile dvc repro in a temporary copy)
 	@# pytest exits 5 when it collects no test: a suite that tests nothing must fail loudly.
 	@rc=0; $(PY) -m pytest $(XDIST) $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc

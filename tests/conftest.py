@@ -13,7 +13,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 TINY_EXECUTOR = {"PGLAB_EXECUTOR": "processes", "PGLAB_WORKERS": "2"}
 
 SERIAL_FILES = ("test_pipeline_e2e.py", "test_executor.py", "test_deep_stage.py")
-"""Test files that run one after another in one pytest-xdist worker (``make test`` runs ``-n 2 --dist loadfile``).
+"""Test files that run one after another in one pytest-xdist worker (``make test`` runs ``-n <cores + 1> --dist loadfile``).
 
 Both start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks
 every Ray process on the machine listens on loopback: one Ray user at a time.  They run first (the pipeline's

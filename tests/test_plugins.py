@@ -266,6 +266,10 @@ def _run_study(directory: Path, monkeypatch, section: dict, **env) -> dict:
 
 
 def _tiny_section() -> dict:
+    """The tiny profile's gradient_study with the plugin beside one built-in estimator on every env that takes
+    the section's estimator list (an env with a list of its own never runs the plugin), one GAE sweep and two
+    exact garnets: each kind of unit the stage has, with the plugin's cells, at a fifth of the tiny study's cost
+    (the other estimators' cells would test nothing about the plugin)."""
     import yaml
 
     from pglab.config.load import deep_merge
@@ -273,11 +277,14 @@ def _tiny_section() -> dict:
     default = yaml.safe_load((ROOT / "params.yaml").read_text())["gradient_study"]
     tiny = yaml.safe_load((ROOT / "experiments" / "profiles" / "tiny.yaml").read_text())["gradient_study"]
     section = deep_merge(default, tiny)
-    section["estimators"] = [*section["estimators"], PLUGIN]
+    section["estimators"] = ["reinforce_baseline", PLUGIN]
+    section["envs"] = {name: env for name, env in section["envs"].items() if "estimators" not in env}
+    section["gae"] = {**section["gae"], "lambdas": [0, 1.0], "envs": ["garnet_d8"]}
+    section["exact_garnets"] = {**section["exact_garnets"], "count": 2}
     return section
 
 
-@pytest.mark.slow  # the tiny profile's whole gradient_study and its report section (≈ 40 s idle)
+@pytest.mark.slow  # a gradient_study on the tiny profile's envs and its report section
 def test_the_tiny_study_runs_a_plugin_and_the_report_shows_it(tmp_path, monkeypatch, on_path):
     from pglab.report.build import build
 
