@@ -171,6 +171,16 @@ class Count(event.Listener):
 
 
 event.register("numba:compile", Count())
+
+import numba
+
+
+@numba.njit  # no cache: compiled by every start, so the count is seen to count
+def uncached_probe(x):
+    return x + 1
+
+
+uncached_probe(1)
 from pglab.cli import _gtp_params
 from pglab.go.play import gtp_engine
 
@@ -182,11 +192,15 @@ print(json.dumps({"compiled": compiled, "answers": out.getvalue().split()}))
 """
 
 
-@pytest.mark.slow  # the first start compiles every kernel into an empty cache (≈ 1 CPU-minute)
+@pytest.mark.slow  # two engine starts (the first compiles the kernels if no test or stage has yet: ≈ 1 CPU-minute)
 def test_a_second_start_compiles_no_kernel(project):
-    """numba's cache (``cache=True`` on every kernel): the second engine process loads them all, compiling none."""
+    """numba's cache (``cache=True`` on every kernel): the second engine process loads them all, compiling none.
+
+    Both starts use the cache every run of the checkout uses (numba's, beside the sources): the first fills it
+    unless an earlier test or stage already did, so the suite compiles the kernels once, not once more here.  An
+    uncached probe kernel, compiled by each start, shows that the count sees a compilation."""
     root, _ = project
-    env = {**os.environ, "PYTHONPATH": str(SRC), "NUMBA_CACHE_DIR": str(root / "numba-cache")}
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"PYTHONPATH": str(SRC)}
 
     def start() -> dict:
         done = subprocess.run(
@@ -196,6 +210,6 @@ def test_a_second_start_compiles_no_kernel(project):
         return json.loads(done.stdout.strip().splitlines()[-1])
 
     first, second = start(), start()
-    assert first["compiled"], "the first start in an empty cache compiles the kernels"
-    assert second["compiled"] == [], second["compiled"]
+    assert "uncached_probe" in first["compiled"]
+    assert second["compiled"] == ["uncached_probe"], second["compiled"]
     assert second["answers"][:1] == ["="]

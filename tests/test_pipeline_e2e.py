@@ -1,9 +1,15 @@
 """End to end: the real pipeline (tiny profile) in a temporary copy of the repository.
 
 `dvc repro` succeeds, a second one does nothing, MLflow holds tagged runs, both
-reports exist, bad params fail fast naming the key, same params + seed give
-the same metrics, an MLflow server over the store answers its REST API, the ray
-backend gives the same results and plots, and results travel through a DVC remote.
+reports exist, bad params fail fast naming the key, an MLflow server over the
+store answers its REST API, the ray backend gives the same results and plots,
+and results travel through a DVC remote.
+
+Same params + seed give the same metrics: the ray rerun here recomputes three
+stages from scratch to the processes run's results, test_kill_anywhere.py reruns
+gradient_study serially from scratch and every other pooled stage after a kill,
+resuming what the killed run stored (test_learning_stage.py: a rerun that
+resumes every unit).
 """
 
 import json
@@ -192,16 +198,6 @@ def test_bad_params_fail_fast_naming_the_key_and_write_nothing(repo):
     assert "gradient_study.envs.short_corridor.horizon: must be an integer >= 1, got 0" in out.stdout + out.stderr
     assert metrics.read_bytes() == before
     assert len(client.search_runs([exp_id], max_results=1000)) == n_runs
-
-
-def test_same_params_and_seed_give_the_same_metrics(repo):
-    path = results_file(repo["path"], "gradient_study")
-    before = json.loads(path.read_text())
-    run([str(BIN / "dvc"), "repro", "-f", "-s", "gradient_study"], repo["path"], repo["env"])
-    after = json.loads(path.read_text())
-    assert after["headline"] == before["headline"]
-    assert after["results"] == before["results"]
-    assert after["run"]["mlflow_parent_run_id"] != before["run"]["mlflow_parent_run_id"]
 
 
 def _free_port() -> int:
