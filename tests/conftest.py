@@ -13,26 +13,14 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 TINY_EXECUTOR = {"PGLAB_EXECUTOR": "processes", "PGLAB_WORKERS": "2"}
 
 SERIAL_FILES = ("test_pipeline_e2e.py", "test_executor.py", "test_deep_stage.py")
-"""Test files whose Ray tests run one after another in one pytest-xdist worker (``make test`` runs
+"""Test files that run one after another in one pytest-xdist worker (``make test`` runs
 ``-n <cores + 1> --dist loadfile``).
 
-They start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks
+Both start Ray instances (the pipeline on the ray backend, ``ray_local``, a two-node cluster), and one checks
 every Ray process on the machine listens on loopback: one Ray user at a time.  They run first (the pipeline's
-Ray test first), so the session's ``tiny_pipeline`` starts building at once; its other users (TINY_USERS) run on
-the other workers once it is built.
+file first), so the session's ``tiny_pipeline`` starts at once; its other user, test_kill_anywhere.py, runs on
+the other worker once it is built (LONG_FILES).
 """
-
-TINY_USERS = {
-    # the pipeline's tests on the processes run's own copy (no Ray): beside its Ray rerun, not after it
-    "test_pipeline_e2e.py": ("processes", lambda test: "ray_backend" not in test),
-    # the kills of the Go stages beside those of the others: two halves of ≈ 220 s each (idle) instead of one
-    "test_kill_anywhere.py": ("go", lambda test: "[go_" in test or "late_kill" in test),
-    "test_model_registry.py": ("tiny", lambda test: "tiny_pipeline" in test),
-}
-"""File -> (name, which of its tests): the tests of a file that wait for the session's ``tiny_pipeline``, run
-as a unit of their own (the rest of the file is another).  Each unit's module fixtures run once in the worker
-that runs it (test_kill_anywhere.py's halves each copy the finished pipeline: a few seconds)."""
-
 SHARED_FILES = {name: "SERIAL_FILES" for name in SERIAL_FILES} | {
     "test_report_figures.py": "committed_sections",
     "test_report_claims.py": "committed_sections",
@@ -48,47 +36,24 @@ LONG_FILES = (
     "test_plugins.py",
     "test_report_layout.py",
     "test_gait_stage.py",
+    "test_kill_anywhere.py",
 )
 """The other files that run stages or pipelines (≈ 40–200 s each), longest first, started before the short ones so
-that no long file is left for the end of the run."""
-
-LATE_UNITS = (
-    "test_kill_anywhere.py",
-    "test_kill_anywhere.py::go",
-    "test_pipeline_e2e.py::processes",
-    "test_model_registry.py::tiny",
-)
-"""The units that need the finished tiny pipeline (≈ 4–9 min into the run), after the long files: the workers
-that reach them first wait for it (the build has the cores meanwhile), and they start as soon as it is done,
-so the kills (the longest of them) never trail the run."""
-
-
-def unit_of(nodeid: str) -> str:
-    """The unit of work one xdist worker runs whole: a file, a group of SHARED_FILES, or a part of a TINY_USERS
-    file (``<file>::<name>``)."""
-    path, _, test = nodeid.partition("::")
-    name = path.rsplit("/", 1)[-1]
-    if name in TINY_USERS and TINY_USERS[name][1](test):
-        return f"{name}::{TINY_USERS[name][0]}"
-    return SHARED_FILES.get(name, name)
+that no long file is left for the end of the run.  test_kill_anywhere.py comes after ≈ 6 min of the others: by then
+the other worker has built the tiny pipeline it copies."""
 
 
 def pytest_collection_modifyitems(config, items):
-    """SERIAL_FILES first, so that their group, the longest, starts first; then LONG_FILES, the LATE_UNITS,
-    then the rest (a stable sort: the rest keep their order)."""
-    rank = {name: index for index, name in enumerate(SERIAL_FILES + LONG_FILES + LATE_UNITS)}
-
-    def key(item) -> int:
-        unit = unit_of(item.nodeid)
-        return rank.get(item.path.name if unit == "SERIAL_FILES" else unit, len(rank))
-
-    items.sort(key=key)
+    """SERIAL_FILES first, so that their group, the longest, starts first; then LONG_FILES, then the rest (a stable
+    sort: the rest keep their order)."""
+    rank = {name: index for index, name in enumerate(SERIAL_FILES + LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_xdist_make_scheduler(config, log):
-    """``--dist loadfile`` with each unit of :func:`unit_of` as one file: each test file (or part of one) runs
-    whole in one worker (its module fixtures run once there), the files of a group together in one.
+    """``--dist loadfile`` with each group of SHARED_FILES as one file: each test file runs whole in one worker
+    (its module fixtures run once), the files of a group together in one.
 
     Every test keeps its own temporary directory, MLflow store and port; what a test computes does not depend
     on the other worker.  (xdist's own ``loadgroup`` marks do not reach pytest 9's node ids.)
@@ -97,11 +62,12 @@ def pytest_xdist_make_scheduler(config, log):
         return None
     from xdist.scheduler import LoadFileScheduling
 
-    class UnitsTogether(LoadFileScheduling):
+    class SharedFilesTogether(LoadFileScheduling):
         def _split_scope(self, nodeid: str) -> str:
-            return unit_of(nodeid)
+            path = super()._split_scope(nodeid)
+            return SHARED_FILES.get(path.rsplit("/", 1)[-1], path)
 
-    return UnitsTogether(config, log)
+    return SharedFilesTogether(config, log)
 
 
 def _gnugo() -> bool:
