@@ -69,17 +69,19 @@ lint: setup  ## ruff check, ruff format --check and mypy on src/pglab
 
 # one pytest-xdist worker more than the machine has cores, each test file whole in one (tests/conftest.py keeps
 # the pipeline files together): many tests wait on another process (GNU Go, Pachi, an MLflow server, DVC, a
-# killed stage's rerun), so two workers on 2 cores kept them busy 73% of the run and three keep them busy ~99%
-# (CONTRIBUTING has the times); XDIST= runs serially
-TEST_WORKERS ?= $(shell echo $$(( $$(nproc) + 1 )))
+# killed stage's rerun), so two workers left 2 cores partly idle: on fresh clones the same hour, pytest took
+# 1,235 s on two and 1,128 s on three (CONTRIBUTING has the times); XDIST= runs serially
+CORES := $(shell nproc)
+TEST_WORKERS ?= $(shell echo $$(( $(CORES) + 1 )))
 XDIST ?= -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 test: setup  ## run the test suite on nproc + 1 workers (includes a tiny-profile dvc repro in a temporary copy)
 	@# pytest exits 5 when it collects no test: a suite that tests nothing must fail loudly.
 	@rc=0; $(PY) -m pytest $(XDIST) $(PYTEST_ARGS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
+# the quick loop's tests wait on nothing: one worker per core (three on 2 cores took 211 s against 178 s for two)
 test-fast: setup  ## the quick loop: every test not marked slow (no pipeline runs)
-	@$(MAKE) --no-print-directory test PYTEST_ARGS='-m "not slow" $(PYTEST_ARGS)'
+	@$(MAKE) --no-print-directory test TEST_WORKERS=$(CORES) PYTEST_ARGS='-m "not slow" $(PYTEST_ARGS)'
 
 # Silent when it succeeds, so that in CI the test run's summary stays the last line printed; on a failure it
 # prints mkdocs' whole output (--quiet would hide the warnings that --strict fails on).

@@ -39,8 +39,10 @@ LONG_FILES = (
     "test_kill_anywhere.py",
 )
 """The other files that run stages or pipelines (≈ 40–200 s each), longest first, started before the short ones so
-that no long file is left for the end of the run.  test_kill_anywhere.py comes after ≈ 6 min of the others: by then
-the other worker has built the tiny pipeline it copies."""
+that no long file is left for the end of the run.  test_kill_anywhere.py comes last of them: it copies the tiny
+pipeline, which the first worker builds meanwhile (on three workers it may wait for the build: the build has the cores).
+Running its kills in two halves beside the Ray rerun was tried and was slower (Ray under that load: 518 s
+against 320 s)."""
 
 
 def pytest_collection_modifyitems(config, items):
