@@ -17,6 +17,10 @@ variable                 value            what it pins
 ``MKL_DYNAMIC``          ``FALSE``        MKL never changes its thread count at run time
 ``OPENBLAS_CORETYPE``    ``Haswell``      numpy's OpenBLAS kernels (Haswell = AVX2 + FMA)
 ``NUMBA_CPU_NAME``       ``haswell``      numba compiles its kernels for the generic Haswell target
+``NPY_DISABLE_CPU_       ``X86_V4         numpy's own ufunc loops never take their AVX-512 branches (its
+FEATURES``               AVX512_ICL       ``np.exp`` gives other last bits there: measured on an AVX-512 AMD
+                         AVX512_SPR``     EPYC, where gait's search diverged until this pin; names a CPU
+                                          lacks are ignored)
 =======================  ===============  ==================================================================
 
 The variables are read when each library loads, so they must be in the environment before numpy,
@@ -40,6 +44,7 @@ PINS: dict[str, str] = {
     "MKL_DYNAMIC": "FALSE",
     "OPENBLAS_CORETYPE": "Haswell",
     "NUMBA_CPU_NAME": "haswell",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
 }
 """The pinned code path: variable -> value (module docstring)."""
 
@@ -85,12 +90,20 @@ def differs_from_pins(environ: Mapping[str, str] | None = None) -> dict[str, str
     return {key: source[key] for key, value in PINS.items() if source.get(key, value) != value}
 
 
+def _numpy_cpu_features() -> dict[str, bool]:
+    """numpy's runtime CPU features as its dispatcher sees them (after ``NPY_DISABLE_CPU_FEATURES``)."""
+    import importlib
+
+    return dict(getattr(importlib.import_module("numpy._core._multiarray_umath"), "__cpu_features__", {}))
+
+
 def code_path() -> dict[str, str]:
     """The code path this process computes on, as each library reports it, and the libraries' versions.
 
     ``torch_capability`` is what ATen dispatches to; ``openblas_coretype`` the kernel set numpy's
-    OpenBLAS chose (threadpoolctl); ``numba_cpu`` numba's compile target; the MKL and oneDNN branches
-    are what their variables ask for (neither library reports its choice through Python).
+    OpenBLAS chose (threadpoolctl); ``numba_cpu`` numba's compile target; ``numpy_x86_v4`` whether
+    numpy's ufuncs may take their AVX-512 (x86-64-v4) branches, "off" on a CPU without AVX-512 too; the
+    MKL and oneDNN branches are what their variables ask for (neither library reports its choice).
     """
     import numpy
     import torch
@@ -102,6 +115,7 @@ def code_path() -> dict[str, str]:
         "openblas_coretype": str(blas[0].get("architecture", "unknown")) if blas else "none",
         "mkl_cbwr": os.environ.get("MKL_CBWR", "unset"),
         "onednn_max_isa": os.environ.get("ONEDNN_MAX_CPU_ISA", "unset"),
+        "numpy_x86_v4": "on" if _numpy_cpu_features().get("X86_V4") else "off",
         "torch": torch.__version__,
         "numpy": numpy.__version__,
         "openblas": str(blas[0].get("version", "unknown")) if blas else "none",
@@ -124,6 +138,7 @@ def expected_code_path() -> dict[str, str]:
         "mkl_cbwr": PINS["MKL_CBWR"],
         "onednn_max_isa": PINS["ONEDNN_MAX_CPU_ISA"],
         "numba_cpu": PINS["NUMBA_CPU_NAME"],
+        "numpy_x86_v4": "off",
     }
 
 
