@@ -63,3 +63,27 @@ def test_the_stage_list_is_dvc_yaml_s_in_its_order():
     """pglab.plan.STAGES, which the report driver and the tests read, is dvc.yaml's list of stages."""
     stages = yaml.safe_load((Path(__file__).resolve().parents[1] / "dvc.yaml").read_text())["stages"]
     assert list(STAGES) == list(stages)
+
+
+def test_go_sl_scales_its_measured_time_to_the_profile_under_its_time_cap(tmp_path):
+    """A run that measured 172 s is planned at 172 s in its own profile (not at its 1200 s cap), and in the
+    paper profile at 172 s times the work's ratio (epochs x games x net size), or the cap if that is less."""
+    for name in ("params.yaml", "experiments/profiles/tiny.yaml", "experiments/profiles/paper.yaml"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(ROOT / name, tmp_path / name)
+    (tmp_path / "results").mkdir()
+    run = {"profile": "default", "wall_time_s": 172.0, "workers": 2, "units": {}}
+    (tmp_path / "results" / "go_sl.json").write_text(json.dumps({"run": run}))
+    default = {p.stage: p for p in plan(tmp_path / "params.yaml", "default", tmp_path)}["go_sl"]
+    assert default.serial_seconds == pytest.approx(172.0)
+    paper = {p.stage: p for p in plan(tmp_path / "params.yaml", "paper", tmp_path)}["go_sl"]
+    from pglab.config import load_params
+
+    def work(profile: str) -> float:
+        params = load_params(tmp_path / "params.yaml", profile=profile)
+        sl, expert = params["go_sl"]["sl"], params["go_expert_data"]
+        return sl["epochs"] * expert["n_games"] * sl["filters"] ** 2 * sl["layers"], sl["max_seconds"]
+
+    (paper_work, cap), (default_work, _) = work("paper"), work("default")
+    assert paper.serial_seconds == pytest.approx(min(172.0 * paper_work / default_work, cap))
+    assert 172.0 < paper.serial_seconds <= cap

@@ -47,8 +47,19 @@ WORK = {
 }
 """The stages cut into units, and where each one says how many its params make."""
 
-SERIAL_FLOOR = {"go_sl": lambda params: float(params["go_sl"]["sl"]["max_seconds"])}
-"""Driver-only stages whose params bound their time from below (p_sigma trains until its time cap)."""
+
+def _go_sl_size(params: dict) -> float:
+    """p_sigma's training work: epochs x expert games x multiply-adds per position (filters^2 x layers x points)."""
+    policy = params["go_sl"]["sl"]
+    expert = params["go_expert_data"]
+    return float(
+        policy["epochs"] * expert["n_games"] * policy["filters"] ** 2 * policy["layers"] * expert["board_size"] ** 2
+    )
+
+
+TIME_CAP = {"go_sl": (lambda params: float(params["go_sl"]["sl"]["max_seconds"]), _go_sl_size)}
+"""Driver-only stages whose params cap their time, with their work's size: the measured time scaled by the
+size to the planned profile, never above the cap (p_sigma stops at ``go_sl.sl.max_seconds``)."""
 
 
 def _work_fn(stage: str):
@@ -115,8 +126,12 @@ def plan_stage(stage: str, params: dict, root: Path, params_file: Path) -> Stage
     out.measured = f"last run ({measured_profile} profile)"
     # the driver's own part: the stage's wall time less its units' share of it
     out.serial_seconds = max(0.0, wall - sum(seconds.values()) / workers)
-    if stage in SERIAL_FLOOR:
-        out.serial_seconds = max(out.serial_seconds, SERIAL_FLOOR[stage](params))
+    if stage in TIME_CAP:
+        cap, size = TIME_CAP[stage]
+        scale = 1.0
+        if measured_profile != params["profile"]:
+            scale = size(params) / size(load_params(params_file, profile=measured_profile))
+        out.serial_seconds = min(out.serial_seconds * scale, cap(params))
     if work is None:
         return out
     sizes_then: dict[str, float] = {}
