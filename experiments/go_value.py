@@ -91,7 +91,12 @@ def body(ctx: StageContext) -> None:
         ctx.root,
         STAGE,
         head,
-        {"datasets": summary, "floor": floor, "mse_vs_games": curve},
+        {
+            "datasets": summary,
+            "floor": floor,
+            "mse_vs_games": curve,
+            "ablation": value_units.ablation_rows(fits, test, floor_outcomes),
+        },
         ctx.run_info(
             cpu_time_s=round(time.process_time(), 3),
             games_played=games,

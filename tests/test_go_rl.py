@@ -389,6 +389,14 @@ def test_report_section_renders_from_tracked_outputs(stages):
     assert "80%" in section.figures[0].caption and "0.226" in section.figures[1].caption
     head = metrics(stages, "go_rl")["headline"]
     assert f"{head['rl_vs_sl_winrate']:.1%}" in section.intro
+    # the ablation: one row per variant the stage measured, v_theta's own paired difference a dash
+    ablation = metrics(stages, "go_value")["results"]["ablation"]
+    assert [row["variant"] for row in ablation] == ["v_theta", "no_ownership", "symmetric", "half_games", "constant"]
+    table = section.tables[1]
+    assert len(table.rows) == len(ablation) and table.rows[0][2] == "—"
+    assert table.rows[1][1] == f"{ablation[1]['mse_test']['value']:.3f} [{ablation[1]['mse_test']['lo']:.3f}, " + (
+        f"{ablation[1]['mse_test']['hi']:.3f}]"
+    )
 
 
 # ------------------------------------------------- executors and planned work
@@ -451,7 +459,7 @@ def test_work_counts_the_units_the_stages_plan(tmp_path):
     kinds = {k: sum(u.key.startswith(k + "/") for u in units) for k in ("one_per_game", "all_positions")}
     assert {k: value.units_by_kind[k] for k in kinds} == kinds
     # the fits: both datasets and the smaller curve sizes; the floor: positions x continuations in chunks of ~batch
-    assert value.units_by_kind["fit"] == 2 + len(section["curve"])
+    assert value.units_by_kind["fit"] == 2 + len(section["curve"]) + int(section["net"]["ownership_head"])
     assert value.units_by_kind["floor"] == -(
         -section["floor"]["positions"] // (section["batch"] // section["floor"]["continuations"])
     )
@@ -481,7 +489,8 @@ def test_value_run_killed_in_the_second_fit_keeps_the_games_and_the_first_fit(st
     monkeypatch.setattr(value_stage, "fit_value", real_fit)
     assert run_driver("go_value", tmp_path) == 0
     m = metrics(tmp_path, "go_value")
-    fits = 2 + len(load_params(tmp_path / "params.yaml")["go_value"]["curve"])
+    section = load_params(tmp_path / "params.yaml")["go_value"]
+    fits = 2 + len(section["curve"]) + int(section["net"]["ownership_head"])  # the ablation's refit
     # no game or continuation replayed, the first fit kept
     assert m["run"]["units"]["computed_by_kind"] == {"fit": fits - 1}
     clean = metrics(stages, "go_value")

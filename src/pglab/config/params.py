@@ -579,6 +579,11 @@ class ValueNetShape(ParamsModel):
     hidden: Count = Field(description="units of the fully connected layer")
     colour_plane: Annotated[bool, Bool()] = Field(description="the colour to play as an input plane")
     bottleneck_relu: Annotated[bool, Bool()] = Field(description="a ReLU on the 1-channel 1x1 convolution")
+    ownership_head: Annotated[bool, Bool()] = Field(
+        False,
+        description="KataGo's auxiliary head: each point's final owner, trained beside v (go_value.train."
+        "ownership_weight); the ablation refits without it",
+    )
 
     @model_validator(mode="after")
     def _builds(self) -> ValueNetShape:

@@ -110,7 +110,7 @@ def _value_rows(vh: dict) -> list[list[str]]:
         ("value_mse_floor", "noise floor E[1 − v*(s)²] (continuations)"),
         ("value_mse_test_one_per_game", "v_θ test MSE, one per game"),
         ("value_mse_constant", "best constant's test MSE"),
-        ("value_mse_excess_over_floor", "v_θ MSE − floor (paired, floor positions)"),
+        ("value_mse_excess_over_floor", "v_θ's excess over the floor E[(v − v*)²] (floor positions)"),
         ("value_mse_gain_over_constant", "v_θ MSE − constant's (paired)"),
     )
     return [
@@ -118,6 +118,38 @@ def _value_rows(vh: dict) -> list[list[str]]:
         for key, label in names
         if isinstance(vh.get(key), dict)
     ]
+
+
+ABLATION_LABELS = {
+    "v_theta": "v_θ as params give it",
+    "no_ownership": "the same fit without the ownership head",
+    "symmetric": "v_θ averaged over the 8 board symmetries",
+    "half_games": "v_θ fitted on half the training games",
+    "constant": "the best constant, mean z of the training games",
+}
+"""The ablation's rows as the report names them (the stage's own ``what`` for a variant not listed)."""
+
+
+def _ablation_table(rows: list[dict], floor: dict) -> Table:
+    """What each means bought v_theta: a row per variant, paired on one test set (``value_units.ablation_rows``)."""
+    body = [
+        [
+            ABLATION_LABELS.get(row["variant"], row["what"]),
+            _mse(row["mse_test"]),
+            "—" if row["variant"] == "v_theta" else _mse(row["minus_v_theta"]),
+            _mse(row["excess_over_floor"]),
+        ]
+        for row in rows
+    ]
+    return Table(
+        "Ablation of v_θ: each row changes one thing. Test MSE and the paired difference to v_θ on the same "
+        f"{rows[0]['mse_test']['positions']:,} held-out positions (95% CIs clustered by game; below 0: better than "
+        "v_θ); the excess over the noise floor E[(v − v*)²] on the floor's "
+        f"{rows[0]['excess_over_floor']['n']:,} positions, estimated from their {floor['floor']['continuations']} "
+        "continuations each, (v − v̂)² − f̂/M, unbiased.",
+        ["v_θ variant", "test MSE", "minus v_θ (paired)", "excess over the floor"],
+        body,
+    )
 
 
 def _wilson(w: float, lo: float, hi: float) -> str:
@@ -226,6 +258,8 @@ def go_rl_section(t: Tracked) -> Section | None:
                 ]
             )
         rows += _value_rows(value_headline)
+        if v["results"].get("ablation"):
+            tables.append(_ablation_table(v["results"]["ablation"], v["results"]["floor"]))  # after the main table
         dropped = one["games_dropped"]
         intro_value = (
             " The value network v_θ regresses the outcome z (for the player to move) on positions of self-play "
@@ -244,14 +278,15 @@ def go_rl_section(t: Tracked) -> Section | None:
             "the self-play policies), which we estimate from repeated p_ρ continuations of held-out positions: "
             "an unbiased f̂(s) = (1 − v̂²) M / (M − 1) per position."
         )
-    tables.append(
+    tables.insert(
+        0,
         Table(
             "Our phase-2/3 numbers beside AlphaGo's (Silver et al. 2016; 19×19, 50 GPUs). Win rates: both players "
             "sample from their policies, colors split evenly, Wilson 95% intervals (a draw counts ½). MSE intervals: "
             "±1.96 standard errors clustered by game.",
             ["quantity", "ours", "AlphaGo", "our budget", "AlphaGo budget"],
             rows,
-        )
+        ),
     )
     intro = (
         "AlphaGo's second phase improves p_σ by policy-gradient self-play: p_ρ starts at σ, plays mini-batches of "

@@ -85,6 +85,11 @@ class ValueNet(nn.Module):
     a ReLU after the single-channel 1 x 1 conv. That one channel can die (all
     points <= 0 for every input) and leave a constant v; without it the 1 x 1
     conv is linear and the fully connected ReLU layer does the non-linearity.
+
+    ``ownership_head``: a second 1 x 1 conv on the trunk, tanh, the predicted
+    final owner of every point from the mover's view (KataGo's auxiliary
+    target, Wu 2019). Only training reads it (``heads``); ``forward`` is v
+    alone, so search and the registry see the same v_theta with or without it.
     """
 
     kind = "value"
@@ -99,12 +104,14 @@ class ValueNet(nn.Module):
         hidden: int = 256,
         colour_plane: bool = False,
         bottleneck_relu: bool = True,
+        ownership_head: bool = False,
     ):
         super().__init__()
         _check(board_size, in_planes, filters, layers, first_kernel)
         if hidden < 1:
             raise ValueError(f"hidden must be >= 1, got {hidden}")
         self.colour_plane, self.bottleneck_relu = bool(colour_plane), bool(bottleneck_relu)
+        self.ownership_head = bool(ownership_head)
         self.config = dict(
             board_size=board_size,
             in_planes=in_planes,
@@ -114,16 +121,28 @@ class ValueNet(nn.Module):
             hidden=hidden,
             colour_plane=self.colour_plane,
             bottleneck_relu=self.bottleneck_relu,
+            ownership_head=self.ownership_head,
         )
         self.trunk = Trunk(in_planes + int(self.colour_plane), filters, layers - 1, first_kernel)
         self.reduce = nn.Conv2d(filters, 1, 1)
         self.fc = nn.Linear(board_size * board_size, hidden)
         self.out = nn.Linear(hidden, 1)
+        if self.ownership_head:
+            self.owner = nn.Conv2d(filters, 1, 1)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        reduced = self.reduce(self.trunk(x))
+    def _value(self, features: torch.Tensor) -> torch.Tensor:
+        reduced = self.reduce(features)
         reduced = (torch.relu(reduced) if self.bottleneck_relu else reduced).flatten(1)
         return torch.tanh(self.out(torch.relu(self.fc(reduced)))).squeeze(1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self._value(self.trunk(x))
+
+    def heads(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(v (B,), predicted ownership (B, N, N) in [-1, 1], or None without the head) from one trunk pass."""
+        features = self.trunk(x)
+        owner = torch.tanh(self.owner(features)).squeeze(1) if self.ownership_head else None
+        return self._value(features), owner
 
 
 def copy_trunk(value_net: ValueNet, policy_net: PolicyNet) -> ValueNet:

@@ -171,25 +171,38 @@ def board_to_ascii(board: np.ndarray) -> str:
 
 
 # -------------------------------------------------------------------- scoring
-def area_score(board: np.ndarray, komi: float) -> float:
-    """Tromp-Taylor area score, Black minus White minus komi, of the board as it stands.
+def area_ownership(board: np.ndarray) -> np.ndarray:
+    """Tromp-Taylor owner of every point, int8 (N, N): BLACK, WHITE or EMPTY (0: a region touching both).
 
-    Stones count for their color; an empty region counts for a color if it
-    touches only that color. Remove dead stones first to score a finished game
-    as GNU Go's ``final_score`` does.
+    A stone is owned by its color; an empty region by the one color it
+    touches. The final owners are KataGo's ownership targets (Wu 2019), 81 per
+    position on 9 x 9 where the outcome z is one; their sum is the area score.
     """
     board = np.asarray(board)
-    score = float(np.sum(board == BLACK) - np.sum(board == WHITE))
+    owner = np.where(board == EMPTY, EMPTY, board).astype(np.int8)
     regions, n_regions = ndimage.label(board == EMPTY, structure=_FOUR)
     if n_regions:
         near_black = ndimage.binary_dilation(board == BLACK, structure=_FOUR)
         near_white = ndimage.binary_dilation(board == WHITE, structure=_FOUR)
         idx = np.arange(1, n_regions + 1)
-        sizes = ndimage.sum_labels(np.ones_like(regions), regions, idx)
         touches_b = ndimage.maximum(near_black, regions, idx).astype(bool)
         touches_w = ndimage.maximum(near_white, regions, idx).astype(bool)
-        score += float(np.sum(sizes[touches_b & ~touches_w]) - np.sum(sizes[touches_w & ~touches_b]))
-    return score - float(komi)
+        # region_owner[r] for label r (0 = stones, already set)
+        region_owner = np.zeros(n_regions + 1, dtype=np.int8)
+        region_owner[1:][touches_b & ~touches_w] = BLACK
+        region_owner[1:][touches_w & ~touches_b] = WHITE
+        owner = np.where(regions > 0, region_owner[regions], owner).astype(np.int8)
+    return owner
+
+
+def area_score(board: np.ndarray, komi: float) -> float:
+    """Tromp-Taylor area score, Black minus White minus komi, of the board as it stands.
+
+    Stones count for their color; an empty region counts for a color if it
+    touches only that color (``area_ownership``). Remove dead stones first to score a finished game
+    as GNU Go's ``final_score`` does.
+    """
+    return float(np.sum(area_ownership(board), dtype=np.int64)) - float(komi)
 
 
 def result_string(score: float) -> str:

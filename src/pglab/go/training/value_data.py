@@ -23,6 +23,12 @@ mover's view and do not say it; ``inputs(colour=True)`` appends it as
 ``features.colour_planes``) and, in the one-per-game set, the moves that led
 to it (``moves``: the U actions of plies 0 .. U-1, padded with -1), so that
 the noise floor can replay the position and continue it (``value_floor``).
+
+Each position also keeps its game's final owner of every point (``ownership``,
+``board.area_ownership`` of the last board, from the mover's view: +1 the
+mover's, -1 the opponent's, 0 neither): KataGo's auxiliary target (Wu 2019),
+N^2 numbers per position where z is one, whose sum minus komi is the score
+that decides z.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from pglab.go.rules.board import area_ownership
 from pglab.go.training.rl_selfplay import (
     RANDOM,
     HistoryGoEnv,
@@ -59,6 +66,8 @@ class ValueSet:
     """int8 (M,) BLACK / WHITE to move in each position"""
     moves: np.ndarray | None = None
     """int64 (M, L) the actions from the empty board to the position, padded with -1 (one-per-game set)"""
+    ownership: np.ndarray | None = None
+    """int8 (M, N, N) the final owner of each point from the view of the player to move (+1 own, -1 theirs, 0)"""
 
     def __len__(self) -> int:
         return len(self.z)
@@ -71,6 +80,7 @@ class ValueSet:
             self.ply[rows],
             to_play=None if self.to_play is None else self.to_play[rows],
             moves=None if self.moves is None else self.moves[rows],
+            ownership=None if self.ownership is None else self.ownership[rows],
         )
 
     def inputs(self, colour: bool = False) -> np.ndarray:
@@ -124,6 +134,18 @@ def play_scheme_batch(
     return trajectory, u, outcome_for_mover(trajectory, winner)
 
 
+def final_owners(trajectory) -> np.ndarray:
+    """int8 (B, N, N): the Tromp-Taylor owner of every point at the end of each game of ``play`` (absolute colours).
+
+    The observation after a game's last move is its final board in absolute
+    colours (``GoSelfPlayEnv`` stops flipping it to the mover's view at the end).
+    """
+    _, length = game_results(trajectory)
+    last = (length - 1).clamp(min=0)
+    boards = trajectory["next", "board"][torch.arange(trajectory.shape[0]), last].numpy()
+    return np.stack([area_ownership(board) for board in boards]).astype(np.int8)
+
+
 def one_per_game(
     rho: nn.Module,
     sigma: nn.Module,
@@ -142,6 +164,7 @@ def one_per_game(
     planes, z, game, ply, colour, dropped = [], [], [], [], [], 0
     trajectory, u, z_games = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
     live = live_steps(trajectory)
+    owners = final_owners(trajectory)
     moves = np.full((games, u_max), -1, dtype=np.int64)
     for i in range(games):
         t = int(u[i])
@@ -164,6 +187,7 @@ def one_per_game(
         games_played=games,
         to_play=np.asarray(colour, np.int8),
         moves=moves[kept],
+        ownership=(owners[kept] * np.asarray(colour, np.int8)[:, None, None]).astype(np.int8),
     )
 
 
@@ -179,16 +203,19 @@ def all_positions(
     bins: int = 4,
 ) -> ValueSet:
     """Every position (and its z) of ``games`` games of the same scheme, played at once, in game order."""
-    planes, z, game, ply, colour = [], [], [], [], []
+    planes, z, game, ply, colour, ownership = [], [], [], [], [], []
     trajectory, _, z_games = play_scheme_batch(rho, sigma, games, board_size, komi, u_max, seed, bins)
     live = live_steps(trajectory)
+    owners = final_owners(trajectory)
     for i in range(games):
         steps = np.flatnonzero(live[i].numpy())
         planes.append(trajectory["planes"][i, steps].numpy())
         z.append(z_games[i, steps].numpy())
         game.append(np.full(steps.size, first_game + i, dtype=np.int64))
         ply.append(steps)
-        colour.append(trajectory["to_play"][i, steps, 0].numpy().astype(np.int8))
+        movers = trajectory["to_play"][i, steps, 0].numpy().astype(np.int8)
+        colour.append(movers)
+        ownership.append((owners[i][None] * movers[:, None, None]).astype(np.int8))
     return ValueSet(
         np.concatenate(planes),
         np.concatenate(z).astype(np.float32),
@@ -196,6 +223,7 @@ def all_positions(
         np.concatenate(ply).astype(np.int64),
         games_played=games,
         to_play=np.concatenate(colour),
+        ownership=np.concatenate(ownership),
     )
 
 
@@ -215,6 +243,7 @@ def concatenate(parts: list[ValueSet]) -> ValueSet:
         games_played=sum(part.games_played for part in parts),
         to_play=_joined(parts, "to_play"),
         moves=_joined(parts, "moves"),
+        ownership=_joined(parts, "ownership"),
     )
 
 
@@ -237,6 +266,7 @@ def first_positions(s: ValueSet, n_positions: int) -> ValueSet:
         info={"games_used": int(len(np.unique(cut.game)))},
         to_play=cut.to_play,
         moves=cut.moves,
+        ownership=cut.ownership,
     )
 
 

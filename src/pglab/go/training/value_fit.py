@@ -9,6 +9,12 @@ Train and test MSE are measured on the whole sets after every epoch, in eval
 mode, so the per-epoch curves show the overfitting gap.  The final MSEs get
 95% intervals from a standard error clustered by game (``clustered_mse``).
 
+With an ownership head (``ValueNet(ownership_head=True)``) the loss adds
+KataGo's auxiliary term (Wu 2019), the mean over the N^2 points of
+(o - o_hat)^2 for the final owner o in {-1, 0, 1} from the mover's view,
+weighted by ``ownership_weight``: the trunk learns from 81 targets per
+position where z gives one. v_theta itself is still fitted to z alone.
+
 Early stopping (``validation_fraction > 0``): a share of the *training* games
 is held out (never the test set); after the last epoch the net goes back to
 the epoch of the lowest validation MSE.
@@ -26,6 +32,7 @@ from pydantic import Field
 from torch import nn
 
 from pglab.fields import Bool, Float, Int, ParamsModel
+from pglab.go.models.networks import ValueNet
 from pglab.go.training.sl import apply_symmetry
 
 
@@ -42,6 +49,10 @@ class ValueParams(ParamsModel):
     symmetries: Annotated[bool, Bool()] = Field(
         True, description="a random one of the 8 board symmetries per position and batch"
     )
+    ownership_weight: Annotated[float, Float(ge=0.0)] = Field(
+        1.0,
+        description="weight of the ownership head's mean squared error in the loss (ignored by a net without it)",
+    )
     validation_fraction: Annotated[float, Float(ge=0.0, le=0.45)] = Field(
         0.0,
         description="share of the training games held out to pick the epoch by early stopping (0: the last epoch; "
@@ -55,11 +66,17 @@ class ValueConfig(ValueParams):
     seed: Annotated[int, Int(ge=0)] = Field(0, description="seed of the initialisation, split and minibatches")
 
 
-def predict(net: nn.Module, x: np.ndarray, batch_size: int = 1024) -> np.ndarray:
-    """v(s) float32 (M,) in eval mode."""
+def predict(net: nn.Module, x: np.ndarray, batch_size: int = 1024, symmetries: bool = False) -> np.ndarray:
+    """v(s) float32 (M,) in eval mode; ``symmetries``: the mean of v over the board's 8 symmetries of s
+    (AlphaGo's and KataGo's evaluation: a position's value does not depend on how the board is turned)."""
     net.eval()
+    turns = range(8) if symmetries else range(1)
+
+    def value(batch: torch.Tensor) -> torch.Tensor:
+        return torch.stack([net(apply_symmetry(batch, k)) for k in turns]).mean(0)
+
     with torch.inference_mode():
-        parts = [net(torch.from_numpy(x[i : i + batch_size]).float()) for i in range(0, len(x), batch_size)]
+        parts = [value(torch.from_numpy(x[i : i + batch_size]).float()) for i in range(0, len(x), batch_size)]
     return torch.cat(parts).numpy() if parts else np.zeros(0, np.float32)
 
 
@@ -79,6 +96,17 @@ def _augment(x: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
     return out
 
 
+def augment_with_owners(
+    x: torch.Tensor, owners: torch.Tensor, generator: torch.Generator, symmetries: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Planes (B, C, N, N) and owners (B, 1, N, N) under one random symmetry per position: the owners turn with
+    the board. Returns (planes, owners (B, N, N)); draws from ``generator`` as ``_augment`` does on the planes alone."""
+    joined = torch.cat([x, owners], 1)
+    if symmetries:
+        joined = _augment(joined, generator)
+    return joined[:, :-1], joined[:, -1]
+
+
 def fit_value(
     net: nn.Module,
     x_train: np.ndarray,
@@ -88,29 +116,40 @@ def fit_value(
     config: ValueConfig,
     x_val: np.ndarray | None = None,
     z_val: np.ndarray | None = None,
+    ownership_train: np.ndarray | None = None,
 ) -> Iterator[dict]:
     """Train ``net`` in place; yield {epoch, train_mse, test_mse, seconds} (+ val_mse) after every epoch.
 
     With a validation set, the net ends with the weights of the epoch of the
-    lowest validation MSE (early stopping; the test set plays no part).
+    lowest validation MSE (early stopping on v's MSE; the test set plays no part).
+    ``ownership_train`` int8 (M, N, N): the final owners, needed by a net with an ownership head.
     """
     if len(z_train) == 0 or len(z_test) == 0:
         raise ValueError("need non-empty train and test sets")
+    headed = net if isinstance(net, ValueNet) and net.ownership_head else None
+    if headed is not None and (ownership_train is None or len(ownership_train) != len(z_train)):
+        raise ValueError("a net with an ownership head needs the training positions' final owners")
     best: tuple[float, dict[str, torch.Tensor] | None] = (float("inf"), None)
     gen = torch.Generator().manual_seed(config.seed)
     x_tensor, z_tensor = (
         torch.from_numpy(np.ascontiguousarray(x_train)),
         torch.from_numpy(np.asarray(z_train, np.float32)),
     )
+    owner_tensor = None if headed is None else torch.from_numpy(np.asarray(ownership_train, np.float32)).unsqueeze(1)
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     start = time.perf_counter()
     for epoch in range(1, config.epochs + 1):
         net.train()
         for idx in torch.randperm(len(z_tensor), generator=gen).split(config.batch_size):
             x_batch = x_tensor[idx].float()
-            if config.symmetries:
-                x_batch = _augment(x_batch, gen)
-            loss = ((z_tensor[idx] - net(x_batch)) ** 2).mean()
+            if headed is not None and owner_tensor is not None:
+                x_batch, owner_batch = augment_with_owners(x_batch, owner_tensor[idx], gen, config.symmetries)
+                v_batch, owner_hat = headed.heads(x_batch)
+                assert owner_hat is not None  # headed.ownership_head: the head exists
+                loss = ((z_tensor[idx] - v_batch) ** 2).mean()
+                loss = loss + config.ownership_weight * ((owner_batch - owner_hat) ** 2).mean()
+            else:
+                loss = ((z_tensor[idx] - net(x_batch)) ** 2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()

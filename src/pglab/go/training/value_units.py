@@ -12,6 +12,9 @@
   best constant's and the paired difference;
 * ``fit/one_per_game/games=<n>``: the same fit on the first n training games
   of a seeded order (nested subsets), for the MSE against training games.
+* ``fit/ablation/no_ownership``: with ``net.ownership_head``, the one-per-game
+  fit again without the head (same data, seed and schedule): the ablation's
+  row of what the auxiliary target buys (``ablation_rows``).
 
 Each chunk's games are seeded from (seed, dataset, chunk index) only and
 numbered by their place in the whole set, so the sets do not depend on the
@@ -257,10 +260,12 @@ def fit_value_net(
             config,
             None if val is None else val.inputs(colour),
             None if val is None else val.z,
+            fitted.ownership if net.ownership_head else None,
         )
     )
     net.eval()
     v_test = predict(net, x_test)
+    v_test_symmetric = predict(net, x_test, symmetries=True)
     const_value = constant_predictor(train.z)
     err_net, err_const = _squared_errors(v_test, test.z), _squared_errors(np.full(len(test), const_value), test.z)
     err_fitted = _squared_errors(predict(net, fitted.inputs(colour)), fitted.z)
@@ -271,6 +276,7 @@ def fit_value_net(
         "config": dict(net.config),
         "history": history,
         "test_v": v_test,
+        "test_v_symmetric": v_test_symmetric,
         "train_games": int(len(np.unique(train.game))),
         "mse_train": clustered_mean(err_fitted, fitted.game),
         "mse_test": clustered_mean(err_net, test.game),
@@ -330,6 +336,17 @@ def fit_units(
         for name, (train_set, test_set) in splits.items()
     ]
     train_set, test_set = splits["one_per_game"]
+    if net.get("ownership_head"):
+        # the ablation: the same fit (data, seed, schedule) without the auxiliary head
+        units.append(
+            Unit(
+                "fit/ablation/no_ownership",
+                fit_value_net,
+                (train_set, test_set, {**net, "ownership_head": False}, train, seed, board_size, trunk),
+                reads=reads,
+                meta={"dataset": "ablation"},
+            )
+        )
     for n in curve_sizes(len(np.unique(train_set.game)), section["curve"]):
         units.append(
             Unit(
@@ -381,11 +398,77 @@ def play_continuations(
     return continuations(_policy(rl_path), moves, per_position, board_size, komi, seed, bins=BINS)
 
 
+def excess_terms(v: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Per floor position, an unbiased estimate of (v(s) - v*(s))^2 from M continuations z (P, M).
+
+    MSE - floor = E[(z - v)^2] - E[1 - v*^2] = E[(v - v*)^2] (z = ±1 with E[z | s] = v*), and with
+    v_hat the mean of the M continuations, E[(v - v_hat)^2] = (v - v*)^2 + (1 - v*^2) / M, whose last
+    term f_hat / M = (1 - v_hat^2) / (M - 1) estimates without bias (``floor_terms``). The held-out
+    outcome z of the test game is not used: the M continuations say more about v* than its one game,
+    so the interval of the excess is narrower than that of MSE_test - floor for the same estimand.
+    """
+    z = np.asarray(z, dtype=np.float64)
+    v_hat = z.mean(1)
+    return (np.asarray(v, np.float64)[: len(z)] - v_hat) ** 2 - floor_terms(z) / z.shape[1]
+
+
 def floor_summary(test: ValueSet, fit: dict, z: np.ndarray) -> dict:
-    """The floor, and the excess MSE_net - floor paired on the floor's positions (independent games)."""
+    """The floor, and the excess E[(v - v*)^2] of v_theta over it on the floor's positions (``excess_terms``).
+
+    ``excess_one_game`` is the same estimand from each position's one test game, MSE_net - floor paired
+    on the floor's positions: the wider interval the stage reported before.
+    """
     rows = len(z)
-    excess = _squared_errors(fit["test_v"][:rows], test.z[:rows]) - floor_terms(z)
-    return {"floor": noise_floor(z), "excess": mean_ci(excess), "v_hat": z.astype(np.float64).mean(1).round(6).tolist()}
+    one_game = _squared_errors(fit["test_v"][:rows], test.z[:rows]) - floor_terms(z)
+    return {
+        "floor": noise_floor(z),
+        "excess": mean_ci(excess_terms(fit["test_v"], z)),
+        "excess_one_game": mean_ci(one_game),
+        "v_hat": z.astype(np.float64).mean(1).round(6).tolist(),
+    }
+
+
+ABLATION = {
+    "v_theta": "v_theta as params give it",
+    "no_ownership": "the same fit without the ownership head",
+    "symmetric": "v_theta averaged over the 8 board symmetries",
+    "half_games": "v_theta fitted on half the training games",
+    "constant": "the best constant, mean z of the training games",
+}
+"""The ablation's rows (``ablation_rows``), each one change from v_theta."""
+
+
+def ablation_rows(fits: dict[str, dict], test: ValueSet, z: np.ndarray) -> list[dict]:
+    """One row per variant of v_theta present: test MSE, the paired difference to v_theta, the excess.
+
+    Every row is measured on the one fixed test set (MSE and the difference to v_theta clustered by
+    game, the same positions for every row) and on the floor's positions (the excess, ``excess_terms``),
+    so a row minus another is a paired comparison.
+    """
+    main = fits["one_per_game"]
+    predictions = {"v_theta": main["test_v"]}
+    if "ablation/no_ownership" in fits:
+        predictions["no_ownership"] = fits["ablation/no_ownership"]["test_v"]
+    predictions["symmetric"] = main["test_v_symmetric"]
+    half = round(0.5 * main["train_games"])
+    for key, fit in fits.items():
+        if key.startswith("one_per_game/games=") and fit["train_games"] == half:
+            predictions["half_games"] = fit["test_v"]
+    predictions["constant"] = np.full(len(test), main["constant"])
+    err_main = _squared_errors(main["test_v"], test.z)
+    rows = []
+    for name, v in predictions.items():
+        err = _squared_errors(v, test.z)
+        rows.append(
+            {
+                "variant": name,
+                "what": ABLATION[name],
+                "mse_test": clustered_mean(err, test.game),
+                "minus_v_theta": clustered_mean(err - err_main, test.game),
+                "excess_over_floor": mean_ci(excess_terms(v, z)),
+            }
+        )
+    return rows
 
 
 def curve_rows(fits: dict[str, dict]) -> list[dict]:
@@ -488,7 +571,8 @@ def headline(summary: dict, floor: dict, board_size: int, komi: float, checkpoin
         "checkpoint": checkpoint,
         "paper": PAPER,
         "ci": "95% intervals: MSE +- 1.96 standard errors clustered by game; the floor and the excess over it:"
-        " +- 1.96 sd / sqrt(positions) over independent held-out positions",
+        " +- 1.96 sd / sqrt(positions) over independent held-out positions; the excess E[(v - v*)^2] from the"
+        " continuations, (v - v_hat)^2 - f_hat / M (value_units.excess_terms)",
     }
 
 
@@ -569,7 +653,7 @@ def work(params: dict) -> StageWork:
             "one_per_game": math.ceil(games / int(section["batch"])),
             "all_positions": all_positions_chunks_for(games, section, board_size),
             "floor": floor_chunks,
-            "fit": len(DATASETS) + curve,
+            "fit": len(DATASETS) + curve + int(bool(value.get("ownership_head"))),  # + the ablation's refit
         },
         size_by_kind={
             "one_per_game": play * section["batch"],
