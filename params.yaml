@@ -233,10 +233,11 @@ go_rl:
 go_value:
   # AlphaGo phase 3: v_theta on one position per self-play game (U ~ unif{1..u_max}: p_sigma before U,
   # a random move at U, p_rho after; z for the player to move at U+1) vs all positions of fewer games.
-  games: 2000          # = positions of the one-per-game set (minus games that end before U)
+  games: 12000         # = positions of the one-per-game set (minus games that end before U); the ownership head
+                       # gains on ~9,000 training games, not on 3,200 (benchmarks/go_value_ownership.py)
   u_max: 50            # 9x9 games last ~55 moves here (AlphaGo: 450 on 19x19)
   batch: 64            # games played at once (batched inference)
-  test_fraction: 0.25  # split by game
+  test_fraction: 0.15  # split by game (~1,550 test positions)
   net:                 # pglab.go.models.networks.ValueNet (AlphaGo: 13 layers x 192 filters + 256 fc)
     filters: 32
     layers: 4
@@ -244,6 +245,7 @@ go_value:
     hidden: 64
     colour_plane: true # the colour to play as an input plane (komi 7.5: the value is not colour-symmetric)
     bottleneck_relu: false  # no ReLU on the 1-channel 1x1 conv: it died in a run and left v constant
+    ownership_head: true    # KataGo's auxiliary target: each point's final owner (81 per position, z is one)
   trunk_from_sigma: false  # true: start from p_sigma's convolutions (net must then be 64 x 6, first_kernel 3);
                            # no robust gain measured up to 5,400 games: benchmarks/go_value_trunk.py
   train:               # pglab.go.training.value_fit.ValueConfig, the same for both datasets
@@ -252,10 +254,11 @@ go_value:
     lr: 0.001
     weight_decay: 0.0001
     symmetries: true   # a random one of the 8 board symmetries per position and batch
+    ownership_weight: 1.0  # the ownership head's mean squared error beside v's in the loss
     validation_fraction: 0.15  # of the training games: early stopping picks the epoch (never the test set)
   floor:               # the noise floor E[1 - v*(s)^2] of the test MSE (pglab.go.training.value_floor)
     positions: 200     # held-out test positions s_{U+1}
-    continuations: 32  # M games of p_rho from each: f_hat = (1 - mean(z)^2) M / (M - 1)
+    continuations: 16  # M games of p_rho from each: f_hat = (1 - mean(z)^2) M / (M - 1)
   curve: [0.125, 0.25, 0.5]   # test MSE vs training games: fits on these shares (nested), and on all
 
 go_eval:
@@ -292,11 +295,14 @@ go_eval:
       - [mcts_lambda_0.5, pachi_p2000]  # mcts_winrate_vs_pachi_equal_time
       # lambda 0 and 1 against gnugo_l1: the paired games below (the lambda table reads every game of a pair)
       # mcts_lambda_0.5 vs gnugo_l10 plays the round robin's game only here (64 in the paper profile)
-    extended: []       # mcts_lambda_0.5 vs gnugo_l1 also plays the 10 paired openings: 20 games in all
+    extended:          # featured pairs a claim needs more games of (in all, the round robin's included)
+      - {pair: [mcts_lambda_0.5, gnugo_l1], games: 16}  # + the 24 paired openings: 40 games for search_beats_gnugo_l1
+      - {pair: [sl, gnugo_l1], games: 20}               # rl_beats_sl_vs_outside: 20 games each (p_rho vs p_sigma)
+      - {pair: [rl, gnugo_l1], games: 20}
   paired:              # lambda_half_best: each entrant plays the same openings (seed, colour) against opponent
     entrants: [mcts_lambda_0, mcts_lambda_0.5, mcts_lambda_1]
     opponent: gnugo_l1
-    games: 10          # openings; paired t CI of lambda 0.5's score minus lambda 0's and lambda 1's
+    games: 24          # openings; paired t CI of lambda 0.5's score minus lambda 0's and lambda 1's (10 needed ~23)
   max_moves: 0         # 0: OpenSpiel's 2 N^2 only (games vs random take ~100 moves, 2x the others: not capped)
   policy_sampling: true
   rollout_impl: fast   # fast: compiled p_pi playouts (pglab.go.models.rollout_compiled); numpy: rollout.playout_batch
