@@ -18,39 +18,11 @@ speed, so it runs on any load; what it printed chose go_value's defaults
 from __future__ import annotations
 
 import argparse
-import time
 from multiprocessing import Pool
-from pathlib import Path
 
 import numpy as np
 import yaml
-
-ROOT = Path(__file__).resolve().parents[1]
-SL, RL = ROOT / "data/go/sl/sl_policy.pt", ROOT / "data/go/rl/rl_policy.pt"
-CHUNK = 64
-
-
-def play(job: tuple[int, int]):
-    import torch
-
-    from pglab.go.training.value_units import chunk_seed, play_chunk
-
-    data_seed, chunk = job
-    torch.set_num_threads(1)
-    seed = chunk_seed(data_seed, "one_per_game", chunk)
-    return play_chunk("one_per_game", str(SL), str(RL), CHUNK, chunk * CHUNK, 9, 7.5, 50, seed)
-
-
-def fit(job):
-    import torch
-
-    from pglab.go.training.value_units import fit_value_net
-
-    torch.set_num_threads(1)
-    name, train, test, net, schedule, seed = job
-    start = time.process_time()
-    result = fit_value_net(train, test, net, schedule, seed, 9)
-    return name, int(len(np.unique(train.game))), result, time.process_time() - start
+from go_value_trunk import ROOT, fit, played_split  # the same games and fit unit as the trunk benchmark
 
 
 def main() -> None:
@@ -63,17 +35,10 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
 
-    from pglab.go.training.value_data import concatenate
     from pglab.go.training.value_fit import clustered_mean
 
     section = yaml.safe_load((ROOT / "params.yaml").read_text())["go_value"]
-    start = time.perf_counter()
-    with Pool(args.workers) as pool:
-        positions = concatenate(pool.map(play, [(args.data_seed, chunk) for chunk in range(args.games // CHUNK)]))
-    print(f"{len(positions)} positions from {args.games} games in {time.perf_counter() - start:.0f} s")
-    games = np.unique(positions.game)
-    is_test = np.isin(positions.game, games[-args.test_games :])
-    test, rest = positions.subset(np.flatnonzero(is_test)), positions.subset(np.flatnonzero(~is_test))
+    test, rest = played_split(args.games, args.data_seed, args.test_games, args.workers)
     variants = {"ownership head": True, "no head": False}
     jobs = [
         (
@@ -83,6 +48,7 @@ def main() -> None:
             {**section["net"], "ownership_head": head},
             section["train"],
             args.seed,
+            None,  # a random start (go_value's trunk_from_sigma: false)
         )
         for n in args.sizes
         for name, head in variants.items()
@@ -92,7 +58,7 @@ def main() -> None:
     print(f"\ntest set: {len(test)} positions (one per game)\n")
     print(f"{'v_theta':16s} {'train':>6s} {'test MSE [95%]':>24s} {'8 symmetries':>13s} {'constant':>9s} {'CPU s':>6s}")
     errors = {}
-    for name, n, result, seconds in done:
+    for name, n, _, result, seconds in done:  # n: training positions, one per game
         mse = result["mse_test"]
         symmetric = float(np.mean((test.z - result["test_v_symmetric"]) ** 2))
         errors[name, n] = (test.z - result["test_v"]) ** 2

@@ -56,6 +56,20 @@ def fit(job):
     return name, len(train), seed, result, time.process_time() - start
 
 
+def played_split(games: int, data_seed: int, test_games: int, workers: int):
+    """``games`` games of the value-data scheme on ``workers`` processes: (the last ``test_games`` games'
+    positions as the test set, the rest in game order)."""
+    from pglab.go.training.value_data import concatenate
+
+    start = time.perf_counter()
+    with Pool(workers) as pool:
+        positions = concatenate(pool.map(play, [(data_seed, chunk) for chunk in range(games // CHUNK)]))
+    print(f"{len(positions)} positions from {games} games in {time.perf_counter() - start:.0f} s")
+    played = np.unique(positions.game)
+    is_test = np.isin(positions.game, played[-test_games:])
+    return positions.subset(np.flatnonzero(is_test)), positions.subset(np.flatnonzero(~is_test))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--games", type=int, default=8000, help="value-data games to play")
@@ -67,19 +81,12 @@ def main() -> None:
     args = parser.parse_args()
 
     from pglab.go.models.checkpoint import load_model
-    from pglab.go.training.value_data import concatenate
     from pglab.go.training.value_fit import clustered_mean
 
     section = yaml.safe_load((ROOT / "params.yaml").read_text())["go_value"]
     sigma = load_model(SL, "policy").config
     shaped = {**section["net"], **{key: sigma[key] for key in ("filters", "layers", "first_kernel")}}
-    start = time.perf_counter()
-    with Pool(args.workers) as pool:
-        positions = concatenate(pool.map(play, [(args.data_seed, chunk) for chunk in range(args.games // CHUNK)]))
-    print(f"{len(positions)} positions from {args.games} games in {time.perf_counter() - start:.0f} s")
-    games = np.unique(positions.game)
-    is_test = np.isin(positions.game, games[-args.test_games :])
-    test, rest = positions.subset(np.flatnonzero(is_test)), positions.subset(np.flatnonzero(~is_test))
+    test, rest = played_split(args.games, args.data_seed, args.test_games, args.workers)
     variants = {
         "random": (section["net"], None),
         "random, p_sigma's shape": (shaped, None),

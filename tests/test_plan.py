@@ -86,4 +86,4 @@ def test_go_sl_scales_its_measured_time_to_the_profile_under_its_time_cap(tmp_pa
 
     (paper_work, cap), (default_work, _) = work("paper"), work("default")
     assert paper.serial_seconds == pytest.approx(min(172.0 * paper_work / default_work, cap))
-    assert 172.0 < paper.serial_seconds <= cap
+    assert paper_work > default_work  # the paper profile trains more: the scale is not 1

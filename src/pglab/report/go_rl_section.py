@@ -120,21 +120,11 @@ def _value_rows(vh: dict) -> list[list[str]]:
     ]
 
 
-ABLATION_LABELS = {
-    "v_theta": "v_θ as params give it",
-    "no_ownership": "the same fit without the ownership head",
-    "symmetric": "v_θ averaged over the 8 board symmetries",
-    "half_games": "v_θ fitted on half the training games",
-    "constant": "the best constant, mean z of the training games",
-}
-"""The ablation's rows as the report names them (the stage's own ``what`` for a variant not listed)."""
-
-
 def _ablation_table(rows: list[dict], floor: dict) -> Table:
     """What each means bought v_theta: a row per variant, paired on one test set (``value_units.ablation_rows``)."""
     body = [
         [
-            ABLATION_LABELS.get(row["variant"], row["what"]),
+            row["what"].replace("v_theta", "v_θ"),  # the stage's description, with the lecture's symbol
             _mse(row["mse_test"]),
             "—" if row["variant"] == "v_theta" else _mse(row["minus_v_theta"]),
             _mse(row["excess_over_floor"]),
